@@ -1,0 +1,117 @@
+//! The command line: thin wrappers over the library.
+
+use crate::model::{EhmParameters, Posture, Subject, assemble_ehm};
+use crate::sweep::{load_sweep, run_job};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "ridesweep", version, about = "Population variant sweeps of seated-occupant vibration comfort")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run a sweep file and write its outputs (variants, spectra, time histories, manifest).
+    Run {
+        /// The sweep file (TOML), for example sweeps/quickstart.toml.
+        sweep: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Parse and validate a sweep file with the real parser; prints every problem.
+    Validate { sweep: PathBuf },
+    /// Model inspection.
+    Model {
+        #[command(subcommand)]
+        command: ModelCommand,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum ModelCommand {
+    /// Print the assembled model: links, degrees of freedom, controllers, contacts, sensors, mass.
+    Show {
+        /// Built-in posture: erect_high, erect_low, slouched_high, rig_david.
+        #[arg(long, default_value = "erect_high")]
+        posture: String,
+    },
+}
+
+pub fn main_with(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Run { sweep, out } => {
+            let text = std::fs::read_to_string(&sweep)
+                .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", sweep.display()))?;
+            let (_, plan) = load_sweep(&sweep)?;
+            let summary = run_job(&plan, &text, &out, &mut |line| eprintln!("ridesweep: {line}"))?;
+            eprintln!(
+                "ridesweep: {} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
+                summary.variants,
+                summary.ok,
+                summary.unstable,
+                out.display(),
+                summary.wall_s
+            );
+            Ok(())
+        }
+        Command::Validate { sweep } => {
+            let (_, plan) = load_sweep(&sweep)?;
+            println!(
+                "{}: valid; {} subject(s) × {} posture(s) = {} variant(s)",
+                sweep.display(),
+                plan.subjects.len(),
+                plan.postures.len(),
+                plan.subjects.len() * plan.postures.len()
+            );
+            Ok(())
+        }
+        Command::Model { command: ModelCommand::Show { posture } } => {
+            let p = Posture::by_name(&posture).ok_or_else(|| {
+                anyhow::anyhow!("--posture {posture}: not a known posture; valid: {}", Posture::BUILT_IN.join(", "))
+            })?;
+            let model = assemble_ehm(Subject::ehm_m50(), p, &EhmParameters::default())?;
+            print_model(&model);
+            Ok(())
+        }
+    }
+}
+
+fn print_model(model: &crate::model::Model) {
+    println!("EHM (seed 001), subject {}, posture {}", model.subject.label, model.posture.name);
+    println!("{} degrees of freedom, total mass {:.3} kg", model.dof_count(), model.total_mass_kg());
+    println!("\n{:>3}  {:<20} {:<10} {:<9} {:>26}  {:>8}  body", "dof", "link", "parent", "kind", "axis", "mass_kg");
+    for (i, l) in model.topology.links.iter().enumerate() {
+        let parent = l.parent.map_or("seat".to_string(), |p| model.topology.links[p].name.clone());
+        println!(
+            "{i:>3}  {:<20} {:<10} {:<9} [{:>7.3} {:>7.3} {:>7.3}]  {:>8.3}  {}",
+            l.name,
+            parent.split('.').next().unwrap_or(""),
+            format!("{:?}", l.kind),
+            l.axis[0],
+            l.axis[1],
+            l.axis[2],
+            l.mass.mass_kg,
+            l.body.as_deref().unwrap_or("")
+        );
+    }
+    println!("\ncontrollers (PID on each joint DOF):");
+    for c in &model.controllers {
+        println!("  {:<20} kp {:>9.1}  ki {:>9.1}  kd {:>7.1}", model.topology.links[c.dof].name, c.kp, c.ki, c.kd);
+    }
+    println!("head-in-space loops:");
+    for h in &model.head_in_space {
+        println!("  {:<20} gain {:.2} N·m·s/rad", model.topology.links[h.dof].name, h.gain_nms_per_rad);
+    }
+    println!("contacts:");
+    for c in &model.contacts {
+        println!(
+            "  {:<16} {:?} k {:>7.0} N/m  c {:>5.0} N·s/m  shear {:?}",
+            c.name, c.surface, c.stiffness_n_per_m, c.damping_n_s_per_m, c.shear
+        );
+    }
+    println!("sensors: {}", model.sensors.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
+}

@@ -1,0 +1,12 @@
+//! `ridesweep`: population variant sweeps of seated-occupant vibration comfort.
+//!
+//! See `ARCHITECTURE.md` for the map of modules.
+
+pub mod cli;
+pub mod excitation;
+pub mod math;
+pub mod metrics;
+pub mod model;
+pub mod output;
+pub mod solver;
+pub mod sweep;

@@ -1,0 +1,3 @@
+//! Evaluation of responses. So far: spectral estimation (Welch, H1, coherence).
+
+pub mod spectral;

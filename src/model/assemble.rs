@@ -1,0 +1,546 @@
+//! Assembly of the EHM occupant (seed 001) from its tables, a posture and parameters: the tree of joint
+//! primitives, the controllers, the seat contacts and the sensors.
+
+use super::elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
+use super::posture::{BackSupport, Posture};
+use super::tables::{self, BodyRow, JointRow, JointType, mirror_y};
+use super::topology::{BodyPlacement, JointKind, Link, MassProperties, Topology};
+use super::{Model, ModelError, Subject};
+use crate::math::{Mat3, Vec3};
+use crate::solver::dynamics::{Dynamics, Workspace};
+
+/// Coefficients of one kind of contact element.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ContactParameters {
+    /// Normal (compression) stiffness, N/m, > 0.
+    pub stiffness_n_per_m: f64,
+    /// Normal damping, N·s/m, ≥ 0.
+    pub damping_n_s_per_m: f64,
+    /// Shear restraint stiffness and damping in the contact plane, N/m and N·s/m.
+    pub shear_stiffness_n_per_m: f64,
+    pub shear_damping_n_s_per_m: f64,
+    /// Friction coefficient: the shear restraint's force limit (× normal force), or the stick-slip
+    /// friction coefficient. Seed 001 §4.1: 1.6 seat base, 1.2 backrest, 5 feet.
+    pub friction_coefficient: f64,
+    /// Normal force at the nominal posture before equilibrium (N): the patch starts this far compressed.
+    pub preload_n: f64,
+}
+
+/// Which tangential law the seat contacts use.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum ShearMode {
+    /// Shear restraints with a force limit (seed 001 §4.2; the reference model).
+    Restraint,
+    /// Stick-slip friction only (seed 001 §4.1), with the ramp velocity RACO2 (m/s; Madymo default 0.1).
+    Friction { ramp_velocity_mps: f64 },
+}
+
+/// Proportional and derivative gains of one DOF: N·m/rad and N·m·s/rad (N/m and N·s/m if prismatic).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct JointGains {
+    pub kp: f64,
+    pub kd: f64,
+}
+
+/// Everything about the EHM that is a parameter rather than a table.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct EhmParameters {
+    pub buttock: ContactParameters,
+    pub thigh: ContactParameters,
+    pub backrest: ContactParameters,
+    pub foot: ContactParameters,
+    pub shear_mode: ShearMode,
+    /// Integral gain as a multiple of the proportional gain, 1/s: `ki = kp · integral_rate_per_s`.
+    /// 0.5 1/s (integral time 2 s, well below the 0.5–20 Hz band) is chosen; 0 switches integral action off.
+    pub integral_rate_per_s: f64,
+    /// Head-in-space velocity gains (N·m·s/rad) for head pitch and roll (both neck joints) and yaw
+    /// (upper neck). Seed 001 §6: 1.31–2.21 for pitch; roll and yaw chosen alike.
+    pub his_pitch_nms_per_rad: f64,
+    pub his_roll_nms_per_rad: f64,
+    pub his_yaw_nms_per_rad: f64,
+    /// Gains that replace [`default_gains`] for named DOFs (`t12.pitch`, `knee_left.flexion`…).
+    pub gain_overrides: Vec<(String, JointGains)>,
+    pub gravity_mps2: f64,
+}
+
+impl Default for EhmParameters {
+    /// Seed 004 Table 1 for the contacts (backrest shear, which it does not give, as the cushion's), seed
+    /// 001 §4.1 friction coefficients, seed 001 §6 head-in-space gains.
+    fn default() -> Self {
+        let cushion_shear = (10_000.0, 50.0);
+        EhmParameters {
+            buttock: ContactParameters {
+                stiffness_n_per_m: 37_000.0,
+                damping_n_s_per_m: 140.0,
+                shear_stiffness_n_per_m: cushion_shear.0,
+                shear_damping_n_s_per_m: cushion_shear.1,
+                friction_coefficient: 1.6,
+                preload_n: 0.0,
+            },
+            thigh: ContactParameters {
+                stiffness_n_per_m: 11_000.0,
+                damping_n_s_per_m: 47.0,
+                shear_stiffness_n_per_m: cushion_shear.0,
+                shear_damping_n_s_per_m: cushion_shear.1,
+                friction_coefficient: 1.6,
+                preload_n: 0.0,
+            },
+            // Chosen: 25 N per pad before equilibrium, so that the back rests on its pads; seed 001
+            // reports static backrest forces were measured (its ref. [7]) but gives no value.
+            backrest: ContactParameters {
+                stiffness_n_per_m: 37_000.0,
+                damping_n_s_per_m: 140.0,
+                shear_stiffness_n_per_m: cushion_shear.0,
+                shear_damping_n_s_per_m: cushion_shear.1,
+                friction_coefficient: 1.2,
+                preload_n: 25.0,
+            },
+            foot: ContactParameters {
+                stiffness_n_per_m: 10_000.0,
+                damping_n_s_per_m: 50.0,
+                shear_stiffness_n_per_m: 50_000.0,
+                shear_damping_n_s_per_m: 50.0,
+                friction_coefficient: 5.0,
+                preload_n: 0.0,
+            },
+            shear_mode: ShearMode::Restraint,
+            integral_rate_per_s: 0.5,
+            his_pitch_nms_per_rad: 1.8,
+            his_roll_nms_per_rad: 1.8,
+            his_yaw_nms_per_rad: 1.0,
+            gain_overrides: vec![],
+            gravity_mps2: 9.81,
+        }
+    }
+}
+
+/// Default PID gains per joint primitive (chosen; seed 001 Table A1 is not in the text available).
+///
+/// Lumbar pitch 400–500 N·m/rad and 40–50 N·m·s/rad lie in seed 001 §6's ranges (KP 200–742, KD 24–200
+/// for J3 and J4). The neck is soft, as seed 001 §2.3 found (low passive bending stiffness): 30–40
+/// N·m/rad gives the forward head drift without integral action that seed 001 Fig. 3 shows. Spinal
+/// compression: 30 kN/m and 600 N·s/m, softer than seed 004's chest–pelvis element (48 kN/m, 1000 N·s/m,
+/// which lumps the whole torso of DAViD) so that the vertical seat-to-head transmissibility peaks near
+/// 5.5 Hz, inside the 4–6 Hz of the seated apparent-mass literature (DESIGN §4.3). Hips and knees are
+/// chosen to hold the legs, which the seat and floor mostly carry.
+pub fn default_gains(joint: &str, primitive: &str) -> JointGains {
+    let (kp, kd) = match (joint.trim_end_matches("_left").trim_end_matches("_right"), primitive) {
+        ("upper_neck", "yaw") => (20.0, 1.0),
+        ("upper_neck", _) => (30.0, 1.5),
+        ("lower_neck", _) => (40.0, 2.0),
+        ("t12", "axial") => (30_000.0, 600.0),
+        ("t12", "yaw") | ("l4_l5", "yaw") => (300.0, 30.0),
+        ("t12", _) => (400.0, 40.0),
+        ("l4_l5", _) => (500.0, 50.0),
+        ("hip", "yaw") => (100.0, 10.0),
+        ("hip", _) => (200.0, 20.0),
+        ("knee", _) => (100.0, 10.0),
+        _ => (100.0, 10.0),
+    };
+    JointGains { kp, kd }
+}
+
+/// Contact points of the body in table coordinates (this project's frame: y to the left), chosen on
+/// the body surface of seed 001 Fig. 2: buttocks under the ischial tuberosities at ±0.086 m (seed 001
+/// §4.3 prints "0.86 m"), mid-thigh undersides, back pads at ±0.07 m (seed 001 §4.3) at the posterior
+/// superior iliac spine (low) and the inferior angle of the scapula (high), the soles under the feet.
+const CONTACT_POINTS: [(&str, &str, Surface, [f64; 3]); 10] = [
+    ("buttock_left", "pelvis", Surface::SeatPan, [-0.03, 0.086, -0.09]),
+    ("buttock_right", "pelvis", Surface::SeatPan, [-0.03, -0.086, -0.09]),
+    ("thigh_left", "thigh_left", Surface::SeatPan, [0.25, 0.11, -0.045]),
+    ("thigh_right", "thigh_right", Surface::SeatPan, [0.25, -0.11, -0.045]),
+    ("back_low_left", "lower_torso", Surface::Backrest, [-0.16, 0.07, 0.07]),
+    ("back_low_right", "lower_torso", Surface::Backrest, [-0.16, -0.07, 0.07]),
+    ("back_high_left", "upper_torso_with_arms", Surface::Backrest, [-0.20, 0.07, 0.37]),
+    ("back_high_right", "upper_torso_with_arms", Surface::Backrest, [-0.20, -0.07, 0.37]),
+    ("foot_left", "foot_left", Surface::Floor, [0.76, 0.17, -0.37]),
+    ("foot_right", "foot_right", Surface::Floor, [0.76, -0.17, -0.37]),
+];
+
+/// Sensor points (table coordinates): head centre of gravity (seed 001 Table 1) and forehead; chest at
+/// T8 on the back; pelvis on the sacrum; anterior mid-thighs (seed 000 §3.1, "anterior side of the mid
+/// femur"). Positions off the CG are chosen on the body surface of seed 001 Fig. 2.
+pub const SENSOR_POINTS: [(&str, &str, [f64; 3]); 6] = [
+    ("head", "head", [-0.05, 0.0, 0.69]),
+    ("head_forehead", "head", [0.045, 0.0, 0.73]),
+    ("chest", "upper_torso_with_arms", [-0.18, 0.0, 0.38]),
+    ("pelvis", "pelvis", [-0.12, 0.0, 0.03]),
+    ("thigh_left", "thigh_left", [0.23, 0.115, 0.10]),
+    ("thigh_right", "thigh_right", [0.23, -0.115, 0.10]),
+];
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    [v[0] / n, v[1] / n, v[2] / n]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    Vec3(a).cross(Vec3(b)).0
+}
+
+fn mat_vec(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    Mat3(*r).mul_vec(Vec3(v)).0
+}
+
+/// The mass properties `mp` (table coordinates) in a frame where `p_link = r · p + t`.
+fn place_mass(mp: &MassProperties, r: &[[f64; 3]; 3], t: [f64; 3]) -> MassProperties {
+    let mut out = mp.rotated_about(r, [0.0; 3]);
+    for k in 0..3 {
+        out.com_m[k] += t[k];
+    }
+    out
+}
+
+/// The revolute axis of seed 001 Table 2: normal to the plane through the joint above, this joint and
+/// the point below, oriented towards +y (left); a positive angle then flexes the limb.
+fn limb_plane_axis(above: [f64; 3], at: [f64; 3], below: [f64; 3]) -> [f64; 3] {
+    let a = unit(cross(sub(at, above), sub(below, at)));
+    if a[1] < 0.0 { [-a[0], -a[1], -a[2]] } else { a }
+}
+
+const X: [f64; 3] = [1.0, 0.0, 0.0];
+const Y: [f64; 3] = [0.0, 1.0, 0.0];
+const Z: [f64; 3] = [0.0, 0.0, 1.0];
+
+/// Builds the tree: a free pelvis (three translations, then yaw, pitch, roll, so that the pelvis
+/// orientation is `Rz·Ry·Rx`), then every joint of the table as its primitives, locked joints merged.
+pub fn build_topology(bodies: &[BodyRow], joints: &[JointRow], posture: &Posture) -> Result<Topology, ModelError> {
+    for b in bodies {
+        b.mass_properties().validate(&b.name)?;
+    }
+    let valid = bodies.iter().map(|b| b.name.clone()).collect::<Vec<_>>().join(", ");
+    let find_body = |key: String, name: &str| {
+        bodies.iter().find(|b| b.name == name).ok_or_else(|| ModelError::UnknownBody {
+            key,
+            name: name.into(),
+            valid: valid.clone(),
+        })
+    };
+    let pelvis = find_body("root".into(), "pelvis")?;
+    let mut topo = Topology::default();
+    let mut parent = None;
+    let root_primitives = [
+        ("x", JointKind::Prismatic, X),
+        ("y", JointKind::Prismatic, Y),
+        ("z", JointKind::Prismatic, Z),
+        ("yaw", JointKind::Revolute, Z),
+        ("pitch", JointKind::Revolute, Y),
+        ("roll", JointKind::Revolute, X),
+    ];
+    for (k, (suffix, kind, axis)) in root_primitives.iter().enumerate() {
+        let carries = k == root_primitives.len() - 1;
+        let idx = topo.push(Link {
+            name: format!("pelvis.{suffix}"),
+            parent,
+            kind: *kind,
+            axis: *axis,
+            origin_in_parent_m: [0.0; 3],
+            mass: if carries { pelvis.mass_properties() } else { MassProperties::ZERO },
+            body: carries.then(|| "pelvis".to_string()),
+        });
+        parent = Some(idx);
+    }
+    let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    topo.bodies.push(BodyPlacement {
+        name: "pelvis".into(),
+        link: parent.expect("root"),
+        rotation: identity,
+        translation_m: [0.0; 3],
+    });
+
+    let position = |j: &JointRow| mirror_y(j.position_printed_m);
+    let mut pending: Vec<&JointRow> = joints.iter().collect();
+    while !pending.is_empty() {
+        let before = pending.len();
+        let mut rest = Vec::new();
+        for j in pending {
+            let Some(placement) = topo.body(&j.parent).cloned() else {
+                rest.push(j);
+                continue;
+            };
+            let child = find_body(format!("{}.child", j.name), &j.child)?;
+            let at = position(j);
+            let joint_above = joints.iter().find(|o| o.child == j.parent).map(position);
+            let joint_below = joints.iter().find(|o| o.parent == j.child).map(position);
+            let mp = child.mass_properties();
+            let r = placement.rotation;
+            if j.joint_type == JointType::Locked {
+                let axis = match (joint_above, child.name.contains("foot") || j.name.contains("ankle")) {
+                    (Some(above), true) => limb_plane_axis(above, at, mp.com_m),
+                    _ => Y,
+                };
+                let lock = Mat3::<f64>::rotation(Vec3(axis), posture.locked_angle(&j.name)).0;
+                let rotation = Mat3(r).mul_mat(&Mat3(lock)).0;
+                let shifted = sub(at, mat_vec(&lock, at));
+                let rt = mat_vec(&r, shifted);
+                let translation = std::array::from_fn(|k| rt[k] + placement.translation_m[k]);
+                let merged = place_mass(&mp, &rotation, translation);
+                let link = &mut topo.links[placement.link];
+                link.mass = link.mass.combine(&merged);
+                topo.bodies.push(BodyPlacement {
+                    name: child.name.clone(),
+                    link: placement.link,
+                    rotation,
+                    translation_m: translation,
+                });
+                continue;
+            }
+            let primitives: Vec<(&str, JointKind, [f64; 3])> = match j.joint_type {
+                JointType::Spherical => {
+                    vec![
+                        ("yaw", JointKind::Revolute, Z),
+                        ("pitch", JointKind::Revolute, Y),
+                        ("roll", JointKind::Revolute, X),
+                    ]
+                }
+                JointType::UniversalRollPitch => {
+                    vec![("pitch", JointKind::Revolute, Y), ("roll", JointKind::Revolute, X)]
+                }
+                JointType::SphericalTranslation => {
+                    let below = joint_above.ok_or_else(|| ModelError::InvalidParameter {
+                        key: format!("{}.type", j.name),
+                        value: f64::NAN,
+                        valid:
+                            "spherical+translation needs a joint below it (the spinal line J3–J4 of seed 001 Table 2)"
+                                .into(),
+                    })?;
+                    vec![
+                        ("axial", JointKind::Prismatic, unit(sub(at, below))),
+                        ("yaw", JointKind::Revolute, Z),
+                        ("pitch", JointKind::Revolute, Y),
+                        ("roll", JointKind::Revolute, X),
+                    ]
+                }
+                JointType::Revolute => {
+                    let above = joint_above.unwrap_or(sub(at, X));
+                    let below = joint_below.unwrap_or(mp.com_m);
+                    vec![("flexion", JointKind::Revolute, limb_plane_axis(above, at, below))]
+                }
+                JointType::Locked => unreachable!(),
+            };
+            let origin = placement.link_point(at);
+            let rt = mat_vec(&r, at);
+            let translation = [-rt[0], -rt[1], -rt[2]];
+            let mut parent = placement.link;
+            for (k, (suffix, kind, axis)) in primitives.iter().enumerate() {
+                let carries = k == primitives.len() - 1;
+                parent = topo.push(Link {
+                    name: format!("{}.{suffix}", j.name),
+                    parent: Some(parent),
+                    kind: *kind,
+                    axis: mat_vec(&r, *axis),
+                    origin_in_parent_m: if k == 0 { origin } else { [0.0; 3] },
+                    mass: if carries { place_mass(&mp, &r, translation) } else { MassProperties::ZERO },
+                    body: carries.then(|| child.name.clone()),
+                });
+            }
+            topo.bodies.push(BodyPlacement {
+                name: child.name.clone(),
+                link: parent,
+                rotation: r,
+                translation_m: translation,
+            });
+        }
+        if rest.len() == before {
+            let j = rest[0];
+            return Err(ModelError::UnknownBody {
+                key: format!("{}.parent", j.name),
+                name: j.parent.clone(),
+                valid: topo.bodies.iter().map(|b| b.name.clone()).collect::<Vec<_>>().join(", "),
+            });
+        }
+        pending = rest;
+    }
+    Ok(topo)
+}
+
+/// Unit normal and tangents of a seat surface inclined by `angle_deg`: the seat pan and footrest rise
+/// towards the front (normal tilted back), the backrest leans back from vertical (normal forward-up).
+fn surface_frame(surface: Surface, posture: &Posture) -> ([f64; 3], [[f64; 3]; 2]) {
+    match surface {
+        Surface::SeatPan | Surface::Floor => {
+            let deg = if surface == Surface::SeatPan { posture.seat_pan_angle_deg } else { posture.footrest_angle_deg };
+            let (s, c) = deg.to_radians().sin_cos();
+            ([-s, 0.0, c], [[c, 0.0, s], Y])
+        }
+        Surface::Backrest => {
+            let (s, c) = posture.backrest_angle_deg.to_radians().sin_cos();
+            ([c, 0.0, s], [Y, [-s, 0.0, c]])
+        }
+    }
+}
+
+/// Assembles the EHM of seed 001 for `subject` in `posture` with `params`.
+///
+/// The body tables are seed 001's 50th-percentile male; scaling to other subjects is the population
+/// module's job (it rewrites the tables before assembly).
+pub fn assemble_ehm(subject: Subject, posture: Posture, params: &EhmParameters) -> Result<Model, ModelError> {
+    assemble(subject, posture, params, &tables::ehm_bodies(), &tables::ehm_joints())
+}
+
+/// Assembles a model from body and joint tables (for example read with [`tables::parse_body_table`]).
+pub fn assemble(
+    subject: Subject,
+    posture: Posture,
+    params: &EhmParameters,
+    bodies: &[BodyRow],
+    joints: &[JointRow],
+) -> Result<Model, ModelError> {
+    validate_parameters(params)?;
+    let topology = build_topology(bodies, joints, &posture)?;
+    let nominal_q: Vec<f64> = topology.links.iter().map(|l| posture.joint_angle(&l.name)).collect();
+    let mut controllers = Vec::new();
+    for (dof, link) in topology.links.iter().enumerate() {
+        let (joint, primitive) = link.name.split_once('.').expect("joint.primitive");
+        if joint == "pelvis" {
+            continue;
+        }
+        let gains = params
+            .gain_overrides
+            .iter()
+            .find(|(n, _)| *n == link.name)
+            .map_or_else(|| default_gains(joint, primitive), |(_, g)| *g);
+        controllers.push(JointController {
+            dof,
+            reference: nominal_q[dof],
+            kp: gains.kp,
+            ki: gains.kp * params.integral_rate_per_s,
+            kd: gains.kd,
+        });
+    }
+    let dof = |name: &str| topology.link_index(name);
+    let head_in_space = [
+        ("upper_neck.pitch", params.his_pitch_nms_per_rad),
+        ("lower_neck.pitch", params.his_pitch_nms_per_rad),
+        ("upper_neck.roll", params.his_roll_nms_per_rad),
+        ("lower_neck.roll", params.his_roll_nms_per_rad),
+        ("upper_neck.yaw", params.his_yaw_nms_per_rad),
+    ]
+    .iter()
+    .filter(|(_, g)| *g != 0.0)
+    .filter_map(|(n, g)| dof(n).map(|d| HeadInSpaceLoop { dof: d, gain_nms_per_rad: *g }))
+    .collect();
+    let sensors = SENSOR_POINTS
+        .iter()
+        .map(|(name, body, p)| {
+            place(&topology, &format!("sensor.{name}"), body, *p).map(|(link, point_m)| Sensor {
+                name: name.to_string(),
+                link,
+                point_m,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let head_link = topology.body("head").map(|b| b.link).unwrap_or(0);
+    let mut model = Model {
+        subject,
+        posture,
+        topology,
+        controllers,
+        head_in_space,
+        head_link,
+        contacts: vec![],
+        sensors,
+        gravity_mps2: params.gravity_mps2,
+        nominal_q,
+    };
+    model.contacts = place_contacts(&model, params)?;
+    Ok(model)
+}
+
+/// The link carrying `body` and the table point `p` in that link's frame.
+fn place(topology: &Topology, key: &str, body: &str, p: [f64; 3]) -> Result<(usize, [f64; 3]), ModelError> {
+    let b = topology.body(body).ok_or_else(|| ModelError::UnknownBody {
+        key: key.into(),
+        name: body.into(),
+        valid: topology.bodies.iter().map(|b| b.name.clone()).collect::<Vec<_>>().join(", "),
+    })?;
+    Ok((b.link, b.link_point(p)))
+}
+
+fn place_contacts(model: &Model, params: &EhmParameters) -> Result<Vec<ContactElement>, ModelError> {
+    let dynamics = Dynamics::<f64>::new(model);
+    let mut ws = Workspace::new(&dynamics);
+    let zeros = vec![0.0; model.dof_count()];
+    dynamics.kinematics(&mut ws, &model.nominal_q, &zeros, Vec3::zero());
+    let mut contacts = Vec::new();
+    for (name, body, surface, p) in CONTACT_POINTS {
+        if name.starts_with("back_high") && model.posture.back_support == BackSupport::Low {
+            continue;
+        }
+        let cp = match (surface, name.starts_with("buttock")) {
+            (Surface::SeatPan, true) => params.buttock,
+            (Surface::SeatPan, false) => params.thigh,
+            (Surface::Backrest, _) => params.backrest,
+            (Surface::Floor, _) => params.foot,
+        };
+        let (link, point_m) = place(&model.topology, &format!("contact.{name}"), body, p)?;
+        let (normal, tangents) = surface_frame(surface, &model.posture);
+        let (nominal, _) = dynamics.point_state(&ws, link, Vec3(point_m), Vec3::zero());
+        let precompression = cp.preload_n / cp.stiffness_n_per_m;
+        let shear = match params.shear_mode {
+            ShearMode::Restraint => ShearLaw::Restraint {
+                stiffness_n_per_m: cp.shear_stiffness_n_per_m,
+                damping_n_s_per_m: cp.shear_damping_n_s_per_m,
+                slip_coefficient: cp.friction_coefficient,
+            },
+            ShearMode::Friction { ramp_velocity_mps } => {
+                ShearLaw::Friction { coefficient: cp.friction_coefficient, ramp_velocity_mps }
+            }
+        };
+        contacts.push(ContactElement {
+            name: name.into(),
+            surface,
+            link,
+            point_m,
+            normal,
+            tangents,
+            surface_point_m: (nominal - Vec3(normal).scale(precompression)).0,
+            anchor_m: nominal.0,
+            stiffness_n_per_m: cp.stiffness_n_per_m,
+            damping_n_s_per_m: cp.damping_n_s_per_m,
+            shear,
+        });
+    }
+    Ok(contacts)
+}
+
+fn validate_parameters(params: &EhmParameters) -> Result<(), ModelError> {
+    let positive = "a finite value > 0";
+    let non_negative = "a finite value ≥ 0";
+    let check = |key: String, value: f64, strictly: bool| {
+        let ok = value.is_finite() && if strictly { value > 0.0 } else { value >= 0.0 };
+        if ok {
+            Ok(())
+        } else {
+            Err(ModelError::InvalidParameter {
+                key,
+                value,
+                valid: (if strictly { positive } else { non_negative }).into(),
+            })
+        }
+    };
+    for (name, c) in
+        [("buttock", params.buttock), ("thigh", params.thigh), ("backrest", params.backrest), ("foot", params.foot)]
+    {
+        check(format!("contact.{name}.stiffness_n_per_m"), c.stiffness_n_per_m, true)?;
+        check(format!("contact.{name}.damping_n_s_per_m"), c.damping_n_s_per_m, false)?;
+        check(format!("contact.{name}.shear_stiffness_n_per_m"), c.shear_stiffness_n_per_m, false)?;
+        check(format!("contact.{name}.shear_damping_n_s_per_m"), c.shear_damping_n_s_per_m, false)?;
+        check(format!("contact.{name}.friction_coefficient"), c.friction_coefficient, false)?;
+        check(format!("contact.{name}.preload_n"), c.preload_n, false)?;
+    }
+    check("integral_rate_per_s".into(), params.integral_rate_per_s, false)?;
+    check("gravity_mps2".into(), params.gravity_mps2, false)?;
+    if let ShearMode::Friction { ramp_velocity_mps } = params.shear_mode {
+        check("shear_mode.ramp_velocity_mps".into(), ramp_velocity_mps, true)?;
+    }
+    for (name, g) in &params.gain_overrides {
+        check(format!("gains.{name}.kp"), g.kp, false)?;
+        check(format!("gains.{name}.kd"), g.kd, false)?;
+    }
+    Ok(())
+}

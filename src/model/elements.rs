@@ -1,0 +1,80 @@
+//! Force elements, controllers and sensors as data, in the units the stepper uses (SI).
+
+use serde::Serialize;
+
+/// The seat surface a contact element pushes against; contact forces are summed per surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Surface {
+    SeatPan,
+    Backrest,
+    Floor,
+}
+
+/// The tangential law of a contact, in the plane of the surface.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum ShearLaw {
+    /// No tangential force.
+    None,
+    /// A linear spring-damper to an anchor point in the contact plane (seed 001 §4.2, "point
+    /// restraints"), whose force is limited to `slip_coefficient` × the normal force: beyond it the anchor
+    /// slides (the contact slips) and keeps the force at the limit.
+    Restraint { stiffness_n_per_m: f64, damping_n_s_per_m: f64, slip_coefficient: f64 },
+    /// Approximate stick-slip friction (seed 001 §4.1, Fig. 7): `coefficient` × normal force × min(|v| /
+    /// `ramp_velocity_mps`, 1) against the slip velocity `v` (Madymo RACO1 = 0, RACO2 = ramp velocity).
+    Friction { coefficient: f64, ramp_velocity_mps: f64 },
+}
+
+/// A compression-only spring-damper between a body point and a seat surface patch (seed 001 §4.3,
+/// "multibody model without contact"; coefficients from seed 004 Table 1), with an optional shear law.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContactElement {
+    pub name: String,
+    pub surface: Surface,
+    /// The link carrying the body point, and the point in that link's frame (m).
+    pub link: usize,
+    pub point_m: [f64; 3],
+    /// Unit normal of the surface in the seat frame, pointing out of the seat into the body.
+    pub normal: [f64; 3],
+    /// Two unit vectors spanning the surface plane (seat frame).
+    pub tangents: [[f64; 3]; 2],
+    /// A point on the undeformed surface (seat frame, m): the penetration is `(surface − p)·normal`.
+    pub surface_point_m: [f64; 3],
+    /// The shear anchor at the start of a run (seat frame, m): the body point in the nominal posture.
+    pub anchor_m: [f64; 3],
+    /// Normal stiffness (N/m, > 0) and damping (N·s/m, ≥ 0).
+    pub stiffness_n_per_m: f64,
+    pub damping_n_s_per_m: f64,
+    pub shear: ShearLaw,
+}
+
+/// A PID controller on one joint degree of freedom (seed 001 §2.3): torque (N·m, or N for a prismatic
+/// primitive) `τ = −kp·(q − reference) − ki·∫(q − reference)dt − kd·q̇`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JointController {
+    pub dof: usize,
+    /// The reference posture of this DOF (rad or m).
+    pub reference: f64,
+    /// Position gain: N·m/rad (N/m for prismatic).
+    pub kp: f64,
+    /// Integral gain: N·m/(rad·s) (N/(m·s) for prismatic); 0 switches the integral action off.
+    pub ki: f64,
+    /// Velocity gain: N·m·s/rad (N·s/m for prismatic).
+    pub kd: f64,
+}
+
+/// Head-in-space velocity feedback (seed 001 §2.3.1): torque `−gain · ω_head · axis` on a neck DOF,
+/// with `ω_head` the head's angular velocity in space and `axis` the DOF's axis, both in the seat frame.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HeadInSpaceLoop {
+    pub dof: usize,
+    /// N·m·s/rad; seed 001 §6 estimates 1.31–2.21 for neck pitch.
+    pub gain_nms_per_rad: f64,
+}
+
+/// A body-fixed sensor point: linear acceleration, angular velocity and orientation.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sensor {
+    pub name: String,
+    pub link: usize,
+    pub point_m: [f64; 3],
+}

@@ -1,0 +1,102 @@
+//! The occupant as data: the kinematic tree, force elements, controllers and sensors, assembled from
+//! the tables of seed 001 and the contact coefficients of seed 004, for a posture. The stepper in
+//! `solver` reads nothing but these tables.
+
+pub mod assemble;
+mod elements;
+mod error;
+pub mod posture;
+pub mod tables;
+pub mod topology;
+
+pub use assemble::{ContactParameters, EhmParameters, JointGains, ShearMode, assemble_ehm};
+pub use elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
+pub use error::ModelError;
+pub use posture::{BackSupport, Posture};
+pub use topology::{BodyPlacement, JointKind, Link, MassProperties, Topology};
+
+use serde::Serialize;
+
+/// Biological sex of a subject, as the anthropometric surveys record it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Sex {
+    Female,
+    Male,
+}
+
+impl Sex {
+    pub fn label(self) -> &'static str {
+        match self {
+            Sex::Female => "female",
+            Sex::Male => "male",
+        }
+    }
+}
+
+/// Who the model represents.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Subject {
+    pub label: String,
+    pub sex: Sex,
+    pub stature_m: f64,
+    pub mass_kg: f64,
+    pub sitting_height_m: f64,
+}
+
+impl Subject {
+    /// Seed 001 §2.1: the 50th-percentile male of the EHM, 1.76 m, 75.3 kg, erect sitting height 0.92 m.
+    pub fn ehm_m50() -> Subject {
+        Subject { label: "M50".into(), sex: Sex::Male, stature_m: 1.76, mass_kg: 75.3, sitting_height_m: 0.92 }
+    }
+}
+
+/// An assembled occupant model: everything the solvers need, in SI units and f64.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub subject: Subject,
+    pub posture: Posture,
+    pub topology: Topology,
+    pub controllers: Vec<JointController>,
+    pub head_in_space: Vec<HeadInSpaceLoop>,
+    /// The link carrying the head (the head-in-space loops feed back its angular velocity).
+    pub head_link: usize,
+    pub contacts: Vec<ContactElement>,
+    pub sensors: Vec<Sensor>,
+    /// Magnitude of gravitational acceleration (m/s²), 9.81 by default.
+    pub gravity_mps2: f64,
+    /// The nominal posture: every DOF's position (rad or m) before the equilibrium solve.
+    pub nominal_q: Vec<f64>,
+}
+
+impl Model {
+    pub fn dof_count(&self) -> usize {
+        self.topology.dof_count()
+    }
+
+    pub fn total_mass_kg(&self) -> f64 {
+        self.topology.total_mass_kg()
+    }
+
+    pub fn dof_names(&self) -> Vec<&str> {
+        self.topology.links.iter().map(|l| l.name.as_str()).collect()
+    }
+
+    pub fn dof_index(&self, name: &str) -> Option<usize> {
+        self.topology.link_index(name)
+    }
+
+    pub fn sensor_index(&self, name: &str) -> Option<usize> {
+        self.sensors.iter().position(|s| s.name == name)
+    }
+
+    /// The controller acting on DOF `dof`, if any.
+    pub fn controller_mut(&mut self, dof: usize) -> Option<&mut JointController> {
+        self.controllers.iter_mut().find(|c| c.dof == dof)
+    }
+
+    /// Switches the integral action of every joint controller off (`ki = 0`).
+    pub fn without_integral_action(mut self) -> Model {
+        self.controllers.iter_mut().for_each(|c| c.ki = 0.0);
+        self
+    }
+}

@@ -1,0 +1,272 @@
+//! The efficient human model (EHM) of seed 001 (Desai, Papaioannou & Happee) as tables: body segment data
+//! (Table 1) and joint configuration (Table 2) for the 50th-percentile male, 1.76 m, 75.3 kg.
+//!
+//! The tables are kept exactly as printed, with the right side at +y; [`mirror_y`] turns them into this
+//! project's right-handed seat frame (x forward, y left, z up), once, at assembly. A body or joint table
+//! can also be read from a CSV file of the same columns (`../shared/reference/seed001_ehm_*.csv`), and
+//! every bad row is refused with its file, line, key and the valid range.
+
+use super::ModelError;
+use super::topology::MassProperties;
+
+/// One row of seed 001 Table 1: mass (kg), principal inertia about the CG (kg·m²), CG relative to the
+/// pelvis (m, as printed: right side at +y).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyRow {
+    pub name: String,
+    pub mass_kg: f64,
+    pub inertia_kgm2: [f64; 3],
+    pub cg_printed_m: [f64; 3],
+}
+
+/// The joint types of seed 001 Table 2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointType {
+    /// Roll, pitch and yaw.
+    Spherical,
+    /// Roll and pitch (the lower neck: yaw omitted, seed 001 §2.2).
+    UniversalRollPitch,
+    /// Roll, pitch, yaw and a translation along the line to the next joint below (T12, spinal compression).
+    SphericalTranslation,
+    /// A revolute joint about the axis normal to the plane of thigh, leg and foot (seed 001 Table 2).
+    Revolute,
+    /// A joint that carries no degree of freedom.
+    Locked,
+}
+
+impl JointType {
+    pub const VALID: &'static str =
+        "spherical, universal(roll+pitch), spherical+translation, revolute, spherical(locked), revolute(locked)";
+
+    pub fn parse(text: &str) -> Option<JointType> {
+        Some(match text.trim() {
+            "spherical" => JointType::Spherical,
+            "universal(roll+pitch)" => JointType::UniversalRollPitch,
+            "spherical+translation" => JointType::SphericalTranslation,
+            "revolute" => JointType::Revolute,
+            "spherical(locked)" | "revolute(locked)" => JointType::Locked,
+            _ => return None,
+        })
+    }
+}
+
+/// One row of seed 001 Table 2: joint position relative to the pelvis (m, as printed: right side at +y).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointRow {
+    pub name: String,
+    pub parent: String,
+    pub child: String,
+    pub joint_type: JointType,
+    pub position_printed_m: [f64; 3],
+}
+
+/// Seed 001's printed tables place the right side at +y; this project's seat frame is right-handed with
+/// x forward, y to the occupant's left and z up, so y changes sign.
+pub fn mirror_y(p: [f64; 3]) -> [f64; 3] {
+    [p[0], -p[1], p[2]]
+}
+
+fn body(name: &str, mass_kg: f64, inertia_kgm2: [f64; 3], cg_printed_m: [f64; 3]) -> BodyRow {
+    BodyRow { name: name.into(), mass_kg, inertia_kgm2, cg_printed_m }
+}
+
+/// Seed 001 Table 1.
+pub fn ehm_bodies() -> Vec<BodyRow> {
+    vec![
+        body("head", 6.237, [0.018, 0.023, 0.017], [-0.05, 0.00, 0.69]),
+        body("neck", 1.6, [0.0035, 0.0040, 0.0055], [-0.09, 0.00, 0.57]),
+        body("upper_torso_with_arms", 13.34, [0.355, 0.218, 0.270], [-0.08, 0.00, 0.35]),
+        body("middle_torso", 7.7, [0.238, 0.146, 0.181], [-0.04, 0.00, 0.16]),
+        body("lower_torso", 10.70, [0.137, 0.078, 0.117], [0.00, 0.00, 0.05]),
+        body("pelvis", 10.93, [0.115, 0.050, 0.151], [0.00, 0.00, 0.00]),
+        body("thigh_right", 7.7, [0.007, 0.129, 0.129], [0.22, 0.11, 0.03]),
+        body("thigh_left", 7.7, [0.007, 0.129, 0.129], [0.22, -0.11, 0.03]),
+        body("leg_right", 3.58, [0.031, 0.031, 0.020], [0.55, 0.15, -0.10]),
+        body("leg_left", 3.58, [0.031, 0.031, 0.020], [0.55, -0.15, -0.10]),
+        body("foot_right", 1.116, [0.001, 0.005, 0.004], [0.75, 0.17, -0.31]),
+        body("foot_left", 1.116, [0.001, 0.005, 0.004], [0.75, -0.17, -0.31]),
+    ]
+}
+
+fn joint(name: &str, parent: &str, child: &str, joint_type: JointType, p: [f64; 3]) -> JointRow {
+    JointRow { name: name.into(), parent: parent.into(), child: child.into(), joint_type, position_printed_m: p }
+}
+
+/// Seed 001 Table 2 (joint names without the paper's `_J1`… suffix).
+pub fn ehm_joints() -> Vec<JointRow> {
+    use JointType::*;
+    vec![
+        joint("upper_neck", "neck", "head", Spherical, [-0.09, 0.00, 0.63]),
+        joint("lower_neck", "upper_torso_with_arms", "neck", UniversalRollPitch, [-0.11, 0.00, 0.51]),
+        joint("t12", "middle_torso", "upper_torso_with_arms", SphericalTranslation, [-0.16, 0.00, 0.23]),
+        joint("l4_l5", "lower_torso", "middle_torso", Spherical, [-0.13, 0.00, 0.08]),
+        joint("sacroiliac", "pelvis", "lower_torso", Locked, [-0.08, 0.00, 0.00]),
+        joint("hip_right", "pelvis", "thigh_right", Spherical, [0.03, 0.09, 0.02]),
+        joint("hip_left", "pelvis", "thigh_left", Spherical, [0.03, -0.09, 0.02]),
+        joint("knee_right", "thigh_right", "leg_right", Revolute, [0.43, 0.14, 0.09]),
+        joint("knee_left", "thigh_left", "leg_left", Revolute, [0.43, -0.14, 0.09]),
+        joint("ankle_right", "leg_right", "foot_right", Locked, [0.69, 0.16, -0.31]),
+        joint("ankle_left", "leg_left", "foot_left", Locked, [0.69, -0.16, -0.31]),
+    ]
+}
+
+impl BodyRow {
+    /// The body's mass properties in table coordinates of this project's frame (y mirrored).
+    pub fn mass_properties(&self) -> MassProperties {
+        let [ixx, iyy, izz] = self.inertia_kgm2;
+        MassProperties {
+            mass_kg: self.mass_kg,
+            com_m: mirror_y(self.cg_printed_m),
+            inertia_com_kgm2: [[ixx, 0.0, 0.0], [0.0, iyy, 0.0], [0.0, 0.0, izz]],
+        }
+    }
+}
+
+/// Reads rows of a CSV file, skipping `#` comment lines and the header; yields `(line number, fields)`.
+fn csv_rows(text: &str) -> impl Iterator<Item = (usize, Vec<&str>)> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .skip(1)
+        .map(|(i, l)| (i + 1, l.split(',').map(str::trim).collect()))
+}
+
+fn parse_number(file: &str, line: usize, key: &str, text: &str) -> Result<f64, ModelError> {
+    text.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| ModelError::Table {
+        file: file.into(),
+        line,
+        message: format!("{key} = \"{text}\" is not a finite number"),
+    })
+}
+
+/// Parses a body table in the columns of `seed001_ehm_bodies.csv`
+/// (`body,ellipsoid_degree,mass_kg,ixx,iyy,izz,cg_x_m,cg_y_m,cg_z_m`) and validates every row; all bad
+/// rows are reported together.
+pub fn parse_body_table(file: &str, text: &str) -> Result<Vec<BodyRow>, Vec<ModelError>> {
+    let mut rows = Vec::new();
+    let mut errors = Vec::new();
+    for (line, f) in csv_rows(text) {
+        if f.len() != 9 {
+            errors.push(ModelError::Table {
+                file: file.into(),
+                line,
+                message: format!(
+                    "expected 9 columns (body,ellipsoid_degree,mass_kg,ixx,iyy,izz,cg_x_m,cg_y_m,cg_z_m), found {}",
+                    f.len()
+                ),
+            });
+            continue;
+        }
+        let name = f[0];
+        let keys = ["mass_kg", "ixx", "iyy", "izz", "cg_x_m", "cg_y_m", "cg_z_m"];
+        let values: Result<Vec<f64>, _> =
+            keys.iter().zip(&f[2..]).map(|(k, t)| parse_number(file, line, &format!("{name}.{k}"), t)).collect();
+        let v = match values {
+            Ok(v) => v,
+            Err(e) => {
+                errors.push(e);
+                continue;
+            }
+        };
+        let row = body(name, v[0], [v[1], v[2], v[3]], [v[4], v[5], v[6]]);
+        if let Err(e) = row.mass_properties().validate(name) {
+            errors.push(ModelError::Table { file: file.into(), line, message: e.to_string() });
+            continue;
+        }
+        rows.push(row);
+    }
+    if errors.is_empty() { Ok(rows) } else { Err(errors) }
+}
+
+/// Parses a joint table in the columns of `seed001_ehm_joints.csv` (`joint,parent,child,type,x_m,y_m,z_m`),
+/// checking joint types and that every parent and child names a body of `bodies`.
+pub fn parse_joint_table(file: &str, text: &str, bodies: &[BodyRow]) -> Result<Vec<JointRow>, Vec<ModelError>> {
+    let valid_bodies = bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ");
+    let mut rows = Vec::new();
+    let mut errors = Vec::new();
+    for (line, f) in csv_rows(text) {
+        if f.len() != 7 {
+            errors.push(ModelError::Table {
+                file: file.into(),
+                line,
+                message: format!("expected 7 columns (joint,parent,child,type,x_m,y_m,z_m), found {}", f.len()),
+            });
+            continue;
+        }
+        let name = f[0].split("_J").next().unwrap_or(f[0]);
+        let mut row_errors = Vec::new();
+        for (key, body) in [("parent", f[1]), ("child", f[2])] {
+            if !bodies.iter().any(|b| b.name == body) {
+                row_errors.push(ModelError::UnknownBody {
+                    key: format!("{name}.{key}"),
+                    name: body.into(),
+                    valid: valid_bodies.clone(),
+                });
+            }
+        }
+        let joint_type = JointType::parse(f[3]);
+        if joint_type.is_none() {
+            row_errors.push(ModelError::UnknownJointType {
+                key: format!("{name}.type"),
+                value: f[3].into(),
+                valid: JointType::VALID.into(),
+            });
+        }
+        let mut p = [0.0; 3];
+        for (k, (key, text)) in ["x_m", "y_m", "z_m"].iter().zip(&f[4..]).enumerate() {
+            match parse_number(file, line, &format!("{name}.{key}"), text) {
+                Ok(v) => p[k] = v,
+                Err(e) => row_errors.push(e),
+            }
+        }
+        if row_errors.is_empty() {
+            rows.push(joint(name, f[1], f[2], joint_type.expect("checked"), p));
+        } else {
+            errors.extend(row_errors.into_iter().map(|e| match e {
+                ModelError::Table { .. } => e,
+                other => ModelError::Table { file: file.into(), line, message: other.to_string() },
+            }));
+        }
+    }
+    if errors.is_empty() { Ok(rows) } else { Err(errors) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bodies_sum_to_the_printed_total_mass() {
+        let total: f64 = ehm_bodies().iter().map(|b| b.mass_kg).sum();
+        assert!((total - 75.3).abs() < 0.01, "seed 001 §2.1 gives 75.3 kg, tables sum to {total}");
+    }
+
+    #[test]
+    fn negative_mass_is_refused_with_file_line_and_key() {
+        let text = "body,ellipsoid_degree,mass_kg,ixx,iyy,izz,cg_x_m,cg_y_m,cg_z_m\nhead,2,-6.2,0.018,0.023,0.017,-0.05,0,0.69\n";
+        let err = parse_body_table("bodies.csv", text).unwrap_err();
+        assert_eq!(err.len(), 1);
+        let msg = err[0].to_string();
+        assert!(msg.starts_with("bodies.csv:2: head.mass_kg = -6.2 kg is not a valid mass"), "{msg}");
+        assert!(msg.contains("> 0 kg"), "{msg}");
+    }
+
+    #[test]
+    fn non_physical_inertia_is_refused() {
+        let text = "body,d,mass_kg,ixx,iyy,izz,x,y,z\nneck,2,1.6,0.0035,0.0040,0.0200,-0.09,0,0.57\n";
+        let msg = parse_body_table("b.csv", text).unwrap_err()[0].to_string();
+        assert!(msg.contains("neck.inertia_kgm2") && msg.contains("positive definite"), "{msg}");
+    }
+
+    #[test]
+    fn unknown_body_and_joint_type_are_both_reported() {
+        let text = "joint,parent,child,type,x_m,y_m,z_m\nupper_neck_J1,neck,skull,spherical,-0.09,0,0.63\nknee_right_J8,thigh_right,leg_right,hinge,0.43,0.14,0.09\n";
+        let errs = parse_joint_table("j.csv", text, &ehm_bodies()).unwrap_err();
+        assert_eq!(errs.len(), 2);
+        let first = errs[0].to_string();
+        assert!(first.starts_with("j.csv:2: upper_neck.child = \"skull\" names no body"), "{first}");
+        assert!(first.contains("valid bodies are: head, neck"), "{first}");
+        let second = errs[1].to_string();
+        assert!(second.starts_with("j.csv:3: knee_right.type = \"hinge\" is not a known joint type"), "{second}");
+    }
+}

@@ -1,0 +1,5 @@
+//! Writers of run outputs: Parquet tables (polars) and the run manifest.
+
+pub mod parquet;
+
+pub use parquet::write_parquet;

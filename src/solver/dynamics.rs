@@ -1,0 +1,479 @@
+//! The generic stepper's dynamics function: forward kinematics, force elements and Featherstone's
+//! articulated-body algorithm over the model's link table, in the seat frame, for any [`Real`].
+//!
+//! The seat moves; the occupant's coordinates are relative to it. The seat's motion enters as a base
+//! acceleration (Featherstone 2008 §5.3, the gravity trick): the base link has spatial velocity
+//! `(ω_seat, 0)` and acceleration `(α_seat, a_seat − g)`, all in seat axes, which is exact for any seat
+//! translation and rotation (the result depends on the frame's angular velocity, angular acceleration
+//! and origin acceleration only). Link velocities are therefore absolute (inertial) velocities expressed
+//! in link axes; contact damping uses the velocity relative to the seat.
+//!
+//! The WGSL kernel (GPU issue) is to be a line-by-line port of this file.
+
+use crate::math::{ArticulatedInertia, Force6, Mat3, Motion6, Real, Vec3};
+use crate::model::{Model, ShearLaw, Surface};
+
+/// The seat frame's motion at one instant, in seat axes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BaseMotion<T> {
+    /// Acceleration of the seat frame origin in space, gravity excluded (m/s²).
+    pub accel_mps2: Vec3<T>,
+    /// Angular velocity of the seat in space (rad/s).
+    pub ang_vel_radps: Vec3<T>,
+    /// Angular acceleration of the seat in space (rad/s²).
+    pub ang_acc_radps2: Vec3<T>,
+    /// Gravitational acceleration expressed in seat axes (m/s²): `(0, 0, −9.81)` for a level seat.
+    pub gravity_mps2: Vec3<T>,
+}
+
+impl<T: Real> BaseMotion<T> {
+    /// A level seat at rest under gravity `g_mps2`.
+    pub fn at_rest(g_mps2: f64) -> Self {
+        BaseMotion { gravity_mps2: Vec3::from_f64([0.0, 0.0, -g_mps2]), ..Default::default() }
+    }
+
+    /// Linear interpolation between two samples (`s` in 0..1), used for the RK4 half steps.
+    pub fn lerp(&self, o: &Self, s: T) -> Self {
+        let l = |a: Vec3<T>, b: Vec3<T>| a + (b - a).scale(s);
+        BaseMotion {
+            accel_mps2: l(self.accel_mps2, o.accel_mps2),
+            ang_vel_radps: l(self.ang_vel_radps, o.ang_vel_radps),
+            ang_acc_radps2: l(self.ang_acc_radps2, o.ang_acc_radps2),
+            gravity_mps2: l(self.gravity_mps2, o.gravity_mps2),
+        }
+    }
+}
+
+/// A link of the table in the stepper's scalar type.
+#[derive(Clone, Debug)]
+pub struct LinkConst<T> {
+    pub parent: Option<usize>,
+    pub prismatic: bool,
+    pub axis: Vec3<T>,
+    pub origin: Vec3<T>,
+    pub inertia: ArticulatedInertia<T>,
+    pub mass_kg: T,
+    pub com_m: Vec3<T>,
+}
+
+#[derive(Clone, Debug)]
+pub struct ContactConst<T> {
+    pub link: usize,
+    pub point: Vec3<T>,
+    pub normal: Vec3<T>,
+    pub tangents: [Vec3<T>; 2],
+    pub surface_point: Vec3<T>,
+    pub stiffness: T,
+    pub damping: T,
+    pub shear: ShearConst<T>,
+    pub surface: Surface,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum ShearConst<T> {
+    None,
+    Restraint { stiffness: T, damping: T, slip_coefficient: T },
+    Friction { coefficient: T, ramp_velocity: T },
+}
+
+#[derive(Clone, Debug)]
+pub struct ControllerConst<T> {
+    pub dof: usize,
+    pub reference: T,
+    pub kp: T,
+    pub ki: T,
+    pub kd: T,
+}
+
+/// The model in the stepper's scalar type: every table the dynamics function reads.
+#[derive(Clone, Debug)]
+pub struct Dynamics<T> {
+    pub links: Vec<LinkConst<T>>,
+    pub controllers: Vec<ControllerConst<T>>,
+    /// `(dof, gain)` of the head-in-space loops.
+    pub head_in_space: Vec<(usize, T)>,
+    pub head_link: usize,
+    pub contacts: Vec<ContactConst<T>>,
+    /// `(link, point)` of each sensor.
+    pub sensors: Vec<(usize, Vec3<T>)>,
+}
+
+/// Scratch arrays of one dynamics evaluation, allocated once per variant.
+#[derive(Clone, Debug)]
+pub struct Workspace<T> {
+    /// `E` (parent → child coordinates) and `r` (child origin in parent) of each link.
+    pub e: Vec<Mat3<T>>,
+    pub r: Vec<Vec3<T>>,
+    /// Orientation (link → seat axes) and origin position (seat frame, m) of each link.
+    pub rot: Vec<Mat3<T>>,
+    pub pos: Vec<Vec3<T>>,
+    /// Absolute spatial velocity of each link in link axes, and its velocity-product term.
+    pub v: Vec<Motion6<T>>,
+    pub c: Vec<Motion6<T>>,
+    pub ia: Vec<ArticulatedInertia<T>>,
+    pub pa: Vec<Force6<T>>,
+    pub u_vec: Vec<Force6<T>>,
+    pub d: Vec<T>,
+    pub u: Vec<T>,
+    /// Spatial acceleration of each link in link axes (including −g, the gravity trick).
+    pub a: Vec<Motion6<T>>,
+    /// Generalised actuator force on each DOF (N·m or N) and external force on each link.
+    pub tau: Vec<T>,
+    pub fext: Vec<Force6<T>>,
+    /// Force of each contact on the body (seat axes, N) and its normal component (N).
+    pub contact_force: Vec<Vec3<T>>,
+    pub contact_normal_force: Vec<T>,
+    pub qdd: Vec<T>,
+}
+
+impl<T: Real> Workspace<T> {
+    pub fn new(dynamics: &Dynamics<T>) -> Self {
+        let n = dynamics.links.len();
+        let nc = dynamics.contacts.len();
+        Workspace {
+            e: vec![Mat3::identity(); n],
+            r: vec![Vec3::zero(); n],
+            rot: vec![Mat3::identity(); n],
+            pos: vec![Vec3::zero(); n],
+            v: vec![Motion6::zero(); n],
+            c: vec![Motion6::zero(); n],
+            ia: vec![ArticulatedInertia::default(); n],
+            pa: vec![Force6::zero(); n],
+            u_vec: vec![Force6::zero(); n],
+            d: vec![T::zero(); n],
+            u: vec![T::zero(); n],
+            a: vec![Motion6::zero(); n],
+            tau: vec![T::zero(); n],
+            fext: vec![Force6::zero(); n],
+            contact_force: vec![Vec3::zero(); nc],
+            contact_normal_force: vec![T::zero(); nc],
+            qdd: vec![T::zero(); n],
+        }
+    }
+}
+
+fn v3<T: Real>(v: [f64; 3]) -> Vec3<T> {
+    Vec3::from_f64(v)
+}
+
+impl<T: Real> Dynamics<T> {
+    /// Converts the model's tables (f64, SI) into the stepper's scalar type.
+    pub fn new(model: &Model) -> Self {
+        let links = model
+            .topology
+            .links
+            .iter()
+            .map(|l| LinkConst {
+                parent: l.parent,
+                prismatic: l.kind == crate::model::JointKind::Prismatic,
+                axis: v3(l.axis),
+                origin: v3(l.origin_in_parent_m),
+                inertia: ArticulatedInertia::rigid_body(
+                    T::from_f64(l.mass.mass_kg),
+                    v3(l.mass.com_m),
+                    Mat3::from_f64(l.mass.inertia_com_kgm2),
+                ),
+                mass_kg: T::from_f64(l.mass.mass_kg),
+                com_m: v3(l.mass.com_m),
+            })
+            .collect();
+        let f = T::from_f64;
+        let contacts = model
+            .contacts
+            .iter()
+            .map(|c| ContactConst {
+                link: c.link,
+                point: v3(c.point_m),
+                normal: v3(c.normal),
+                tangents: [v3(c.tangents[0]), v3(c.tangents[1])],
+                surface_point: v3(c.surface_point_m),
+                stiffness: f(c.stiffness_n_per_m),
+                damping: f(c.damping_n_s_per_m),
+                shear: match c.shear {
+                    ShearLaw::None => ShearConst::None,
+                    ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m, slip_coefficient } => {
+                        ShearConst::Restraint {
+                            stiffness: f(stiffness_n_per_m),
+                            damping: f(damping_n_s_per_m),
+                            slip_coefficient: f(slip_coefficient),
+                        }
+                    }
+                    ShearLaw::Friction { coefficient, ramp_velocity_mps } => {
+                        ShearConst::Friction { coefficient: f(coefficient), ramp_velocity: f(ramp_velocity_mps) }
+                    }
+                },
+                surface: c.surface,
+            })
+            .collect();
+        Dynamics {
+            links,
+            controllers: model
+                .controllers
+                .iter()
+                .map(|c| ControllerConst {
+                    dof: c.dof,
+                    reference: f(c.reference),
+                    kp: f(c.kp),
+                    ki: f(c.ki),
+                    kd: f(c.kd),
+                })
+                .collect(),
+            head_in_space: model.head_in_space.iter().map(|h| (h.dof, f(h.gain_nms_per_rad))).collect(),
+            head_link: model.head_link,
+            contacts,
+            sensors: model.sensors.iter().map(|s| (s.link, v3(s.point_m))).collect(),
+        }
+    }
+
+    pub fn dof_count(&self) -> usize {
+        self.links.len()
+    }
+
+    /// Forward kinematics: link transforms, poses in the seat frame, absolute velocities and
+    /// velocity-product terms, for joint positions `q` and velocities `qd`.
+    pub fn kinematics(&self, ws: &mut Workspace<T>, q: &[T], qd: &[T], seat_ang_vel: Vec3<T>) {
+        for (i, l) in self.links.iter().enumerate() {
+            let (e, r, parent_r_child) = if l.prismatic {
+                (Mat3::identity(), l.origin + l.axis.scale(q[i]), None)
+            } else {
+                let pc = Mat3::rotation(l.axis, q[i]);
+                (pc.transpose(), l.origin, Some(pc))
+            };
+            let (rot_p, pos_p, v_p) = match l.parent {
+                Some(p) => (ws.rot[p], ws.pos[p], ws.v[p]),
+                None => (Mat3::identity(), Vec3::zero(), Motion6 { ang: seat_ang_vel, lin: Vec3::zero() }),
+            };
+            ws.rot[i] = match parent_r_child {
+                Some(pc) => rot_p.mul_mat(&pc),
+                None => rot_p,
+            };
+            ws.pos[i] = pos_p + rot_p.mul_vec(r);
+            let vj = l.axis.scale(qd[i]);
+            let vj = if l.prismatic {
+                Motion6 { ang: Vec3::zero(), lin: vj }
+            } else {
+                Motion6 { ang: vj, lin: Vec3::zero() }
+            };
+            let v = if l.prismatic {
+                Motion6 { ang: v_p.ang, lin: v_p.lin - r.cross(v_p.ang) }.add(vj)
+            } else {
+                v_p.to_child(&e, r).add(vj)
+            };
+            ws.v[i] = v;
+            ws.c[i] = v.cross_motion(vj);
+            ws.e[i] = e;
+            ws.r[i] = r;
+        }
+    }
+
+    /// Position (seat frame) and velocity relative to the seat (seat axes) of a point on link `link`.
+    #[inline]
+    pub fn point_state(
+        &self,
+        ws: &Workspace<T>,
+        link: usize,
+        point: Vec3<T>,
+        seat_ang_vel: Vec3<T>,
+    ) -> (Vec3<T>, Vec3<T>) {
+        let rot = &ws.rot[link];
+        let p = ws.pos[link] + rot.mul_vec(point);
+        let v = ws.v[link];
+        let v_abs = rot.mul_vec(v.lin + v.ang.cross(point));
+        (p, v_abs - seat_ang_vel.cross(p))
+    }
+
+    /// Actuator torques (PID, head-in-space) and contact forces for the current kinematics.
+    /// With `anchors_to_project`, shear anchors that the limited force has been exceeded at are moved
+    /// first (the contact slips); this is done once per time step, at its first stage.
+    pub fn forces(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        z: &[T],
+        anchors: &mut [Vec3<T>],
+        seat_ang_vel: Vec3<T>,
+        project_anchors: bool,
+    ) {
+        for t in ws.tau.iter_mut() {
+            *t = T::zero();
+        }
+        for f in ws.fext.iter_mut() {
+            *f = Force6::zero();
+        }
+        for (k, c) in self.controllers.iter().enumerate() {
+            ws.tau[c.dof] -= c.kp * (q[c.dof] - c.reference) + c.ki * z[k] + c.kd * qd[c.dof];
+        }
+        if !self.head_in_space.is_empty() {
+            let head_omega = ws.rot[self.head_link].mul_vec(ws.v[self.head_link].ang);
+            for &(dof, gain) in &self.head_in_space {
+                let axis_seat = ws.rot[dof].mul_vec(self.links[dof].axis);
+                ws.tau[dof] -= gain * head_omega.dot(axis_seat);
+            }
+        }
+        for (k, c) in self.contacts.iter().enumerate() {
+            let (p, v_rel) = self.point_state(ws, c.link, c.point, seat_ang_vel);
+            let depth = (c.surface_point - p).dot(c.normal);
+            let normal_force = if depth > T::zero() {
+                (c.stiffness * depth - c.damping * v_rel.dot(c.normal)).max(T::zero())
+            } else {
+                T::zero()
+            };
+            let mut force = c.normal.scale(normal_force);
+            match c.shear {
+                ShearConst::None => {}
+                ShearConst::Restraint { stiffness, damping, slip_coefficient } => {
+                    let limit = slip_coefficient * normal_force;
+                    if project_anchors {
+                        let d = p - anchors[k];
+                        let (d1, d2) = (d.dot(c.tangents[0]), d.dot(c.tangents[1]));
+                        let elastic = stiffness * (d1 * d1 + d2 * d2).sqrt();
+                        if elastic > limit {
+                            let keep = if elastic > T::zero() { limit / elastic } else { T::zero() };
+                            let slide = T::one() - keep;
+                            anchors[k] += c.tangents[0].scale(d1 * slide) + c.tangents[1].scale(d2 * slide);
+                        }
+                    }
+                    let d = p - anchors[k];
+                    let f1 = -(stiffness * d.dot(c.tangents[0]) + damping * v_rel.dot(c.tangents[0]));
+                    let f2 = -(stiffness * d.dot(c.tangents[1]) + damping * v_rel.dot(c.tangents[1]));
+                    let magnitude = (f1 * f1 + f2 * f2).sqrt();
+                    let scale = if magnitude > limit { limit / magnitude } else { T::one() };
+                    force += (c.tangents[0].scale(f1) + c.tangents[1].scale(f2)).scale(scale);
+                }
+                ShearConst::Friction { coefficient, ramp_velocity } => {
+                    let (v1, v2) = (v_rel.dot(c.tangents[0]), v_rel.dot(c.tangents[1]));
+                    let speed = (v1 * v1 + v2 * v2).sqrt();
+                    if speed > T::zero() {
+                        let magnitude = coefficient * normal_force * (speed / ramp_velocity).min(T::one());
+                        let s = -magnitude / speed;
+                        force += c.tangents[0].scale(v1 * s) + c.tangents[1].scale(v2 * s);
+                    }
+                }
+            }
+            ws.contact_force[k] = force;
+            ws.contact_normal_force[k] = normal_force;
+            let f_link = ws.rot[c.link].tr_mul_vec(force);
+            ws.fext[c.link] = ws.fext[c.link].add(Force6::from_point_force(c.point, f_link));
+        }
+    }
+
+    /// Featherstone's articulated-body algorithm: joint accelerations into `ws.qdd` and link
+    /// accelerations into `ws.a`, from the kinematics and forces already in `ws`.
+    pub fn accelerations(&self, ws: &mut Workspace<T>, base: &BaseMotion<T>) {
+        let n = self.links.len();
+        for i in 0..n {
+            let inertia = self.links[i].inertia;
+            let v = ws.v[i];
+            ws.ia[i] = inertia;
+            ws.pa[i] = v.cross_force(inertia.mul_motion(v)).sub(ws.fext[i]);
+        }
+        for i in (0..n).rev() {
+            let l = &self.links[i];
+            let ia = ws.ia[i];
+            let (u_vec, d, s_dot_pa) = if l.prismatic {
+                let u = Force6 { ang: ia.b.mul_vec(l.axis), lin: ia.c.mul_vec(l.axis) };
+                (u, l.axis.dot(u.lin), l.axis.dot(ws.pa[i].lin))
+            } else {
+                let u = Force6 { ang: ia.a.mul_vec(l.axis), lin: ia.b.tr_mul_vec(l.axis) };
+                (u, l.axis.dot(u.ang), l.axis.dot(ws.pa[i].ang))
+            };
+            let u = ws.tau[i] - s_dot_pa;
+            ws.u_vec[i] = u_vec;
+            ws.d[i] = d;
+            ws.u[i] = u;
+            if let Some(p) = l.parent {
+                let inv_d = T::one() / d;
+                let mut ia_art = ia;
+                ia_art.sub_outer(u_vec, inv_d);
+                let pa_art = ws.pa[i].add(ia_art.mul_motion(ws.c[i])).add(u_vec.scale(u * inv_d));
+                let ia_p = ia_art.to_parent(&ws.e[i], ws.r[i]);
+                ws.ia[p].add_assign(&ia_p);
+                ws.pa[p] = ws.pa[p].add(pa_art.to_parent(&ws.e[i], ws.r[i]));
+            }
+        }
+        let a_base = Motion6 { ang: base.ang_acc_radps2, lin: base.accel_mps2 - base.gravity_mps2 };
+        for i in 0..n {
+            let l = &self.links[i];
+            let a_p = match l.parent {
+                Some(p) => ws.a[p],
+                None => a_base,
+            };
+            let a1 = if l.prismatic {
+                Motion6 { ang: a_p.ang, lin: a_p.lin - ws.r[i].cross(a_p.ang) }
+            } else {
+                a_p.to_child(&ws.e[i], ws.r[i])
+            }
+            .add(ws.c[i]);
+            let qdd = (ws.u[i] - a1.dot_force(ws.u_vec[i])) / ws.d[i];
+            ws.qdd[i] = qdd;
+            let sa = l.axis.scale(qdd);
+            ws.a[i] = if l.prismatic {
+                Motion6 { ang: a1.ang, lin: a1.lin + sa }
+            } else {
+                Motion6 { ang: a1.ang + sa, lin: a1.lin }
+            };
+        }
+    }
+
+    /// Absolute acceleration (gravity excluded, seat axes, m/s²) of a point on a link, after
+    /// [`Dynamics::accelerations`].
+    pub fn point_acceleration(&self, ws: &Workspace<T>, link: usize, point: Vec3<T>, base: &BaseMotion<T>) -> Vec3<T> {
+        let (v, a) = (ws.v[link], ws.a[link]);
+        let a_pt = a.lin + v.ang.cross(v.lin) + a.ang.cross(point) + v.ang.cross(v.ang.cross(point));
+        ws.rot[link].mul_vec(a_pt) + base.gravity_mps2
+    }
+
+    /// The full derivative: `qdd` (in `ws.qdd`) and the integrator rates `zd = q − reference`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn derivative(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        z: &[T],
+        anchors: &mut [Vec3<T>],
+        base: &BaseMotion<T>,
+        project_anchors: bool,
+        zd: &mut [T],
+    ) {
+        self.kinematics(ws, q, qd, base.ang_vel_radps);
+        self.forces(ws, q, qd, z, anchors, base.ang_vel_radps, project_anchors);
+        self.accelerations(ws, base);
+        for (k, c) in self.controllers.iter().enumerate() {
+            zd[k] = q[c.dof] - c.reference;
+        }
+    }
+
+    /// Mechanical energy (J) relative to the seat frame at rest under `gravity`: kinetic energy,
+    /// gravitational potential, and the potentials of the contact springs, shear restraints and the
+    /// controllers' proportional terms. Damping, integral and head-in-space terms have no potential; the
+    /// energy is conserved only when they are zero (the energy test). Needs [`Dynamics::kinematics`].
+    pub fn energy(&self, ws: &Workspace<T>, q: &[T], anchors: &[Vec3<T>], gravity: Vec3<T>) -> T {
+        let half = T::from_f64(0.5);
+        let mut e = T::zero();
+        for (i, l) in self.links.iter().enumerate() {
+            let v = ws.v[i];
+            e += half * v.dot_force(l.inertia.mul_motion(v));
+            let com = ws.pos[i] + ws.rot[i].mul_vec(l.com_m);
+            e -= l.mass_kg * gravity.dot(com);
+        }
+        for (k, c) in self.contacts.iter().enumerate() {
+            let p = ws.pos[c.link] + ws.rot[c.link].mul_vec(c.point);
+            let depth = (c.surface_point - p).dot(c.normal);
+            if depth > T::zero() {
+                e += half * c.stiffness * depth * depth;
+            }
+            if let ShearConst::Restraint { stiffness, .. } = c.shear {
+                let d = p - anchors[k];
+                let (d1, d2) = (d.dot(c.tangents[0]), d.dot(c.tangents[1]));
+                e += half * stiffness * (d1 * d1 + d2 * d2);
+            }
+        }
+        for c in &self.controllers {
+            let err = q[c.dof] - c.reference;
+            e += half * c.kp * err * err;
+        }
+        e
+    }
+}

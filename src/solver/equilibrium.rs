@@ -1,0 +1,132 @@
+//! Static equilibrium before any excitation (DESIGN §4.4): the pose of the free pelvis, the joint
+//! positions of DOFs without integral action, and the integrator states of those with it, solved so that
+//! the occupant sits still under gravity. A run then starts with no settling transient.
+
+use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::state::State;
+use crate::model::Model;
+use nalgebra::{DMatrix, DVector};
+
+/// The equilibrium state and how well it holds.
+#[derive(Clone, Debug)]
+pub struct Equilibrium {
+    pub state: State<f64>,
+    /// Largest joint acceleration left at the solution (rad/s² or m/s²).
+    pub residual: f64,
+    pub iterations: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "static equilibrium not found for {subject} in posture {posture}: the largest acceleration left after {iterations} Newton iterations is {residual:.3e} (rad/s² or m/s²); check that the seat contacts can carry the body (stiffness > 0, contact points below the body) and that the controller gains are positive"
+)]
+pub struct EquilibriumError {
+    pub subject: String,
+    pub posture: String,
+    pub residual: f64,
+    pub iterations: usize,
+}
+
+/// Accelerations of all DOFs at rest (qd = 0) for the unknowns `x`: per DOF, the integrator state of
+/// its controller when that has integral action, else its position.
+struct StaticProblem<'a> {
+    dynamics: Dynamics<f64>,
+    ws: Workspace<f64>,
+    base: BaseMotion<f64>,
+    template: State<f64>,
+    /// Per DOF: `Some(k)` when the unknown is integrator `k`, `None` when it is the position.
+    integrator_of: Vec<Option<usize>>,
+    model: &'a Model,
+}
+
+impl StaticProblem<'_> {
+    fn state_of(&self, x: &DVector<f64>) -> State<f64> {
+        let mut s = self.template.clone();
+        for (dof, unknown) in self.integrator_of.iter().enumerate() {
+            match unknown {
+                Some(k) => s.z[*k] = x[dof],
+                None => s.q[dof] = x[dof],
+            }
+        }
+        s
+    }
+
+    fn residual(&mut self, x: &DVector<f64>) -> DVector<f64> {
+        let mut s = self.state_of(x);
+        let mut zd = vec![0.0; s.z.len()];
+        self.dynamics.derivative(&mut self.ws, &s.q, &s.qd, &s.z, &mut s.anchors, &self.base, false, &mut zd);
+        DVector::from_column_slice(&self.ws.qdd)
+    }
+}
+
+/// Solves the static equilibrium of `model` on a level seat at rest by Newton's method with a
+/// finite-difference Jacobian, to a largest residual acceleration of 1e-10.
+pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError> {
+    let dynamics = Dynamics::<f64>::new(model);
+    let ws = Workspace::new(&dynamics);
+    let n = model.dof_count();
+    let mut integrator_of = vec![None; n];
+    for (k, c) in model.controllers.iter().enumerate() {
+        if c.ki > 0.0 {
+            integrator_of[c.dof] = Some(k);
+        }
+    }
+    let mut template = State::nominal(model);
+    // Start with the body sunk into the seat by its weight over the summed vertical contact stiffness:
+    // at the untouched nominal pose the unloaded shear restraints (force limit μ·0) give no horizontal
+    // stiffness and the Jacobian would be singular.
+    let vertical_stiffness: f64 = model.contacts.iter().map(|c| c.stiffness_n_per_m * c.normal[2] * c.normal[2]).sum();
+    if let Some(z) = model.dof_index("pelvis.z") {
+        if vertical_stiffness > 0.0 {
+            template.q[z] -= model.total_mass_kg() * model.gravity_mps2 / vertical_stiffness;
+        }
+    }
+    let mut problem =
+        StaticProblem { dynamics, ws, base: BaseMotion::at_rest(model.gravity_mps2), template, integrator_of, model };
+    let mut x = DVector::from_iterator(
+        n,
+        (0..n).map(|dof| match problem.integrator_of[dof] {
+            Some(k) => problem.template.z[k],
+            None => problem.template.q[dof],
+        }),
+    );
+    let tolerance = 1e-10;
+    let mut r = problem.residual(&x);
+    let mut iterations = 0;
+    while r.amax() > tolerance && iterations < 60 {
+        iterations += 1;
+        let mut jac = DMatrix::zeros(n, n);
+        for j in 0..n {
+            let step = 1e-6 * x[j].abs().max(if problem.integrator_of[j].is_some() { 1.0 } else { 0.01 });
+            let mut xp = x.clone();
+            xp[j] += step;
+            let mut xm = x.clone();
+            xm[j] -= step;
+            let col = (problem.residual(&xp) - problem.residual(&xm)) / (2.0 * step);
+            jac.set_column(j, &col);
+        }
+        let Some(dx) = jac.lu().solve(&(-&r)) else { break };
+        // Damped Newton: halve the step until the residual falls.
+        let mut lambda = 1.0;
+        loop {
+            let trial = &x + &dx * lambda;
+            let rt = problem.residual(&trial);
+            if rt.amax() < r.amax() || lambda < 1e-3 {
+                x = trial;
+                r = rt;
+                break;
+            }
+            lambda *= 0.5;
+        }
+    }
+    let residual = r.amax();
+    if !(residual <= tolerance * 100.0) {
+        return Err(EquilibriumError {
+            subject: problem.model.subject.label.clone(),
+            posture: problem.model.posture.name.clone(),
+            residual,
+            iterations,
+        });
+    }
+    Ok(Equilibrium { state: problem.state_of(&x), residual, iterations })
+}

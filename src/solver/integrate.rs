@@ -1,0 +1,213 @@
+//! The fixed-step integrator (classical 4th-order Runge–Kutta) and the run loop of one variant.
+//!
+//! RK4 is explicit, so the step must stay inside its stability region (|λ·h| ≲ 2.78 along the negative
+//! real axis, 2.83 along the imaginary axis): `linear::stability_limit_s` gives the limit for a model
+//! from its linearisation. The default step is justified by the convergence test in `tests/`.
+
+use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::state::State;
+use crate::math::Real;
+
+/// Default time step (s): halving it changes the head vertical transmissibility by far less than 1 %
+/// over 0.5–20 Hz (test `halving_the_time_step_changes_head_transmissibility_by_under_one_percent`).
+pub const DEFAULT_TIME_STEP_S: f64 = 1.0e-3;
+
+/// Why a variant stopped before the end of its run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum VariantStatus {
+    Ok,
+    /// The state became non-finite or left the plausible range at `time_s`.
+    Unstable {
+        time_s: f64,
+        reason: String,
+    },
+}
+
+impl VariantStatus {
+    pub fn label(&self) -> &'static str {
+        match self {
+            VariantStatus::Ok => "ok",
+            VariantStatus::Unstable { .. } => "unstable",
+        }
+    }
+}
+
+/// Plausibility limits of a state: a variant beyond them is frozen and flagged.
+#[derive(Clone, Copy, Debug)]
+pub struct PlausibleRange {
+    /// Largest pelvis or spinal translation (m).
+    pub max_translation_m: f64,
+    /// Largest joint or pelvis rotation from the nominal posture (rad).
+    pub max_rotation_rad: f64,
+}
+
+impl Default for PlausibleRange {
+    fn default() -> Self {
+        PlausibleRange { max_translation_m: 0.5, max_rotation_rad: 1.5 }
+    }
+}
+
+/// RK4 scratch buffers and the workspace of one variant.
+pub struct Stepper<T> {
+    pub dynamics: Dynamics<T>,
+    pub ws: Workspace<T>,
+    kq: [Vec<T>; 4],
+    kqd: [Vec<T>; 4],
+    kz: [Vec<T>; 4],
+    stage: State<T>,
+}
+
+impl<T: Real> Stepper<T> {
+    pub fn new(dynamics: Dynamics<T>) -> Self {
+        let ws = Workspace::new(&dynamics);
+        let n = dynamics.dof_count();
+        let nc = dynamics.controllers.len();
+        let zeros = |m: usize| [vec![T::zero(); m], vec![T::zero(); m], vec![T::zero(); m], vec![T::zero(); m]];
+        let stage = State {
+            q: vec![T::zero(); n],
+            qd: vec![T::zero(); n],
+            z: vec![T::zero(); nc],
+            anchors: vec![crate::math::Vec3::zero(); dynamics.contacts.len()],
+        };
+        Stepper { dynamics, ws, kq: zeros(n), kqd: zeros(n), kz: zeros(nc), stage }
+    }
+
+    /// Evaluates the derivative at `state` (stage 1 of a step); afterwards the workspace holds the
+    /// kinematics, forces and accelerations of `state`, which the recorder reads.
+    pub fn evaluate(&mut self, state: &mut State<T>, base: &BaseMotion<T>) {
+        let (q, qd, z) = (&state.q, &state.qd, &state.z);
+        self.dynamics.derivative(&mut self.ws, q, qd, z, &mut state.anchors, base, true, &mut self.kz[0]);
+        self.kq[0].copy_from_slice(qd);
+        self.kqd[0].copy_from_slice(&self.ws.qdd);
+    }
+
+    /// Completes one RK4 step of `h` seconds from `state`, whose stage 1 [`Stepper::evaluate`] has done;
+    /// `b_mid` and `b_end` are the base motion at the half and full step.
+    pub fn finish_step(&mut self, state: &mut State<T>, b_mid: &BaseMotion<T>, b_end: &BaseMotion<T>, h: T) {
+        let half = T::from_f64(0.5);
+        let sixth = T::from_f64(1.0 / 6.0);
+        let n = state.q.len();
+        let nc = state.z.len();
+        self.stage.anchors.copy_from_slice(&state.anchors);
+        for s in 1..4 {
+            let f = if s == 3 { h } else { h * half };
+            for i in 0..n {
+                self.stage.q[i] = state.q[i] + f * self.kq[s - 1][i];
+                self.stage.qd[i] = state.qd[i] + f * self.kqd[s - 1][i];
+            }
+            for k in 0..nc {
+                self.stage.z[k] = state.z[k] + f * self.kz[s - 1][k];
+            }
+            let base = if s == 3 { b_end } else { b_mid };
+            let (q, qd, z) = (&self.stage.q, &self.stage.qd, &self.stage.z);
+            self.dynamics.derivative(&mut self.ws, q, qd, z, &mut self.stage.anchors, base, false, &mut self.kz[s]);
+            self.kq[s].copy_from_slice(&self.stage.qd);
+            self.kqd[s].copy_from_slice(&self.ws.qdd);
+        }
+        let two = T::from_f64(2.0);
+        for i in 0..n {
+            state.q[i] += h * sixth * (self.kq[0][i] + two * self.kq[1][i] + two * self.kq[2][i] + self.kq[3][i]);
+            state.qd[i] += h * sixth * (self.kqd[0][i] + two * self.kqd[1][i] + two * self.kqd[2][i] + self.kqd[3][i]);
+        }
+        for k in 0..nc {
+            state.z[k] += h * sixth * (self.kz[0][k] + two * self.kz[1][k] + two * self.kz[2][k] + self.kz[3][k]);
+        }
+    }
+
+    /// One full RK4 step.
+    pub fn step(&mut self, state: &mut State<T>, b0: &BaseMotion<T>, b_mid: &BaseMotion<T>, b1: &BaseMotion<T>, h: T) {
+        self.evaluate(state, b0);
+        self.finish_step(state, b_mid, b1, h);
+    }
+
+    /// Checks a state against the plausible range; `Some(reason)` when it has left it.
+    pub fn implausible(&self, state: &State<T>, nominal_q: &[f64], range: &PlausibleRange) -> Option<String> {
+        if !state.is_finite() {
+            return Some("state became non-finite".into());
+        }
+        for (i, l) in self.dynamics.links.iter().enumerate() {
+            let dev = (state.q[i].to_f64() - nominal_q[i]).abs();
+            let limit = if l.prismatic { range.max_translation_m } else { range.max_rotation_rad };
+            if dev > limit {
+                return Some(format!("DOF {i} moved {dev:.3} from the nominal posture (limit {limit})"));
+            }
+        }
+        None
+    }
+}
+
+/// The recorded output of one variant's run.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    /// Sample interval (s) of the frames.
+    pub sample_interval_s: f64,
+    /// One frame per sample, each in the channel order of `state::OutputLayout`.
+    pub frames: Vec<Vec<f64>>,
+    /// The seat acceleration input at each frame (seat axes, m/s²): x, y, z, roll, pitch, yaw.
+    pub input: Vec<[f64; 6]>,
+    pub status: VariantStatus,
+    pub final_state: State<f64>,
+}
+
+/// Runs one variant through `base` (sampled at the solver rate, one sample per step plus the last),
+/// recording every `decimation`-th step. A variant that goes unstable is frozen at its last plausible
+/// state and flagged; what it recorded until then is kept.
+pub fn run_variant<T: Real>(
+    dynamics: Dynamics<T>,
+    initial: &State<f64>,
+    nominal_q: &[f64],
+    base: &[BaseMotion<f64>],
+    time_step_s: f64,
+    decimation: usize,
+) -> Recording {
+    let mut stepper = Stepper::new(dynamics);
+    let surfaces = stepper.dynamics.contact_surfaces();
+    let mut state: State<T> = initial.convert();
+    let h = T::from_f64(time_step_s);
+    let convert = |b: &BaseMotion<f64>| BaseMotion {
+        accel_mps2: crate::math::Vec3::from_f64(b.accel_mps2.0),
+        ang_vel_radps: crate::math::Vec3::from_f64(b.ang_vel_radps.0),
+        ang_acc_radps2: crate::math::Vec3::from_f64(b.ang_acc_radps2.0),
+        gravity_mps2: crate::math::Vec3::from_f64(b.gravity_mps2.0),
+    };
+    let range = PlausibleRange::default();
+    let steps = base.len().saturating_sub(1);
+    let mut frames = Vec::with_capacity(steps / decimation.max(1) + 1);
+    let mut input = Vec::with_capacity(frames.capacity());
+    let mut status = VariantStatus::Ok;
+    let mut frame = Vec::new();
+    let mut previous = state.clone();
+    for n in 0..steps {
+        let b0: BaseMotion<T> = convert(&base[n]);
+        let b1: BaseMotion<T> = convert(&base[n + 1]);
+        let b_mid = b0.lerp(&b1, T::from_f64(0.5));
+        stepper.evaluate(&mut state, &b0);
+        if n % decimation == 0 {
+            stepper.dynamics.write_frame(&stepper.ws, &b0, &surfaces, &mut frame);
+            frames.push(frame.clone());
+            let b = &base[n];
+            input.push([
+                b.accel_mps2.0[0],
+                b.accel_mps2.0[1],
+                b.accel_mps2.0[2],
+                b.ang_acc_radps2.0[0],
+                b.ang_acc_radps2.0[1],
+                b.ang_acc_radps2.0[2],
+            ]);
+        }
+        previous.clone_from(&state);
+        stepper.finish_step(&mut state, &b_mid, &b1, h);
+        if let Some(reason) = stepper.implausible(&state, nominal_q, &range) {
+            status = VariantStatus::Unstable { time_s: (n + 1) as f64 * time_step_s, reason };
+            state.clone_from(&previous);
+            break;
+        }
+    }
+    Recording {
+        sample_interval_s: time_step_s * decimation as f64,
+        frames,
+        input,
+        status,
+        final_state: state.convert(),
+    }
+}

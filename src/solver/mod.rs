@@ -1,0 +1,16 @@
+//! The solvers. `dynamics` is the one generic stepper's dynamics function (forward kinematics, force
+//! elements, articulated-body algorithm); `integrate` steps it (RK4) and records; `equilibrium` finds the
+//! static start; `linear` linearises the same function; `batch` runs many variants in parallel.
+
+pub mod batch;
+pub mod dynamics;
+pub mod equilibrium;
+pub mod integrate;
+pub mod linear;
+pub mod state;
+
+pub use dynamics::{BaseMotion, Dynamics, Workspace};
+pub use equilibrium::{Equilibrium, solve_equilibrium};
+pub use integrate::{DEFAULT_TIME_STEP_S, Recording, Stepper, VariantStatus, run_variant};
+pub use linear::{INPUT_AXES, LinearModel, linearise};
+pub use state::{Channel, OutputLayout, Quantity, State};

@@ -1,0 +1,157 @@
+//! The state of one occupant variant and what it records.
+
+use crate::math::{Real, Vec3};
+use crate::model::{Model, Surface};
+
+use super::dynamics::{BaseMotion, Dynamics, Workspace};
+
+/// Integrated state: joint positions `q` (rad or m), velocities `qd`, controller integrator states `z`
+/// (∫(q − reference)dt, one per controller), and the shear anchors of the contacts (seat frame, m), which
+/// move only when a contact slips.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State<T> {
+    pub q: Vec<T>,
+    pub qd: Vec<T>,
+    pub z: Vec<T>,
+    pub anchors: Vec<Vec3<T>>,
+}
+
+impl<T: Real> State<T> {
+    /// The nominal posture at rest with empty integrators (before the equilibrium solve).
+    pub fn nominal(model: &Model) -> Self {
+        State {
+            q: model.nominal_q.iter().map(|&v| T::from_f64(v)).collect(),
+            qd: vec![T::zero(); model.dof_count()],
+            z: vec![T::zero(); model.controllers.len()],
+            anchors: model.contacts.iter().map(|c| Vec3::from_f64(c.anchor_m)).collect(),
+        }
+    }
+
+    pub fn convert<U: Real>(&self) -> State<U> {
+        let c = |v: &Vec<T>| v.iter().map(|x| U::from_f64(x.to_f64())).collect();
+        State {
+            q: c(&self.q),
+            qd: c(&self.qd),
+            z: c(&self.z),
+            anchors: self.anchors.iter().map(|a| Vec3::from_f64(a.to_f64())).collect(),
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.q.iter().chain(&self.qd).chain(&self.z).all(|v| v.is_finite())
+    }
+}
+
+/// The quantity measured by an output channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Absolute linear acceleration of a sensor point, gravity excluded, seat axes (m/s²).
+    Accel,
+    /// Absolute angular velocity of a sensor's body, seat axes (rad/s).
+    AngVel,
+    /// Orientation of a sensor's body relative to the seat: roll, pitch, yaw (rad, ZYX Cardan angles).
+    Orientation,
+    /// Force of a seat surface on the occupant, seat axes (N).
+    SurfaceForce,
+    /// Actuator (controller) torque on a DOF (N·m, or N for the prismatic spinal DOF).
+    Torque,
+}
+
+/// One output channel: which source, which quantity, which axis (0–2 = x/y/z or roll/pitch/yaw).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Channel {
+    pub source: String,
+    pub quantity: Quantity,
+    pub axis: usize,
+    pub name: String,
+}
+
+/// The channels of a recorded frame, in order: per sensor accel, angular velocity and orientation; per
+/// seat surface the contact force; per controlled DOF the actuator torque.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputLayout {
+    pub channels: Vec<Channel>,
+}
+
+pub const SURFACES: [(Surface, &str); 3] =
+    [(Surface::SeatPan, "seat_pan"), (Surface::Backrest, "backrest"), (Surface::Floor, "floor")];
+
+impl OutputLayout {
+    pub fn new(model: &Model) -> Self {
+        let xyz = ["x", "y", "z"];
+        let rpy = ["roll", "pitch", "yaw"];
+        let mut channels = Vec::new();
+        let mut push = |source: &str, quantity, axis, name: String| {
+            channels.push(Channel { source: source.into(), quantity, axis, name });
+        };
+        for s in &model.sensors {
+            for (k, a) in xyz.iter().enumerate() {
+                push(&s.name, Quantity::Accel, k, format!("{}.accel_{a}_mps2", s.name));
+            }
+            for (k, a) in xyz.iter().enumerate() {
+                push(&s.name, Quantity::AngVel, k, format!("{}.ang_vel_{a}_radps", s.name));
+            }
+            for (k, a) in rpy.iter().enumerate() {
+                push(&s.name, Quantity::Orientation, k, format!("{}.{a}_rad", s.name));
+            }
+        }
+        for (_, name) in SURFACES {
+            for (k, a) in xyz.iter().enumerate() {
+                push(name, Quantity::SurfaceForce, k, format!("{name}.force_{a}_n"));
+            }
+        }
+        for c in &model.controllers {
+            let dof = &model.topology.links[c.dof].name;
+            let unit = if model.topology.links[c.dof].kind == crate::model::JointKind::Prismatic { "n" } else { "nm" };
+            push(dof, Quantity::Torque, 0, format!("torque.{dof}_{unit}"));
+        }
+        OutputLayout { channels }
+    }
+
+    pub fn len(&self) -> usize {
+        self.channels.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.channels.is_empty()
+    }
+
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.channels.iter().position(|c| c.name == name)
+    }
+
+    /// The channel index of `quantity` along `axis` at `source`.
+    pub fn find(&self, source: &str, quantity: Quantity, axis: usize) -> Option<usize> {
+        self.channels.iter().position(|c| c.source == source && c.quantity == quantity && c.axis == axis)
+    }
+}
+
+impl<T: Real> Dynamics<T> {
+    /// Writes one output frame (see [`OutputLayout`]) from a workspace that holds a full derivative
+    /// evaluation (kinematics, forces and accelerations) at `base`.
+    pub fn write_frame(&self, ws: &Workspace<T>, base: &BaseMotion<T>, surfaces: &[usize], frame: &mut Vec<f64>) {
+        frame.clear();
+        for &(link, point) in &self.sensors {
+            frame.extend(self.point_acceleration(ws, link, point, base).to_f64());
+            frame.extend(ws.rot[link].mul_vec(ws.v[link].ang).to_f64());
+            frame.extend(ws.rot[link].roll_pitch_yaw().map(|v| v.to_f64()));
+        }
+        let start = frame.len();
+        frame.extend([0.0; 9]);
+        for (k, f) in ws.contact_force.iter().enumerate() {
+            let base_index = start + 3 * surfaces[k];
+            for (axis, v) in f.to_f64().iter().enumerate() {
+                frame[base_index + axis] += v;
+            }
+        }
+        for c in &self.controllers {
+            frame.push(ws.tau[c.dof].to_f64());
+        }
+        // Head-in-space torques are added to `tau` too, so the torque channels hold every actuator's total.
+    }
+
+    /// The surface index (into [`SURFACES`]) of each contact.
+    pub fn contact_surfaces(&self) -> Vec<usize> {
+        self.contacts.iter().map(|c| SURFACES.iter().position(|(s, _)| *s == c.surface).expect("surface")).collect()
+    }
+}

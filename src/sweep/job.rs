@@ -1,0 +1,293 @@
+//! The main job: expand the plan into variants, solve each one's equilibrium, run the batch on the CPU
+//! solver, reduce the time histories to spectra and write the outputs.
+
+use super::spec::SweepPlan;
+use crate::metrics::spectral::transfer_estimate;
+use crate::model::{EhmParameters, Model, assemble_ehm};
+use crate::output::parquet::{ColumnData, write_parquet};
+use crate::solver::batch::run_batch;
+use crate::solver::state::{Quantity, SURFACES};
+use crate::solver::{INPUT_AXES, OutputLayout, Recording, State, VariantStatus, linearise, solve_equilibrium};
+use std::path::Path;
+use std::time::Instant;
+
+/// Sensors whose accelerations are reduced to spectra.
+pub const SPECTRUM_SENSORS: [&str; 6] = ["head", "head_forehead", "chest", "pelvis", "thigh_left", "thigh_right"];
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct JobSummary {
+    pub variants: usize,
+    pub ok: usize,
+    pub unstable: usize,
+    pub simulated_s_per_variant: f64,
+    pub wall_s: f64,
+}
+
+struct Variant {
+    model: Model,
+    initial: State<f64>,
+    residual: f64,
+}
+
+/// Runs `plan` and writes `variants.parquet`, `spectra.parquet`, `timeseries.parquet` (if asked) and
+/// `manifest.json` into `out_dir`. `log` receives progress lines.
+pub fn run_job(
+    plan: &SweepPlan,
+    sweep_text: &str,
+    out_dir: &Path,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<JobSummary> {
+    let started = Instant::now();
+    let started_utc =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
+    let params = EhmParameters::default();
+    let mut variants = Vec::new();
+    for subject in &plan.subjects {
+        for posture in &plan.postures {
+            let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
+            let eq = solve_equilibrium(&model)?;
+            variants.push(Variant { model, initial: eq.state, residual: eq.residual });
+        }
+    }
+    let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
+    let motion = plan.excitation.sample(plan.time_step_s);
+    let base = motion.base_motion(g);
+    log(&format!(
+        "backend cpu ({} threads, {:?}): {} variant(s), {:.1} s of seat motion at a {} s step",
+        rayon::current_num_threads(),
+        plan.precision,
+        variants.len(),
+        plan.excitation.total_duration_s(),
+        plan.time_step_s
+    ));
+    let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
+    let t_run = Instant::now();
+    let recordings = run_batch(&batch, &base, plan.time_step_s, plan.decimation, plan.precision);
+    let run_s = t_run.elapsed().as_secs_f64();
+    log(&format!(
+        "simulated {:.0} occupant-seconds in {run_s:.2} s ({:.1} occupant-s/s)",
+        variants.len() as f64 * plan.excitation.total_duration_s(),
+        variants.len() as f64 * plan.excitation.total_duration_s() / run_s
+    ));
+    let analysis_start = motion.analysis_start / plan.decimation;
+    write_variants(out_dir, &variants, &recordings)?;
+    write_spectra(out_dir, plan, &variants, &recordings, analysis_start)?;
+    if plan.timeseries {
+        write_timeseries(out_dir, &variants, &recordings)?;
+    }
+    let ok = recordings.iter().filter(|r| r.status == VariantStatus::Ok).count();
+    let summary = JobSummary {
+        variants: variants.len(),
+        ok,
+        unstable: variants.len() - ok,
+        simulated_s_per_variant: plan.excitation.total_duration_s(),
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    let manifest = serde_json::json!({
+        "ridesweep_version": env!("CARGO_PKG_VERSION"),
+        "sweep_name": plan.name,
+        "sweep_file_fnv1a64": format!("{:016x}", fnv1a(sweep_text.as_bytes())),
+        "seed": plan.excitation.seed,
+        "backend": "cpu",
+        "precision": plan.precision,
+        "threads": rayon::current_num_threads(),
+        "time_step_s": plan.time_step_s,
+        "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
+        "start_unix_s": started_utc,
+        "wall_s": summary.wall_s,
+        "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
+    });
+    std::fs::write(out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?)?;
+    Ok(summary)
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100000001b3))
+}
+
+fn write_variants(out_dir: &Path, variants: &[Variant], recordings: &[Recording]) -> anyhow::Result<()> {
+    let s = |f: &dyn Fn(&Variant) -> String| ColumnData::Str(variants.iter().map(f).collect());
+    let x = |f: &dyn Fn(&Variant) -> f64| ColumnData::F64(variants.iter().map(f).collect());
+    let first = |r: &Recording, name: &str, v: &Variant| {
+        let layout = OutputLayout::new(&v.model);
+        layout.index(name).and_then(|k| r.frames.first().map(|f| f[k])).unwrap_or(f64::NAN)
+    };
+    write_parquet(
+        &out_dir.join("variants.parquet"),
+        vec![
+            ("variant_id", ColumnData::U64((0..variants.len() as u64).collect())),
+            ("subject", s(&|v| v.model.subject.label.clone())),
+            ("sex", s(&|v| v.model.subject.sex.label().to_string())),
+            ("stature_m", x(&|v| v.model.subject.stature_m)),
+            ("mass_kg", x(&|v| v.model.total_mass_kg())),
+            ("sitting_height_m", x(&|v| v.model.subject.sitting_height_m)),
+            ("posture", s(&|v| v.model.posture.name.clone())),
+            ("back_support", s(&|v| format!("{:?}", v.model.posture.back_support).to_lowercase())),
+            ("backrest_angle_deg", x(&|v| v.model.posture.backrest_angle_deg)),
+            ("status", ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
+            (
+                "failed_at_s",
+                ColumnData::OptF64(
+                    recordings
+                        .iter()
+                        .map(|r| match r.status {
+                            VariantStatus::Unstable { time_s, .. } => Some(time_s),
+                            VariantStatus::Ok => None,
+                        })
+                        .collect(),
+                ),
+            ),
+            ("equilibrium_residual", x(&|v| v.residual)),
+            (
+                "seat_pan_static_force_n",
+                ColumnData::F64(
+                    variants.iter().zip(recordings).map(|(v, r)| first(r, "seat_pan.force_z_n", v)).collect(),
+                ),
+            ),
+            (
+                "backrest_static_force_x_n",
+                ColumnData::F64(
+                    variants.iter().zip(recordings).map(|(v, r)| first(r, "backrest.force_x_n", v)).collect(),
+                ),
+            ),
+        ],
+    )
+}
+
+/// One spectral channel: the output channel index, and its labels.
+struct SpectrumChannel {
+    channel: usize,
+    sensor: String,
+    quantity: &'static str,
+    output_axis: &'static str,
+}
+
+fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
+    let layout = OutputLayout::new(model);
+    let xyz = ["x", "y", "z"];
+    let mut out = Vec::new();
+    for sensor in SPECTRUM_SENSORS {
+        for (k, a) in xyz.iter().enumerate() {
+            if let Some(channel) = layout.find(sensor, Quantity::Accel, k) {
+                out.push(SpectrumChannel { channel, sensor: sensor.into(), quantity: "accel", output_axis: a });
+            }
+        }
+    }
+    if input_axis < 3 {
+        for (_, surface) in &SURFACES[..2] {
+            let channel = layout.find(surface, Quantity::SurfaceForce, input_axis).expect("surface force");
+            out.push(SpectrumChannel {
+                channel,
+                sensor: surface.to_string(),
+                quantity: "apparent_mass",
+                output_axis: xyz[input_axis],
+            });
+        }
+    }
+    out
+}
+
+fn write_spectra(
+    out_dir: &Path,
+    plan: &SweepPlan,
+    variants: &[Variant],
+    recordings: &[Recording],
+    analysis_start: usize,
+) -> anyhow::Result<()> {
+    let axis = plan.excitation.axis;
+    let [f_lo, f_hi] = plan.excitation.band_hz;
+    let (mut vid, mut input_axis, mut sensor, mut quantity, mut output_axis, mut method) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut freq, mut gain, mut phase, mut coherence) = (vec![], vec![], vec![], vec![]);
+    for (id, (v, r)) in variants.iter().zip(recordings).enumerate() {
+        if r.status != VariantStatus::Ok || r.frames.len() <= analysis_start + plan.welch_segment_len {
+            continue;
+        }
+        let channels = spectrum_channels(&v.model, axis);
+        let input: Vec<f64> = r.input[analysis_start..].iter().map(|u| u[axis]).collect();
+        let fs = 1.0 / r.sample_interval_s;
+        let linear = linearise(&v.model, &v.initial);
+        let outputs: Vec<usize> = channels.iter().map(|c| c.channel).collect();
+        let mut first_grid = None;
+        for (k, ch) in channels.iter().enumerate() {
+            let output: Vec<f64> = r.frames[analysis_start..].iter().map(|f| f[ch.channel]).collect();
+            let est = transfer_estimate(&input, &output, fs, plan.welch_segment_len);
+            let picks: Vec<usize> =
+                (0..est.freqs_hz.len()).filter(|&i| est.freqs_hz[i] >= f_lo && est.freqs_hz[i] <= f_hi).collect();
+            let freqs: Vec<f64> = picks.iter().map(|&i| est.freqs_hz[i]).collect();
+            if first_grid.is_none() {
+                first_grid = Some(linear.frequency_response(&freqs, axis, &outputs));
+            }
+            let lin = first_grid.as_ref().expect("grid");
+            for (j, &i) in picks.iter().enumerate() {
+                for (m, h, coh) in [("welch_h1", est.h1[i], Some(est.coherence[i])), ("linearised", lin[j][k], None)] {
+                    vid.push(id as u64);
+                    input_axis.push(INPUT_AXES[axis].to_string());
+                    sensor.push(ch.sensor.clone());
+                    quantity.push(ch.quantity.to_string());
+                    output_axis.push(ch.output_axis.to_string());
+                    method.push(m.to_string());
+                    freq.push(est.freqs_hz[i]);
+                    gain.push(h.norm());
+                    phase.push(h.arg().to_degrees());
+                    coherence.push(coh);
+                }
+            }
+        }
+    }
+    write_parquet(
+        &out_dir.join("spectra.parquet"),
+        vec![
+            ("variant_id", ColumnData::U64(vid)),
+            ("input_axis", ColumnData::Str(input_axis)),
+            ("sensor", ColumnData::Str(sensor)),
+            ("quantity", ColumnData::Str(quantity)),
+            ("output_axis", ColumnData::Str(output_axis)),
+            ("method", ColumnData::Str(method)),
+            ("freq_hz", ColumnData::F64(freq)),
+            ("gain", ColumnData::F64(gain)),
+            ("phase_deg", ColumnData::F64(phase)),
+            ("coherence", ColumnData::OptF64(coherence)),
+        ],
+    )
+}
+
+fn write_timeseries(out_dir: &Path, variants: &[Variant], recordings: &[Recording]) -> anyhow::Result<()> {
+    let Some(first) = variants.first() else { return Ok(()) };
+    let layout = OutputLayout::new(&first.model);
+    let mut vid = Vec::new();
+    let mut time = Vec::new();
+    let mut inputs: [Vec<f64>; 6] = Default::default();
+    let mut channels: Vec<Vec<f64>> = vec![Vec::new(); layout.len()];
+    for (id, r) in recordings.iter().enumerate() {
+        for (n, (frame, u)) in r.frames.iter().zip(&r.input).enumerate() {
+            vid.push(id as u64);
+            time.push(n as f64 * r.sample_interval_s);
+            for k in 0..6 {
+                inputs[k].push(u[k]);
+            }
+            for (k, v) in frame.iter().enumerate() {
+                channels[k].push(*v);
+            }
+        }
+    }
+    let input_names = [
+        "seat.accel_x_mps2",
+        "seat.accel_y_mps2",
+        "seat.accel_z_mps2",
+        "seat.ang_acc_roll_radps2",
+        "seat.ang_acc_pitch_radps2",
+        "seat.ang_acc_yaw_radps2",
+    ];
+    let mut cols: Vec<(&str, ColumnData)> =
+        vec![("variant_id", ColumnData::U64(vid)), ("time_s", ColumnData::F64(time))];
+    for (name, data) in input_names.iter().zip(inputs) {
+        cols.push((name, ColumnData::F64(data)));
+    }
+    for (ch, data) in layout.channels.iter().zip(channels) {
+        cols.push((ch.name.as_str(), ColumnData::F64(data)));
+    }
+    write_parquet(&out_dir.join("timeseries.parquet"), cols)
+}

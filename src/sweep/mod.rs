@@ -1,0 +1,8 @@
+//! Sweep files and the main job: a sweep file names occupants, postures, an excitation, the solver
+//! settings and the outputs; `run_job` expands it into variants, runs them and writes the results.
+
+pub mod job;
+pub mod spec;
+
+pub use job::{JobSummary, run_job};
+pub use spec::{SweepSpec, load_sweep};

@@ -1,0 +1,218 @@
+//! The sweep file (TOML): parsed into raw `*Spec` types that refuse unknown keys, then validated with
+//! every problem reported together, each naming the file, the key, the value and what would be valid.
+
+use crate::excitation::RandomWideband;
+use crate::model::{Posture, Subject};
+use crate::solver::INPUT_AXES;
+use crate::solver::batch::Precision;
+use serde::Deserialize;
+use std::path::Path;
+
+pub const SCHEMA_VERSION: u32 = 1;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    pub schema_version: u32,
+    pub name: String,
+    pub population: PopulationSpec,
+    pub seat: SeatSpec,
+    pub excitation: ExcitationSpec,
+    pub solver: SolverSpec,
+    pub output: OutputSpec,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationSpec {
+    /// Named subjects; so far `M50`, seed 001's 50th-percentile male (the population issue adds more).
+    pub subjects: Vec<String>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeatSpec {
+    /// Built-in postures: erect_high, erect_low, slouched_high, rig_david.
+    pub postures: Vec<String>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum ExcitationSpec {
+    RandomWideband {
+        axis: String,
+        band_hz: [f64; 2],
+        rms_mps2: f64,
+        settling_s: f64,
+        phase_in_s: f64,
+        duration_s: f64,
+        seed: u64,
+    },
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    pub time_step_s: f64,
+    /// `f32` or `f64`.
+    pub precision: String,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Rate of the recorded time histories (Hz); must divide the solver rate.
+    pub sample_rate_hz: f64,
+    /// Welch segment length for the spectra (s).
+    pub welch_segment_s: f64,
+    /// Whether to write `timeseries.parquet`.
+    pub timeseries: bool,
+}
+
+/// A validated sweep: what the job runs.
+#[derive(Clone, Debug)]
+pub struct SweepPlan {
+    pub name: String,
+    pub subjects: Vec<Subject>,
+    pub postures: Vec<Posture>,
+    pub excitation: RandomWideband,
+    pub time_step_s: f64,
+    pub precision: Precision,
+    pub decimation: usize,
+    pub welch_segment_len: usize,
+    pub timeseries: bool,
+}
+
+/// Reads, parses and validates a sweep file.
+pub fn load_sweep(path: &Path) -> anyhow::Result<(SweepSpec, SweepPlan)> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", path.display()))?;
+    parse_sweep(&path.display().to_string(), &text)
+}
+
+/// Parses and validates sweep TOML; `file` names the source in messages.
+pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPlan)> {
+    let spec: SweepSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let mut problems = Vec::new();
+    if spec.schema_version != SCHEMA_VERSION {
+        problems.push(format!("schema_version = {} is not supported; valid: {SCHEMA_VERSION}", spec.schema_version));
+    }
+    let subjects: Vec<Subject> = spec
+        .population
+        .subjects
+        .iter()
+        .filter_map(|s| match s.as_str() {
+            "M50" => Some(Subject::ehm_m50()),
+            other => {
+                problems.push(format!("population.subjects: \"{other}\" is not a known subject; valid: M50"));
+                None
+            }
+        })
+        .collect();
+    let postures: Vec<Posture> = spec
+        .seat
+        .postures
+        .iter()
+        .filter_map(|p| {
+            Posture::by_name(p).or_else(|| {
+                problems.push(format!(
+                    "seat.postures: \"{p}\" is not a known posture; valid: {}",
+                    Posture::BUILT_IN.join(", ")
+                ));
+                None
+            })
+        })
+        .collect();
+    if subjects.is_empty() && problems.is_empty() {
+        problems.push("population.subjects is empty; name at least one subject (valid: M50)".into());
+    }
+    if postures.is_empty() && problems.is_empty() {
+        problems.push("seat.postures is empty; name at least one posture".into());
+    }
+    let h = spec.solver.time_step_s;
+    if !(h.is_finite() && h > 0.0 && h <= 0.01) {
+        problems.push(format!("solver.time_step_s = {h} is not valid: need 0 < time_step_s ≤ 0.01 s"));
+    }
+    let precision = match spec.solver.precision.as_str() {
+        "f32" => Precision::F32,
+        "f64" => Precision::F64,
+        other => {
+            problems.push(format!("solver.precision = \"{other}\" is not valid; valid: f32, f64"));
+            Precision::F64
+        }
+    };
+    let ExcitationSpec::RandomWideband { axis, band_hz, rms_mps2, settling_s, phase_in_s, duration_s, seed } =
+        spec.excitation.clone();
+    let axis_index = INPUT_AXES.iter().position(|a| *a == axis).unwrap_or_else(|| {
+        problems.push(format!("excitation.axis = \"{axis}\" is not a seat axis; valid: {}", INPUT_AXES.join(", ")));
+        2
+    });
+    let excitation =
+        RandomWideband { axis: axis_index, band_hz, rms: rms_mps2, settling_s, phase_in_s, duration_s, seed };
+    if h > 0.0 {
+        if let Err(e) = excitation.validate(h) {
+            problems.push(format!("excitation.{e}"));
+        }
+    }
+    let rate = spec.output.sample_rate_hz;
+    let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };
+    if decimation == 0 || ((decimation as f64) * h * rate - 1.0).abs() > 1e-9 {
+        problems.push(format!(
+            "output.sample_rate_hz = {rate} is not valid: it must divide the solver rate {} Hz (for example {} Hz)",
+            1.0 / h,
+            1.0 / (h * 5.0)
+        ));
+    }
+    let welch_segment_len = (spec.output.welch_segment_s * rate).round() as usize;
+    if welch_segment_len < 16 || spec.output.welch_segment_s > excitation.duration_s {
+        problems.push(format!(
+            "output.welch_segment_s = {} is not valid: need at least 16 samples and at most excitation.duration_s = {} s",
+            spec.output.welch_segment_s, excitation.duration_s
+        ));
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{file}: {} problem(s):\n  - {}", problems.len(), problems.join("\n  - "));
+    }
+    let plan = SweepPlan {
+        name: spec.name.clone(),
+        subjects,
+        postures,
+        excitation,
+        time_step_s: h,
+        precision,
+        decimation,
+        welch_segment_len,
+        timeseries: spec.output.timeseries,
+    };
+    Ok((spec, plan))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = include_str!("../../sweeps/quickstart.toml");
+
+    #[test]
+    fn the_quickstart_file_parses() {
+        let (_, plan) = parse_sweep("quickstart.toml", GOOD).unwrap();
+        assert_eq!(plan.decimation, 5);
+        assert_eq!(plan.excitation.axis, 2);
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_with_the_key_named() {
+        let bad = GOOD.replace("timeseries = true", "timeseries = true\ncolour = \"red\"");
+        let err = parse_sweep("q.toml", &bad).unwrap_err().to_string();
+        assert!(err.starts_with("q.toml:") && err.contains("unknown field `colour`"), "{err}");
+    }
+
+    #[test]
+    fn every_semantic_problem_is_reported_at_once() {
+        let bad = GOOD.replace("\"erect_high\"", "\"lounging\"").replace("precision = \"f64\"", "precision = \"f16\"");
+        let err = parse_sweep("q.toml", &bad).unwrap_err().to_string();
+        assert!(err.contains("2 problem(s)"), "{err}");
+        assert!(err.contains("seat.postures: \"lounging\" is not a known posture; valid: erect_high"), "{err}");
+        assert!(err.contains("solver.precision = \"f16\" is not valid; valid: f32, f64"), "{err}");
+    }
+}
