@@ -6,6 +6,7 @@ pub mod assemble;
 mod elements;
 mod error;
 pub mod posture;
+pub mod reference;
 pub mod tables;
 pub mod topology;
 

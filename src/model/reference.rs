@@ -1,0 +1,84 @@
+//! Reference problems with closed-form solutions, built from the same tables as the occupant so that the
+//! tests exercise the one generic stepper: a rigid body on one vertical contact spring-damper, and a
+//! compound pendulum on a revolute joint.
+
+use super::elements::{ContactElement, Sensor, ShearLaw, Surface};
+use super::topology::{JointKind, Link, MassProperties, Topology};
+use super::{Model, Posture, Sex, Subject};
+
+fn subject(label: &str, mass_kg: f64) -> Subject {
+    Subject { label: label.into(), sex: Sex::Male, stature_m: 0.0, mass_kg, sitting_height_m: 0.0 }
+}
+
+fn body(mass_kg: f64, com_m: [f64; 3], i: f64) -> MassProperties {
+    MassProperties { mass_kg, com_m, inertia_com_kgm2: [[i, 0.0, 0.0], [0.0, i, 0.0], [0.0, 0.0, i]] }
+}
+
+/// A rigid body of `mass_kg` on a prismatic vertical joint, resting on one compression-only contact of
+/// `stiffness_n_per_m` and `damping_n_s_per_m`, with a sensor at the body. Its base-excitation
+/// transmissibility is `(k + jωc) / (k − mω² + jωc)` and its apparent mass `m` times that.
+pub fn sdof_on_contact(mass_kg: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64) -> Model {
+    let mut topology = Topology::default();
+    topology.push(Link {
+        name: "body.z".into(),
+        parent: None,
+        kind: JointKind::Prismatic,
+        axis: [0.0, 0.0, 1.0],
+        origin_in_parent_m: [0.0; 3],
+        mass: body(mass_kg, [0.0; 3], 0.1),
+        body: Some("body".into()),
+    });
+    let contact = ContactElement {
+        name: "spring".into(),
+        surface: Surface::SeatPan,
+        link: 0,
+        point_m: [0.0; 3],
+        normal: [0.0, 0.0, 1.0],
+        tangents: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        surface_point_m: [0.0; 3],
+        anchor_m: [0.0; 3],
+        stiffness_n_per_m,
+        damping_n_s_per_m,
+        shear: ShearLaw::None,
+    };
+    Model {
+        subject: subject("sdof", mass_kg),
+        posture: Posture::erect_high(),
+        topology,
+        controllers: vec![],
+        head_in_space: vec![],
+        head_link: 0,
+        contacts: vec![contact],
+        sensors: vec![Sensor { name: "body".into(), link: 0, point_m: [0.0; 3] }],
+        gravity_mps2: 9.81,
+        nominal_q: vec![0.0],
+    }
+}
+
+/// A compound pendulum: a body of `mass_kg` whose centre of mass hangs `length_m` below a revolute
+/// joint about y, with inertia `inertia_com_kgm2` about its centre of mass. Small oscillations have
+/// ω² = m·g·l / (I_com + m·l²).
+pub fn compound_pendulum(mass_kg: f64, length_m: f64, inertia_com_kgm2: f64) -> Model {
+    let mut topology = Topology::default();
+    topology.push(Link {
+        name: "pivot.pitch".into(),
+        parent: None,
+        kind: JointKind::Revolute,
+        axis: [0.0, 1.0, 0.0],
+        origin_in_parent_m: [0.0; 3],
+        mass: body(mass_kg, [0.0, 0.0, -length_m], inertia_com_kgm2),
+        body: Some("bob".into()),
+    });
+    Model {
+        subject: subject("pendulum", mass_kg),
+        posture: Posture::erect_high(),
+        topology,
+        controllers: vec![],
+        head_in_space: vec![],
+        head_link: 0,
+        contacts: vec![],
+        sensors: vec![Sensor { name: "bob".into(), link: 0, point_m: [0.0, 0.0, -length_m] }],
+        gravity_mps2: 9.81,
+        nominal_q: vec![0.0],
+    }
+}

@@ -1,0 +1,123 @@
+//! The generic stepper against closed forms: a rigid body on a contact spring-damper (transmissibility
+//! and apparent mass) and a compound pendulum (small-oscillation frequency).
+
+use nalgebra::Complex;
+use ridesweep::excitation::RandomWideband;
+use ridesweep::metrics::spectral::transfer_estimate;
+use ridesweep::model::reference::{compound_pendulum, sdof_on_contact};
+use ridesweep::solver::{Dynamics, OutputLayout, Quantity, linearise, run_variant, solve_equilibrium};
+
+const MASS_KG: f64 = 50.0;
+const F0_HZ: f64 = 5.0;
+const ZETA: f64 = 0.2;
+
+fn sdof() -> (ridesweep::model::Model, f64, f64) {
+    let w0 = std::f64::consts::TAU * F0_HZ;
+    let k = MASS_KG * w0 * w0;
+    let c = 2.0 * ZETA * (k * MASS_KG).sqrt();
+    (sdof_on_contact(MASS_KG, k, c), k, c)
+}
+
+/// Closed-form base-excitation transmissibility of a mass on a spring-damper.
+fn closed_form(f_hz: f64, k: f64, c: f64) -> Complex<f64> {
+    let w = std::f64::consts::TAU * f_hz;
+    Complex::new(k, w * c) / Complex::new(k - MASS_KG * w * w, w * c)
+}
+
+#[test]
+fn sdof_linearisation_matches_closed_form_transmissibility_and_apparent_mass() {
+    let (model, k, c) = sdof();
+    let eq = solve_equilibrium(&model).unwrap();
+    let lin = linearise(&model, &eq.state);
+    let layout = OutputLayout::new(&model);
+    let accel = layout.find("body", Quantity::Accel, 2).unwrap();
+    let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
+    let freqs: Vec<f64> = (1..=60).map(|i| 0.25 * i as f64).collect();
+    let h = lin.frequency_response(&freqs, 2, &[accel, force]);
+    for (f, row) in freqs.iter().zip(&h) {
+        let t = closed_form(*f, k, c);
+        let rel_t = (row[0] - t).norm() / t.norm();
+        let rel_m = (row[1] - t * MASS_KG).norm() / (t * MASS_KG).norm();
+        assert!(rel_t < 0.005, "transmissibility at {f} Hz: {} vs {}", row[0], t);
+        assert!(rel_m < 0.005, "apparent mass at {f} Hz: {} vs {}", row[1], t * MASS_KG);
+    }
+}
+
+#[test]
+fn sdof_time_domain_h1_matches_closed_form_within_half_a_percent() {
+    let (model, k, c) = sdof();
+    let eq = solve_equilibrium(&model).unwrap();
+    // 0.5 m/s² keeps the contact in compression (static deflection 9.9 mm, dynamic ≪ that).
+    let excitation = RandomWideband {
+        axis: 2,
+        band_hz: [0.5, 20.0],
+        rms: 0.5,
+        settling_s: 0.0,
+        phase_in_s: 2.0,
+        duration_s: 400.0,
+        seed: 3,
+    };
+    let h = 1e-3;
+    let motion = excitation.sample(h);
+    let base = motion.base_motion(model.gravity_mps2);
+    let rec = run_variant(Dynamics::<f64>::new(&model), &eq.state, &model.nominal_q, &base, h, 5);
+    let layout = OutputLayout::new(&model);
+    let accel = layout.find("body", Quantity::Accel, 2).unwrap();
+    let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
+    let start = motion.analysis_start / 5;
+    let input: Vec<f64> = rec.input[start..].iter().map(|u| u[2]).collect();
+    let y: Vec<f64> = rec.frames[start..].iter().map(|f| f[accel]).collect();
+    let fz: Vec<f64> = rec.frames[start..].iter().map(|f| f[force]).collect();
+    let est_t = transfer_estimate(&input, &y, 200.0, 8000);
+    let est_m = transfer_estimate(&input, &fz, 200.0, 8000);
+    let mut checked = 0;
+    for i in 0..est_t.freqs_hz.len() {
+        let f = est_t.freqs_hz[i];
+        if !(1.0..=15.0).contains(&f) {
+            continue;
+        }
+        let t = closed_form(f, k, c);
+        assert!(est_t.coherence[i] > 0.99, "coherence {} at {f} Hz", est_t.coherence[i]);
+        let rel_t = (est_t.h1[i].norm() - t.norm()).abs() / t.norm();
+        let rel_m = (est_m.h1[i].norm() - MASS_KG * t.norm()).abs() / (MASS_KG * t.norm());
+        assert!(rel_t < 0.005, "|T| at {f} Hz: {} vs {} ({:.3} %)", est_t.h1[i].norm(), t.norm(), 100.0 * rel_t);
+        assert!(
+            rel_m < 0.005,
+            "|M| at {f} Hz: {} vs {} ({:.3} %)",
+            est_m.h1[i].norm(),
+            MASS_KG * t.norm(),
+            100.0 * rel_m
+        );
+        checked += 1;
+    }
+    assert!(checked > 200, "checked {checked} frequencies");
+}
+
+#[test]
+fn compound_pendulum_frequency_matches_closed_form() {
+    let (m, l, ic) = (3.0, 0.4, 0.05);
+    let model = compound_pendulum(m, l, ic);
+    let eq = solve_equilibrium(&model).unwrap();
+    let lin = linearise(&model, &eq.state);
+    let expected = (m * 9.81 * l / (ic + m * l * l)).sqrt();
+    let omega = lin.eigenvalues().iter().map(|e| e.im.abs()).fold(0.0, f64::max);
+    assert!((omega - expected).abs() < 1e-6 * expected, "ω = {omega}, closed form {expected}");
+    // Time domain: released from 0.01 rad, the first return through zero velocity is a full period.
+    let mut state = eq.state.clone();
+    state.q[0] = 0.01;
+    let h = 1e-4;
+    let base = vec![ridesweep::solver::BaseMotion::at_rest(9.81); 40_001];
+    let rec = run_variant(Dynamics::<f64>::new(&model), &state, &model.nominal_q, &base, h, 1);
+    let layout = OutputLayout::new(&model);
+    let pitch = layout.find("bob", Quantity::Orientation, 1).unwrap();
+    let q: Vec<f64> = rec.frames.iter().map(|f| f[pitch]).collect();
+    let mut crossings = vec![];
+    for i in 1..q.len() {
+        if q[i - 1] > 0.0 && q[i] <= 0.0 {
+            crossings.push((i - 1) as f64 * h + h * q[i - 1] / (q[i - 1] - q[i]));
+        }
+    }
+    let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let expected_period = std::f64::consts::TAU / expected;
+    assert!((period - expected_period).abs() < 2e-4 * expected_period, "period {period} vs {expected_period}");
+}
