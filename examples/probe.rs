@@ -26,6 +26,11 @@ fn main() {
         params.his_yaw_nms_per_rad = g;
     }
     if let Ok(v) = std::env::var("BK") {
+        if let Ok(v) = std::env::var("BS") {
+            let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
+            params.backrest.shear_stiffness_n_per_m = v[0];
+            params.backrest.shear_damping_n_s_per_m = v[1];
+        }
         let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
         params.backrest.stiffness_n_per_m = v[0];
         params.backrest.damping_n_s_per_m = v[1];

@@ -64,7 +64,7 @@ pub struct EhmParameters {
 }
 
 impl Default for EhmParameters {
-    /// Seed 004 Table 1 for the contacts (backrest shear, which it does not give, as the cushion's), seed
+    /// Seed 004 Table 1 for the contacts (backrest shear, which it does not give, chosen), seed
     /// 001 §4.1 friction coefficients, seed 001 §6 head-in-space gains.
     fn default() -> Self {
         let cushion_shear = (10_000.0, 50.0);
@@ -86,12 +86,15 @@ impl Default for EhmParameters {
                 preload_n: 0.0,
             },
             // Chosen: 25 N per pad before equilibrium, so that the back rests on its pads; seed 001
-            // reports static backrest forces were measured (its ref. [7]) but gives no value.
+            // reports static backrest forces were measured (its ref. [7]) but gives no value. Backrest
+            // shear, which seed 004 does not give and seed 001 fitted to the vertical case (§7): 2 kN/m
+            // and 50 N·s/m per pad; the cushion's 10 kN/m hangs the back on the backrest and lifts the
+            // vertical resonance to 6.8 Hz, above the 4–6 Hz of the literature.
             backrest: ContactParameters {
                 stiffness_n_per_m: 37_000.0,
                 damping_n_s_per_m: 140.0,
-                shear_stiffness_n_per_m: cushion_shear.0,
-                shear_damping_n_s_per_m: cushion_shear.1,
+                shear_stiffness_n_per_m: 2_000.0,
+                shear_damping_n_s_per_m: 50.0,
                 friction_coefficient: 1.2,
                 preload_n: 25.0,
             },
@@ -117,8 +120,9 @@ impl Default for EhmParameters {
 /// Default PID gains per joint primitive (chosen; seed 001 Table A1 is not in the text available).
 ///
 /// Lumbar pitch 400–500 N·m/rad and 40–50 N·m·s/rad lie in seed 001 §6's ranges (KP 200–742, KD 24–200
-/// for J3 and J4). The neck is soft, as seed 001 §2.3 found (low passive bending stiffness): 30–40
-/// N·m/rad gives the forward head drift without integral action that seed 001 Fig. 3 shows. Spinal
+/// for J3 and J4). The neck is soft, as seed 001 §2.3 found (low passive bending stiffness): 60–80
+/// N·m/rad in pitch gives about the forward head drift without integral action that seed 001 Fig. 3
+/// shows (6.4°; test `without_integral_action_the_head_drifts_forward`). Spinal
 /// compression: 30 kN/m and 600 N·s/m, softer than seed 004's chest–pelvis element (48 kN/m, 1000 N·s/m,
 /// which lumps the whole torso of DAViD) so that the vertical seat-to-head transmissibility peaks near
 /// 5.5 Hz, inside the 4–6 Hz of the seated apparent-mass literature (DESIGN §4.3). Hips and knees are
@@ -126,8 +130,8 @@ impl Default for EhmParameters {
 pub fn default_gains(joint: &str, primitive: &str) -> JointGains {
     let (kp, kd) = match (joint.trim_end_matches("_left").trim_end_matches("_right"), primitive) {
         ("upper_neck", "yaw") => (20.0, 1.0),
-        ("upper_neck", _) => (30.0, 1.5),
-        ("lower_neck", _) => (40.0, 2.0),
+        ("upper_neck", _) => (60.0, 2.0),
+        ("lower_neck", _) => (80.0, 3.0),
         ("t12", "axial") => (30_000.0, 600.0),
         ("t12", "yaw") | ("l4_l5", "yaw") => (300.0, 30.0),
         ("t12", _) => (400.0, 40.0),

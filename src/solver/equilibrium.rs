@@ -4,6 +4,7 @@
 
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
 use super::state::State;
+use crate::math::Vec3;
 use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 
@@ -59,6 +60,39 @@ impl StaticProblem<'_> {
     }
 }
 
+/// Newton's method with a finite-difference Jacobian and step halving, on `x` in place.
+fn newton(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> (DVector<f64>, usize) {
+    let n = x.len();
+    let mut r = problem.residual(x);
+    let mut iterations = 0;
+    while r.amax() > tolerance && iterations < 60 {
+        iterations += 1;
+        let mut jac = DMatrix::zeros(n, n);
+        for j in 0..n {
+            let step = 1e-6 * x[j].abs().max(if problem.integrator_of[j].is_some() { 1.0 } else { 0.01 });
+            let mut xp = x.clone();
+            xp[j] += step;
+            let mut xm = x.clone();
+            xm[j] -= step;
+            let col = (problem.residual(&xp) - problem.residual(&xm)) / (2.0 * step);
+            jac.set_column(j, &col);
+        }
+        let Some(dx) = jac.lu().solve(&(-&r)) else { break };
+        let mut lambda = 1.0;
+        loop {
+            let trial = &*x + &dx * lambda;
+            let rt = problem.residual(&trial);
+            if rt.amax() < r.amax() || lambda < 1e-3 {
+                *x = trial;
+                r = rt;
+                break;
+            }
+            lambda *= 0.5;
+        }
+    }
+    (r, iterations)
+}
+
 /// Solves the static equilibrium of `model` on a level seat at rest by Newton's method with a
 /// finite-difference Jacobian, to a largest residual acceleration of 1e-10.
 pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError> {
@@ -91,33 +125,37 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
         }),
     );
     let tolerance = 1e-10;
-    let mut r = problem.residual(&x);
-    let mut iterations = 0;
-    while r.amax() > tolerance && iterations < 60 {
-        iterations += 1;
-        let mut jac = DMatrix::zeros(n, n);
-        for j in 0..n {
-            let step = 1e-6 * x[j].abs().max(if problem.integrator_of[j].is_some() { 1.0 } else { 0.01 });
-            let mut xp = x.clone();
-            xp[j] += step;
-            let mut xm = x.clone();
-            xm[j] -= step;
-            let col = (problem.residual(&xp) - problem.residual(&xm)) / (2.0 * step);
-            jac.set_column(j, &col);
+    let (mut r, mut iterations) = newton(&mut problem, &mut x, tolerance);
+    // Seating: the occupant sinks into the cushion and slides down the backrest before the tissues'
+    // shear settles, so the shear anchors are taken where the body points came to rest and the pose is
+    // solved again (the shear restraints then carry only what the new balance needs).
+    {
+        let s = problem.state_of(&x);
+        problem.dynamics.kinematics(&mut problem.ws, &s.q, &s.qd, Vec3::zero());
+        for (k, c) in problem.dynamics.contacts.iter().enumerate() {
+            problem.template.anchors[k] = problem.dynamics.point_state(&problem.ws, c.link, c.point, Vec3::zero()).0;
         }
-        let Some(dx) = jac.lu().solve(&(-&r)) else { break };
-        // Damped Newton: halve the step until the residual falls.
-        let mut lambda = 1.0;
-        loop {
-            let trial = &x + &dx * lambda;
-            let rt = problem.residual(&trial);
-            if rt.amax() < r.amax() || lambda < 1e-3 {
-                x = trial;
-                r = rt;
-                break;
-            }
-            lambda *= 0.5;
+        let (r2, it2) = newton(&mut problem, &mut x, tolerance);
+        r = r2;
+        iterations += it2;
+    }
+    // A shear restraint whose deflection at the solution exceeds its slip limit has slipped while the
+    // occupant sank into the seat (typically the backrest pads, which the back slides down): move its
+    // anchor to the limit, as the stepper's slip does, and solve again. The restraint force is then the
+    // same whether it is read as clamped or elastic, so the start is an equilibrium of both.
+    for _ in 0..5 {
+        let mut s = problem.state_of(&x);
+        let before = s.anchors.clone();
+        let (q, qd, z) = (s.q.clone(), s.qd.clone(), s.z.clone());
+        problem.dynamics.kinematics(&mut problem.ws, &q, &qd, Vec3::zero());
+        problem.dynamics.forces(&mut problem.ws, &q, &qd, &z, &mut s.anchors, Vec3::zero(), true);
+        if s.anchors == before {
+            break;
         }
+        problem.template.anchors = s.anchors;
+        let (r2, it2) = newton(&mut problem, &mut x, tolerance);
+        r = r2;
+        iterations += it2;
     }
     let residual = r.amax();
     if !(residual <= tolerance * 100.0) {

@@ -1,0 +1,57 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use ridesweep::excitation::RandomWideband;
+use ridesweep::metrics::spectral::{TransferEstimate, transfer_estimate};
+use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
+use ridesweep::solver::{Dynamics, OutputLayout, Quantity, Recording, State, run_variant, solve_equilibrium};
+
+pub fn m50(posture: &str) -> Model {
+    assemble_ehm(Subject::ehm_m50(), Posture::by_name(posture).unwrap(), &EhmParameters::default()).unwrap()
+}
+
+pub fn m50_with(params: &EhmParameters) -> Model {
+    assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), params).unwrap()
+}
+
+pub fn equilibrium(model: &Model) -> State<f64> {
+    solve_equilibrium(model).unwrap().state
+}
+
+/// Vertical random vibration as in seed 001 Fig. 5 but shorter settling (the run starts in equilibrium).
+pub fn vertical_random(rms: f64, duration_s: f64, seed: u64) -> RandomWideband {
+    RandomWideband { axis: 2, band_hz: [0.5, 20.0], rms, settling_s: 0.0, phase_in_s: 2.0, duration_s, seed }
+}
+
+pub const DECIMATION: usize = 5;
+
+/// Runs `model` from `initial` through `excitation` at step `h` in precision `T` (recording at 1/(5h)).
+pub fn run<T: ridesweep::math::Real>(
+    model: &Model,
+    initial: &State<f64>,
+    excitation: &RandomWideband,
+    h: f64,
+) -> (Recording, usize) {
+    let motion = excitation.sample(h);
+    let base = motion.base_motion(model.gravity_mps2);
+    let rec = run_variant(Dynamics::<T>::new(model), initial, &model.nominal_q, &base, h, DECIMATION);
+    (rec, motion.analysis_start / DECIMATION)
+}
+
+/// H1 estimate of channel (`sensor`, `quantity`, `axis`) over the seat input on `input_axis`.
+pub fn h1(
+    model: &Model,
+    rec: &Recording,
+    start: usize,
+    sensor: &str,
+    quantity: Quantity,
+    axis: usize,
+    input_axis: usize,
+    segment: usize,
+) -> TransferEstimate {
+    let layout = OutputLayout::new(model);
+    let ch = layout.find(sensor, quantity, axis).unwrap_or_else(|| panic!("no channel {sensor} {quantity:?} {axis}"));
+    let input: Vec<f64> = rec.input[start..].iter().map(|u| u[input_axis]).collect();
+    let y: Vec<f64> = rec.frames[start..].iter().map(|f| f[ch]).collect();
+    transfer_estimate(&input, &y, 1.0 / rec.sample_interval_s, segment)
+}

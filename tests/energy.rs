@@ -1,0 +1,65 @@
+//! With damping, control and friction removed and the contacts made conservative springs, the stepper
+//! must conserve mechanical energy: the drift over 20 s at the default step stays below 1e-4 of the
+//! total energy (gravitational datum at the seat frame origin), and — a stricter measure that does not
+//! depend on the datum — below 1e-3 of the energy put in by the initial perturbation (RK4's truncation
+//! error: the drift falls 32-fold when the step is halved).
+
+mod common;
+use common::*;
+use ridesweep::model::ShearLaw;
+use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, Dynamics, Stepper};
+
+#[test]
+fn conservative_occupant_conserves_energy_over_twenty_seconds() {
+    let mut model = m50("erect_high");
+    let eq = equilibrium(&model);
+    // Controllers become passive preloaded springs that hold the equilibrium posture.
+    for (k, c) in model.controllers.iter_mut().enumerate() {
+        let holding = -c.ki * eq.z[k];
+        c.reference = eq.q[c.dof] + holding / c.kp;
+        c.ki = 0.0;
+        c.kd = 0.0;
+    }
+    model.head_in_space.clear();
+    for c in &mut model.contacts {
+        c.damping_n_s_per_m = 0.0;
+        if let ShearLaw::Restraint { stiffness_n_per_m, .. } = c.shear {
+            c.shear = ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m: 0.0, slip_coefficient: 1e9 };
+        }
+    }
+    let dynamics = Dynamics::<f64>::new(&model);
+    let mut stepper = Stepper::new(dynamics.clone());
+    let mut state = eq.clone();
+    let rest = BaseMotion::at_rest(model.gravity_mps2);
+    let energy = |s: &ridesweep::solver::State<f64>, ws: &mut ridesweep::solver::Workspace<f64>| {
+        dynamics.kinematics(ws, &s.q, &s.qd, rest.ang_vel_radps);
+        dynamics.energy(ws, &s.q, &s.anchors, rest.gravity_mps2)
+    };
+    let mut ws = ridesweep::solver::Workspace::new(&dynamics);
+    let e_rest = energy(&state, &mut ws);
+    for (name, v) in [
+        ("pelvis.z", 0.01),
+        ("pelvis.x", 0.005),
+        ("upper_neck.pitch", 0.05),
+        ("l4_l5.roll", 0.02),
+        ("hip_left.yaw", 0.02),
+    ] {
+        state.qd[model.dof_index(name).unwrap()] = v;
+    }
+    let e0 = energy(&state, &mut ws);
+    let put_in = e0 - e_rest;
+    let h = std::env::var("ENERGY_H").ok().and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_TIME_STEP_S);
+    let mut worst: f64 = 0.0;
+    for _ in 0..(20.0 / h) as usize {
+        stepper.step(&mut state, &rest, &rest, &rest, h);
+        worst = worst.max((energy(&state, &mut ws) - e0).abs());
+    }
+    println!(
+        "total energy {e0:.3} J, energy put in {put_in:.4} J, worst drift {worst:.3e} J ({:.2e} of the total, {:.2e} of the energy put in)",
+        worst / e0.abs(),
+        worst / put_in
+    );
+    assert!(put_in > 1e-3);
+    assert!(worst < 1e-4 * e0.abs(), "energy drift {worst:.3e} J is {:.2e} of the total {e0:.3} J", worst / e0.abs());
+    assert!(worst < 1e-3 * put_in, "energy drift {worst:.3e} J is {:.2e} of the {put_in:.4} J put in", worst / put_in);
+}
