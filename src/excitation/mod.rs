@@ -19,7 +19,8 @@ pub struct RandomWideband {
     pub axis: usize,
     /// Band edges (Hz), 0 < low < high < half the sample rate.
     pub band_hz: [f64; 2],
-    /// r.m.s. of the acceleration at full amplitude: m/s² for a translation, rad/s² for a rotation.
+    /// r.m.s. of the acceleration at full amplitude (over the multi-sine's period, which is the whole
+    /// record): m/s² for a translation, rad/s² for a rotation.
     pub rms: f64,
     pub settling_s: f64,
     pub phase_in_s: f64,
@@ -71,9 +72,13 @@ impl RandomWideband {
     }
 
     /// Samples the signal every `time_step_s` seconds (`total / step + 1` samples).
+    ///
+    /// The signal is a multi-sine on the grid `k / total_duration_s`, with one seeded random phase per
+    /// grid line up to the band's top, so the same seed gives the same continuous signal at any time step
+    /// (the convergence test compares steps on identical excitation).
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
-        let n = (self.total_duration_s() / time_step_s).round() as usize + 1;
-        let nfft = n.next_power_of_two() * 2;
+        let nfft = (self.total_duration_s() / time_step_s).round() as usize;
+        let n = nfft + 1;
         let df = 1.0 / (nfft as f64 * time_step_s);
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let bins = nfft / 2 + 1;
@@ -82,8 +87,11 @@ impl RandomWideband {
         let mut spec_d = spec_a.clone();
         for k in 1..bins - 1 {
             let f = k as f64 * df;
+            if f > self.band_hz[1] {
+                break;
+            }
             let phase = rng.random::<f64>() * std::f64::consts::TAU;
-            if f >= self.band_hz[0] && f <= self.band_hz[1] {
+            if f >= self.band_hz[0] {
                 let a = Complex::from_polar(1.0, phase);
                 let jw = Complex::new(0.0, std::f64::consts::TAU * f);
                 spec_a[k] = a;
@@ -95,9 +103,11 @@ impl RandomWideband {
         let run = |spec: &mut Vec<Complex<f64>>| {
             let mut out = vec![0.0; nfft];
             inverse.process(spec, &mut out).expect("inverse FFT of a Hermitian spectrum");
-            out.truncate(n);
+            // The signal is periodic over the record: the last sample repeats the first.
+            out.push(out[0]);
             out
         };
+        let lines_kept = spec_a.clone();
         let (a0, v0, d0) = (run(&mut spec_a), run(&mut spec_v), run(&mut spec_d));
         // Taper w(t) and its derivatives: the displacement is w·d0, so velocity and acceleration follow
         // by the product rule and stay consistent.
@@ -123,9 +133,11 @@ impl RandomWideband {
             acceleration[i] = w * a0[i] + 2.0 * w1 * v0[i] + w2 * d0[i];
         }
         let analysis_start = (((t0 + tp) / time_step_s).round() as usize).min(n - 1);
-        let window = &acceleration[analysis_start..];
-        let rms = (window.iter().map(|v| v * v).sum::<f64>() / window.len() as f64).sqrt();
-        let scale = if rms > 0.0 { self.rms / rms } else { 0.0 };
+        // Each of the `lines` unit-amplitude spectral lines is a sinusoid of amplitude 2 after the
+        // unnormalised inverse FFT, so the untapered signal's r.m.s. over its period is √(2·lines):
+        // scaling by that (not by a sampled r.m.s.) keeps the signal the same at any time step.
+        let lines = lines_kept.iter().filter(|c| c.norm() > 0.0).count();
+        let scale = if lines > 0 { self.rms / (2.0 * lines as f64).sqrt() } else { 0.0 };
         for v in displacement.iter_mut().chain(velocity.iter_mut()).chain(acceleration.iter_mut()) {
             *v *= scale;
         }
@@ -177,7 +189,7 @@ mod tests {
         let s = signal().sample(1e-3);
         let w = &s.acceleration[s.analysis_start..];
         let rms = (w.iter().map(|v| v * v).sum::<f64>() / w.len() as f64).sqrt();
-        assert!((rms - 1.0).abs() < 1e-12);
+        assert!((rms - 1.0).abs() < 0.03, "r.m.s. over the analysis window {rms}");
         assert!(s.acceleration[..1000].iter().all(|v| *v == 0.0));
     }
 
@@ -192,6 +204,15 @@ mod tests {
         }
         let v_rms = (s.velocity.iter().map(|x| x * x).sum::<f64>() / s.velocity.len() as f64).sqrt();
         assert!(worst < 0.02 * v_rms, "integration mismatch {worst} vs rms {v_rms}");
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_signal_at_half_the_step() {
+        let coarse = signal().sample(1e-3).acceleration;
+        let fine = signal().sample(5e-4).acceleration;
+        for (i, a) in coarse.iter().enumerate() {
+            assert!((a - fine[2 * i]).abs() < 1e-9, "sample {i}: {a} vs {}", fine[2 * i]);
+        }
     }
 
     #[test]

@@ -23,7 +23,8 @@ pub fn vertical_random(rms: f64, duration_s: f64, seed: u64) -> RandomWideband {
     RandomWideband { axis: 2, band_hz: [0.5, 20.0], rms, settling_s: 0.0, phase_in_s: 2.0, duration_s, seed }
 }
 
-pub const DECIMATION: usize = 5;
+/// Output rate of the test recordings (Hz).
+pub const OUTPUT_RATE_HZ: f64 = 200.0;
 
 /// Runs `model` from `initial` through `excitation` at step `h` in precision `T` (recording at 1/(5h)).
 pub fn run<T: ridesweep::math::Real>(
@@ -32,10 +33,11 @@ pub fn run<T: ridesweep::math::Real>(
     excitation: &RandomWideband,
     h: f64,
 ) -> (Recording, usize) {
+    let decimation = (1.0 / (h * OUTPUT_RATE_HZ)).round() as usize;
     let motion = excitation.sample(h);
     let base = motion.base_motion(model.gravity_mps2);
-    let rec = run_variant(Dynamics::<T>::new(model), initial, &model.nominal_q, &base, h, DECIMATION);
-    (rec, motion.analysis_start / DECIMATION)
+    let rec = run_variant(Dynamics::<T>::new(model), initial, &model.nominal_q, &base, h, decimation);
+    (rec, motion.analysis_start / decimation)
 }
 
 /// H1 estimate of channel (`sensor`, `quantity`, `axis`) over the seat input on `input_axis`.
