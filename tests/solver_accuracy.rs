@@ -25,7 +25,7 @@ fn small_amplitude_h1_agrees_with_the_linearised_response_within_three_percent()
         ("head", Quantity::AngVel, 1),
         ("seat_pan", Quantity::SurfaceForce, 2),
     ] {
-        let est = h1(&model, &rec, start, sensor, quantity, axis, 2, SEGMENT);
+        let est = h1(&model, &rec, start, (sensor, quantity, axis), 2, SEGMENT);
         let ch = layout.find(sensor, quantity, axis).unwrap();
         let picks: Vec<usize> = (0..est.freqs_hz.len())
             .filter(|&i| (1.0..=10.0).contains(&est.freqs_hz[i]) && est.coherence[i] > 0.95)
@@ -55,7 +55,7 @@ fn head_vertical_gain(h: f64, precision_f32: bool) -> (Vec<f64>, Vec<f64>, Vec<f
     let excitation = vertical_random(1.0, 60.0, 5);
     let (rec, start) =
         if precision_f32 { run::<f32>(&model, &eq, &excitation, h) } else { run::<f64>(&model, &eq, &excitation, h) };
-    let est = h1(&model, &rec, start, "head", Quantity::Accel, 2, 2, SEGMENT);
+    let est = h1(&model, &rec, start, ("head", Quantity::Accel, 2), 2, SEGMENT);
     (est.freqs_hz, est.h1.iter().map(|c| c.norm()).collect(), est.coherence)
 }
 

@@ -42,7 +42,7 @@ impl<T: Real> Motion6<T> {
         Force6 { ang: self.ang.cross(f.ang) + self.lin.cross(f.lin), lin: self.ang.cross(f.lin) }
     }
     #[inline]
-    pub fn add(self, o: Self) -> Self {
+    pub fn plus(self, o: Self) -> Self {
         Motion6 { ang: self.ang + o.ang, lin: self.lin + o.lin }
     }
     #[inline]
@@ -67,11 +67,11 @@ impl<T: Real> Force6<T> {
         Force6 { ang: point_m.cross(force_n), lin: force_n }
     }
     #[inline]
-    pub fn add(self, o: Self) -> Self {
+    pub fn plus(self, o: Self) -> Self {
         Force6 { ang: self.ang + o.ang, lin: self.lin + o.lin }
     }
     #[inline]
-    pub fn sub(self, o: Self) -> Self {
+    pub fn minus(self, o: Self) -> Self {
         Force6 { ang: self.ang - o.ang, lin: self.lin - o.lin }
     }
     #[inline]

@@ -193,8 +193,8 @@ fn mat_vec(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 /// The mass properties `mp` (table coordinates) in a frame where `p_link = r · p + t`.
 fn place_mass(mp: &MassProperties, r: &[[f64; 3]; 3], t: [f64; 3]) -> MassProperties {
     let mut out = mp.rotated_about(r, [0.0; 3]);
-    for k in 0..3 {
-        out.com_m[k] += t[k];
+    for (c, tk) in out.com_m.iter_mut().zip(t) {
+        *c += tk;
     }
     out
 }

@@ -255,9 +255,9 @@ impl<T: Real> Dynamics<T> {
                 Motion6 { ang: vj, lin: Vec3::zero() }
             };
             let v = if l.prismatic {
-                Motion6 { ang: v_p.ang, lin: v_p.lin - r.cross(v_p.ang) }.add(vj)
+                Motion6 { ang: v_p.ang, lin: v_p.lin - r.cross(v_p.ang) }.plus(vj)
             } else {
-                v_p.to_child(&e, r).add(vj)
+                v_p.to_child(&e, r).plus(vj)
             };
             ws.v[i] = v;
             ws.c[i] = v.cross_motion(vj);
@@ -285,6 +285,7 @@ impl<T: Real> Dynamics<T> {
     /// Actuator torques (PID, head-in-space) and contact forces for the current kinematics.
     /// With `anchors_to_project`, shear anchors that the limited force has been exceeded at are moved
     /// first (the contact slips); this is done once per time step, at its first stage.
+    #[allow(clippy::too_many_arguments)]
     pub fn forces(
         &self,
         ws: &mut Workspace<T>,
@@ -354,7 +355,7 @@ impl<T: Real> Dynamics<T> {
             ws.contact_force[k] = force;
             ws.contact_normal_force[k] = normal_force;
             let f_link = ws.rot[c.link].tr_mul_vec(force);
-            ws.fext[c.link] = ws.fext[c.link].add(Force6::from_point_force(c.point, f_link));
+            ws.fext[c.link] = ws.fext[c.link].plus(Force6::from_point_force(c.point, f_link));
         }
     }
 
@@ -366,7 +367,7 @@ impl<T: Real> Dynamics<T> {
             let inertia = self.links[i].inertia;
             let v = ws.v[i];
             ws.ia[i] = inertia;
-            ws.pa[i] = v.cross_force(inertia.mul_motion(v)).sub(ws.fext[i]);
+            ws.pa[i] = v.cross_force(inertia.mul_motion(v)).minus(ws.fext[i]);
         }
         for i in (0..n).rev() {
             let l = &self.links[i];
@@ -386,10 +387,10 @@ impl<T: Real> Dynamics<T> {
                 let inv_d = T::one() / d;
                 let mut ia_art = ia;
                 ia_art.sub_outer(u_vec, inv_d);
-                let pa_art = ws.pa[i].add(ia_art.mul_motion(ws.c[i])).add(u_vec.scale(u * inv_d));
+                let pa_art = ws.pa[i].plus(ia_art.mul_motion(ws.c[i])).plus(u_vec.scale(u * inv_d));
                 let ia_p = ia_art.to_parent(&ws.e[i], ws.r[i]);
                 ws.ia[p].add_assign(&ia_p);
-                ws.pa[p] = ws.pa[p].add(pa_art.to_parent(&ws.e[i], ws.r[i]));
+                ws.pa[p] = ws.pa[p].plus(pa_art.to_parent(&ws.e[i], ws.r[i]));
             }
         }
         let a_base = Motion6 { ang: base.ang_acc_radps2, lin: base.accel_mps2 - base.gravity_mps2 };
@@ -404,7 +405,7 @@ impl<T: Real> Dynamics<T> {
             } else {
                 a_p.to_child(&ws.e[i], ws.r[i])
             }
-            .add(ws.c[i]);
+            .plus(ws.c[i]);
             let qdd = (ws.u[i] - a1.dot_force(ws.u_vec[i])) / ws.d[i];
             ws.qdd[i] = qdd;
             let sa = l.axis.scale(qdd);

@@ -110,10 +110,10 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
     // at the untouched nominal pose the unloaded shear restraints (force limit μ·0) give no horizontal
     // stiffness and the Jacobian would be singular.
     let vertical_stiffness: f64 = model.contacts.iter().map(|c| c.stiffness_n_per_m * c.normal[2] * c.normal[2]).sum();
-    if let Some(z) = model.dof_index("pelvis.z") {
-        if vertical_stiffness > 0.0 {
-            template.q[z] -= model.total_mass_kg() * model.gravity_mps2 / vertical_stiffness;
-        }
+    if let Some(z) = model.dof_index("pelvis.z")
+        && vertical_stiffness > 0.0
+    {
+        template.q[z] -= model.total_mass_kg() * model.gravity_mps2 / vertical_stiffness;
     }
     let mut problem =
         StaticProblem { dynamics, ws, base: BaseMotion::at_rest(model.gravity_mps2), template, integrator_of, model };
@@ -125,7 +125,7 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
         }),
     );
     let tolerance = 1e-10;
-    let (mut r, mut iterations) = newton(&mut problem, &mut x, tolerance);
+    let (_, mut iterations) = newton(&mut problem, &mut x, tolerance);
     // Seating: the occupant sinks into the cushion and slides down the backrest before the tissues'
     // shear settles, so the shear anchors are taken where the body points came to rest and the pose is
     // solved again (the shear restraints then carry only what the new balance needs).
@@ -135,8 +135,7 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
         for (k, c) in problem.dynamics.contacts.iter().enumerate() {
             problem.template.anchors[k] = problem.dynamics.point_state(&problem.ws, c.link, c.point, Vec3::zero()).0;
         }
-        let (r2, it2) = newton(&mut problem, &mut x, tolerance);
-        r = r2;
+        let (_, it2) = newton(&mut problem, &mut x, tolerance);
         iterations += it2;
     }
     // A shear restraint whose deflection at the solution exceeds its slip limit has slipped while the
@@ -153,12 +152,11 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
             break;
         }
         problem.template.anchors = s.anchors;
-        let (r2, it2) = newton(&mut problem, &mut x, tolerance);
-        r = r2;
+        let (_, it2) = newton(&mut problem, &mut x, tolerance);
         iterations += it2;
     }
-    let residual = r.amax();
-    if !(residual <= tolerance * 100.0) {
+    let residual = problem.residual(&x).amax();
+    if residual.is_nan() || residual > tolerance * 100.0 {
         return Err(EquilibriumError {
             subject: problem.model.subject.label.clone(),
             posture: problem.model.posture.name.clone(),

@@ -144,6 +144,22 @@ impl LinearModel {
             .collect()
     }
 
+    /// Refuses a time step above [`LinearModel::stability_limit_s`].
+    pub fn check_time_step(&self, time_step_s: f64) -> Result<(), crate::model::ModelError> {
+        if !(time_step_s.is_finite() && time_step_s > 0.0) {
+            return Err(crate::model::ModelError::InvalidTimeStep { value: time_step_s });
+        }
+        let (limit, max_eigenvalue) = self.stability_limit_s();
+        if time_step_s > limit {
+            return Err(crate::model::ModelError::TimeStepAboveStabilityLimit {
+                value: time_step_s,
+                limit,
+                max_eigenvalue,
+            });
+        }
+        Ok(())
+    }
+
     /// Eigenvalues of `A` (1/s).
     pub fn eigenvalues(&self) -> Vec<Complex<f64>> {
         self.a.clone().complex_eigenvalues().iter().copied().collect()

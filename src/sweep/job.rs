@@ -48,6 +48,13 @@ pub fn run_job(
         for posture in &plan.postures {
             let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
             let eq = solve_equilibrium(&model)?;
+            linearise(&model, &eq.state).check_time_step(plan.time_step_s).map_err(|e| {
+                anyhow::anyhow!(
+                    "{e}\n(subject {}, posture {}): set solver.time_step_s in the sweep file to at most the limit",
+                    subject.label,
+                    posture.name
+                )
+            })?;
             variants.push(Variant { model, initial: eq.state, residual: eq.residual });
         }
     }

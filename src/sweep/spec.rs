@@ -149,10 +149,10 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     });
     let excitation =
         RandomWideband { axis: axis_index, band_hz, rms: rms_mps2, settling_s, phase_in_s, duration_s, seed };
-    if h > 0.0 {
-        if let Err(e) = excitation.validate(h) {
-            problems.push(format!("excitation.{e}"));
-        }
+    if h > 0.0
+        && let Err(e) = excitation.validate(h)
+    {
+        problems.push(format!("excitation.{e}"));
     }
     let rate = spec.output.sample_rate_hz;
     let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };

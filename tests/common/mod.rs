@@ -40,14 +40,12 @@ pub fn run<T: ridesweep::math::Real>(
     (rec, motion.analysis_start / decimation)
 }
 
-/// H1 estimate of channel (`sensor`, `quantity`, `axis`) over the seat input on `input_axis`.
+/// H1 estimate of the channel `(sensor, quantity, axis)` over the seat input on `input_axis`.
 pub fn h1(
     model: &Model,
     rec: &Recording,
     start: usize,
-    sensor: &str,
-    quantity: Quantity,
-    axis: usize,
+    (sensor, quantity, axis): (&str, Quantity, usize),
     input_axis: usize,
     segment: usize,
 ) -> TransferEstimate {

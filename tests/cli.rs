@@ -1,0 +1,104 @@
+//! The binary end to end: the first job writes its tables with the promised columns, and bad input is
+//! refused with the file and key named and a non-zero exit status.
+
+use polars::prelude::*;
+use std::path::Path;
+use std::process::Command;
+
+fn ridesweep(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ridesweep")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+fn read(path: &Path) -> DataFrame {
+    ridesweep::output::parquet::read_parquet(path).unwrap()
+}
+
+#[test]
+fn quickstart_writes_variants_spectra_and_time_histories() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().to_str().unwrap();
+    let o = ridesweep(&["run", "sweeps/quickstart.toml", "--out", dir]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("backend cpu"), "{stderr}");
+    let variants = read(&out.path().join("variants.parquet"));
+    for col in ["variant_id", "sex", "stature_m", "mass_kg", "status"] {
+        assert!(variants.column(col).is_ok(), "variants.parquet lacks {col}");
+    }
+    assert_eq!(variants.height(), 1);
+    assert_eq!(variants.column("sex").unwrap().str().unwrap().get(0), Some("male"));
+    let spectra = read(&out.path().join("spectra.parquet"));
+    for col in
+        ["variant_id", "input_axis", "sensor", "quantity", "output_axis", "freq_hz", "gain", "phase_deg", "coherence"]
+    {
+        assert!(spectra.column(col).is_ok(), "spectra.parquet lacks {col}");
+    }
+    let sensor_col = spectra.column("sensor").unwrap().str().unwrap().clone();
+    let sensors: Vec<String> = (0..sensor_col.len()).filter_map(|i| sensor_col.get(i).map(str::to_string)).collect();
+    for s in ["head", "chest", "pelvis", "thigh_left", "thigh_right", "seat_pan"] {
+        assert!(sensors.iter().any(|x| x == s), "no {s} rows");
+    }
+    // The head's vertical time-domain transmissibility in the file peaks in 4–6 Hz.
+    let mask = spectra.column("sensor").unwrap().str().unwrap().equal("head")
+        & spectra.column("quantity").unwrap().str().unwrap().equal("accel")
+        & spectra.column("output_axis").unwrap().str().unwrap().equal("z")
+        & spectra.column("method").unwrap().str().unwrap().equal("welch_h1");
+    let head = spectra.filter(&mask).unwrap();
+    let f = head.column("freq_hz").unwrap().f64().unwrap();
+    let g = head.column("gain").unwrap().f64().unwrap();
+    let (fp, _) = (0..f.len())
+        .map(|i| (f.get(i).unwrap(), g.get(i).unwrap()))
+        .fold((0.0, 0.0), |a, (f, g)| if g > a.1 { (f, g) } else { a });
+    assert!((4.0..=6.0).contains(&fp), "head peak at {fp} Hz");
+    let ts = read(&out.path().join("timeseries.parquet"));
+    assert!(ts.column("head.accel_z_mps2").is_ok() && ts.column("seat.accel_z_mps2").is_ok());
+    assert_eq!(ts.height(), 70 * 200, "70 s at 200 Hz");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["status_counts"]["ok"], 1);
+}
+
+#[test]
+fn validate_reports_every_problem_of_a_bad_sweep_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
+    std::fs::write(&path, text.replace("\"M50\"", "\"M99\"").replace("time_step_s = 0.001", "time_step_s = -1.0"))
+        .unwrap();
+    let o = ridesweep(&["validate", path.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("bad.toml: "), "{stderr}");
+    assert!(stderr.contains("population.subjects: \"M99\" is not a known subject; valid: M50"), "{stderr}");
+    assert!(stderr.contains("solver.time_step_s = -1 is not valid: need 0 < time_step_s ≤ 0.01 s"), "{stderr}");
+    let ok = ridesweep(&["validate", "sweeps/quickstart.toml"]);
+    assert!(ok.status.success());
+    assert!(String::from_utf8_lossy(&ok.stdout).contains("valid; 1 subject(s) × 1 posture(s) = 1 variant(s)"));
+}
+
+#[test]
+fn a_time_step_above_the_stability_limit_is_refused_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("coarse.toml");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
+    std::fs::write(
+        &path,
+        text.replace("time_step_s = 0.001", "time_step_s = 0.01")
+            .replace("sample_rate_hz = 200.0", "sample_rate_hz = 100.0"),
+    )
+    .unwrap();
+    let o = ridesweep(&["run", path.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("time_step_s = 0.01 s is above the stability limit"), "{stderr}");
+    assert!(stderr.contains("set solver.time_step_s"), "{stderr}");
+}
+
+#[test]
+fn model_show_lists_the_degrees_of_freedom() {
+    let o = ridesweep(&["model", "show", "--posture", "rig_david"]);
+    assert!(o.status.success());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("26 degrees of freedom, total mass 75.299 kg"), "{stdout}");
+    assert!(stdout.contains("t12.axial"), "{stdout}");
+}
