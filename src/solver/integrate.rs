@@ -136,6 +136,51 @@ impl<T: Real> Stepper<T> {
     }
 }
 
+/// Treats subnormal floating-point numbers as zero while alive (x86-64: the MXCSR flush-to-zero and
+/// denormals-are-zero bits), restoring the previous mode on drop.
+///
+/// Near equilibrium the velocities decay into the `f32` subnormal range, where x86 arithmetic is ~30×
+/// slower: without this the `f32` stepper ran at a third of the `f64` speed (`cargo bench`). GPUs flush
+/// subnormals too, so this also keeps the CPU's `f32` closer to the WGSL kernels. The values flushed are
+/// below 1.2e-38 (f32) or 2.2e-308 (f64), far below any tolerance of the model.
+pub struct SubnormalsFlushed {
+    #[cfg(target_arch = "x86_64")]
+    saved: u32,
+}
+
+impl SubnormalsFlushed {
+    #[allow(deprecated)]
+    pub fn new() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: reading and writing MXCSR only changes how this thread rounds subnormals; the
+            // previous value is restored on drop.
+            let saved = unsafe { std::arch::x86_64::_mm_getcsr() };
+            unsafe { std::arch::x86_64::_mm_setcsr(saved | 0x8040) };
+            SubnormalsFlushed { saved }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        SubnormalsFlushed {}
+    }
+}
+
+impl Default for SubnormalsFlushed {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Drop for SubnormalsFlushed {
+    #[allow(deprecated)]
+    fn drop(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: restores the MXCSR value read in `new` on this same thread.
+        unsafe {
+            std::arch::x86_64::_mm_setcsr(self.saved)
+        };
+    }
+}
+
 /// The recorded output of one variant's run.
 #[derive(Clone, Debug)]
 pub struct Recording {
@@ -160,6 +205,7 @@ pub fn run_variant<T: Real>(
     time_step_s: f64,
     decimation: usize,
 ) -> Recording {
+    let _flush = SubnormalsFlushed::new();
     let mut stepper = Stepper::new(dynamics);
     let surfaces = stepper.dynamics.contact_surfaces();
     let mut state: State<T> = initial.convert();
