@@ -47,7 +47,7 @@ fn main() {
     );
     println!("flops per RK4 step (counted): {flops_per_step} ({} per dynamics evaluation)", flops_per_step / 4);
 
-    let variants = 8;
+    let variants = 32;
     let batch: Vec<_> = (0..variants).map(|_| (model.clone(), eq.clone())).collect();
     let mut rates = Vec::new();
     for threads in [1, 2] {

@@ -8,12 +8,15 @@ use std::cell::Cell;
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// A real scalar: `f32`, `f64`, or the counting [`FlopCounter`].
+/// A real number, or a SIMD register of `LANES` of them that the stepper treats as that many independent
+/// occupants: `f32`, `f64` and the counting [`FlopCounter`] have one lane; `wide::f32x8` and
+/// `wide::f64x4` have 8 and 4. Every operation is lane-wise, and the stepper has no data-dependent
+/// branch (comparisons go through [`Real::select_gt`]), so lanes never interact and a variant's result
+/// does not depend on which lane, or which batch, it ran in.
 pub trait Real:
     Copy
     + Debug
     + Default
-    + PartialOrd
     + Send
     + Sync
     + 'static
@@ -26,15 +29,24 @@ pub trait Real:
     + SubAssign
     + MulAssign
 {
+    /// Number of independent values in one `Self`.
+    const LANES: usize;
+    /// The same value in every lane.
     fn from_f64(value: f64) -> Self;
-    fn to_f64(self) -> f64;
+    /// One value per lane (`values.len() == LANES`).
+    fn from_lanes(values: &[f64]) -> Self;
+    /// The value of lane `i`.
+    fn lane(self, i: usize) -> f64;
     fn sqrt(self) -> Self;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
     fn atan2(self, other: Self) -> Self;
     fn asin(self) -> Self;
     fn abs(self) -> Self;
-    fn is_finite(self) -> bool;
+    fn max(self, other: Self) -> Self;
+    fn min(self, other: Self) -> Self;
+    /// Lane-wise `if self > other { then } else { otherwise }`.
+    fn select_gt(self, other: Self, then: Self, otherwise: Self) -> Self;
     #[inline]
     fn zero() -> Self {
         Self::from_f64(0.0)
@@ -43,25 +55,27 @@ pub trait Real:
     fn one() -> Self {
         Self::from_f64(1.0)
     }
+    /// The value of a one-lane `Self` (lane 0).
     #[inline]
-    fn max(self, other: Self) -> Self {
-        if self > other { self } else { other }
-    }
-    #[inline]
-    fn min(self, other: Self) -> Self {
-        if self < other { self } else { other }
+    fn to_f64(self) -> f64 {
+        self.lane(0)
     }
 }
 
 macro_rules! impl_real_for_float {
     ($t:ty) => {
         impl Real for $t {
+            const LANES: usize = 1;
             #[inline]
             fn from_f64(value: f64) -> Self {
                 value as $t
             }
             #[inline]
-            fn to_f64(self) -> f64 {
+            fn from_lanes(values: &[f64]) -> Self {
+                values[0] as $t
+            }
+            #[inline]
+            fn lane(self, _i: usize) -> f64 {
                 self as f64
             }
             #[inline]
@@ -89,14 +103,80 @@ macro_rules! impl_real_for_float {
                 <$t>::abs(self)
             }
             #[inline]
-            fn is_finite(self) -> bool {
-                <$t>::is_finite(self)
+            fn max(self, other: Self) -> Self {
+                if self > other { self } else { other }
+            }
+            #[inline]
+            fn min(self, other: Self) -> Self {
+                if self < other { self } else { other }
+            }
+            #[inline]
+            fn select_gt(self, other: Self, then: Self, otherwise: Self) -> Self {
+                if self > other { then } else { otherwise }
             }
         }
     };
 }
 impl_real_for_float!(f32);
 impl_real_for_float!(f64);
+
+macro_rules! impl_real_for_simd {
+    ($t:ty, $e:ty, $n:expr) => {
+        impl Real for $t {
+            const LANES: usize = $n;
+            #[inline]
+            fn from_f64(value: f64) -> Self {
+                <$t>::splat(value as $e)
+            }
+            #[inline]
+            fn from_lanes(values: &[f64]) -> Self {
+                <$t>::new(std::array::from_fn(|i| values[i] as $e))
+            }
+            #[inline]
+            fn lane(self, i: usize) -> f64 {
+                self.to_array()[i] as f64
+            }
+            #[inline]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
+            }
+            #[inline]
+            fn sin(self) -> Self {
+                <$t>::sin_cos(self).0
+            }
+            #[inline]
+            fn cos(self) -> Self {
+                <$t>::sin_cos(self).1
+            }
+            #[inline]
+            fn atan2(self, other: Self) -> Self {
+                <$t>::atan2(self, other)
+            }
+            #[inline]
+            fn asin(self) -> Self {
+                <$t>::asin(self)
+            }
+            #[inline]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
+            }
+            #[inline]
+            fn max(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+            #[inline]
+            fn min(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+            #[inline]
+            fn select_gt(self, other: Self, then: Self, otherwise: Self) -> Self {
+                self.simd_gt(other).bitselect(then, otherwise)
+            }
+        }
+    };
+}
+impl_real_for_simd!(wide::f32x8, f32, 8);
+impl_real_for_simd!(wide::f64x4, f64, 4);
 
 thread_local! {
     static FLOPS: Cell<u64> = const { Cell::new(0) };
@@ -162,11 +242,27 @@ impl Neg for FlopCounter {
 }
 
 impl Real for FlopCounter {
+    const LANES: usize = 1;
     fn from_f64(value: f64) -> Self {
         FlopCounter(value)
     }
-    fn to_f64(self) -> f64 {
+    fn from_lanes(values: &[f64]) -> Self {
+        FlopCounter(values[0])
+    }
+    fn lane(self, _i: usize) -> f64 {
         self.0
+    }
+    fn max(self, other: Self) -> Self {
+        Self::tick();
+        if self > other { self } else { other }
+    }
+    fn min(self, other: Self) -> Self {
+        Self::tick();
+        if self < other { self } else { other }
+    }
+    fn select_gt(self, other: Self, then: Self, otherwise: Self) -> Self {
+        Self::tick();
+        if self > other { then } else { otherwise }
     }
     fn sqrt(self) -> Self {
         Self::tick();
@@ -191,14 +287,28 @@ impl Real for FlopCounter {
     fn abs(self) -> Self {
         FlopCounter(self.0.abs())
     }
-    fn is_finite(self) -> bool {
-        self.0.is_finite()
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn simd_lanes_are_independent_and_select_is_lane_wise() {
+        let a = wide::f64x4::from_lanes(&[1.0, -2.0, 3.0, -4.0]);
+        let s = a.select_gt(f64x4_zero(), a * wide::f64x4::from_f64(10.0), wide::f64x4::from_f64(0.0));
+        assert_eq!([s.lane(0), s.lane(1), s.lane(2), s.lane(3)], [10.0, 0.0, 30.0, 0.0]);
+        let x = wide::f32x8::from_lanes(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]);
+        for i in 0..8 {
+            let v = [0.1f32, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8][i];
+            assert!((x.sin().lane(i) - v.sin() as f64).abs() < 1e-6);
+            assert!((x.cos().lane(i) - v.cos() as f64).abs() < 1e-6);
+        }
+    }
+
+    fn f64x4_zero() -> wide::f64x4 {
+        wide::f64x4::from_f64(0.0)
+    }
 
     #[test]
     fn flop_counter_counts_each_arithmetic_operation() {

@@ -20,8 +20,17 @@ impl<T: Real> Vec3<T> {
     pub fn from_f64(v: [f64; 3]) -> Self {
         Vec3([T::from_f64(v[0]), T::from_f64(v[1]), T::from_f64(v[2])])
     }
+    /// Lane 0 as f64 (the value of a one-lane vector).
     pub fn to_f64(self) -> [f64; 3] {
-        [self.0[0].to_f64(), self.0[1].to_f64(), self.0[2].to_f64()]
+        self.lane(0)
+    }
+    /// The vector of lane `i`.
+    pub fn lane(self, i: usize) -> [f64; 3] {
+        [self.0[0].lane(i), self.0[1].lane(i), self.0[2].lane(i)]
+    }
+    /// One vector per lane.
+    pub fn from_lanes(values: &[[f64; 3]]) -> Self {
+        Vec3(std::array::from_fn(|k| T::from_lanes(&values.iter().map(|v| v[k]).collect::<Vec<_>>())))
     }
     #[inline]
     pub fn x(self) -> T {
@@ -105,7 +114,13 @@ impl<T: Real> Mat3<T> {
         Mat3(m.map(|row| row.map(T::from_f64)))
     }
     pub fn to_f64(self) -> [[f64; 3]; 3] {
-        self.0.map(|row| row.map(|v| v.to_f64()))
+        self.0.map(|row| row.map(|v| v.lane(0)))
+    }
+    /// One matrix per lane.
+    pub fn from_lanes(values: &[[[f64; 3]; 3]]) -> Self {
+        Mat3(std::array::from_fn(|i| {
+            std::array::from_fn(|j| T::from_lanes(&values.iter().map(|m| m[i][j]).collect::<Vec<_>>()))
+        }))
     }
     pub fn diagonal(d: [T; 3]) -> Self {
         let z = T::zero();

@@ -1,8 +1,8 @@
 //! Many variants at once on the CPU: one rayon task per variant, results in input order (so a batch's
 //! results do not depend on the thread count or scheduling).
 
-use super::dynamics::{BaseMotion, Dynamics};
-use super::integrate::{Recording, run_variant};
+use super::dynamics::{BaseMotion, Dynamics, structure_of};
+use super::integrate::{Recording, run_lanes, run_variant};
 use super::state::State;
 use crate::math::Real;
 use crate::model::Model;
@@ -16,7 +16,10 @@ pub enum Precision {
 }
 
 /// Runs every `(model, initial state)` through the same seat motion `base` (solver rate) with
-/// `time_step_s`, recording every `decimation`-th step.
+/// `time_step_s`, recording every `decimation`-th step. Variants go in groups of one SIMD register
+/// (8 in `f32`, 4 in `f64`), one rayon task per group; a short last group is padded with copies of its
+/// last variant, whose results are dropped. Variants are grouped with others of the same structure
+/// (the same postures' contact sets, the same features), and results come back in input order.
 pub fn run_batch(
     variants: &[(Model, State<f64>)],
     base: &[BaseMotion<f64>],
@@ -24,15 +27,63 @@ pub fn run_batch(
     decimation: usize,
     precision: Precision,
 ) -> Vec<Recording> {
-    variants
-        .par_iter()
-        .map(|(model, initial)| match precision {
-            Precision::F32 => run::<f32>(model, initial, base, time_step_s, decimation),
-            Precision::F64 => run::<f64>(model, initial, base, time_step_s, decimation),
-        })
-        .collect()
+    match precision {
+        Precision::F32 => run_grouped::<wide::f32x8>(variants, base, time_step_s, decimation),
+        Precision::F64 => run_grouped::<wide::f64x4>(variants, base, time_step_s, decimation),
+    }
 }
 
-fn run<T: Real>(model: &Model, initial: &State<f64>, base: &[BaseMotion<f64>], h: f64, decimation: usize) -> Recording {
-    run_variant(Dynamics::<T>::new(model), initial, &model.nominal_q, base, h, decimation)
+fn run_grouped<T: Real>(
+    variants: &[(Model, State<f64>)],
+    base: &[BaseMotion<f64>],
+    h: f64,
+    decimation: usize,
+) -> Vec<Recording> {
+    // Variants of equal structure share registers: sort by structure (stably), chunk, run, unsort.
+    let keys: Vec<_> = variants.iter().map(|(m, _)| structure_of(m)).collect();
+    let mut order: Vec<usize> = (0..variants.len()).collect();
+    order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for &i in &order {
+        match groups.last_mut() {
+            Some(g) if g.len() < T::LANES && keys[g[0]] == keys[i] => g.push(i),
+            _ => groups.push(vec![i]),
+        }
+    }
+    let results: Vec<(usize, Recording)> = groups
+        .par_iter()
+        .flat_map_iter(|g| {
+            let members: Vec<&(Model, State<f64>)> = g.iter().map(|&i| &variants[i]).collect();
+            g.clone().into_iter().zip(run_group::<T>(&members, base, h, decimation))
+        })
+        .collect();
+    let mut out: Vec<Option<Recording>> = (0..variants.len()).map(|_| None).collect();
+    for (i, r) in results {
+        out[i] = Some(r);
+    }
+    out.into_iter().map(|r| r.expect("every variant ran")).collect()
+}
+
+fn run_group<T: Real>(
+    group: &[&(Model, State<f64>)],
+    base: &[BaseMotion<f64>],
+    h: f64,
+    decimation: usize,
+) -> Vec<Recording> {
+    let padded: Vec<&(Model, State<f64>)> = (0..T::LANES).map(|i| group[i.min(group.len() - 1)]).collect();
+    let models: Vec<&Model> = padded.iter().map(|(m, _)| m).collect();
+    match Dynamics::<T>::new_lanes(&models) {
+        Ok(dynamics) => {
+            let initials: Vec<&State<f64>> = padded.iter().map(|(_, s)| s).collect();
+            let nominals: Vec<&[f64]> = padded.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
+            let mut recs = run_lanes(dynamics, &initials, &nominals, base, h, decimation);
+            recs.truncate(group.len());
+            recs
+        }
+        // Not reached after grouping by structure; kept so that a mixed group still runs correctly.
+        Err(_) => group
+            .iter()
+            .map(|(m, s)| run_variant(Dynamics::<T>::new(m), s, &m.nominal_q, base, h, decimation))
+            .collect(),
+    }
 }

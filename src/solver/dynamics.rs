@@ -152,77 +152,136 @@ impl<T: Real> Workspace<T> {
     }
 }
 
-fn v3<T: Real>(v: [f64; 3]) -> Vec3<T> {
-    Vec3::from_f64(v)
+/// Why a set of models cannot share one batch: the tables differ in structure (not only in values).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "variant {variant} cannot be batched with variant 0: {what} differ(s); variants of one batch must share the tree, the force elements and the sensors (only their values may differ)"
+)]
+pub struct StructureMismatch {
+    pub variant: usize,
+    pub what: &'static str,
+}
+
+/// The structure of a model's tables (indices and kinds, no values): models that share it can share a
+/// batch.
+pub fn structure_of(m: &Model) -> [Vec<(usize, usize, usize)>; 5] {
+    let links = m.topology.links.iter().map(|l| (l.parent.map_or(usize::MAX, |p| p), l.kind as usize, 0)).collect();
+    let contacts = m
+        .contacts
+        .iter()
+        .map(|c| {
+            let law = match c.shear {
+                ShearLaw::None => 0,
+                ShearLaw::Restraint { .. } => 1,
+                ShearLaw::Friction { .. } => 2,
+            };
+            (c.link, c.surface as usize, law)
+        })
+        .collect();
+    let controllers = m.controllers.iter().map(|c| (c.dof, 0, 0)).collect();
+    let loops = m.head_in_space.iter().map(|h| (h.dof, m.head_link, 0)).collect();
+    let sensors = m.sensors.iter().map(|s| (s.link, 0, 0)).collect();
+    [links, contacts, controllers, loops, sensors]
 }
 
 impl<T: Real> Dynamics<T> {
-    /// Converts the model's tables (f64, SI) into the stepper's scalar type.
+    /// Converts one model's tables (f64, SI) into the stepper's scalar type, the same in every lane.
     pub fn new(model: &Model) -> Self {
-        let links = model
-            .topology
-            .links
-            .iter()
-            .map(|l| LinkConst {
-                parent: l.parent,
-                prismatic: l.kind == crate::model::JointKind::Prismatic,
-                axis: v3(l.axis),
-                origin: v3(l.origin_in_parent_m),
-                inertia: ArticulatedInertia::rigid_body(
-                    T::from_f64(l.mass.mass_kg),
-                    v3(l.mass.com_m),
-                    Mat3::from_f64(l.mass.inertia_com_kgm2),
-                ),
-                mass_kg: T::from_f64(l.mass.mass_kg),
-                com_m: v3(l.mass.com_m),
+        Self::new_lanes(&vec![model; T::LANES]).expect("a model has the structure of itself")
+    }
+
+    /// Converts `T::LANES` models, one per lane, into one set of tables: the structure (tree, element
+    /// lists, sensors) is shared and must be equal; every value (mass, stiffness, gain, axis…) is per lane.
+    pub fn new_lanes(models: &[&Model]) -> Result<Self, StructureMismatch> {
+        assert_eq!(models.len(), T::LANES, "one model per lane");
+        let first = structure_of(models[0]);
+        let names = ["the trees", "the contact elements", "the controllers", "the head-in-space loops", "the sensors"];
+        for (variant, m) in models.iter().enumerate().skip(1) {
+            let other = structure_of(m);
+            if let Some(k) = (0..5).find(|&k| other[k] != first[k]) {
+                return Err(StructureMismatch { variant, what: names[k] });
+            }
+        }
+        let m0 = models[0];
+        let f = |g: &dyn Fn(&Model) -> f64| T::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
+        let v = |g: &dyn Fn(&Model) -> [f64; 3]| Vec3::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
+        let m3 =
+            |g: &dyn Fn(&Model) -> [[f64; 3]; 3]| Mat3::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
+        let links = (0..m0.topology.links.len())
+            .map(|i| {
+                let l = &m0.topology.links[i];
+                let mass = f(&|m| m.topology.links[i].mass.mass_kg);
+                let com = v(&|m| m.topology.links[i].mass.com_m);
+                LinkConst {
+                    parent: l.parent,
+                    prismatic: l.kind == crate::model::JointKind::Prismatic,
+                    axis: v(&|m| m.topology.links[i].axis),
+                    origin: v(&|m| m.topology.links[i].origin_in_parent_m),
+                    inertia: ArticulatedInertia::rigid_body(
+                        mass,
+                        com,
+                        m3(&|m| m.topology.links[i].mass.inertia_com_kgm2),
+                    ),
+                    mass_kg: mass,
+                    com_m: com,
+                }
             })
             .collect();
-        let f = T::from_f64;
-        let contacts = model
-            .contacts
-            .iter()
-            .map(|c| ContactConst {
-                link: c.link,
-                point: v3(c.point_m),
-                normal: v3(c.normal),
-                tangents: [v3(c.tangents[0]), v3(c.tangents[1])],
-                surface_point: v3(c.surface_point_m),
-                stiffness: f(c.stiffness_n_per_m),
-                damping: f(c.damping_n_s_per_m),
-                shear: match c.shear {
-                    ShearLaw::None => ShearConst::None,
-                    ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m, slip_coefficient } => {
-                        ShearConst::Restraint {
-                            stiffness: f(stiffness_n_per_m),
-                            damping: f(damping_n_s_per_m),
-                            slip_coefficient: f(slip_coefficient),
+        let contacts = (0..m0.contacts.len())
+            .map(|k| {
+                let c = &m0.contacts[k];
+                let shear_value = |field: usize| {
+                    f(&|m| match m.contacts[k].shear {
+                        ShearLaw::None => 0.0,
+                        ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m, slip_coefficient } => {
+                            [stiffness_n_per_m, damping_n_s_per_m, slip_coefficient][field]
                         }
-                    }
-                    ShearLaw::Friction { coefficient, ramp_velocity_mps } => {
-                        ShearConst::Friction { coefficient: f(coefficient), ramp_velocity: f(ramp_velocity_mps) }
-                    }
-                },
-                surface: c.surface,
+                        ShearLaw::Friction { coefficient, ramp_velocity_mps } => {
+                            [coefficient, ramp_velocity_mps, 0.0][field]
+                        }
+                    })
+                };
+                ContactConst {
+                    link: c.link,
+                    point: v(&|m| m.contacts[k].point_m),
+                    normal: v(&|m| m.contacts[k].normal),
+                    tangents: [v(&|m| m.contacts[k].tangents[0]), v(&|m| m.contacts[k].tangents[1])],
+                    surface_point: v(&|m| m.contacts[k].surface_point_m),
+                    stiffness: f(&|m| m.contacts[k].stiffness_n_per_m),
+                    damping: f(&|m| m.contacts[k].damping_n_s_per_m),
+                    shear: match c.shear {
+                        ShearLaw::None => ShearConst::None,
+                        ShearLaw::Restraint { .. } => ShearConst::Restraint {
+                            stiffness: shear_value(0),
+                            damping: shear_value(1),
+                            slip_coefficient: shear_value(2),
+                        },
+                        ShearLaw::Friction { .. } => {
+                            ShearConst::Friction { coefficient: shear_value(0), ramp_velocity: shear_value(1) }
+                        }
+                    },
+                    surface: c.surface,
+                }
             })
             .collect();
-        Dynamics {
+        Ok(Dynamics {
             links,
-            controllers: model
-                .controllers
-                .iter()
-                .map(|c| ControllerConst {
-                    dof: c.dof,
-                    reference: f(c.reference),
-                    kp: f(c.kp),
-                    ki: f(c.ki),
-                    kd: f(c.kd),
+            controllers: (0..m0.controllers.len())
+                .map(|k| ControllerConst {
+                    dof: m0.controllers[k].dof,
+                    reference: f(&|m| m.controllers[k].reference),
+                    kp: f(&|m| m.controllers[k].kp),
+                    ki: f(&|m| m.controllers[k].ki),
+                    kd: f(&|m| m.controllers[k].kd),
                 })
                 .collect(),
-            head_in_space: model.head_in_space.iter().map(|h| (h.dof, f(h.gain_nms_per_rad))).collect(),
-            head_link: model.head_link,
+            head_in_space: (0..m0.head_in_space.len())
+                .map(|k| (m0.head_in_space[k].dof, f(&|m| m.head_in_space[k].gain_nms_per_rad)))
+                .collect(),
+            head_link: m0.head_link,
             contacts,
-            sensors: model.sensors.iter().map(|s| (s.link, v3(s.point_m))).collect(),
-        }
+            sensors: (0..m0.sensors.len()).map(|k| (m0.sensors[k].link, v(&|m| m.sensors[k].point_m))).collect(),
+        })
     }
 
     pub fn dof_count(&self) -> usize {
@@ -314,12 +373,13 @@ impl<T: Real> Dynamics<T> {
         }
         for (k, c) in self.contacts.iter().enumerate() {
             let (p, v_rel) = self.point_state(ws, c.link, c.point, seat_ang_vel);
+            let (zero, one) = (T::zero(), T::one());
+            // Below 1e-12 a magnitude is treated as zero (guards the divisions of the limit laws).
+            let tiny = T::from_f64(1e-12);
             let depth = (c.surface_point - p).dot(c.normal);
-            let normal_force = if depth > T::zero() {
-                (c.stiffness * depth - c.damping * v_rel.dot(c.normal)).max(T::zero())
-            } else {
-                T::zero()
-            };
+            // Compression only, and no adhesion: the damper cannot pull the body onto the seat.
+            let pushing = (c.stiffness * depth - c.damping * v_rel.dot(c.normal)).max(zero);
+            let normal_force = depth.select_gt(zero, pushing, zero);
             let mut force = c.normal.scale(normal_force);
             match c.shear {
                 ShearConst::None => {}
@@ -329,27 +389,23 @@ impl<T: Real> Dynamics<T> {
                         let d = p - anchors[k];
                         let (d1, d2) = (d.dot(c.tangents[0]), d.dot(c.tangents[1]));
                         let elastic = stiffness * (d1 * d1 + d2 * d2).sqrt();
-                        if elastic > limit {
-                            let keep = if elastic > T::zero() { limit / elastic } else { T::zero() };
-                            let slide = T::one() - keep;
-                            anchors[k] += c.tangents[0].scale(d1 * slide) + c.tangents[1].scale(d2 * slide);
-                        }
+                        // Beyond the limit the anchor slides until the elastic force equals the limit.
+                        let slide = elastic.select_gt(limit, one - limit / elastic.max(tiny), zero);
+                        anchors[k] += c.tangents[0].scale(d1 * slide) + c.tangents[1].scale(d2 * slide);
                     }
                     let d = p - anchors[k];
                     let f1 = -(stiffness * d.dot(c.tangents[0]) + damping * v_rel.dot(c.tangents[0]));
                     let f2 = -(stiffness * d.dot(c.tangents[1]) + damping * v_rel.dot(c.tangents[1]));
                     let magnitude = (f1 * f1 + f2 * f2).sqrt();
-                    let scale = if magnitude > limit { limit / magnitude } else { T::one() };
+                    let scale = magnitude.select_gt(limit, limit / magnitude.max(tiny), one);
                     force += (c.tangents[0].scale(f1) + c.tangents[1].scale(f2)).scale(scale);
                 }
                 ShearConst::Friction { coefficient, ramp_velocity } => {
                     let (v1, v2) = (v_rel.dot(c.tangents[0]), v_rel.dot(c.tangents[1]));
                     let speed = (v1 * v1 + v2 * v2).sqrt();
-                    if speed > T::zero() {
-                        let magnitude = coefficient * normal_force * (speed / ramp_velocity).min(T::one());
-                        let s = -magnitude / speed;
-                        force += c.tangents[0].scale(v1 * s) + c.tangents[1].scale(v2 * s);
-                    }
+                    let magnitude = coefficient * normal_force * (speed / ramp_velocity).min(one);
+                    let s = -magnitude / speed.max(tiny);
+                    force += c.tangents[0].scale(v1 * s) + c.tangents[1].scale(v2 * s);
                 }
             }
             ws.contact_force[k] = force;
@@ -462,9 +518,7 @@ impl<T: Real> Dynamics<T> {
         for (k, c) in self.contacts.iter().enumerate() {
             let p = ws.pos[c.link] + ws.rot[c.link].mul_vec(c.point);
             let depth = (c.surface_point - p).dot(c.normal);
-            if depth > T::zero() {
-                e += half * c.stiffness * depth * depth;
-            }
+            e += depth.select_gt(T::zero(), half * c.stiffness * depth * depth, T::zero());
             if let ShearConst::Restraint { stiffness, .. } = c.shear {
                 let d = p - anchors[k];
                 let (d1, d2) = (d.dot(c.tangents[0]), d.dot(c.tangents[1]));

@@ -120,13 +120,20 @@ impl<T: Real> Stepper<T> {
         self.finish_step(state, b_mid, b1, h);
     }
 
-    /// Checks a state against the plausible range; `Some(reason)` when it has left it.
-    pub fn implausible(&self, state: &State<T>, nominal_q: &[f64], range: &PlausibleRange) -> Option<String> {
-        if !state.is_finite() {
+    /// Checks lane `lane` of a state against the plausible range; `Some(reason)` when it has left it.
+    pub fn implausible(
+        &self,
+        state: &State<T>,
+        lane: usize,
+        nominal_q: &[f64],
+        range: &PlausibleRange,
+    ) -> Option<String> {
+        let finite = state.q.iter().chain(&state.qd).chain(&state.z).all(|v| v.lane(lane).is_finite());
+        if !finite {
             return Some("state became non-finite".into());
         }
         for (i, l) in self.dynamics.links.iter().enumerate() {
-            let dev = (state.q[i].to_f64() - nominal_q[i]).abs();
+            let dev = (state.q[i].lane(lane) - nominal_q[i]).abs();
             let limit = if l.prismatic { range.max_translation_m } else { range.max_rotation_rad };
             if dev > limit {
                 return Some(format!("DOF {i} moved {dev:.3} from the nominal posture (limit {limit})"));
@@ -194,9 +201,7 @@ pub struct Recording {
     pub final_state: State<f64>,
 }
 
-/// Runs one variant through `base` (sampled at the solver rate, one sample per step plus the last),
-/// recording every `decimation`-th step. A variant that goes unstable is frozen at its last plausible
-/// state and flagged; what it recorded until then is kept.
+/// Runs one variant (every lane of `T` the same) through `base`; see [`run_lanes`].
 pub fn run_variant<T: Real>(
     dynamics: Dynamics<T>,
     initial: &State<f64>,
@@ -205,10 +210,28 @@ pub fn run_variant<T: Real>(
     time_step_s: f64,
     decimation: usize,
 ) -> Recording {
+    let initials = vec![initial; T::LANES];
+    let nominals = vec![nominal_q; T::LANES];
+    run_lanes(dynamics, &initials, &nominals, base, time_step_s, decimation).swap_remove(0)
+}
+
+/// Runs `T::LANES` variants, one per lane of `dynamics` (see `Dynamics::new_lanes`), through the same
+/// seat motion `base` (sampled at the solver rate, one sample per step plus the last), recording every
+/// `decimation`-th step. A variant that goes unstable is flagged with the time, keeps what it recorded
+/// until then and its last plausible state; the other lanes go on.
+pub fn run_lanes<T: Real>(
+    dynamics: Dynamics<T>,
+    initials: &[&State<f64>],
+    nominal_qs: &[&[f64]],
+    base: &[BaseMotion<f64>],
+    time_step_s: f64,
+    decimation: usize,
+) -> Vec<Recording> {
+    let lanes = T::LANES;
     let _flush = SubnormalsFlushed::new();
     let mut stepper = Stepper::new(dynamics);
     let surfaces = stepper.dynamics.contact_surfaces();
-    let mut state: State<T> = initial.convert();
+    let mut state: State<T> = State::from_lanes(initials);
     let h = T::from_f64(time_step_s);
     let convert = |b: &BaseMotion<f64>| BaseMotion {
         accel_mps2: crate::math::Vec3::from_f64(b.accel_mps2.0),
@@ -218,10 +241,12 @@ pub fn run_variant<T: Real>(
     };
     let range = PlausibleRange::default();
     let steps = base.len().saturating_sub(1);
-    let mut frames = Vec::with_capacity(steps / decimation.max(1) + 1);
-    let mut input = Vec::with_capacity(frames.capacity());
-    let mut status = VariantStatus::Ok;
-    let mut frame = Vec::new();
+    let capacity = steps / decimation.max(1) + 1;
+    let mut frames: Vec<Vec<Vec<f64>>> = (0..lanes).map(|_| Vec::with_capacity(capacity)).collect();
+    let mut input = Vec::with_capacity(capacity);
+    let mut status = vec![VariantStatus::Ok; lanes];
+    let mut last_good: Vec<Option<State<f64>>> = vec![None; lanes];
+    let mut scratch = vec![Vec::new(); lanes];
     let mut previous = state.clone();
     for n in 0..steps {
         let b0: BaseMotion<T> = convert(&base[n]);
@@ -229,8 +254,12 @@ pub fn run_variant<T: Real>(
         let b_mid = b0.lerp(&b1, T::from_f64(0.5));
         stepper.evaluate(&mut state, &b0);
         if n % decimation == 0 {
-            stepper.dynamics.write_frame(&stepper.ws, &b0, &surfaces, &mut frame);
-            frames.push(frame.clone());
+            stepper.dynamics.write_frames(&stepper.ws, &b0, &surfaces, &mut scratch);
+            for lane in 0..lanes {
+                if status[lane] == VariantStatus::Ok {
+                    frames[lane].push(scratch[lane].clone());
+                }
+            }
             let b = &base[n];
             input.push([
                 b.accel_mps2.0[0],
@@ -243,17 +272,31 @@ pub fn run_variant<T: Real>(
         }
         previous.clone_from(&state);
         stepper.finish_step(&mut state, &b_mid, &b1, h);
-        if let Some(reason) = stepper.implausible(&state, nominal_q, &range) {
-            status = VariantStatus::Unstable { time_s: (n + 1) as f64 * time_step_s, reason };
-            state.clone_from(&previous);
+        for lane in 0..lanes {
+            if status[lane] != VariantStatus::Ok {
+                continue;
+            }
+            if let Some(reason) = stepper.implausible(&state, lane, nominal_qs[lane], &range) {
+                status[lane] = VariantStatus::Unstable { time_s: (n + 1) as f64 * time_step_s, reason };
+                last_good[lane] = Some(previous.lane(lane));
+            }
+        }
+        if status.iter().all(|s| *s != VariantStatus::Ok) {
             break;
         }
     }
-    Recording {
-        sample_interval_s: time_step_s * decimation as f64,
-        frames,
-        input,
-        status,
-        final_state: state.convert(),
-    }
+    let sample_interval_s = time_step_s * decimation as f64;
+    frames
+        .into_iter()
+        .zip(status)
+        .zip(last_good)
+        .enumerate()
+        .map(|(lane, ((frames, status), good))| Recording {
+            sample_interval_s,
+            input: input[..frames.len()].to_vec(),
+            frames,
+            status,
+            final_state: good.unwrap_or_else(|| state.lane(lane)),
+        })
+        .collect()
 }

@@ -62,8 +62,9 @@ impl Evaluator {
         xdot.as_mut_slice()[2 * n..2 * n + nc].copy_from_slice(&zd);
         xdot.as_mut_slice()[2 * n + nc..2 * n + nc + 3].copy_from_slice(om);
         xdot.as_mut_slice()[2 * n + nc + 3..].copy_from_slice(&u[3..]);
-        let mut frame = Vec::new();
-        self.dynamics.write_frame(&self.ws, &base, &self.surfaces, &mut frame);
+        let mut frame = [Vec::new()];
+        self.dynamics.write_frames(&self.ws, &base, &self.surfaces, &mut frame);
+        let [frame] = frame;
         (xdot, DVector::from_vec(frame))
     }
 }

@@ -27,18 +27,36 @@ impl<T: Real> State<T> {
         }
     }
 
-    pub fn convert<U: Real>(&self) -> State<U> {
-        let c = |v: &Vec<T>| v.iter().map(|x| U::from_f64(x.to_f64())).collect();
+    /// One state per lane, packed into the lanes of `T`.
+    pub fn from_lanes(states: &[&State<f64>]) -> Self {
+        let pack = |get: &dyn Fn(&State<f64>) -> &Vec<f64>| -> Vec<T> {
+            (0..get(states[0]).len())
+                .map(|i| T::from_lanes(&states.iter().map(|s| get(s)[i]).collect::<Vec<_>>()))
+                .collect()
+        };
         State {
-            q: c(&self.q),
-            qd: c(&self.qd),
-            z: c(&self.z),
-            anchors: self.anchors.iter().map(|a| Vec3::from_f64(a.to_f64())).collect(),
+            q: pack(&|s| &s.q),
+            qd: pack(&|s| &s.qd),
+            z: pack(&|s| &s.z),
+            anchors: (0..states[0].anchors.len())
+                .map(|k| Vec3::from_lanes(&states.iter().map(|s| s.anchors[k].0).collect::<Vec<_>>()))
+                .collect(),
         }
     }
 
-    pub fn is_finite(&self) -> bool {
-        self.q.iter().chain(&self.qd).chain(&self.z).all(|v| v.is_finite())
+    /// The state of lane `i`.
+    pub fn lane(&self, i: usize) -> State<f64> {
+        State {
+            q: self.q.iter().map(|v| v.lane(i)).collect(),
+            qd: self.qd.iter().map(|v| v.lane(i)).collect(),
+            z: self.z.iter().map(|v| v.lane(i)).collect(),
+            anchors: self.anchors.iter().map(|a| Vec3(a.lane(i))).collect(),
+        }
+    }
+
+    /// This one-lane state in another one-lane scalar type.
+    pub fn convert<U: Real>(&self) -> State<U> {
+        State::from_lanes(&[&self.lane(0)])
     }
 }
 
@@ -127,25 +145,34 @@ impl OutputLayout {
 }
 
 impl<T: Real> Dynamics<T> {
-    /// Writes one output frame (see [`OutputLayout`]) from a workspace that holds a full derivative
-    /// evaluation (kinematics, forces and accelerations) at `base`.
-    pub fn write_frame(&self, ws: &Workspace<T>, base: &BaseMotion<T>, surfaces: &[usize], frame: &mut Vec<f64>) {
-        frame.clear();
+    /// Writes one output frame per lane (see [`OutputLayout`]) from a workspace that holds a full
+    /// derivative evaluation (kinematics, forces and accelerations) at `base`.
+    pub fn write_frames(&self, ws: &Workspace<T>, base: &BaseMotion<T>, surfaces: &[usize], frames: &mut [Vec<f64>]) {
+        let mut sensor_values = Vec::with_capacity(self.sensors.len());
         for &(link, point) in &self.sensors {
-            frame.extend(self.point_acceleration(ws, link, point, base).to_f64());
-            frame.extend(ws.rot[link].mul_vec(ws.v[link].ang).to_f64());
-            frame.extend(ws.rot[link].roll_pitch_yaw().map(|v| v.to_f64()));
+            let accel = self.point_acceleration(ws, link, point, base);
+            let omega = ws.rot[link].mul_vec(ws.v[link].ang);
+            let rpy = ws.rot[link].roll_pitch_yaw();
+            sensor_values.push((accel, omega, Vec3(rpy)));
         }
-        let start = frame.len();
-        frame.extend([0.0; 9]);
-        for (k, f) in ws.contact_force.iter().enumerate() {
-            let base_index = start + 3 * surfaces[k];
-            for (axis, v) in f.to_f64().iter().enumerate() {
-                frame[base_index + axis] += v;
+        for (lane, frame) in frames.iter_mut().enumerate() {
+            frame.clear();
+            for (accel, omega, rpy) in &sensor_values {
+                frame.extend(accel.lane(lane));
+                frame.extend(omega.lane(lane));
+                frame.extend(rpy.lane(lane));
             }
-        }
-        for c in &self.controllers {
-            frame.push(ws.tau[c.dof].to_f64());
+            let start = frame.len();
+            frame.extend([0.0; 9]);
+            for (k, f) in ws.contact_force.iter().enumerate() {
+                let base_index = start + 3 * surfaces[k];
+                for (axis, v) in f.lane(lane).iter().enumerate() {
+                    frame[base_index + axis] += v;
+                }
+            }
+            for c in &self.controllers {
+                frame.push(ws.tau[c.dof].lane(lane));
+            }
         }
         // Head-in-space torques are added to `tau` too, so the torque channels hold every actuator's total.
     }
