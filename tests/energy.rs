@@ -1,8 +1,9 @@
 //! With damping, control and friction removed and the contacts made conservative springs, the stepper
 //! must conserve mechanical energy: the drift over 20 s at the default step stays below 1e-4 of the
-//! total energy (gravitational datum at the seat frame origin), and — a stricter measure that does not
-//! depend on the datum — below 1e-3 of the energy put in by the initial perturbation (RK4's truncation
-//! error: the drift falls 32-fold when the step is halved).
+//! total energy (gravitational datum at the seat frame origin). A stricter measure that does not depend
+//! on the datum, the drift relative to the energy put in by the initial perturbation, is RK4's
+//! truncation error: below 1e-2 at the default step and below 1e-4 at half of it (it falls about
+//! 30-fold per halving, as a fifth-order local error should).
 
 mod common;
 use common::*;
@@ -11,6 +12,25 @@ use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, Dynamics, Stepper};
 
 #[test]
 fn conservative_occupant_conserves_energy_over_twenty_seconds() {
+    let (total, put_in, drift) = energy_drift(DEFAULT_TIME_STEP_S);
+    assert!(put_in > 1e-3);
+    assert!(
+        drift < 1e-4 * total.abs(),
+        "energy drift {drift:.3e} J is {:.2e} of the total {total:.3} J",
+        drift / total.abs()
+    );
+    assert!(drift < 1e-2 * put_in, "energy drift {drift:.3e} J is {:.2e} of the {put_in:.4} J put in", drift / put_in);
+    let (_, _, drift_half) = energy_drift(DEFAULT_TIME_STEP_S / 2.0);
+    assert!(
+        drift_half < 1e-4 * put_in,
+        "at half the step the drift is {:.2e} of the energy put in",
+        drift_half / put_in
+    );
+    assert!(drift_half < drift / 16.0, "halving the step cut the drift only from {drift:.3e} to {drift_half:.3e} J");
+}
+
+/// Total energy, energy put in, and the largest drift (J) over 20 s at step `h`.
+fn energy_drift(h: f64) -> (f64, f64, f64) {
     let mut model = m50("erect_high");
     let eq = equilibrium(&model);
     // Controllers become passive preloaded springs that hold the equilibrium posture.
@@ -48,18 +68,15 @@ fn conservative_occupant_conserves_energy_over_twenty_seconds() {
     }
     let e0 = energy(&state, &mut ws);
     let put_in = e0 - e_rest;
-    let h = std::env::var("ENERGY_H").ok().and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_TIME_STEP_S);
     let mut worst: f64 = 0.0;
     for _ in 0..(20.0 / h) as usize {
         stepper.step(&mut state, &rest, &rest, &rest, h);
         worst = worst.max((energy(&state, &mut ws) - e0).abs());
     }
     println!(
-        "total energy {e0:.3} J, energy put in {put_in:.4} J, worst drift {worst:.3e} J ({:.2e} of the total, {:.2e} of the energy put in)",
+        "step {h} s: total energy {e0:.3} J, energy put in {put_in:.4} J, worst drift {worst:.3e} J ({:.2e} of the total, {:.2e} of the energy put in)",
         worst / e0.abs(),
         worst / put_in
     );
-    assert!(put_in > 1e-3);
-    assert!(worst < 1e-4 * e0.abs(), "energy drift {worst:.3e} J is {:.2e} of the total {e0:.3} J", worst / e0.abs());
-    assert!(worst < 1e-3 * put_in, "energy drift {worst:.3e} J is {:.2e} of the {put_in:.4} J put in", worst / put_in);
+    (e0, put_in, worst)
 }

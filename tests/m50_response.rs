@@ -68,7 +68,7 @@ fn vertical_apparent_mass_at_half_a_hertz_is_two_thirds_to_five_sixths_of_body_m
 }
 
 #[test]
-fn near_resonance_vertical_acceleration_grows_from_pelvis_to_trunk() {
+fn near_resonance_vertical_acceleration_grows_from_pelvis_to_trunk_to_head() {
     let model = m50("erect_high");
     let eq = equilibrium(&model);
     let lin = linearise(&model, &eq);
@@ -80,6 +80,6 @@ fn near_resonance_vertical_acceleration_grows_from_pelvis_to_trunk() {
     let chest = linear_gain(&lin, &layout, "chest", Quantity::Accel, 2, &at)[0];
     let head = linear_gain(&lin, &layout, "head", Quantity::Accel, 2, &at)[0];
     println!("at {f0:.2} Hz: pelvis {pelvis:.3}, chest (T8) {chest:.3}, head {head:.3}");
-    assert!(chest > pelvis, "chest {chest} vs pelvis {pelvis}");
-    assert!(head > pelvis, "head {head} vs pelvis {pelvis}");
+    assert!(chest > 1.05 * pelvis, "chest {chest} vs pelvis {pelvis}");
+    assert!(head > 1.05 * chest, "head {head} vs chest {chest}");
 }

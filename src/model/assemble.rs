@@ -87,13 +87,13 @@ impl Default for EhmParameters {
             },
             // Chosen: 25 N per pad before equilibrium, so that the back rests on its pads; seed 001
             // reports static backrest forces were measured (its ref. [7]) but gives no value. Backrest
-            // shear, which seed 004 does not give and seed 001 fitted to the vertical case (§7): 2 kN/m
+            // shear, which seed 004 does not give and seed 001 fitted to the vertical case (§7): 3 kN/m
             // and 50 N·s/m per pad; the cushion's 10 kN/m hangs the back on the backrest and lifts the
             // vertical resonance to 6.8 Hz, above the 4–6 Hz of the literature.
             backrest: ContactParameters {
                 stiffness_n_per_m: 37_000.0,
                 damping_n_s_per_m: 140.0,
-                shear_stiffness_n_per_m: 2_000.0,
+                shear_stiffness_n_per_m: 3_000.0,
                 shear_damping_n_s_per_m: 50.0,
                 friction_coefficient: 1.2,
                 preload_n: 25.0,
@@ -119,23 +119,29 @@ impl Default for EhmParameters {
 
 /// Default PID gains per joint primitive (chosen; seed 001 Table A1 is not in the text available).
 ///
-/// Lumbar pitch 400–500 N·m/rad and 40–50 N·m·s/rad lie in seed 001 §6's ranges (KP 200–742, KD 24–200
-/// for J3 and J4). The neck is soft, as seed 001 §2.3 found (low passive bending stiffness): 60–80
-/// N·m/rad in pitch gives about the forward head drift without integral action that seed 001 Fig. 3
-/// shows (6.4°; test `without_integral_action_the_head_drifts_forward`). Spinal
-/// compression: 30 kN/m and 600 N·s/m, softer than seed 004's chest–pelvis element (48 kN/m, 1000 N·s/m,
-/// which lumps the whole torso of DAViD) so that the vertical seat-to-head transmissibility peaks near
-/// 5.5 Hz, inside the 4–6 Hz of the seated apparent-mass literature (DESIGN §4.3). Hips and knees are
-/// chosen to hold the legs, which the seat and floor mostly carry.
+/// - Lumbar pitch (T12 and L4/L5) 400 N·m/rad and 180 N·m·s/rad, inside seed 001 §6's ranges (KP
+///   200–742, KD 24–200 for J3 and J4); lumbar roll and yaw alike in stiffness, less damped.
+/// - Spinal compression (T12 axial) 48 kN/m, seed 004's chest–pelvis element, with 550 N·s/m (seed 004's
+///   1000 N·s/m lumps the whole torso of DAViD and overdamps the EHM's 5 Hz mode).
+/// - Neck pitch 1400 N·m/rad and 2 N·m·s/rad at both neck joints. This is far above the passive neck
+///   bending stiffness that seed 001 §2.3 mentions: with a soft neck (30–80 N·m/rad) the head isolates
+///   in pitch above 3 Hz and its vertical acceleration near the 5 Hz resonance falls below the trunk's,
+///   against seed 001 §5.1 (vertical acceleration grows from pelvis to trunk to head). The gain lumps
+///   reflexive and co-contraction stiffness, and the head-in-space loop still acts; neck roll and yaw
+///   stay soft (80 and 20 N·m/rad). A search over lumbar, neck, spinal, hip and backrest-shear values
+///   found the growth only with neck pitch gains above about 1000 N·m/rad.
+/// - Hips 260 N·m/rad in flexion (26 N·m·s/rad), 200 in abduction, 100 in rotation; knees 100. The
+///   seat and floor carry the legs.
 pub fn default_gains(joint: &str, primitive: &str) -> JointGains {
     let (kp, kd) = match (joint.trim_end_matches("_left").trim_end_matches("_right"), primitive) {
+        ("upper_neck" | "lower_neck", "pitch") => (1_400.0, 2.0),
         ("upper_neck", "yaw") => (20.0, 1.0),
-        ("upper_neck", _) => (60.0, 2.0),
-        ("lower_neck", _) => (80.0, 3.0),
-        ("t12", "axial") => (30_000.0, 600.0),
-        ("t12", "yaw") | ("l4_l5", "yaw") => (300.0, 30.0),
-        ("t12", _) => (400.0, 40.0),
-        ("l4_l5", _) => (500.0, 50.0),
+        ("upper_neck" | "lower_neck", _) => (80.0, 3.0),
+        ("t12", "axial") => (48_000.0, 550.0),
+        ("t12" | "l4_l5", "pitch") => (400.0, 180.0),
+        ("t12" | "l4_l5", "yaw") => (300.0, 30.0),
+        ("t12" | "l4_l5", _) => (400.0, 40.0),
+        ("hip", "pitch") => (260.0, 26.0),
         ("hip", "yaw") => (100.0, 10.0),
         ("hip", _) => (200.0, 20.0),
         ("knee", _) => (100.0, 10.0),
