@@ -121,3 +121,52 @@ fn compound_pendulum_frequency_matches_closed_form() {
     let expected_period = std::f64::consts::TAU / expected;
     assert!((period - expected_period).abs() < 2e-4 * expected_period, "period {period} vs {expected_period}");
 }
+
+/// Coulomb sliding: under a constant fore-aft seat acceleration of 3 m/s² a block with μ = 0.2 slides
+/// relative to the seat at −(3 − 0.2·9.81) m/s², both with the stick-slip friction law (past its ramp
+/// velocity) and with a shear restraint at its force limit.
+#[test]
+fn sliding_block_follows_coulomb_friction_with_both_shear_laws() {
+    use ridesweep::model::ShearLaw;
+    use ridesweep::model::reference::block_on_seat;
+    use ridesweep::solver::BaseMotion;
+    let mu = 0.2;
+    let a_seat = 3.0;
+    let expected = -(a_seat - mu * 9.81);
+    for (name, law) in [
+        ("friction", ShearLaw::Friction { coefficient: mu, ramp_velocity_mps: 1e-3 }),
+        ("restraint", ShearLaw::Restraint { stiffness_n_per_m: 2e4, damping_n_s_per_m: 50.0, slip_coefficient: mu }),
+    ] {
+        let model = block_on_seat(10.0, 1e5, law);
+        let eq = solve_equilibrium(&model).unwrap();
+        let h = 1e-4;
+        let mut b = BaseMotion::at_rest(9.81);
+        b.accel_mps2.0[0] = a_seat;
+        let base = vec![b; 8_001];
+        let rec = run_variant(Dynamics::<f64>::new(&model), &eq.state, &model.nominal_q, &base, h, 1);
+        assert_eq!(rec.status, ridesweep::solver::VariantStatus::Ok, "{name}");
+        // After a short stick phase the block slides; average its acceleration over 0.4–0.8 s.
+        let layout = OutputLayout::new(&model);
+        let ax = layout.find("block", Quantity::Accel, 0).unwrap();
+        let late: Vec<f64> = rec.frames[4_000..].iter().map(|f| f[ax] - a_seat).collect();
+        let mean = late.iter().sum::<f64>() / late.len() as f64;
+        assert!(
+            (mean - expected).abs() < 0.005 * expected.abs(),
+            "{name}: sliding acceleration {mean} vs Coulomb {expected}"
+        );
+    }
+    // Below the friction limit the block sticks (relative acceleration → 0).
+    let model = block_on_seat(
+        10.0,
+        1e5,
+        ShearLaw::Restraint { stiffness_n_per_m: 2e4, damping_n_s_per_m: 200.0, slip_coefficient: mu },
+    );
+    let eq = solve_equilibrium(&model).unwrap();
+    let mut b = BaseMotion::at_rest(9.81);
+    b.accel_mps2.0[0] = 1.0;
+    let rec = run_variant(Dynamics::<f64>::new(&model), &eq.state, &model.nominal_q, &vec![b; 20_001], 1e-4, 1);
+    let layout = OutputLayout::new(&model);
+    let ax = layout.find("block", Quantity::Accel, 0).unwrap();
+    let last = rec.frames.last().unwrap()[ax] - 1.0;
+    assert!(last.abs() < 1e-3, "sticking block still accelerates at {last} relative to the seat");
+}

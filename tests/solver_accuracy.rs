@@ -98,3 +98,43 @@ fn f32_agrees_with_f64_within_half_a_percent() {
     println!("f32 vs f64: |T_head,z| differs by at most {:.4} % (at {at:.2} Hz)", 100.0 * rel);
     assert!(rel < 0.005, "{:.3} % at {at} Hz", 100.0 * rel);
 }
+
+/// The base-motion formulation for every kind of seat axis: fore-aft translation and pitch rotation
+/// (which also tilts gravity and makes the frame rotate) agree between the time-domain solver and the
+/// linearisation at small amplitude.
+#[test]
+fn fore_aft_and_pitch_inputs_agree_with_the_linearised_response() {
+    let model = m50("erect_high");
+    let eq = equilibrium(&model);
+    let lin = linearise(&model, &eq);
+    let layout = OutputLayout::new(&model);
+    for (axis, rms) in [(0usize, 0.05), (4usize, 0.05)] {
+        let mut excitation = vertical_random(rms, 120.0, 21);
+        excitation.axis = axis;
+        excitation.band_hz = [0.5, 12.0];
+        let (rec, start) = run::<f64>(&model, &eq, &excitation, DEFAULT_TIME_STEP_S);
+        let mut checked = 0;
+        for (sensor, quantity, out_axis) in
+            [("head", Quantity::Accel, 0), ("chest", Quantity::Accel, 0), ("head", Quantity::AngVel, 1)]
+        {
+            let est = h1(&model, &rec, start, (sensor, quantity, out_axis), axis, SEGMENT);
+            let ch = layout.find(sensor, quantity, out_axis).unwrap();
+            let picks: Vec<usize> = (0..est.freqs_hz.len())
+                .filter(|&i| (1.0..=10.0).contains(&est.freqs_hz[i]) && est.coherence[i] > 0.95)
+                .collect();
+            let freqs: Vec<f64> = picks.iter().map(|&i| est.freqs_hz[i]).collect();
+            let h_lin = lin.frequency_response(&freqs, axis, &[ch]);
+            for (j, &i) in picks.iter().enumerate() {
+                let rel = (est.h1[i].norm() - h_lin[j][0].norm()).abs() / h_lin[j][0].norm();
+                assert!(
+                    rel < 0.03,
+                    "input {axis}: {sensor} {quantity:?} {out_axis} at {:.2} Hz differs by {:.2} %",
+                    est.freqs_hz[i],
+                    100.0 * rel
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 100, "input axis {axis}: only {checked} coherent bins");
+    }
+}

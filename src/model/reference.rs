@@ -3,6 +3,7 @@
 //! compound pendulum on a revolute joint.
 
 use super::elements::{ContactElement, Sensor, ShearLaw, Surface};
+
 use super::topology::{JointKind, Link, MassProperties, Topology};
 use super::{Model, Posture, Sex, Subject};
 
@@ -80,5 +81,57 @@ pub fn compound_pendulum(mass_kg: f64, length_m: f64, inertia_com_kgm2: f64) -> 
         sensors: vec![Sensor { name: "bob".into(), link: 0, point_m: [0.0, 0.0, -length_m] }],
         gravity_mps2: 9.81,
         nominal_q: vec![0.0],
+    }
+}
+
+/// A block of `mass_kg` on the seat pan, free to slide fore-aft (x) and to move vertically (z) on one
+/// contact of normal stiffness `stiffness_n_per_m` (damped to ζ ≈ 0.7) with the tangential law `shear`.
+/// Under a constant fore-aft seat acceleration `a` above `μ·g` it slides with the Coulomb acceleration
+/// `a − μ·g` relative to the seat (once past a friction law's ramp velocity).
+pub fn block_on_seat(mass_kg: f64, stiffness_n_per_m: f64, shear: ShearLaw) -> Model {
+    let mut topology = Topology::default();
+    let x = topology.push(Link {
+        name: "block.x".into(),
+        parent: None,
+        kind: JointKind::Prismatic,
+        axis: [1.0, 0.0, 0.0],
+        origin_in_parent_m: [0.0; 3],
+        mass: MassProperties::ZERO,
+        body: None,
+    });
+    topology.push(Link {
+        name: "block.z".into(),
+        parent: Some(x),
+        kind: JointKind::Prismatic,
+        axis: [0.0, 0.0, 1.0],
+        origin_in_parent_m: [0.0; 3],
+        mass: body(mass_kg, [0.0; 3], 0.1),
+        body: Some("block".into()),
+    });
+    let damping = 1.4 * (stiffness_n_per_m * mass_kg).sqrt();
+    let contact = ContactElement {
+        name: "pad".into(),
+        surface: Surface::SeatPan,
+        link: 1,
+        point_m: [0.0; 3],
+        normal: [0.0, 0.0, 1.0],
+        tangents: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        surface_point_m: [0.0; 3],
+        anchor_m: [0.0; 3],
+        stiffness_n_per_m,
+        damping_n_s_per_m: damping,
+        shear,
+    };
+    Model {
+        subject: subject("block", mass_kg),
+        posture: Posture::erect_high(),
+        topology,
+        controllers: vec![],
+        head_in_space: vec![],
+        head_link: 1,
+        contacts: vec![contact],
+        sensors: vec![Sensor { name: "block".into(), link: 1, point_m: [0.0; 3] }],
+        gravity_mps2: 9.81,
+        nominal_q: vec![0.0, 0.0],
     }
 }

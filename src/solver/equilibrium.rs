@@ -5,7 +5,7 @@
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
 use super::state::State;
 use crate::math::Vec3;
-use crate::model::Model;
+use crate::model::{Model, ShearLaw};
 use nalgebra::{DMatrix, DVector};
 
 /// The equilibrium state and how well it holds.
@@ -77,7 +77,9 @@ fn newton(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> 
             let col = (problem.residual(&xp) - problem.residual(&xm)) / (2.0 * step);
             jac.set_column(j, &col);
         }
-        let Some(dx) = jac.lu().solve(&(-&r)) else { break };
+        // A least-squares step: DOFs with no static stiffness (a block on a friction-only contact, whose
+        // force needs sliding) leave the Jacobian singular, and are left where they are.
+        let Ok(dx) = jac.svd(true, true).solve(&(-&r), 1e-9 * r.amax().max(1.0)) else { break };
         let mut lambda = 1.0;
         loop {
             let trial = &*x + &dx * lambda;
@@ -96,6 +98,27 @@ fn newton(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> 
 /// Solves the static equilibrium of `model` on a level seat at rest by Newton's method with a
 /// finite-difference Jacobian, to a largest residual acceleration of 1e-10.
 pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError> {
+    // Stick-slip friction (seed 001 §4.1) has no force at zero slip velocity, so a seated body has no
+    // static equilibrium on it (seed 001: "may lead to drift in prolonged simulations"). The pose is
+    // solved with the contacts stuck (a stiff restraint at the same friction limit); a run with the
+    // friction law then starts there and creeps as the paper describes.
+    let stuck;
+    let model = if model.contacts.iter().any(|c| matches!(c.shear, ShearLaw::Friction { .. })) {
+        let mut m = model.clone();
+        for c in &mut m.contacts {
+            if let ShearLaw::Friction { coefficient, .. } = c.shear {
+                c.shear = ShearLaw::Restraint {
+                    stiffness_n_per_m: 1e5,
+                    damping_n_s_per_m: 0.0,
+                    slip_coefficient: coefficient,
+                };
+            }
+        }
+        stuck = m;
+        &stuck
+    } else {
+        model
+    };
     let dynamics = Dynamics::<f64>::new(model);
     let ws = Workspace::new(&dynamics);
     let n = model.dof_count();
