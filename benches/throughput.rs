@@ -54,7 +54,8 @@ fn main() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         for precision in [Precision::F64, Precision::F32] {
             let t = Instant::now();
-            let recs = pool.install(|| run_batch(&batch, &base, h, 5, precision));
+            let decimation = std::env::var("DECIMATION").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
+            let recs = pool.install(|| run_batch(&batch, &base, h, decimation, precision));
             let wall = t.elapsed().as_secs_f64();
             assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok));
             let rate = variants as f64 * seconds / wall;

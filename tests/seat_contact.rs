@@ -32,7 +32,11 @@ fn stick_slip_friction_runs_depends_on_its_ramp_velocity_and_differs_from_shear_
     let sharper = chest_fore_aft_gain(&params);
     let vs_restraint = largest_relative_change(&madymo_default.1, &restraint.1);
     let vs_ramp = largest_relative_change(&sharper.1, &madymo_default.1);
-    println!("fore-aft chest gain: friction (RACO2 0.1 m/s) vs restraints differ by up to {:.0} %; RACO2 0.01 vs 0.1 by up to {:.0} %", 100.0 * vs_restraint, 100.0 * vs_ramp);
+    println!(
+        "fore-aft chest gain: friction (RACO2 0.1 m/s) vs restraints differ by up to {:.0} %; RACO2 0.01 vs 0.1 by up to {:.0} %",
+        100.0 * vs_restraint,
+        100.0 * vs_ramp
+    );
     assert!(vs_restraint > 0.05, "friction and restraints transmit alike ({vs_restraint})");
     assert!(vs_ramp > 0.02, "the ramp velocity has no effect ({vs_ramp})");
 }

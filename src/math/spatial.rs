@@ -31,6 +31,16 @@ impl<T: Real> Motion6<T> {
     pub fn to_child(self, e: &Mat3<T>, r: Vec3<T>) -> Self {
         Motion6 { ang: e.mul_vec(self.ang), lin: e.mul_vec(self.lin - r.cross(self.ang)) }
     }
+    /// `X · m` for a pure rotation `e` (`r = 0`).
+    #[inline]
+    pub fn rotated_to_child(self, e: &Mat3<T>) -> Self {
+        Motion6 { ang: e.mul_vec(self.ang), lin: e.mul_vec(self.lin) }
+    }
+    /// `X · m` for a pure translation `r` (`E = 1`).
+    #[inline]
+    pub fn shifted_to_child(self, r: Vec3<T>) -> Self {
+        Motion6 { ang: self.ang, lin: self.lin - r.cross(self.ang) }
+    }
     /// The motion cross product `self × m` (Featherstone eq. 2.31).
     #[inline]
     pub fn cross_motion(self, m: Self) -> Self {
@@ -60,6 +70,16 @@ impl<T: Real> Force6<T> {
     pub fn to_parent(self, e: &Mat3<T>, r: Vec3<T>) -> Self {
         let lin = e.tr_mul_vec(self.lin);
         Force6 { ang: e.tr_mul_vec(self.ang) + r.cross(lin), lin }
+    }
+    /// `Xᵀ · f` for a pure rotation `e` (`r = 0`).
+    #[inline]
+    pub fn rotated_to_parent(self, e: &Mat3<T>) -> Self {
+        Force6 { ang: e.tr_mul_vec(self.ang), lin: e.tr_mul_vec(self.lin) }
+    }
+    /// `Xᵀ · f` for a pure translation `r` (`E = 1`).
+    #[inline]
+    pub fn shifted_to_parent(self, r: Vec3<T>) -> Self {
+        Force6 { ang: self.ang + r.cross(self.lin), lin: self.lin }
     }
     /// The spatial force of a point force `force_n` applied at `point_m` (both in this frame).
     #[inline]
@@ -134,9 +154,20 @@ impl<T: Real> ArticulatedInertia<T> {
 
     /// `Xᵀ · self · X`: this inertia, given in the child frame, expressed in the parent frame.
     pub fn to_parent(&self, e: &Mat3<T>, r: Vec3<T>) -> Self {
+        self.rotated_to_parent(e).shifted_to_parent(r)
+    }
+
+    /// The pure-rotation part of [`ArticulatedInertia::to_parent`] (a transform with `r = 0`).
+    pub fn rotated_to_parent(&self, e: &Mat3<T>) -> Self {
         let et = e.transpose();
         let rot = |m: &Mat3<T>| et.mul_mat(&m.mul_mat(e));
-        let (a1, b1, c1) = (rot(&self.a), rot(&self.b), rot(&self.c));
+        ArticulatedInertia { a: rot(&self.a), b: rot(&self.b), c: rot(&self.c) }
+    }
+
+    /// The pure-translation part of [`ArticulatedInertia::to_parent`] (a transform with `E = 1`):
+    /// the inertia about a point `r` behind the frame origin.
+    pub fn shifted_to_parent(&self, r: Vec3<T>) -> Self {
+        let (a1, b1, c1) = (self.a, self.b, self.c);
         let rx = Mat3::skew(r);
         let b1rx = b1.mul_mat(&rx);
         let rxb1t = rx.mul_mat(&b1.transpose());

@@ -49,6 +49,9 @@ impl<T: Real> BaseMotion<T> {
 pub struct LinkConst<T> {
     pub parent: Option<usize>,
     pub prismatic: bool,
+    /// A revolute link whose origin is its parent's in every lane: its transform is a pure rotation,
+    /// and the stepper skips the translation terms (the helper links of spherical joints).
+    pub pure_rotation: bool,
     pub axis: Vec3<T>,
     pub origin: Vec3<T>,
     pub inertia: ArticulatedInertia<T>,
@@ -215,6 +218,8 @@ impl<T: Real> Dynamics<T> {
                 LinkConst {
                     parent: l.parent,
                     prismatic: l.kind == crate::model::JointKind::Prismatic,
+                    pure_rotation: l.kind == crate::model::JointKind::Revolute
+                        && models.iter().all(|m| m.topology.links[i].origin_in_parent_m == [0.0; 3]),
                     axis: v(&|m| m.topology.links[i].axis),
                     origin: v(&|m| m.topology.links[i].origin_in_parent_m),
                     inertia: ArticulatedInertia::rigid_body(
@@ -314,10 +319,13 @@ impl<T: Real> Dynamics<T> {
                 Motion6 { ang: vj, lin: Vec3::zero() }
             };
             let v = if l.prismatic {
-                Motion6 { ang: v_p.ang, lin: v_p.lin - r.cross(v_p.ang) }.plus(vj)
+                v_p.shifted_to_child(r)
+            } else if l.pure_rotation {
+                v_p.rotated_to_child(&e)
             } else {
-                v_p.to_child(&e, r).plus(vj)
-            };
+                v_p.to_child(&e, r)
+            }
+            .plus(vj);
             ws.v[i] = v;
             ws.c[i] = v.cross_motion(vj);
             ws.e[i] = e;
@@ -444,9 +452,15 @@ impl<T: Real> Dynamics<T> {
                 let mut ia_art = ia;
                 ia_art.sub_outer(u_vec, inv_d);
                 let pa_art = ws.pa[i].plus(ia_art.mul_motion(ws.c[i])).plus(u_vec.scale(u * inv_d));
-                let ia_p = ia_art.to_parent(&ws.e[i], ws.r[i]);
+                let (ia_p, pa_p) = if l.prismatic {
+                    (ia_art.shifted_to_parent(ws.r[i]), pa_art.shifted_to_parent(ws.r[i]))
+                } else if l.pure_rotation {
+                    (ia_art.rotated_to_parent(&ws.e[i]), pa_art.rotated_to_parent(&ws.e[i]))
+                } else {
+                    (ia_art.to_parent(&ws.e[i], ws.r[i]), pa_art.to_parent(&ws.e[i], ws.r[i]))
+                };
                 ws.ia[p].add_assign(&ia_p);
-                ws.pa[p] = ws.pa[p].plus(pa_art.to_parent(&ws.e[i], ws.r[i]));
+                ws.pa[p] = ws.pa[p].plus(pa_p);
             }
         }
         let a_base = Motion6 { ang: base.ang_acc_radps2, lin: base.accel_mps2 - base.gravity_mps2 };
@@ -457,7 +471,9 @@ impl<T: Real> Dynamics<T> {
                 None => a_base,
             };
             let a1 = if l.prismatic {
-                Motion6 { ang: a_p.ang, lin: a_p.lin - ws.r[i].cross(a_p.ang) }
+                a_p.shifted_to_child(ws.r[i])
+            } else if l.pure_rotation {
+                a_p.rotated_to_child(&ws.e[i])
             } else {
                 a_p.to_child(&ws.e[i], ws.r[i])
             }
