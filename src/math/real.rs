@@ -40,6 +40,11 @@ pub trait Real:
     fn sqrt(self) -> Self;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
+    /// `(sin, cos)` together (one polynomial evaluation for the SIMD types).
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     fn atan2(self, other: Self) -> Self;
     fn asin(self) -> Self;
     fn abs(self) -> Self;
@@ -147,6 +152,10 @@ macro_rules! impl_real_for_simd {
             #[inline]
             fn cos(self) -> Self {
                 <$t>::sin_cos(self).1
+            }
+            #[inline]
+            fn sin_cos(self) -> (Self, Self) {
+                <$t>::sin_cos(self)
             }
             #[inline]
             fn atan2(self, other: Self) -> Self {

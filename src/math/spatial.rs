@@ -184,6 +184,25 @@ impl<T: Real> ArticulatedInertia<T> {
         ArticulatedInertia { a, b, c: c1 }
     }
 
+    /// Adds `Xᵀ · self · X` to `parent`, for the transform `(e, r)` with either part possibly the
+    /// identity (`None`): the same as `parent.add_assign(&self.to_parent(e, r))` without building the
+    /// intermediate inertias.
+    #[inline]
+    pub fn add_to_parent(&self, e: Option<&Mat3<T>>, r: Option<Vec3<T>>, parent: &mut Self) {
+        let rotated;
+        let source = match e {
+            Some(e) => {
+                rotated = self.rotated_to_parent(e);
+                &rotated
+            }
+            None => self,
+        };
+        match r {
+            Some(r) => parent.add_assign(&source.shifted_to_parent(r)),
+            None => parent.add_assign(source),
+        }
+    }
+
     pub fn add_assign(&mut self, o: &Self) {
         for i in 0..3 {
             for j in 0..3 {

@@ -135,7 +135,7 @@ impl<T: Real> Mat3<T> {
     /// Rotation by `angle_rad` about the unit `axis` (Rodrigues): maps child coordinates to parent
     /// coordinates for a child frame turned by `angle_rad` about `axis` relative to its parent.
     pub fn rotation(axis: Vec3<T>, angle_rad: T) -> Self {
-        let (s, c) = (angle_rad.sin(), angle_rad.cos());
+        let (s, c) = angle_rad.sin_cos();
         let t = T::one() - c;
         let [x, y, z] = axis.0;
         Mat3([

@@ -435,7 +435,9 @@ impl<T: Real> Dynamics<T> {
         }
         for i in (0..n).rev() {
             let l = &self.links[i];
-            let ia = ws.ia[i];
+            // The articulated inertias are large (27 lanes-wide numbers each): work on them in place.
+            let (parents, rest) = ws.ia.split_at_mut(i);
+            let ia = &mut rest[0];
             let (u_vec, d, s_dot_pa) = if l.prismatic {
                 let u = Force6 { ang: ia.b.mul_vec(l.axis), lin: ia.c.mul_vec(l.axis) };
                 (u, l.axis.dot(u.lin), l.axis.dot(ws.pa[i].lin))
@@ -449,17 +451,18 @@ impl<T: Real> Dynamics<T> {
             ws.u[i] = u;
             if let Some(p) = l.parent {
                 let inv_d = T::one() / d;
-                let mut ia_art = ia;
-                ia_art.sub_outer(u_vec, inv_d);
-                let pa_art = ws.pa[i].plus(ia_art.mul_motion(ws.c[i])).plus(u_vec.scale(u * inv_d));
-                let (ia_p, pa_p) = if l.prismatic {
-                    (ia_art.shifted_to_parent(ws.r[i]), pa_art.shifted_to_parent(ws.r[i]))
+                ia.sub_outer(u_vec, inv_d);
+                let pa_art = ws.pa[i].plus(ia.mul_motion(ws.c[i])).plus(u_vec.scale(u * inv_d));
+                let pa_p = if l.prismatic {
+                    ia.add_to_parent(None, Some(ws.r[i]), &mut parents[p]);
+                    pa_art.shifted_to_parent(ws.r[i])
                 } else if l.pure_rotation {
-                    (ia_art.rotated_to_parent(&ws.e[i]), pa_art.rotated_to_parent(&ws.e[i]))
+                    ia.add_to_parent(Some(&ws.e[i]), None, &mut parents[p]);
+                    pa_art.rotated_to_parent(&ws.e[i])
                 } else {
-                    (ia_art.to_parent(&ws.e[i], ws.r[i]), pa_art.to_parent(&ws.e[i], ws.r[i]))
+                    ia.add_to_parent(Some(&ws.e[i]), Some(ws.r[i]), &mut parents[p]);
+                    pa_art.to_parent(&ws.e[i], ws.r[i])
                 };
-                ws.ia[p].add_assign(&ia_p);
                 ws.pa[p] = ws.pa[p].plus(pa_p);
             }
         }

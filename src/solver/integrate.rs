@@ -120,6 +120,23 @@ impl<T: Real> Stepper<T> {
         self.finish_step(state, b_mid, b1, h);
     }
 
+    /// Per lane 1 where the state has left the plausible range or is not finite, else 0: one pass of
+    /// lane-wise operations, so that checking every step costs little (`nominal` is per lane).
+    pub fn implausible_lanes(&self, state: &State<T>, nominal: &[T], range: &PlausibleRange) -> T {
+        let (zero, one) = (T::zero(), T::one());
+        let translation = T::from_f64(range.max_translation_m);
+        let rotation = T::from_f64(range.max_rotation_rad);
+        let speed = T::from_f64(1e6);
+        let mut flag = zero;
+        for (i, l) in self.dynamics.links.iter().enumerate() {
+            let limit = if l.prismatic { translation } else { rotation };
+            // `limit > x` is false for NaN, so a non-finite value is flagged too.
+            flag = flag.max(limit.select_gt((state.q[i] - nominal[i]).abs(), zero, one));
+            flag = flag.max(speed.select_gt(state.qd[i].abs(), zero, one));
+        }
+        flag
+    }
+
     /// Checks lane `lane` of a state against the plausible range; `Some(reason)` when it has left it.
     pub fn implausible(
         &self,
@@ -248,6 +265,8 @@ pub fn run_lanes<T: Real>(
     let mut last_good: Vec<Option<State<f64>>> = vec![None; lanes];
     let mut scratch = vec![Vec::new(); lanes];
     let mut previous = state.clone();
+    let nominal: Vec<T> =
+        (0..nominal_qs[0].len()).map(|i| T::from_lanes(&nominal_qs.iter().map(|q| q[i]).collect::<Vec<_>>())).collect();
     for n in 0..steps {
         let b0: BaseMotion<T> = convert(&base[n]);
         let b1: BaseMotion<T> = convert(&base[n + 1]);
@@ -272,14 +291,16 @@ pub fn run_lanes<T: Real>(
         }
         previous.clone_from(&state);
         stepper.finish_step(&mut state, &b_mid, &b1, h);
+        let flags = stepper.implausible_lanes(&state, &nominal, &range);
         for lane in 0..lanes {
-            if status[lane] != VariantStatus::Ok {
+            if status[lane] != VariantStatus::Ok || flags.lane(lane) == 0.0 {
                 continue;
             }
-            if let Some(reason) = stepper.implausible(&state, lane, nominal_qs[lane], &range) {
-                status[lane] = VariantStatus::Unstable { time_s: (n + 1) as f64 * time_step_s, reason };
-                last_good[lane] = Some(previous.lane(lane));
-            }
+            let reason = stepper
+                .implausible(&state, lane, nominal_qs[lane], &range)
+                .unwrap_or_else(|| "a joint velocity exceeded 1e6 rad/s or m/s".into());
+            status[lane] = VariantStatus::Unstable { time_s: (n + 1) as f64 * time_step_s, reason };
+            last_good[lane] = Some(previous.lane(lane));
         }
         if status.iter().all(|s| *s != VariantStatus::Ok) {
             break;
