@@ -1,7 +1,11 @@
 //! The command line: thin wrappers over the library.
 
 use crate::model::{EhmParameters, Posture, Subject, assemble_ehm};
-use crate::sweep::{load_sweep, run_job};
+use crate::sweep::run_job;
+use crate::sweep::spec::parse_sweep;
+
+/// The first job, built in so that `ridesweep run` works from any folder.
+pub const QUICKSTART: &str = include_str!("../../sweeps/quickstart.toml");
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -16,8 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Run a sweep file and write its outputs (variants, spectra, time histories, manifest).
     Run {
-        /// The sweep file (TOML), for example sweeps/quickstart.toml.
-        sweep: PathBuf,
+        /// The sweep file (TOML); without one, the built-in quickstart (sweeps/quickstart.toml).
+        sweep: Option<PathBuf>,
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -44,9 +48,15 @@ pub enum ModelCommand {
 pub fn main_with(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run { sweep, out } => {
-            let text = std::fs::read_to_string(&sweep)
-                .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", sweep.display()))?;
-            let (_, plan) = load_sweep(&sweep)?;
+            let (name, text) = match &sweep {
+                Some(path) => (
+                    path.display().to_string(),
+                    std::fs::read_to_string(path)
+                        .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", path.display()))?,
+                ),
+                None => ("built-in quickstart".to_string(), QUICKSTART.to_string()),
+            };
+            let (_, plan) = parse_sweep(&name, &text)?;
             let summary = run_job(&plan, &text, &out, &mut |line| eprintln!("ridesweep: {line}"))?;
             eprintln!(
                 "ridesweep: {} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
@@ -59,7 +69,9 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Validate { sweep } => {
-            let (_, plan) = load_sweep(&sweep)?;
+            let text = std::fs::read_to_string(&sweep)
+                .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", sweep.display()))?;
+            let (_, plan) = parse_sweep(&sweep.display().to_string(), &text)?;
             println!(
                 "{}: valid; {} subject(s) × {} posture(s) = {} variant(s)",
                 sweep.display(),

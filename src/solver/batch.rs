@@ -18,7 +18,7 @@ pub enum Precision {
 /// Runs every `(model, initial state)` through the same seat motion `base` (solver rate) with
 /// `time_step_s`, recording every `decimation`-th step. Variants go in groups of one SIMD register
 /// (8 in `f32`, 4 in `f64`), one rayon task per group; a short last group is padded with copies of its
-/// last variant, whose results are dropped. Variants are grouped with others of the same structure
+/// last variant, whose results are dropped; a variant alone in its group runs in the scalar type. Variants are grouped with others of the same structure
 /// (the same postures' contact sets, the same features), and results come back in input order.
 pub fn run_batch(
     variants: &[(Model, State<f64>)],
@@ -28,12 +28,12 @@ pub fn run_batch(
     precision: Precision,
 ) -> Vec<Recording> {
     match precision {
-        Precision::F32 => run_grouped::<wide::f32x8>(variants, base, time_step_s, decimation),
-        Precision::F64 => run_grouped::<wide::f64x4>(variants, base, time_step_s, decimation),
+        Precision::F32 => run_grouped::<wide::f32x8, f32>(variants, base, time_step_s, decimation),
+        Precision::F64 => run_grouped::<wide::f64x4, f64>(variants, base, time_step_s, decimation),
     }
 }
 
-fn run_grouped<T: Real>(
+fn run_grouped<T: Real, S: Real>(
     variants: &[(Model, State<f64>)],
     base: &[BaseMotion<f64>],
     h: f64,
@@ -54,7 +54,7 @@ fn run_grouped<T: Real>(
         .par_iter()
         .flat_map_iter(|g| {
             let members: Vec<&(Model, State<f64>)> = g.iter().map(|&i| &variants[i]).collect();
-            g.clone().into_iter().zip(run_group::<T>(&members, base, h, decimation))
+            g.clone().into_iter().zip(run_group::<T, S>(&members, base, h, decimation))
         })
         .collect();
     let mut out: Vec<Option<Recording>> = (0..variants.len()).map(|_| None).collect();
@@ -64,12 +64,16 @@ fn run_grouped<T: Real>(
     out.into_iter().map(|r| r.expect("every variant ran")).collect()
 }
 
-fn run_group<T: Real>(
+fn run_group<T: Real, S: Real>(
     group: &[&(Model, State<f64>)],
     base: &[BaseMotion<f64>],
     h: f64,
     decimation: usize,
 ) -> Vec<Recording> {
+    if let [(model, initial)] = group {
+        // A variant alone in its group runs in the scalar type: no lanes to waste.
+        return vec![run_variant(Dynamics::<S>::new(model), initial, &model.nominal_q, base, h, decimation)];
+    }
     let padded: Vec<&(Model, State<f64>)> = (0..T::LANES).map(|i| group[i.min(group.len() - 1)]).collect();
     let models: Vec<&Model> = padded.iter().map(|(m, _)| m).collect();
     match Dynamics::<T>::new_lanes(&models) {
