@@ -45,9 +45,14 @@ fn batched_f64_lanes_match_the_one_variant_stepper() {
     for (i, (m, s)) in vs.iter().enumerate() {
         let solo = run_variant(Dynamics::<f64>::new(m), s, &m.nominal_q, &base, DEFAULT_TIME_STEP_S, 5);
         assert_eq!(batch[i].status, VariantStatus::Ok);
-        // SIMD sin/cos differ from libm's in the last bits; nothing else may differ.
-        let d = max_difference(&batch[i], &solo);
-        assert!(d < 1e-9, "variant {i} ({}): {d:e}", m.posture.name);
+        // Scalars use the SIMD types' polynomials for sin and cos: the results are bit-identical.
+        assert_eq!(
+            batch[i].frames,
+            solo.frames,
+            "variant {i} ({}) differs by {:e}",
+            m.posture.name,
+            max_difference(&batch[i], &solo)
+        );
     }
 }
 

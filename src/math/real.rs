@@ -67,8 +67,11 @@ pub trait Real:
     }
 }
 
+/// Scalars evaluate `sin`, `cos`, `atan2` and `asin` with the same polynomials as the SIMD types
+/// (`wide`, after Agner Fog's vector class library), so that a variant gives bit-identical results
+/// whether it runs alone or in any lane of a batch; the other operations are IEEE in both.
 macro_rules! impl_real_for_float {
-    ($t:ty) => {
+    ($t:ty, $simd:ty) => {
         impl Real for $t {
             const LANES: usize = 1;
             #[inline]
@@ -89,19 +92,24 @@ macro_rules! impl_real_for_float {
             }
             #[inline]
             fn sin(self) -> Self {
-                <$t>::sin(self)
+                self.sin_cos().0
             }
             #[inline]
             fn cos(self) -> Self {
-                <$t>::cos(self)
+                self.sin_cos().1
+            }
+            #[inline]
+            fn sin_cos(self) -> (Self, Self) {
+                let (s, c) = <$simd>::splat(self).sin_cos();
+                (s.to_array()[0], c.to_array()[0])
             }
             #[inline]
             fn atan2(self, other: Self) -> Self {
-                <$t>::atan2(self, other)
+                <$simd>::splat(self).atan2(<$simd>::splat(other)).to_array()[0]
             }
             #[inline]
             fn asin(self) -> Self {
-                <$t>::asin(self)
+                <$simd>::splat(self).asin().to_array()[0]
             }
             #[inline]
             fn abs(self) -> Self {
@@ -122,8 +130,8 @@ macro_rules! impl_real_for_float {
         }
     };
 }
-impl_real_for_float!(f32);
-impl_real_for_float!(f64);
+impl_real_for_float!(f32, wide::f32x8);
+impl_real_for_float!(f64, wide::f64x4);
 
 macro_rules! impl_real_for_simd {
     ($t:ty, $e:ty, $n:expr) => {
