@@ -47,6 +47,7 @@ fn main() {
     );
     println!("flops per RK4 step (counted): {flops_per_step} ({} per dynamics evaluation)", flops_per_step / 4);
 
+    // 32 variants: 4 groups of 8 f32 lanes, 8 groups of 4 f64 lanes.
     let variants = 32;
     let batch: Vec<_> = (0..variants).map(|_| (model.clone(), eq.clone())).collect();
     let mut rates = Vec::new();
@@ -68,6 +69,12 @@ fn main() {
             rates.push(((threads, precision), rate));
         }
     }
+    // One variant alone, scalar f64 (what a single-occupant run gets).
+    let t = Instant::now();
+    let solo = ridesweep::solver::run_variant(Dynamics::<f64>::new(&model), &eq, &model.nominal_q, &base, h, 5);
+    assert_eq!(solo.status, ridesweep::solver::VariantStatus::Ok);
+    let solo_rate = seconds / t.elapsed().as_secs_f64();
+    println!("one variant, scalar f64, 1 thread: {solo_rate:.1} occupant-s/s ({:.0}× real time)", solo_rate);
     let r = |t, p| rates.iter().find(|((a, b), _)| *a == t && *b == p).unwrap().1;
     println!(
         "2-thread / 1-thread speed-up: f64 {:.2}×, f32 {:.2}×",
@@ -75,5 +82,9 @@ fn main() {
         r(2, Precision::F32) / r(1, Precision::F32)
     );
     println!("f32 / f64 on 2 threads: {:.2}×", r(2, Precision::F32) / r(2, Precision::F64));
-    println!("target 1000 occupant-s/s on 2 threads: at {:.1} % of it (f64)", 100.0 * r(2, Precision::F64) / 1000.0);
+    println!(
+        "target 1000 occupant-s/s on 2 threads: f32 at {:.0} % of it, f64 at {:.0} %",
+        100.0 * r(2, Precision::F32) / 1000.0,
+        100.0 * r(2, Precision::F64) / 1000.0
+    );
 }
