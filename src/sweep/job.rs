@@ -94,6 +94,7 @@ pub fn run_job(
     };
     let manifest = serde_json::json!({
         "ridesweep_version": env!("CARGO_PKG_VERSION"),
+        "git_revision": env!("RIDESWEEP_GIT_REV"),
         "sweep_name": plan.name,
         "sweep_file_fnv1a64": format!("{:016x}", fnv1a(sweep_text.as_bytes())),
         "seed": plan.excitation.seed,
@@ -103,6 +104,7 @@ pub fn run_job(
         "time_step_s": plan.time_step_s,
         "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
         "start_unix_s": started_utc,
+        "end_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0),
         "wall_s": summary.wall_s,
         "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
     });
