@@ -1,8 +1,8 @@
 //! The command line: thin wrappers over the library.
 
 use crate::model::{EhmParameters, Posture, Subject, assemble_ehm};
-use crate::sweep::run_job;
 use crate::sweep::spec::parse_sweep;
+use crate::sweep::{load_sweep, run_job};
 
 /// The first job, built in so that `ridesweep run` works from any folder.
 pub const QUICKSTART: &str = include_str!("../../sweeps/quickstart.toml");
@@ -48,15 +48,10 @@ pub enum ModelCommand {
 pub fn main_with(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run { sweep, out } => {
-            let (name, text) = match &sweep {
-                Some(path) => (
-                    path.display().to_string(),
-                    std::fs::read_to_string(path)
-                        .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", path.display()))?,
-                ),
-                None => ("built-in quickstart".to_string(), QUICKSTART.to_string()),
+            let (text, plan) = match &sweep {
+                Some(path) => load_sweep(path)?,
+                None => (QUICKSTART.to_string(), parse_sweep("built-in quickstart", QUICKSTART)?.1),
             };
-            let (_, plan) = parse_sweep(&name, &text)?;
             let summary = run_job(&plan, &text, &out, &mut |line| eprintln!("ridesweep: {line}"))?;
             eprintln!(
                 "ridesweep: {} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
@@ -69,9 +64,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Validate { sweep } => {
-            let text = std::fs::read_to_string(&sweep)
-                .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", sweep.display()))?;
-            let (_, plan) = parse_sweep(&sweep.display().to_string(), &text)?;
+            let (_, plan) = load_sweep(&sweep)?;
             println!(
                 "{}: valid; {} subject(s) × {} posture(s) = {} variant(s)",
                 sweep.display(),

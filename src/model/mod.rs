@@ -90,11 +90,6 @@ impl Model {
         self.sensors.iter().position(|s| s.name == name)
     }
 
-    /// The controller acting on DOF `dof`, if any.
-    pub fn controller_mut(&mut self, dof: usize) -> Option<&mut JointController> {
-        self.controllers.iter_mut().find(|c| c.dof == dof)
-    }
-
     /// Switches the integral action of every joint controller off (`ki = 0`).
     pub fn without_integral_action(mut self) -> Model {
         self.controllers.iter_mut().for_each(|c| c.ki = 0.0);

@@ -7,7 +7,9 @@ use crate::model::{EhmParameters, Model, assemble_ehm};
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::batch::run_batch;
 use crate::solver::state::{Quantity, SURFACES};
-use crate::solver::{INPUT_AXES, OutputLayout, Recording, State, VariantStatus, linearise, solve_equilibrium};
+use crate::solver::{
+    INPUT_AXES, LinearModel, OutputLayout, Recording, State, VariantStatus, linearise, solve_equilibrium,
+};
 use std::path::Path;
 use std::time::Instant;
 
@@ -27,6 +29,8 @@ struct Variant {
     model: Model,
     initial: State<f64>,
     residual: f64,
+    /// The linearisation about `initial`: checks the time step, then gives the `linearised` spectra.
+    linear: LinearModel,
 }
 
 /// Runs `plan` and writes `variants.parquet`, `spectra.parquet`, `timeseries.parquet` (if asked) and
@@ -48,14 +52,15 @@ pub fn run_job(
         for posture in &plan.postures {
             let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
             let eq = solve_equilibrium(&model)?;
-            linearise(&model, &eq.state).check_time_step(plan.time_step_s).map_err(|e| {
+            let linear = linearise(&model, &eq.state);
+            linear.check_time_step(plan.time_step_s).map_err(|e| {
                 anyhow::anyhow!(
                     "{e}\n(subject {}, posture {}): set solver.time_step_s in the sweep file to at most the limit",
                     subject.label,
                     posture.name
                 )
             })?;
-            variants.push(Variant { model, initial: eq.state, residual: eq.residual });
+            variants.push(Variant { model, initial: eq.state, residual: eq.residual, linear });
         }
     }
     let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
@@ -217,7 +222,6 @@ fn write_spectra(
         let channels = spectrum_channels(&v.model, axis);
         let input: Vec<f64> = r.input[analysis_start..].iter().map(|u| u[axis]).collect();
         let fs = 1.0 / r.sample_interval_s;
-        let linear = linearise(&v.model, &v.initial);
         let outputs: Vec<usize> = channels.iter().map(|c| c.channel).collect();
         let mut first_grid = None;
         for (k, ch) in channels.iter().enumerate() {
@@ -227,7 +231,7 @@ fn write_spectra(
                 (0..est.freqs_hz.len()).filter(|&i| est.freqs_hz[i] >= f_lo && est.freqs_hz[i] <= f_hi).collect();
             let freqs: Vec<f64> = picks.iter().map(|&i| est.freqs_hz[i]).collect();
             if first_grid.is_none() {
-                first_grid = Some(linear.frequency_response(&freqs, axis, &outputs));
+                first_grid = Some(v.linear.frequency_response(&freqs, axis, &outputs));
             }
             let lin = first_grid.as_ref().expect("grid");
             for (j, &i) in picks.iter().enumerate() {

@@ -83,11 +83,12 @@ pub struct SweepPlan {
     pub timeseries: bool,
 }
 
-/// Reads, parses and validates a sweep file.
-pub fn load_sweep(path: &Path) -> anyhow::Result<(SweepSpec, SweepPlan)> {
+/// Reads, parses and validates a sweep file; also returns its text (the manifest hashes it).
+pub fn load_sweep(path: &Path) -> anyhow::Result<(String, SweepPlan)> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| anyhow::anyhow!("{}: cannot read the sweep file: {e}", path.display()))?;
-    parse_sweep(&path.display().to_string(), &text)
+    let (_, plan) = parse_sweep(&path.display().to_string(), &text)?;
+    Ok((text, plan))
 }
 
 /// Parses and validates sweep TOML; `file` names the source in messages.
