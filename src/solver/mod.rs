@@ -5,6 +5,7 @@
 pub mod batch;
 pub mod dynamics;
 pub mod equilibrium;
+pub mod gpu;
 pub mod integrate;
 pub mod linear;
 pub mod state;

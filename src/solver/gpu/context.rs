@@ -1,0 +1,415 @@
+//! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
+//! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
+
+use super::layout::{self, BASE_FLOATS, LayoutError, WORKGROUP_SIZE};
+use crate::model::Model;
+use crate::solver::dynamics::{BaseMotion, Dynamics};
+use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
+use crate::solver::state::State;
+use std::sync::mpsc;
+
+/// Which adapter a GPU run asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AdapterChoice {
+    /// A real GPU: CPU-type adapters (Mesa lavapipe, which a container without the NVIDIA Vulkan
+    /// driver hands out) are refused.
+    Gpu,
+    /// The software Vulkan adapter (Mesa lavapipe): the kernels on the CPU, for tests.
+    Software,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error(
+        "no Vulkan adapter found{detail}; install a GPU driver (or `apt-get install mesa-vulkan-drivers` for --backend software-gpu), or run with --backend cpu"
+    )]
+    NoAdapter { detail: String },
+    #[error(
+        "--backend gpu refuses adapter \"{name}\" ({device_type}): it is a CPU (software) adapter, usually because the NVIDIA Vulkan driver is missing from the container; use --backend software-gpu to run the kernels on it, or --backend cpu"
+    )]
+    CpuAdapterRefused { name: String, device_type: String },
+    #[error("cannot open adapter \"{name}\": {message}; try --backend cpu")]
+    Device { name: String, message: String },
+    #[error("{0}")]
+    Layout(#[from] LayoutError),
+    #[error("the GPU reported an error while running the batch: {message}; try a smaller batch, or --backend cpu")]
+    Run { message: String },
+    #[error(
+        "the kernel left {count} sample(s) unwritten for variant {variant} at step {step}: the GPU result is not trustworthy; run with --backend cpu and report this"
+    )]
+    Unwritten { variant: usize, step: usize, count: usize },
+}
+
+/// One adapter as `ridesweep info` lists it.
+#[derive(Clone, Debug)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub device_type: wgpu::DeviceType,
+    pub backend: wgpu::Backend,
+    pub driver: String,
+    pub max_storage_buffer_binding_size: u64,
+    pub max_compute_workgroups_per_dimension: u32,
+}
+
+fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends: wgpu::Backends::VULKAN,
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    })
+}
+
+/// Every Vulkan adapter of this machine.
+pub fn list_adapters() -> Vec<AdapterSummary> {
+    let adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN));
+    adapters
+        .iter()
+        .map(|a| {
+            let info = a.get_info();
+            let limits = a.limits();
+            AdapterSummary {
+                name: info.name,
+                device_type: info.device_type,
+                backend: info.backend,
+                driver: format!("{} {}", info.driver, info.driver_info),
+                max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
+                max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
+            }
+        })
+        .collect()
+}
+
+/// An open device with the stepping pipeline.
+pub struct GpuContext {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::ComputePipeline,
+    pub info: wgpu::AdapterInfo,
+    limits: wgpu::Limits,
+    /// Time steps per dispatch (the kernel loops over them; one readback each), halved on a retry.
+    pub steps_per_dispatch: usize,
+}
+
+impl GpuContext {
+    /// Opens the first adapter that fits `choice`.
+    pub fn new(choice: AdapterChoice) -> Result<Self, GpuError> {
+        let adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN));
+        let is_cpu = |a: &wgpu::Adapter| a.get_info().device_type == wgpu::DeviceType::Cpu;
+        let adapter = match choice {
+            AdapterChoice::Software => adapters
+                .into_iter()
+                .find(is_cpu)
+                .ok_or_else(|| GpuError::NoAdapter { detail: " of CPU type (Mesa lavapipe)".into() })?,
+            AdapterChoice::Gpu => {
+                let (cpu, real): (Vec<_>, Vec<_>) = adapters.into_iter().partition(is_cpu);
+                match real.into_iter().next() {
+                    Some(a) => a,
+                    None => {
+                        return Err(match cpu.first() {
+                            Some(a) => GpuError::CpuAdapterRefused {
+                                name: a.get_info().name,
+                                device_type: format!("{:?}", a.get_info().device_type),
+                            },
+                            None => GpuError::NoAdapter { detail: String::new() },
+                        });
+                    }
+                }
+            }
+        };
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("ridesweep"),
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::Device { name: info.name.clone(), message: e.to_string() })?;
+        let source = layout::kernel_source();
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("step.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("step"),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Device {
+                name: info.name.clone(),
+                message: format!("the kernel failed to compile: {e}"),
+            });
+        }
+        // Mesa lavapipe (llvmpipe 15) stops an invocation after about 50 RK4 steps of this kernel in one
+        // dispatch, leaving its outputs unwritten (measured: 49–60 steps, depending on how many frames it
+        // writes, for any batch size); 25 keeps a margin. Real GPUs get more steps per dispatch, and a
+        // dispatch that leaves outputs unwritten is retried with half as many (`run`).
+        let steps_per_dispatch = if info.device_type == wgpu::DeviceType::Cpu { 25 } else { 500 };
+        Ok(GpuContext { device, queue, pipeline, info, limits, steps_per_dispatch })
+    }
+
+    /// Runs every `(model, initial state)` through the seat motion `base` (solver rate) with
+    /// `time_step_s`, recording every `decimation`-th step, as `solver::batch::run_batch` does on the
+    /// CPU. Batches larger than the device's limits are split into chunks of variants.
+    pub fn run(
+        &self,
+        variants: &[(Model, State<f64>)],
+        base: &[BaseMotion<f64>],
+        time_step_s: f64,
+        decimation: usize,
+    ) -> Result<Vec<Recording>, GpuError> {
+        let chunk = self.variants_per_chunk(variants, base.len(), decimation);
+        let mut out = Vec::with_capacity(variants.len());
+        for part in variants.chunks(chunk.max(1)) {
+            let mut steps = self.steps_per_dispatch;
+            loop {
+                match self.run_chunk(part, base, time_step_s, decimation, steps) {
+                    Err(GpuError::Unwritten { .. }) if steps > 1 => steps /= 2,
+                    result => {
+                        out.extend(result?);
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The most variants that fit the device's largest storage binding and dispatch size.
+    fn variants_per_chunk(&self, variants: &[(Model, State<f64>)], _samples: usize, decimation: usize) -> usize {
+        let Some((m, _)) = variants.first() else { return 1 };
+        let channels = 9 * m.sensors.len() + 9 + m.controllers.len();
+        let samples = self.steps_per_dispatch / decimation.max(1) + 1;
+        let per_variant = 4 * (channels * samples).max(layout::LINK_FLOATS * m.dof_count() + 64) as u64;
+        let by_buffer = (self.limits.max_storage_buffer_binding_size / per_variant).max(1) as usize;
+        let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
+        variants.len().min(by_buffer).min(by_dispatch)
+    }
+
+    fn run_chunk(
+        &self,
+        variants: &[(Model, State<f64>)],
+        base: &[BaseMotion<f64>],
+        h: f64,
+        decimation: usize,
+        steps_per_dispatch: usize,
+    ) -> Result<Vec<Recording>, GpuError> {
+        use wgpu::util::DeviceExt;
+        let dynamics: Vec<Dynamics<f32>> = variants.iter().map(|(m, _)| Dynamics::new(m)).collect();
+        let initials: Vec<&State<f64>> = variants.iter().map(|(_, s)| s).collect();
+        let nominals: Vec<&[f64]> = variants.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
+        let packed = layout::pack(&dynamics, &initials, &nominals)?;
+        let nv = variants.len();
+        let nch = packed.header.n_channels as usize;
+        let range = PlausibleRange::default();
+        let steps_total = base.len().saturating_sub(1);
+        let spd = steps_per_dispatch.min(steps_total.max(1));
+        let max_samples = spd / decimation + 1;
+        let d = &self.device;
+        let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+        let oom = d.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        // Buffer sizes are rounded up to 16 bytes: lavapipe drops an invocation whose last write falls in
+        // the final, partial 16-byte block of a storage buffer (seen as frames left unwritten).
+        let storage = |label: &str, bytes: &[u8], extra: wgpu::BufferUsages| {
+            let mut contents = bytes.to_vec();
+            contents.resize(bytes.len().div_ceil(16) * 16 + 16, 0);
+            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: &contents,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
+            })
+        };
+        let header_buf = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("header"),
+            size: std::mem::size_of::<layout::Header>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let topo_buf = storage("topology", bytemuck::cast_slice(&packed.topology), wgpu::BufferUsages::empty());
+        let param_buf = storage("params", bytemuck::cast_slice(&packed.params), wgpu::BufferUsages::empty());
+        let base_buf = storage("base", &vec![0u8; 4 * BASE_FLOATS * (spd + 1)], wgpu::BufferUsages::empty());
+        let state_buf = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
+        let frame_floats = max_samples * nch * nv;
+        let frames_buf = storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC);
+        let status_buf = storage("status", &vec![0u8; 8 * nv], wgpu::BufferUsages::COPY_SRC);
+        let read_buf = |label: &str, size: u64| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let frames_read = read_buf("frames readback", 4 * frame_floats as u64);
+        let status_read = read_buf("status readback", 8 * nv as u64);
+        let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
+        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("step"),
+            layout: &self.pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: header_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: topo_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: param_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: base_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: state_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 5, resource: frames_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 6, resource: status_buf.as_entire_binding() },
+            ],
+        });
+        if let Some(e) = pollster::block_on(oom.pop()) {
+            return Err(GpuError::Run { message: format!("out of memory allocating the batch of {nv} variants: {e}") });
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Run { message: e.to_string() });
+        }
+        let mut frames: Vec<Vec<Vec<f64>>> = vec![Vec::new(); nv];
+        let mut failed: Vec<Option<f64>> = vec![None; nv];
+        let mut input = Vec::new();
+        let nan = vec![f32::NAN; frame_floats];
+        let mut first_step = 0;
+        while first_step < steps_total {
+            let steps = spd.min(steps_total - first_step);
+            let first_sample = first_step.div_ceil(decimation);
+            let samples = (first_step..first_step + steps).filter(|s| s % decimation == 0).count();
+            let header = layout::Header {
+                steps: steps as u32,
+                first_step: first_step as u32,
+                first_sample: first_sample as u32,
+                decimation: decimation as u32,
+                time_step_s: h as f32,
+                max_translation_m: range.max_translation_m as f32,
+                max_rotation_rad: range.max_rotation_rad as f32,
+                ..packed.header
+            };
+            let samples_f32: Vec<f32> = base[first_step..=first_step + steps]
+                .iter()
+                .flat_map(|b| {
+                    b.accel_mps2
+                        .0
+                        .into_iter()
+                        .chain(b.ang_vel_radps.0)
+                        .chain(b.ang_acc_radps2.0)
+                        .chain(b.gravity_mps2.0)
+                })
+                .map(|v| v as f32)
+                .collect();
+            for s in (first_step..first_step + steps).filter(|s| s % decimation == 0) {
+                let b = &base[s];
+                input.push([
+                    b.accel_mps2.0[0],
+                    b.accel_mps2.0[1],
+                    b.accel_mps2.0[2],
+                    b.ang_acc_radps2.0[0],
+                    b.ang_acc_radps2.0[1],
+                    b.ang_acc_radps2.0[2],
+                ]);
+            }
+            let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+            self.queue.write_buffer(&header_buf, 0, bytemuck::bytes_of(&header));
+            self.queue.write_buffer(&base_buf, 0, bytemuck::cast_slice(&samples_f32));
+            // Outputs start as NaN, so that a kernel that wrote nothing cannot pass.
+            self.queue.write_buffer(&frames_buf, 0, bytemuck::cast_slice(&nan));
+            let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
+            {
+                let mut pass = encoder
+                    .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups((nv as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
+            }
+            encoder.copy_buffer_to_buffer(&frames_buf, 0, &frames_read, 0, 4 * frame_floats as u64);
+            encoder.copy_buffer_to_buffer(&status_buf, 0, &status_read, 0, 8 * nv as u64);
+            self.queue.submit([encoder.finish()]);
+            let out = self.read(&frames_read)?;
+            let status = self.read(&status_read)?;
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Run { message: e.to_string() });
+            }
+            for v in 0..nv {
+                if failed[v].is_some() {
+                    continue;
+                }
+                let flagged = status[2 * v] != 0.0;
+                for j in 0..samples {
+                    let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
+                    if frame[0].is_nan() {
+                        if flagged {
+                            break;
+                        }
+                        return Err(GpuError::Unwritten {
+                            variant: v,
+                            step: first_step + j * decimation,
+                            count: samples - j,
+                        });
+                    }
+                    frames[v].push(frame);
+                }
+                if flagged {
+                    failed[v] = Some(status[2 * v + 1] as f64);
+                }
+            }
+            first_step += steps;
+        }
+        let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("state") });
+        encoder.copy_buffer_to_buffer(&state_buf, 0, &state_read, 0, 4 * packed.state.len() as u64);
+        self.queue.submit([encoder.finish()]);
+        let state = self.read(&state_read)?;
+        let (n, nc, nk) =
+            (packed.header.n_links as usize, packed.header.n_controllers as usize, packed.header.n_contacts as usize);
+        let sample_interval_s = h * decimation as f64;
+        Ok((0..nv)
+            .map(|v| {
+                let get = |slot: usize| state[slot * nv + v] as f64;
+                let final_state = State {
+                    q: (0..n).map(get).collect(),
+                    qd: (0..n).map(|i| get(n + i)).collect(),
+                    z: (0..nc).map(|k| get(2 * n + k)).collect(),
+                    anchors: (0..nk)
+                        .map(|k| {
+                            let o = 2 * n + nc + 3 * k;
+                            crate::math::Vec3([get(o), get(o + 1), get(o + 2)])
+                        })
+                        .collect(),
+                };
+                let recorded = std::mem::take(&mut frames[v]);
+                Recording {
+                    sample_interval_s,
+                    input: input[..recorded.len()].to_vec(),
+                    frames: recorded,
+                    status: match failed[v] {
+                        None => VariantStatus::Ok,
+                        Some(time_s) => VariantStatus::Unstable {
+                            time_s,
+                            reason: "the state became non-finite or left the plausible range (GPU)".into(),
+                        },
+                    },
+                    final_state,
+                }
+            })
+            .collect())
+    }
+
+    /// Maps a readback buffer, waits for it and copies it out as f32.
+    fn read(&self, buffer: &wgpu::Buffer) -> Result<Vec<f32>, GpuError> {
+        let (tx, rx) = mpsc::channel();
+        buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+            .map_err(|e| GpuError::Run { message: format!("waiting for the device: {e}") })?;
+        rx.recv()
+            .map_err(|e| GpuError::Run { message: e.to_string() })?
+            .map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
+        let data = {
+            let view =
+                buffer.get_mapped_range(..).map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
+            bytemuck::cast_slice::<u8, f32>(&view).to_vec()
+        };
+        buffer.unmap();
+        Ok(data)
+    }
+}

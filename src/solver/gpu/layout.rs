@@ -1,0 +1,290 @@
+//! The one layout of the GPU batch, defined here and nowhere else: the `Header` uniform (a `Pod` struct
+//! whose WGSL declaration is generated from the same field list), the constants the kernel is sized by,
+//! and the packing of the model tables (structure shared by the batch, values per variant as structure
+//! of arrays) and of the state. `kernels/step.wgsl` reads exactly this.
+
+use crate::solver::dynamics::{Dynamics, ShearConst};
+use crate::solver::state::State;
+use bytemuck::{Pod, Zeroable};
+
+/// Largest number of links (1-DOF primitives) the kernel's private arrays hold.
+pub const MAX_LINKS: usize = 32;
+/// Largest number of contact elements.
+pub const MAX_CONTACTS: usize = 16;
+/// Largest number of joint controllers.
+pub const MAX_CONTROLLERS: usize = 32;
+/// Floats per link in the parameter vector: axis (3), origin (3), spatial inertia blocks a, b, c (27,
+/// row-major).
+pub const LINK_FLOATS: usize = 33;
+/// Floats per contact: point, normal, tangent 1, tangent 2, surface point (15), stiffness, damping,
+/// three shear-law values (restraint: stiffness, damping, slip coefficient; friction: μ, ramp velocity).
+pub const CONTACT_FLOATS: usize = 20;
+/// Floats per controller: reference, kp, ki, kd.
+pub const CONTROLLER_FLOATS: usize = 4;
+/// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
+pub const BASE_FLOATS: usize = 12;
+/// Invocations per workgroup (one variant each).
+pub const WORKGROUP_SIZE: u32 = 64;
+/// `parent` of a link attached to the seat.
+pub const NO_PARENT: u32 = u32::MAX;
+
+macro_rules! header {
+    ($($field:ident : $t:ident),* $(,)?) => {
+        /// The kernel's uniform: counts, offsets into the topology and parameter vectors, the chunk's
+        /// steps and the plausibility limits. Every member is a 4-byte scalar, so the WGSL layout is the
+        /// C layout; a test checks it with naga's reflection.
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+        pub struct Header {
+            $(pub $field: $t,)*
+        }
+
+        impl Header {
+            /// `(name, WGSL type)` of every member, in order.
+            pub const FIELDS: &'static [(&'static str, &'static str)] = &[$((stringify!($field), stringify!($t)),)*];
+        }
+    };
+}
+
+header! {
+    n_variants: u32,
+    n_links: u32,
+    n_contacts: u32,
+    n_controllers: u32,
+    n_his: u32,
+    n_sensors: u32,
+    head_link: u32,
+    n_channels: u32,
+    topo_links: u32,
+    topo_contacts: u32,
+    topo_controllers: u32,
+    topo_his: u32,
+    topo_sensors: u32,
+    param_links: u32,
+    param_contacts: u32,
+    param_controllers: u32,
+    param_his: u32,
+    param_sensors: u32,
+    param_nominal: u32,
+    steps: u32,
+    first_step: u32,
+    first_sample: u32,
+    decimation: u32,
+    time_step_s: f32,
+    max_translation_m: f32,
+    max_rotation_rad: f32,
+    pad0: u32,
+    pad1: u32,
+}
+
+/// The WGSL source of the kernel with its generated preamble (the `Header` struct and the constants).
+pub fn kernel_source() -> String {
+    let mut s = String::from("// Generated from src/solver/gpu/layout.rs — do not edit here.\nstruct Header {\n");
+    for (name, t) in Header::FIELDS {
+        s.push_str(&format!("    {name}: {t},\n"));
+    }
+    s.push_str("}\n");
+    for (name, value) in [
+        ("MAX_LINKS", MAX_LINKS as u32),
+        ("MAX_CONTACTS", MAX_CONTACTS as u32),
+        ("MAX_CONTROLLERS", MAX_CONTROLLERS as u32),
+        ("LINK_FLOATS", LINK_FLOATS as u32),
+        ("CONTACT_FLOATS", CONTACT_FLOATS as u32),
+        ("CONTROLLER_FLOATS", CONTROLLER_FLOATS as u32),
+        ("BASE_FLOATS", BASE_FLOATS as u32),
+        ("WORKGROUP_SIZE", WORKGROUP_SIZE),
+        ("NO_PARENT", NO_PARENT),
+    ] {
+        s.push_str(&format!("const {name}: u32 = {value}u;\n"));
+    }
+    s.push_str(include_str!("../../../kernels/step.wgsl"));
+    s
+}
+
+/// Why a batch does not fit the kernel.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LayoutError {
+    #[error("the model has {count} {what}, more than the kernel's {limit} (raise MAX_{upper} in src/solver/gpu/layout.rs, or run with --backend cpu)", upper = what.to_uppercase())]
+    TooLarge { what: &'static str, count: usize, limit: usize },
+    #[error("variant {variant} has another structure than variant 0 ({what}); a GPU batch shares one structure")]
+    Structure { variant: usize, what: &'static str },
+}
+
+/// A packed batch: the structure (shared), the per-variant values and the initial state, in the
+/// kernel's layout.
+#[derive(Clone, Debug)]
+pub struct PackedBatch {
+    pub header: Header,
+    pub topology: Vec<u32>,
+    /// `params[slot * n_variants + v]`.
+    pub params: Vec<f32>,
+    /// `state[slot * n_variants + v]`: q, qd, z, anchors (x, y, z per contact).
+    pub state: Vec<f32>,
+    pub state_slots: usize,
+}
+
+/// Packs variants (one `Dynamics<f32>` each, so that the GPU reads exactly the f32 constants the CPU
+/// stepper uses) with their initial states and nominal postures.
+pub fn pack(
+    dynamics: &[Dynamics<f32>],
+    initials: &[&State<f64>],
+    nominals: &[&[f64]],
+) -> Result<PackedBatch, LayoutError> {
+    let d0 = &dynamics[0];
+    let n = d0.links.len();
+    let (nk, nc, nh, ns) = (d0.contacts.len(), d0.controllers.len(), d0.head_in_space.len(), d0.sensors.len());
+    for (what, count, limit) in
+        [("links", n, MAX_LINKS), ("contacts", nk, MAX_CONTACTS), ("controllers", nc, MAX_CONTROLLERS)]
+    {
+        if count > limit {
+            return Err(LayoutError::TooLarge { what, count, limit });
+        }
+    }
+    let structure = |d: &Dynamics<f32>| -> Vec<u32> {
+        let mut t = Vec::new();
+        for l in &d.links {
+            t.push(l.parent.map_or(NO_PARENT, |p| p as u32));
+            t.push(u32::from(l.prismatic));
+        }
+        for c in &d.contacts {
+            let surface = crate::solver::state::SURFACES.iter().position(|(s, _)| *s == c.surface).expect("surface");
+            let law = match c.shear {
+                ShearConst::None => 0,
+                ShearConst::Restraint { .. } => 1,
+                ShearConst::Friction { .. } => 2,
+            };
+            t.extend([c.link as u32, surface as u32, law]);
+        }
+        t.extend(d.controllers.iter().map(|c| c.dof as u32));
+        t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
+        t.extend(d.sensors.iter().map(|(link, _)| *link as u32));
+        t.push(d.head_link as u32);
+        t
+    };
+    let topology = structure(d0);
+    for (variant, d) in dynamics.iter().enumerate().skip(1) {
+        if structure(d) != topology {
+            return Err(LayoutError::Structure { variant, what: "tree, elements or sensors" });
+        }
+    }
+    let values = |d: &Dynamics<f32>, nominal: &[f64]| -> Vec<f32> {
+        let mut p = Vec::new();
+        let m3 = |m: &crate::math::Mat3<f32>, p: &mut Vec<f32>| p.extend(m.0.iter().flatten());
+        for l in &d.links {
+            p.extend(l.axis.0);
+            p.extend(l.origin.0);
+            m3(&l.inertia.a, &mut p);
+            m3(&l.inertia.b, &mut p);
+            m3(&l.inertia.c, &mut p);
+        }
+        for c in &d.contacts {
+            p.extend(c.point.0);
+            p.extend(c.normal.0);
+            p.extend(c.tangents[0].0);
+            p.extend(c.tangents[1].0);
+            p.extend(c.surface_point.0);
+            p.extend([c.stiffness, c.damping]);
+            p.extend(match c.shear {
+                ShearConst::None => [0.0; 3],
+                ShearConst::Restraint { stiffness, damping, slip_coefficient } => {
+                    [stiffness, damping, slip_coefficient]
+                }
+                ShearConst::Friction { coefficient, ramp_velocity } => [coefficient, ramp_velocity, 0.0],
+            });
+        }
+        for c in &d.controllers {
+            p.extend([c.reference, c.kp, c.ki, c.kd]);
+        }
+        p.extend(d.head_in_space.iter().map(|(_, g)| *g));
+        for (_, point) in &d.sensors {
+            p.extend(point.0);
+        }
+        p.extend(nominal.iter().map(|v| *v as f32));
+        p
+    };
+    let nv = dynamics.len();
+    let per_variant: Vec<Vec<f32>> = dynamics.iter().zip(nominals).map(|(d, nom)| values(d, nom)).collect();
+    let slots = per_variant[0].len();
+    let mut params = vec![0.0f32; slots * nv];
+    for (v, vals) in per_variant.iter().enumerate() {
+        for (k, x) in vals.iter().enumerate() {
+            params[k * nv + v] = *x;
+        }
+    }
+    let state_slots = 2 * n + nc + 3 * nk;
+    let mut state = vec![0.0f32; state_slots * nv];
+    for (v, s) in initials.iter().enumerate() {
+        let flat: Vec<f64> =
+            s.q.iter().chain(&s.qd).chain(&s.z).copied().chain(s.anchors.iter().flat_map(|a| a.0)).collect();
+        for (k, x) in flat.iter().enumerate() {
+            state[k * nv + v] = *x as f32;
+        }
+    }
+    let topo_contacts = 2 * n;
+    let topo_controllers = topo_contacts + 3 * nk;
+    let topo_his = topo_controllers + nc;
+    let topo_sensors = topo_his + nh;
+    let param_contacts = n * LINK_FLOATS;
+    let param_controllers = param_contacts + nk * CONTACT_FLOATS;
+    let param_his = param_controllers + nc * CONTROLLER_FLOATS;
+    let param_sensors = param_his + nh;
+    let param_nominal = param_sensors + 3 * ns;
+    let header = Header {
+        n_variants: nv as u32,
+        n_links: n as u32,
+        n_contacts: nk as u32,
+        n_controllers: nc as u32,
+        n_his: nh as u32,
+        n_sensors: ns as u32,
+        head_link: d0.head_link as u32,
+        n_channels: (9 * ns + 9 + nc) as u32,
+        topo_links: 0,
+        topo_contacts: topo_contacts as u32,
+        topo_controllers: topo_controllers as u32,
+        topo_his: topo_his as u32,
+        topo_sensors: topo_sensors as u32,
+        param_links: 0,
+        param_contacts: param_contacts as u32,
+        param_controllers: param_controllers as u32,
+        param_his: param_his as u32,
+        param_sensors: param_sensors as u32,
+        param_nominal: param_nominal as u32,
+        ..Header::default()
+    };
+    Ok(PackedBatch { header, topology, params, state, state_slots })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn module() -> naga::Module {
+        naga::front::wgsl::parse_str(&kernel_source())
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&kernel_source())))
+    }
+
+    #[test]
+    fn the_kernel_parses_and_validates() {
+        let module = module();
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&kernel_source())));
+    }
+
+    /// naga's reflection of the WGSL `Header` against the Rust struct: every member at the same offset
+    /// and the same total size, so the uniform reads back what the host wrote.
+    #[test]
+    fn the_wgsl_header_layout_matches_the_rust_struct() {
+        let module = module();
+        let (_, ty) =
+            module.types.iter().find(|(_, t)| t.name.as_deref() == Some("Header")).expect("Header in the kernel");
+        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("Header is not a struct") };
+        assert_eq!(*span as usize, std::mem::size_of::<Header>(), "size");
+        assert_eq!(members.len(), Header::FIELDS.len());
+        for (k, (m, (name, _))) in members.iter().zip(Header::FIELDS).enumerate() {
+            assert_eq!(m.name.as_deref(), Some(*name));
+            assert_eq!(m.offset as usize, 4 * k, "offset of {name}");
+        }
+        assert_eq!(std::mem::size_of::<Header>() % 16, 0, "a uniform's size is a multiple of 16 bytes");
+    }
+}

@@ -1,0 +1,7 @@
+//! The GPU backend: WGSL compute kernels (`kernels/`) through wgpu, stepping every variant of a batch
+//! at once. `layout` is the one buffer layout; `context` finds adapters and runs batches.
+
+pub mod context;
+pub mod layout;
+
+pub use context::{AdapterChoice, GpuContext, GpuError, list_adapters};

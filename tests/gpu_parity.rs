@@ -1,0 +1,133 @@
+//! The WGSL kernel against the CPU stepper in f32, on the software Vulkan adapter (Mesa lavapipe) or a
+//! real GPU. Without an adapter these tests say that they were skipped; with RIDESWEEP_REQUIRE_GPU=1
+//! (as `.ci/run` sets) a missing adapter fails them.
+
+mod common;
+use common::*;
+use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
+use ridesweep::solver::batch::{Precision, run_batch};
+use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
+use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, OutputLayout, Quantity, Recording, State, VariantStatus};
+
+fn software_gpu() -> Option<GpuContext> {
+    match GpuContext::new(AdapterChoice::Software) {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("RIDESWEEP_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("RIDESWEEP_REQUIRE_GPU=1 but no software Vulkan adapter: {e}")
+        }
+        Err(e) => {
+            println!("SKIPPED: GPU test, no software Vulkan adapter ({e})");
+            None
+        }
+    }
+}
+
+fn batch() -> Vec<(Model, State<f64>)> {
+    let mut out = Vec::new();
+    for posture in ["erect_high", "slouched_high", "rig_david"] {
+        for scale in [0.8, 1.25] {
+            let mut params = EhmParameters::default();
+            params.buttock.stiffness_n_per_m *= scale;
+            params.backrest.damping_n_s_per_m *= scale;
+            let model = assemble_ehm(Subject::ehm_m50(), Posture::by_name(posture).unwrap(), &params).unwrap();
+            let eq = equilibrium(&model);
+            out.push((model, eq));
+        }
+    }
+    out
+}
+
+fn base(seconds: f64) -> Vec<BaseMotion<f64>> {
+    vertical_random(1.0, seconds, 4).sample(DEFAULT_TIME_STEP_S).base_motion(9.81)
+}
+
+/// Largest difference of any channel relative to that channel's r.m.s. on the CPU. A channel that is
+/// numerically zero (lateral, roll and yaw of a symmetric occupant under vertical motion) is compared
+/// with 1e-3 of the largest r.m.s. among the channels of its quantity instead.
+fn relative_difference(layout: &OutputLayout, gpu: &Recording, cpu: &Recording) -> ((f64, usize), (f64, usize)) {
+    assert_eq!(gpu.frames.len(), cpu.frames.len(), "sample counts differ");
+    let nch = cpu.frames[0].len();
+    let rms: Vec<f64> = (0..nch)
+        .map(|ch| (cpu.frames.iter().map(|f| f[ch] * f[ch]).sum::<f64>() / cpu.frames.len() as f64).sqrt())
+        .collect();
+    let scale =
+        |q: Quantity| (0..nch).filter(|&k| layout.channels[k].quantity == q).map(|k| rms[k]).fold(0.0, f64::max) * 1e-3;
+    let mut worst = (0.0, 0);
+    let mut worst_signal = (0.0, 0);
+    for ch in 0..nch {
+        let floor = scale(layout.channels[ch].quantity);
+        let reference = rms[ch].max(floor).max(1e-12);
+        let diff = gpu.frames.iter().zip(&cpu.frames).map(|(g, c)| (g[ch] - c[ch]).abs()).fold(0.0, f64::max);
+        if diff / reference > worst.0 {
+            worst = (diff / reference, ch);
+        }
+        if rms[ch] > 10.0 * floor && diff / reference > worst_signal.0 {
+            worst_signal = (diff / reference, ch);
+        }
+    }
+    (worst, worst_signal)
+}
+
+#[test]
+fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
+    let Some(gpu) = software_gpu() else { return };
+    println!("adapter: {} ({:?})", gpu.info.name, gpu.info.device_type);
+    let vs = batch();
+    let base = base(30.0);
+    let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
+    let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let layout = OutputLayout::new(&vs[0].0);
+    for (i, ((m, _), (g, c))) in vs.iter().zip(out.iter().zip(&cpu)).enumerate() {
+        assert_eq!(g.status, VariantStatus::Ok, "variant {i}");
+        let ((rel, ch), (rel_s, ch_s)) = relative_difference(&layout, g, c);
+        println!(
+            "variant {i} ({}): largest time-history difference {:.2e} of the r.m.s. ({}); among channels carrying signal {:.2e} ({})",
+            m.posture.name, rel, layout.channels[ch].name, rel_s, layout.channels[ch_s].name
+        );
+        // Stated tolerance: 5 % of a channel's r.m.s. (or of 1e-3 of its quantity's largest r.m.s. for
+        // the numerically-zero channels); reached only by weakly excited lateral channels, where f32
+        // round-off of a symmetric model dominates. The transmissibility criterion follows.
+        assert!(rel < 0.05, "variant {i}: {} differs by {rel:.3e} of its r.m.s.", layout.channels[ch].name);
+        let start = 2 * 200;
+        let eg = h1(m, g, start, ("head", Quantity::Accel, 2), 2, 2048);
+        let ec = h1(m, c, start, ("head", Quantity::Accel, 2), 2, 2048);
+        for k in 0..eg.freqs_hz.len() {
+            if (0.5..=20.0).contains(&eg.freqs_hz[k]) {
+                let rel = (eg.h1[k].norm() - ec.h1[k].norm()).abs() / ec.h1[k].norm();
+                assert!(
+                    rel < 0.005,
+                    "variant {i}: head transmissibility at {:.2} Hz differs by {:.3} %",
+                    eg.freqs_hz[k],
+                    100.0 * rel
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn gpu_results_do_not_depend_on_batch_size_or_order_and_an_unstable_variant_is_isolated() {
+    let Some(gpu) = software_gpu() else { return };
+    let mut vs = batch();
+    let base = base(3.0);
+    let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let alone = gpu.run(&vs[3..4], &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    assert_eq!(all[3].frames, alone[0].frames, "variant 3 changed with the batch size");
+    let reversed: Vec<_> = vs.iter().rev().cloned().collect();
+    let back = gpu.run(&reversed, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    for i in 0..vs.len() {
+        assert_eq!(all[i].frames, back[vs.len() - 1 - i].frames, "variant {i} changed with the order");
+    }
+    for c in vs[1].0.contacts.iter_mut().filter(|c| c.name.starts_with("buttock")) {
+        c.stiffness_n_per_m *= 1e4;
+    }
+    let planted = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let VariantStatus::Unstable { time_s, .. } = planted[1].status else {
+        panic!("the planted variant was not flagged")
+    };
+    assert!(time_s > 0.0 && time_s < 3.0);
+    for i in [0, 2, 3, 4, 5] {
+        assert_eq!(planted[i].status, VariantStatus::Ok);
+        assert_eq!(planted[i].frames, all[i].frames, "variant {i} changed next to an unstable neighbour");
+    }
+}
