@@ -17,7 +17,7 @@ fn read(path: &Path) -> DataFrame {
 fn quickstart_writes_variants_spectra_and_time_histories() {
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().to_str().unwrap();
-    let o = ridesweep(&["run", "sweeps/quickstart.toml", "--out", dir]);
+    let o = ridesweep(&["run", "sweeps/quickstart.toml", "--out", dir, "--backend", "cpu"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     assert!(stderr.contains("backend cpu"), "{stderr}");
@@ -101,4 +101,31 @@ fn model_show_lists_the_degrees_of_freedom() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("26 degrees of freedom, total mass 75.299 kg"), "{stdout}");
     assert!(stdout.contains("t12.axial"), "{stdout}");
+}
+
+#[test]
+fn info_lists_adapters_and_says_what_auto_would_pick() {
+    let o = ridesweep(&["info"]);
+    assert!(o.status.success());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("--backend auto would run"), "{stdout}");
+}
+
+/// `--backend gpu` either finds a real GPU or refuses with what to do instead (a CPU-type adapter such
+/// as lavapipe is never taken for one).
+#[test]
+fn backend_gpu_refuses_a_software_adapter() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = ridesweep(&["run", "--backend", "gpu", "--out", dir.path().to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if o.status.success() {
+        assert!(stderr.contains("backend gpu: adapter"), "{stderr}");
+        assert!(!stderr.contains("(Cpu,"), "a CPU adapter was taken for a GPU: {stderr}");
+    } else {
+        assert!(
+            stderr.contains("it is a CPU (software) adapter") || stderr.contains("no Vulkan adapter found"),
+            "{stderr}"
+        );
+        assert!(stderr.contains("--backend cpu"), "the message says what to try: {stderr}");
+    }
 }

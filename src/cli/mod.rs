@@ -1,6 +1,8 @@
 //! The command line: thin wrappers over the library.
 
 use crate::model::{EhmParameters, Posture, Subject, assemble_ehm};
+use crate::solver::backend::Backend;
+use crate::solver::gpu::list_adapters;
 use crate::sweep::spec::parse_sweep;
 use crate::sweep::{load_sweep, run_job};
 
@@ -25,7 +27,13 @@ pub enum Command {
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// auto: a real GPU if there is one, else the CPU; gpu: a real GPU or fail; cpu; software-gpu:
+        /// the WGSL kernels on Mesa lavapipe.
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
     },
+    /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
+    Info,
     /// Parse and validate a sweep file with the real parser; prints every problem.
     Validate { sweep: PathBuf },
     /// Model inspection.
@@ -47,12 +55,45 @@ pub enum ModelCommand {
 
 pub fn main_with(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { sweep, out } => {
+        Command::Info => {
+            let adapters = list_adapters();
+            if adapters.is_empty() {
+                println!(
+                    "no Vulkan adapters (install a GPU driver, or mesa-vulkan-drivers for --backend software-gpu)"
+                );
+            }
+            for a in &adapters {
+                println!(
+                    "{} — {:?}, {:?}, driver {}; max storage binding {} MiB, max workgroups per dimension {}",
+                    a.name,
+                    a.device_type,
+                    a.backend,
+                    a.driver.trim(),
+                    a.max_storage_buffer_binding_size >> 20,
+                    a.max_compute_workgroups_per_dimension
+                );
+            }
+            let real = adapters.iter().find(|a| a.device_type != wgpu::DeviceType::Cpu);
+            match real {
+                Some(a) => println!("--backend auto would run on the GPU \"{}\"", a.name),
+                None => println!(
+                    "--backend auto would run the CPU solver ({} threads){}",
+                    rayon::current_num_threads(),
+                    if adapters.is_empty() {
+                        ""
+                    } else {
+                        "; --backend software-gpu runs the kernels on the software adapter"
+                    }
+                ),
+            }
+            Ok(())
+        }
+        Command::Run { sweep, out, backend } => {
             let (text, plan) = match &sweep {
                 Some(path) => load_sweep(path)?,
                 None => (QUICKSTART.to_string(), parse_sweep("built-in quickstart", QUICKSTART)?.1),
             };
-            let summary = run_job(&plan, &text, &out, &mut |line| eprintln!("ridesweep: {line}"))?;
+            let summary = run_job(&plan, &text, &out, backend, &mut |line| eprintln!("ridesweep: {line}"))?;
             eprintln!(
                 "ridesweep: {} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
                 summary.variants,

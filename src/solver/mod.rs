@@ -2,6 +2,7 @@
 //! elements, articulated-body algorithm); `integrate` steps it (RK4) and records; `equilibrium` finds the
 //! static start; `linear` linearises the same function; `batch` runs many variants in parallel.
 
+pub mod backend;
 pub mod batch;
 pub mod dynamics;
 pub mod equilibrium;

@@ -5,7 +5,7 @@ use super::spec::SweepPlan;
 use crate::metrics::spectral::transfer_estimate;
 use crate::model::{EhmParameters, Model, assemble_ehm};
 use crate::output::parquet::{ColumnData, write_parquet};
-use crate::solver::batch::run_batch;
+use crate::solver::backend::{Backend, Runner};
 use crate::solver::state::{Quantity, SURFACES};
 use crate::solver::{
     INPUT_AXES, LinearModel, OutputLayout, Recording, State, VariantStatus, linearise, solve_equilibrium,
@@ -39,6 +39,7 @@ pub fn run_job(
     plan: &SweepPlan,
     sweep_text: &str,
     out_dir: &Path,
+    backend: Backend,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<JobSummary> {
     let started = Instant::now();
@@ -66,17 +67,22 @@ pub fn run_job(
     let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
     let motion = plan.excitation.sample(plan.time_step_s);
     let base = motion.base_motion(g);
+    let runner = Runner::new(backend, log)?;
+    let on_cpu = matches!(runner, Runner::Cpu);
     log(&format!(
-        "backend cpu ({} threads, {:?}): {} variant(s), {:.1} s of seat motion at a {} s step",
-        rayon::current_num_threads(),
-        plan.precision,
+        "{}: {} variant(s), {:.1} s of seat motion at a {} s step",
+        if on_cpu {
+            format!("backend cpu ({} threads, {:?})", rayon::current_num_threads(), plan.precision)
+        } else {
+            format!("backend gpu ({}, F32)", runner.name())
+        },
         variants.len(),
         plan.excitation.total_duration_s(),
         plan.time_step_s
     ));
     let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
     let t_run = Instant::now();
-    let recordings = run_batch(&batch, &base, plan.time_step_s, plan.decimation, plan.precision);
+    let recordings = runner.run(&batch, &base, plan.time_step_s, plan.decimation, plan.precision)?;
     let run_s = t_run.elapsed().as_secs_f64();
     log(&format!(
         "simulated {:.0} occupant-seconds in {run_s:.2} s ({:.1} occupant-s/s)",
@@ -103,8 +109,9 @@ pub fn run_job(
         "sweep_name": plan.name,
         "sweep_file_fnv1a64": format!("{:016x}", fnv1a(sweep_text.as_bytes())),
         "seed": plan.excitation.seed,
-        "backend": "cpu",
-        "precision": plan.precision,
+        "backend": if on_cpu { "cpu" } else { "gpu" },
+        "adapter": runner.name(),
+        "precision": if on_cpu { format!("{:?}", plan.precision) } else { "F32".to_string() },
         "threads": rayon::current_num_threads(),
         "time_step_s": plan.time_step_s,
         "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
