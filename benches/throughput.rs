@@ -11,6 +11,67 @@ use ridesweep::solver::batch::{Precision, run_batch};
 use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, Dynamics, Stepper, solve_equilibrium};
 use std::time::Instant;
 
+/// The machine's f32 peak (GFLOP/s): cores × clock × 32 (two 8-lane FMA units per core, AVX2).
+fn cpu_peak_f32_gflops() -> f64 {
+    let mhz = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines().find(|l| l.starts_with("cpu MHz")).and_then(|l| l.split(':').nth(1)?.trim().parse::<f64>().ok())
+        })
+        .unwrap_or(2500.0);
+    rayon::current_num_threads() as f64 * mhz * 1e-3 * 32.0
+}
+
+/// Occupant-seconds per second at batch sizes 1, 64, 1,024 and 16,384 on the CPU (f32 lanes) and on every
+/// GPU adapter present (the software adapter included), each batch through the same seat motion.
+fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f64>, flops_per_step: u64) {
+    use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
+    let h = DEFAULT_TIME_STEP_S;
+    let peak = cpu_peak_f32_gflops();
+    let mut backends: Vec<(String, Option<GpuContext>)> = vec![("cpu f32".into(), None)];
+    for choice in [AdapterChoice::Gpu, AdapterChoice::Software] {
+        if let Ok(ctx) = GpuContext::new(choice) {
+            backends.push((format!("gpu \"{}\"", ctx.info.name), Some(ctx)));
+        }
+    }
+    println!(
+        "batch sizes (simulated time per batch shrinks as the batch grows; f32 peak of this CPU {peak:.0} GFLOP/s):"
+    );
+    for (name, ctx) in &backends {
+        for batch in [1usize, 64, 1024, 16384] {
+            let seconds = (800.0 / batch as f64).clamp(0.05, 10.0);
+            let excitation = RandomWideband {
+                axis: 2,
+                band_hz: [0.5, 20.0],
+                rms: 1.0,
+                settling_s: 0.0,
+                phase_in_s: 0.0,
+                duration_s: seconds,
+                seed: 1,
+            };
+            let base = excitation.sample(h).base_motion(model.gravity_mps2);
+            let variants: Vec<_> = (0..batch).map(|_| (model.clone(), eq.clone())).collect();
+            let t = Instant::now();
+            let recs = match ctx {
+                None => run_batch(&variants, &base, h, 5, Precision::F32),
+                Some(ctx) => ctx.run(&variants, &base, h, 5).expect("GPU run"),
+            };
+            let wall = t.elapsed().as_secs_f64();
+            assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok));
+            let rate = batch as f64 * seconds / wall;
+            let gflops = rate / h * flops_per_step as f64 / 1e9;
+            println!(
+                "  {name:<40} batch {batch:>6}: {rate:>9.1} occupant-s/s, {gflops:>6.2} GFLOP/s{}",
+                if ctx.is_none() || name.contains("llvmpipe") {
+                    format!(" ({:.1} % of the CPU's f32 peak)", 100.0 * gflops / peak)
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+}
+
 fn main() {
     let model = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &EhmParameters::default()).unwrap();
     let eq = solve_equilibrium(&model).unwrap().state;
@@ -75,6 +136,7 @@ fn main() {
     assert_eq!(solo.status, ridesweep::solver::VariantStatus::Ok);
     let solo_rate = seconds / t.elapsed().as_secs_f64();
     println!("one variant, scalar f64, 1 thread: {solo_rate:.1} occupant-s/s ({:.0}× real time)", solo_rate);
+    batch_sizes(&model, &eq, flops_per_step);
     let r = |t, p| rates.iter().find(|((a, b), _)| *a == t && *b == p).unwrap().1;
     println!(
         "2-thread / 1-thread speed-up: f64 {:.2}×, f32 {:.2}×",

@@ -106,13 +106,22 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
 }
 
 #[test]
-fn gpu_results_do_not_depend_on_batch_size_or_order_and_an_unstable_variant_is_isolated() {
-    let Some(gpu) = software_gpu() else { return };
+fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_variant_is_isolated() {
+    let Some(mut gpu) = software_gpu() else { return };
     let mut vs = batch();
     let base = base(3.0);
     let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
     let alone = gpu.run(&vs[3..4], &base, DEFAULT_TIME_STEP_S, 5).unwrap();
     assert_eq!(all[3].frames, alone[0].frames, "variant 3 changed with the batch size");
+    // Chunks of variants and of time steps: the state goes through the device buffers in f32, exactly.
+    gpu.max_variants_per_chunk = 4;
+    gpu.steps_per_dispatch = 7;
+    let chunked = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    gpu.max_variants_per_chunk = usize::MAX;
+    gpu.steps_per_dispatch = 25;
+    for i in 0..vs.len() {
+        assert_eq!(all[i].frames, chunked[i].frames, "variant {i} changed with the chunking");
+    }
     let reversed: Vec<_> = vs.iter().rev().cloned().collect();
     let back = gpu.run(&reversed, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
     for i in 0..vs.len() {

@@ -87,6 +87,9 @@ pub struct GpuContext {
     limits: wgpu::Limits,
     /// Time steps per dispatch (the kernel loops over them; one readback each), halved on a retry.
     pub steps_per_dispatch: usize,
+    /// An upper bound on variants per chunk, below what the device's limits allow (tests use it to
+    /// check that chunking does not change results).
+    pub max_variants_per_chunk: usize,
 }
 
 impl GpuContext {
@@ -148,7 +151,7 @@ impl GpuContext {
         // writes, for any batch size); 25 keeps a margin. Real GPUs get more steps per dispatch, and a
         // dispatch that leaves outputs unwritten is retried with half as many (`run`).
         let steps_per_dispatch = if info.device_type == wgpu::DeviceType::Cpu { 25 } else { 500 };
-        Ok(GpuContext { device, queue, pipeline, info, limits, steps_per_dispatch })
+        Ok(GpuContext { device, queue, pipeline, info, limits, steps_per_dispatch, max_variants_per_chunk: usize::MAX })
     }
 
     /// Runs every `(model, initial state)` through the seat motion `base` (solver rate) with
@@ -186,7 +189,7 @@ impl GpuContext {
         let per_variant = 4 * (channels * samples).max(layout::LINK_FLOATS * m.dof_count() + 64) as u64;
         let by_buffer = (self.limits.max_storage_buffer_binding_size / per_variant).max(1) as usize;
         let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
-        variants.len().min(by_buffer).min(by_dispatch)
+        variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk)
     }
 
     fn run_chunk(
