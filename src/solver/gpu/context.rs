@@ -236,7 +236,9 @@ impl GpuContext {
         let base_buf = storage("base", &vec![0u8; 4 * BASE_FLOATS * (spd + 1)], wgpu::BufferUsages::empty());
         let state_buf = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
         let frame_floats = max_samples * nch * nv;
-        let frames_buf = storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC);
+        // Two sets of output and readback buffers: the host reads one dispatch's samples while the
+        // device runs the next.
+        let frames_bufs = [0, 1].map(|_| storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC));
         let status_buf = storage("status", &vec![0u8; 8 * nv], wgpu::BufferUsages::COPY_SRC);
         let read_buf = |label: &str, size: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -246,21 +248,23 @@ impl GpuContext {
                 mapped_at_creation: false,
             })
         };
-        let frames_read = read_buf("frames readback", 4 * frame_floats as u64);
-        let status_read = read_buf("status readback", 8 * nv as u64);
+        let frames_reads = [0, 1].map(|_| read_buf("frames readback", 4 * frame_floats as u64));
+        let status_reads = [0, 1].map(|_| read_buf("status readback", 8 * nv as u64));
         let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
-        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("step"),
-            layout: &self.pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: header_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: topo_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: param_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: base_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: state_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 5, resource: frames_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 6, resource: status_buf.as_entire_binding() },
-            ],
+        let binds = [0, 1].map(|k| {
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("step"),
+                layout: &self.pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: header_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: topo_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: param_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 3, resource: base_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 4, resource: state_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 5, resource: frames_bufs[k].as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 6, resource: status_buf.as_entire_binding() },
+                ],
+            })
         });
         if let Some(e) = pollster::block_on(oom.pop()) {
             return Err(GpuError::Run { message: format!("out of memory allocating the batch of {nv} variants: {e}") });
@@ -272,8 +276,43 @@ impl GpuContext {
         let mut failed: Vec<Option<f64>> = vec![None; nv];
         let mut input = Vec::new();
         let nan = vec![f32::NAN; frame_floats];
+        // A dispatch whose samples are still to be read: (buffer set, first step, samples, submission).
+        let mut pending: Option<(usize, usize, usize, wgpu::SubmissionIndex)> = None;
+        let collect = |(set, first_step, samples, index): (usize, usize, usize, wgpu::SubmissionIndex),
+                       frames: &mut Vec<Vec<Vec<f64>>>,
+                       failed: &mut Vec<Option<f64>>|
+         -> Result<(), GpuError> {
+            let out = self.read(&frames_reads[set], index.clone())?;
+            let status = self.read(&status_reads[set], index)?;
+            for v in 0..nv {
+                if failed[v].is_some() {
+                    continue;
+                }
+                let flagged = status[2 * v] != 0.0;
+                for j in 0..samples {
+                    let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
+                    if frame[0].is_nan() {
+                        if flagged {
+                            break;
+                        }
+                        return Err(GpuError::Unwritten {
+                            variant: v,
+                            step: first_step + j * decimation,
+                            count: samples - j,
+                        });
+                    }
+                    frames[v].push(frame);
+                }
+                if flagged {
+                    failed[v] = Some(status[2 * v + 1] as f64);
+                }
+            }
+            Ok(())
+        };
         let mut first_step = 0;
+        let mut dispatch = 0;
         while first_step < steps_total {
+            let set = dispatch % 2;
             let steps = spd.min(steps_total - first_step);
             let first_sample = first_step.div_ceil(decimation);
             let samples = (first_step..first_step + steps).filter(|s| s % decimation == 0).count();
@@ -311,55 +350,38 @@ impl GpuContext {
                 ]);
             }
             let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+            // Queue writes take effect in submission order: the dispatch still running keeps its inputs.
             self.queue.write_buffer(&header_buf, 0, bytemuck::bytes_of(&header));
             self.queue.write_buffer(&base_buf, 0, bytemuck::cast_slice(&samples_f32));
             // Outputs start as NaN, so that a kernel that wrote nothing cannot pass.
-            self.queue.write_buffer(&frames_buf, 0, bytemuck::cast_slice(&nan));
+            self.queue.write_buffer(&frames_bufs[set], 0, bytemuck::cast_slice(&nan));
             let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
             {
                 let mut pass = encoder
                     .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
                 pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &bind, &[]);
+                pass.set_bind_group(0, &binds[set], &[]);
                 pass.dispatch_workgroups((nv as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
             }
-            encoder.copy_buffer_to_buffer(&frames_buf, 0, &frames_read, 0, 4 * frame_floats as u64);
-            encoder.copy_buffer_to_buffer(&status_buf, 0, &status_read, 0, 8 * nv as u64);
-            self.queue.submit([encoder.finish()]);
-            let out = self.read(&frames_read)?;
-            let status = self.read(&status_read)?;
+            encoder.copy_buffer_to_buffer(&frames_bufs[set], 0, &frames_reads[set], 0, 4 * frame_floats as u64);
+            encoder.copy_buffer_to_buffer(&status_buf, 0, &status_reads[set], 0, 8 * nv as u64);
+            let index = self.queue.submit([encoder.finish()]);
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Run { message: e.to_string() });
             }
-            for v in 0..nv {
-                if failed[v].is_some() {
-                    continue;
-                }
-                let flagged = status[2 * v] != 0.0;
-                for j in 0..samples {
-                    let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
-                    if frame[0].is_nan() {
-                        if flagged {
-                            break;
-                        }
-                        return Err(GpuError::Unwritten {
-                            variant: v,
-                            step: first_step + j * decimation,
-                            count: samples - j,
-                        });
-                    }
-                    frames[v].push(frame);
-                }
-                if flagged {
-                    failed[v] = Some(status[2 * v + 1] as f64);
-                }
+            if let Some(previous) = pending.replace((set, first_step, samples, index)) {
+                collect(previous, &mut frames, &mut failed)?;
             }
             first_step += steps;
+            dispatch += 1;
+        }
+        if let Some(last) = pending.take() {
+            collect(last, &mut frames, &mut failed)?;
         }
         let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("state") });
         encoder.copy_buffer_to_buffer(&state_buf, 0, &state_read, 0, 4 * packed.state.len() as u64);
-        self.queue.submit([encoder.finish()]);
-        let state = self.read(&state_read)?;
+        let index = self.queue.submit([encoder.finish()]);
+        let state = self.read(&state_read, index)?;
         let (n, nc, nk) =
             (packed.header.n_links as usize, packed.header.n_controllers as usize, packed.header.n_contacts as usize);
         let sample_interval_s = h * decimation as f64;
@@ -395,14 +417,15 @@ impl GpuContext {
             .collect())
     }
 
-    /// Maps a readback buffer, waits for it and copies it out as f32.
-    fn read(&self, buffer: &wgpu::Buffer) -> Result<Vec<f32>, GpuError> {
+    /// Maps a readback buffer once `submission` has completed (later submissions may still run) and
+    /// copies it out as f32.
+    fn read(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex) -> Result<Vec<f32>, GpuError> {
         let (tx, rx) = mpsc::channel();
         buffer.map_async(wgpu::MapMode::Read, .., move |r| {
             let _ = tx.send(r);
         });
         self.device
-            .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+            .poll(wgpu::PollType::Wait { submission_index: Some(submission), timeout: None })
             .map_err(|e| GpuError::Run { message: format!("waiting for the device: {e}") })?;
         rx.recv()
             .map_err(|e| GpuError::Run { message: e.to_string() })?
