@@ -1,6 +1,6 @@
-//! The WGSL kernel against the CPU stepper in f32, on the software Vulkan adapter (Mesa lavapipe) or a
-//! real GPU. Without an adapter these tests say that they were skipped; with RIDESWEEP_REQUIRE_GPU=1
-//! (as `.ci/run` sets) a missing adapter fails them.
+//! The WGSL kernel against the CPU stepper in f32, on the software Vulkan adapter (Mesa lavapipe), or on
+//! a real GPU with RIDESWEEP_GPU_ADAPTER=gpu (scripts/gpu-check.sh). Without an adapter these tests say
+//! that they were skipped; with RIDESWEEP_REQUIRE_GPU=1 (as `.ci/run` sets) a missing adapter fails them.
 
 mod common;
 use common::*;
@@ -10,13 +10,17 @@ use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
 use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, OutputLayout, Quantity, Recording, State, VariantStatus};
 
 fn software_gpu() -> Option<GpuContext> {
-    match GpuContext::new(AdapterChoice::Software) {
+    let choice = match std::env::var("RIDESWEEP_GPU_ADAPTER").as_deref() {
+        Ok("gpu") => AdapterChoice::Gpu,
+        _ => AdapterChoice::Software,
+    };
+    match GpuContext::new(choice) {
         Ok(ctx) => Some(ctx),
         Err(e) if std::env::var("RIDESWEEP_REQUIRE_GPU").as_deref() == Ok("1") => {
-            panic!("RIDESWEEP_REQUIRE_GPU=1 but no software Vulkan adapter: {e}")
+            panic!("RIDESWEEP_REQUIRE_GPU=1 but no {choice:?} Vulkan adapter: {e}")
         }
         Err(e) => {
-            println!("SKIPPED: GPU test, no software Vulkan adapter ({e})");
+            println!("SKIPPED: GPU test, no {choice:?} Vulkan adapter ({e})");
             None
         }
     }
