@@ -20,7 +20,9 @@ fn software_gpu() -> Option<GpuContext> {
             panic!("RIDESWEEP_REQUIRE_GPU=1 but no {choice:?} Vulkan adapter: {e}")
         }
         Err(e) => {
-            println!("SKIPPED: GPU test, no {choice:?} Vulkan adapter ({e})");
+            // Written to stderr directly (not through the test harness's capture) so that a skip shows.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "SKIPPED: GPU test, no {choice:?} Vulkan adapter ({e})");
             None
         }
     }
