@@ -164,7 +164,7 @@ impl GpuContext {
         time_step_s: f64,
         decimation: usize,
     ) -> Result<Vec<Recording>, GpuError> {
-        let chunk = self.variants_per_chunk(variants, base.len(), decimation);
+        let chunk = self.variants_per_chunk(variants, decimation);
         let mut out = Vec::with_capacity(variants.len());
         for part in variants.chunks(chunk.max(1)) {
             let mut steps = self.steps_per_dispatch;
@@ -182,11 +182,17 @@ impl GpuContext {
     }
 
     /// The most variants that fit the device's largest storage binding and dispatch size.
-    fn variants_per_chunk(&self, variants: &[(Model, State<f64>)], _samples: usize, decimation: usize) -> usize {
+    fn variants_per_chunk(&self, variants: &[(Model, State<f64>)], decimation: usize) -> usize {
         let Some((m, _)) = variants.first() else { return 1 };
         let channels = 9 * m.sensors.len() + 9 + m.controllers.len();
         let samples = self.steps_per_dispatch / decimation.max(1) + 1;
-        let per_variant = 4 * (channels * samples).max(layout::LINK_FLOATS * m.dof_count() + 64) as u64;
+        let params = m.dof_count() * (layout::LINK_FLOATS + 1)
+            + m.contacts.len() * layout::CONTACT_FLOATS
+            + m.controllers.len() * layout::CONTROLLER_FLOATS
+            + m.head_in_space.len()
+            + 3 * m.sensors.len();
+        // The largest per-variant share of any one binding: frames, or the parameter vector.
+        let per_variant = 4 * (channels * samples).max(params) as u64;
         let by_buffer = (self.limits.max_storage_buffer_binding_size / per_variant).max(1) as usize;
         let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
         variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk)
