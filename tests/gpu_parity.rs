@@ -4,7 +4,7 @@
 
 mod common;
 use common::*;
-use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
+use ridesweep::model::{EhmParameters, Model, Posture, ShearMode, Subject, assemble_ehm};
 use ridesweep::solver::batch::{Precision, run_batch};
 use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
 use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, OutputLayout, Quantity, Recording, State, VariantStatus};
@@ -28,18 +28,28 @@ fn software_gpu() -> Option<GpuContext> {
     }
 }
 
+/// Occupants, postures and supports varied: three postures with high support at two seat settings,
+/// the low-support posture (another contact set), and stick-slip friction (another contact law).
 fn batch() -> Vec<(Model, State<f64>)> {
     let mut out = Vec::new();
+    let mut push = |posture: &str, params: &EhmParameters| {
+        let model = assemble_ehm(Subject::ehm_m50(), Posture::by_name(posture).unwrap(), params).unwrap();
+        let eq = equilibrium(&model);
+        out.push((model, eq));
+    };
     for posture in ["erect_high", "slouched_high", "rig_david"] {
         for scale in [0.8, 1.25] {
             let mut params = EhmParameters::default();
             params.buttock.stiffness_n_per_m *= scale;
             params.backrest.damping_n_s_per_m *= scale;
-            let model = assemble_ehm(Subject::ehm_m50(), Posture::by_name(posture).unwrap(), &params).unwrap();
-            let eq = equilibrium(&model);
-            out.push((model, eq));
+            push(posture, &params);
         }
     }
+    push("erect_low", &EhmParameters::default());
+    push(
+        "erect_high",
+        &EhmParameters { shear_mode: ShearMode::Friction { ramp_velocity_mps: 0.1 }, ..Default::default() },
+    );
     out
 }
 
@@ -141,7 +151,7 @@ fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_var
         panic!("the planted variant was not flagged")
     };
     assert!(time_s > 0.0 && time_s < 3.0);
-    for i in [0, 2, 3, 4, 5] {
+    for i in [0, 2, 3, 4, 5, 6, 7] {
         assert_eq!(planted[i].status, VariantStatus::Ok);
         assert_eq!(planted[i].frames, all[i].frames, "variant {i} changed next to an unstable neighbour");
     }

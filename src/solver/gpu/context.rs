@@ -3,7 +3,7 @@
 
 use super::layout::{self, BASE_FLOATS, LayoutError, WORKGROUP_SIZE};
 use crate::model::Model;
-use crate::solver::dynamics::{BaseMotion, Dynamics};
+use crate::solver::dynamics::{BaseMotion, Dynamics, structure_of};
 use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
 use crate::solver::state::State;
 use std::sync::mpsc;
@@ -156,7 +156,8 @@ impl GpuContext {
 
     /// Runs every `(model, initial state)` through the seat motion `base` (solver rate) with
     /// `time_step_s`, recording every `decimation`-th step, as `solver::batch::run_batch` does on the
-    /// CPU. Batches larger than the device's limits are split into chunks of variants.
+    /// CPU. Variants are grouped by structure (one topology per dispatch), and groups larger than the
+    /// device's limits are split into chunks of variants.
     pub fn run(
         &self,
         variants: &[(Model, State<f64>)],
@@ -164,21 +165,33 @@ impl GpuContext {
         time_step_s: f64,
         decimation: usize,
     ) -> Result<Vec<Recording>, GpuError> {
-        let chunk = self.variants_per_chunk(variants, decimation);
-        let mut out = Vec::with_capacity(variants.len());
-        for part in variants.chunks(chunk.max(1)) {
-            let mut steps = self.steps_per_dispatch;
-            loop {
-                match self.run_chunk(part, base, time_step_s, decimation, steps) {
-                    Err(GpuError::Unwritten { .. }) if steps > 1 => steps /= 2,
-                    result => {
-                        out.extend(result?);
-                        break;
+        // Variants of one structure share a batch (the kernel reads one topology); results come back
+        // in input order.
+        let keys: Vec<_> = variants.iter().map(|(m, _)| structure_of(m)).collect();
+        let mut order: Vec<usize> = (0..variants.len()).collect();
+        order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
+        let mut out: Vec<Option<Recording>> = (0..variants.len()).map(|_| None).collect();
+        for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
+            let members: Vec<(Model, State<f64>)> = group.iter().map(|&i| variants[i].clone()).collect();
+            let chunk = self.variants_per_chunk(&members, decimation);
+            let mut results = Vec::with_capacity(members.len());
+            for part in members.chunks(chunk.max(1)) {
+                let mut steps = self.steps_per_dispatch;
+                loop {
+                    match self.run_chunk(part, base, time_step_s, decimation, steps) {
+                        Err(GpuError::Unwritten { .. }) if steps > 1 => steps /= 2,
+                        result => {
+                            results.extend(result?);
+                            break;
+                        }
                     }
                 }
             }
+            for (&i, r) in group.iter().zip(results) {
+                out[i] = Some(r);
+            }
         }
-        Ok(out)
+        Ok(out.into_iter().map(|r| r.expect("every variant ran")).collect())
     }
 
     /// The most variants that fit the device's largest storage binding and dispatch size.
