@@ -8,5 +8,6 @@ pub mod math;
 pub mod metrics;
 pub mod model;
 pub mod output;
+pub mod population;
 pub mod solver;
 pub mod sweep;

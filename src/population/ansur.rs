@@ -1,0 +1,84 @@
+//! ANSUR II (US Army Anthropometric Survey, 2012) public files: stature, body mass and sitting height
+//! per subject, and the statistics a population is sampled from — the mean and covariance of
+//! (stature, ln mass, sitting height), the log making mass log-normal (its right skew).
+//!
+//! Units in the raw files: millimetres, and `weightkg` in tenths of a kilogram (855 = 85.5 kg); the male
+//! file is Latin-1 encoded. See `../shared/data/README.md`.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One surveyed subject in SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnsurSubject {
+    pub stature_m: f64,
+    pub mass_kg: f64,
+    pub sitting_height_m: f64,
+}
+
+/// Reads an ANSUR II file (`ANSUR_II_MALE_Public.csv` or `ANSUR_II_FEMALE_Public.csv`); rows with a
+/// missing or non-positive value are refused with the file, line and column.
+pub fn read_ansur(path: &Path) -> anyhow::Result<Vec<AnsurSubject>> {
+    let bytes = std::fs::read(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    // Latin-1 maps bytes to code points one to one; the numeric columns are ASCII either way.
+    let text: String = bytes.iter().map(|&b| b as char).collect();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let column = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            anyhow::anyhow!("{}: no column `{name}` (need stature, weightkg, sittingheight)", path.display())
+        })
+    };
+    let (stature, weight, sitting) = (column("stature")?, column("weightkg")?, column("sittingheight")?);
+    let mut out = Vec::new();
+    for (i, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').collect();
+        let get = |k: usize, name: &str| -> anyhow::Result<f64> {
+            fields.get(k).and_then(|t| t.trim().parse::<f64>().ok()).filter(|v| v.is_finite() && *v > 0.0).ok_or_else(
+                || anyhow::anyhow!("{}:{}: `{name}` is missing or not a positive number", path.display(), i + 2),
+            )
+        };
+        out.push(AnsurSubject {
+            stature_m: get(stature, "stature")? / 1000.0,
+            mass_kg: get(weight, "weightkg")? / 10.0,
+            sitting_height_m: get(sitting, "sittingheight")? / 1000.0,
+        });
+    }
+    Ok(out)
+}
+
+/// The `p`-th percentile (0–100) of `values` by linear interpolation between order statistics
+/// (numpy's default, the method of `../shared/data/README.md`).
+pub fn percentile(values: &[f64], p: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let pos = p / 100.0 * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+}
+
+/// Mean and covariance of (stature m, ln mass, sitting height m), and the sample size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyStatistics {
+    pub subjects: usize,
+    /// Means of stature (m), ln(mass / kg) and sitting height (m).
+    pub mean: [f64; 3],
+    /// Covariance (unbiased, n − 1) in the same order.
+    pub covariance: [[f64; 3]; 3],
+}
+
+impl BodyStatistics {
+    pub fn from_subjects(subjects: &[AnsurSubject]) -> BodyStatistics {
+        let rows: Vec<[f64; 3]> = subjects.iter().map(|s| [s.stature_m, s.mass_kg.ln(), s.sitting_height_m]).collect();
+        let n = rows.len() as f64;
+        let mean: [f64; 3] = std::array::from_fn(|k| rows.iter().map(|r| r[k]).sum::<f64>() / n);
+        let covariance = std::array::from_fn(|i| {
+            std::array::from_fn(|j| rows.iter().map(|r| (r[i] - mean[i]) * (r[j] - mean[j])).sum::<f64>() / (n - 1.0))
+        });
+        BodyStatistics { subjects: rows.len(), mean, covariance }
+    }
+}

@@ -1,0 +1,9 @@
+//! Populations of occupants from anthropometric survey data. So far: the ANSUR II statistics
+//! (`ansur`) and seeded multivariate-normal sampling of body dimensions (`mvn`); population files,
+//! sampling designs and the scaling rules of the populations issue build on these.
+
+pub mod ansur;
+pub mod mvn;
+
+pub use ansur::{AnsurSubject, BodyStatistics, percentile, read_ansur};
+pub use mvn::MultivariateNormal;

@@ -1,0 +1,106 @@
+//! ANSUR II: the derived statistics committed in `populations/ansur2_derived.toml` are what the raw
+//! survey files give (this test derives them; `RIDESWEEP_WRITE_DERIVED=1 cargo test --release --test
+//! population_ansur -- --test-threads 1` rewrites the file), and a
+//! sampled population of 20,000 per sex reproduces the survey's P5, P50 and P95 of stature, mass and
+//! sitting height within 1 % and its stature–mass correlation within 0.03.
+
+use ridesweep::population::{BodyStatistics, MultivariateNormal, percentile, read_ansur};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+fn raw(sex: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../shared/data/ansur2/ANSUR_II_{sex}_Public.csv"))
+}
+
+fn derived_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("populations/ansur2_derived.toml")
+}
+
+#[derive(serde::Serialize, serde::Deserialize, Debug, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct Derived {
+    source: String,
+    variables: [String; 3],
+    female: BodyStatistics,
+    male: BodyStatistics,
+}
+
+fn derive() -> Derived {
+    let stats = |sex| BodyStatistics::from_subjects(&read_ansur(&raw(sex)).unwrap());
+    Derived {
+        source: "ANSUR II public files (US Army, 2012), ../shared/data/ansur2; unweighted; derived by tests/population_ansur.rs".into(),
+        variables: ["stature_m".into(), "ln_mass_kg".into(), "sitting_height_m".into()],
+        female: stats("FEMALE"),
+        male: stats("MALE"),
+    }
+}
+
+#[test]
+fn committed_statistics_are_what_the_raw_survey_gives() {
+    let derived = derive();
+    if std::env::var("RIDESWEEP_WRITE_DERIVED").as_deref() == Ok("1") {
+        let text = format!(
+            "# Derived figures, not raw data: mean and covariance of (stature m, ln mass, sitting height m) per sex.\n{}",
+            toml::to_string(&derived).unwrap()
+        );
+        std::fs::write(derived_path(), text).unwrap();
+    }
+    let committed: Derived = toml::from_str(&std::fs::read_to_string(derived_path()).unwrap()).unwrap();
+    assert_eq!(committed.female.subjects, 1986);
+    assert_eq!(committed.male.subjects, 4082);
+    for (c, d) in [(&committed.female, &derived.female), (&committed.male, &derived.male)] {
+        for i in 0..3 {
+            assert!((c.mean[i] - d.mean[i]).abs() < 1e-12 * d.mean[i].abs().max(1.0));
+            for j in 0..3 {
+                assert!((c.covariance[i][j] - d.covariance[i][j]).abs() < 1e-12 * d.covariance[i][i].abs());
+            }
+        }
+    }
+}
+
+#[test]
+fn a_sampled_population_reproduces_the_survey_percentiles_and_correlation() {
+    let committed: Derived = toml::from_str(&std::fs::read_to_string(derived_path()).unwrap()).unwrap();
+    let mut report = BTreeMap::new();
+    for (sex, stats, seed) in [("FEMALE", &committed.female, 1u64), ("MALE", &committed.male, 2u64)] {
+        let survey = read_ansur(&raw(sex)).unwrap();
+        let mvn = MultivariateNormal::new(stats.mean, stats.covariance).unwrap();
+        let sample = mvn.sample(20_000, seed);
+        let columns = |f: &dyn Fn(usize) -> f64, n: usize| (0..n).map(f).collect::<Vec<f64>>();
+        let survey_cols = [
+            columns(&|i| survey[i].stature_m, survey.len()),
+            columns(&|i| survey[i].mass_kg, survey.len()),
+            columns(&|i| survey[i].sitting_height_m, survey.len()),
+        ];
+        let sample_cols = [
+            columns(&|i| sample[i][0], sample.len()),
+            columns(&|i| sample[i][1].exp(), sample.len()),
+            columns(&|i| sample[i][2], sample.len()),
+        ];
+        for (k, name) in ["stature", "mass", "sitting height"].iter().enumerate() {
+            for p in [5.0, 50.0, 95.0] {
+                let (s, m) = (percentile(&survey_cols[k], p), percentile(&sample_cols[k], p));
+                let rel = (m - s).abs() / s;
+                report.insert(
+                    format!("{sex} {name} P{p}"),
+                    format!("survey {s:.4}, sampled {m:.4} ({:.2} %)", 100.0 * rel),
+                );
+                assert!(rel < 0.01, "{sex} {name} P{p}: survey {s}, sampled {m}");
+            }
+        }
+        let r = |a: &[f64], b: &[f64]| {
+            let n = a.len() as f64;
+            let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+            let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+            let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+            let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+            cov / (va * vb).sqrt()
+        };
+        let (rs, rm) = (r(&survey_cols[0], &survey_cols[1]), r(&sample_cols[0], &sample_cols[1]));
+        report.insert(format!("{sex} r(stature, mass)"), format!("survey {rs:.3}, sampled {rm:.3}"));
+        assert!((rs - rm).abs() < 0.03, "{sex}: r survey {rs}, sampled {rm}");
+    }
+    for (k, v) in report {
+        println!("{k}: {v}");
+    }
+}
