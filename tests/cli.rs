@@ -99,7 +99,7 @@ fn model_show_lists_the_degrees_of_freedom() {
     let o = ridesweep(&["model", "show", "--posture", "rig_david"]);
     assert!(o.status.success());
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("26 degrees of freedom, total mass 75.299 kg"), "{stdout}");
+    assert!(stdout.contains("26 degrees of freedom, total mass 75.300 kg"), "{stdout}");
     assert!(stdout.contains("t12.axial"), "{stdout}");
 }
 

@@ -28,9 +28,10 @@ fn assembled_model_has_the_papers_mass_and_degrees_of_freedom() {
     assert!((model.total_mass_kg() - 75.3).abs() < 0.01, "{}", model.total_mass_kg());
     // 6 (free pelvis) + 3 + 2 (neck) + 4 (T12 with compression) + 3 (L4/L5) + 2×3 (hips) + 2 (knees).
     assert_eq!(model.dof_count(), 26);
-    // The merged pelvis link carries pelvis and lower torso (sacroiliac locked): 10.93 + 10.70 kg.
+    // The merged pelvis link carries pelvis and lower torso (sacroiliac locked): 10.93 + 10.70 kg (the
+    // table sums to 75.299 kg and is renormalised to the subject's 75.3 kg).
     let pelvis = model.dof_index("pelvis.roll").unwrap();
-    assert!((model.topology.links[pelvis].mass.mass_kg - 21.63).abs() < 1e-9);
+    assert!((model.topology.links[pelvis].mass.mass_kg - 21.63).abs() < 1e-3);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 use super::elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
 use super::posture::{BackSupport, Posture};
+use super::scaling::BodyScaling;
 use super::tables::{self, BodyRow, JointRow, JointType, mirror_y};
 use super::topology::{BodyPlacement, JointKind, Link, MassProperties, Topology};
 use super::{Model, ModelError, Subject};
@@ -384,15 +385,19 @@ fn surface_frame(surface: Surface, posture: &Posture) -> ([f64; 3], [[f64; 3]; 2
     }
 }
 
-/// Assembles the EHM of seed 001 for `subject` in `posture` with `params`.
-///
-/// The body tables are seed 001's 50th-percentile male; scaling to other subjects is the population
-/// module's job (it rewrites the tables before assembly).
+/// Assembles the EHM of seed 001 for `subject` in `posture` with `params`, scaled from seed 001's
+/// 50th-percentile male by `scaling::BodyScaling` (tables, contact and sensor points, contact
+/// coefficients, gains; every factor is 1 for the reference male).
 pub fn assemble_ehm(subject: Subject, posture: Posture, params: &EhmParameters) -> Result<Model, ModelError> {
-    assemble(subject, posture, params, &tables::ehm_bodies(), &tables::ehm_joints())
+    validate_parameters(params)?;
+    let scaling = BodyScaling::for_subject(&subject);
+    let (bodies, joints) = scaling.scale_tables(&tables::ehm_bodies(), &tables::ehm_joints());
+    let scaled = scaling.scale_parameters(params);
+    assemble_with(subject, posture, &scaled, &bodies, &joints, Some(&scaling))
 }
 
-/// Assembles a model from body and joint tables (for example read with [`tables::parse_body_table`]).
+/// Assembles a model from body and joint tables as given (for example read with
+/// [`tables::parse_body_table`]), without scaling.
 pub fn assemble(
     subject: Subject,
     posture: Posture,
@@ -401,6 +406,30 @@ pub fn assemble(
     joints: &[JointRow],
 ) -> Result<Model, ModelError> {
     validate_parameters(params)?;
+    assemble_with(subject, posture, params, bodies, joints, None)
+}
+
+fn assemble_with(
+    subject: Subject,
+    posture: Posture,
+    params: &EhmParameters,
+    bodies: &[BodyRow],
+    joints: &[JointRow],
+    scaling: Option<&BodyScaling>,
+) -> Result<Model, ModelError> {
+    let reference_hips = {
+        let hip = |side: &str| {
+            tables::ehm_joints()
+                .iter()
+                .find(|j| j.name == format!("hip_{side}"))
+                .map_or([0.0; 3], |j| mirror_y(j.position_printed_m))
+        };
+        [("left", hip("left")), ("right", hip("right"))]
+    };
+    let move_point = |body: &str, p: [f64; 3]| match scaling {
+        Some(s) => s.point(body, p, &reference_hips),
+        None => p,
+    };
     let topology = build_topology(bodies, joints, &posture)?;
     let nominal_q: Vec<f64> = topology.links.iter().map(|l| posture.joint_angle(&l.name)).collect();
     let mut controllers = Vec::new();
@@ -414,12 +443,13 @@ pub fn assemble(
             .iter()
             .find(|(n, _)| *n == link.name)
             .map_or_else(|| default_gains(joint, primitive), |(_, g)| *g);
+        let factor = scaling.map_or(1.0, |s| s.gain_factor(joint, primitive));
         controllers.push(JointController {
             dof,
             reference: nominal_q[dof],
-            kp: gains.kp,
-            ki: gains.kp * params.integral_rate_per_s,
-            kd: gains.kd,
+            kp: gains.kp * factor,
+            ki: gains.kp * factor * params.integral_rate_per_s,
+            kd: gains.kd * factor,
         });
     }
     let dof = |name: &str| topology.link_index(name);
@@ -437,7 +467,7 @@ pub fn assemble(
     let sensors = SENSOR_POINTS
         .iter()
         .map(|(name, body, p)| {
-            place(&topology, &format!("sensor.{name}"), body, *p).map(|(link, point_m)| Sensor {
+            place(&topology, &format!("sensor.{name}"), body, move_point(body, *p)).map(|(link, point_m)| Sensor {
                 name: name.to_string(),
                 link,
                 point_m,
@@ -457,7 +487,7 @@ pub fn assemble(
         gravity_mps2: params.gravity_mps2,
         nominal_q,
     };
-    model.contacts = place_contacts(&model, params)?;
+    model.contacts = place_contacts(&model, params, &move_point)?;
     Ok(model)
 }
 
@@ -471,7 +501,11 @@ fn place(topology: &Topology, key: &str, body: &str, p: [f64; 3]) -> Result<(usi
     Ok((b.link, b.link_point(p)))
 }
 
-fn place_contacts(model: &Model, params: &EhmParameters) -> Result<Vec<ContactElement>, ModelError> {
+fn place_contacts(
+    model: &Model,
+    params: &EhmParameters,
+    move_point: &dyn Fn(&str, [f64; 3]) -> [f64; 3],
+) -> Result<Vec<ContactElement>, ModelError> {
     let dynamics = Dynamics::<f64>::new(model);
     let mut ws = Workspace::new(&dynamics);
     let zeros = vec![0.0; model.dof_count()];
@@ -487,7 +521,7 @@ fn place_contacts(model: &Model, params: &EhmParameters) -> Result<Vec<ContactEl
             (Surface::Backrest, _) => params.backrest,
             (Surface::Floor, _) => params.foot,
         };
-        let (link, point_m) = place(&model.topology, &format!("contact.{name}"), body, p)?;
+        let (link, point_m) = place(&model.topology, &format!("contact.{name}"), body, move_point(body, p))?;
         let (normal, tangents) = surface_frame(surface, &model.posture);
         let (nominal, _) = dynamics.point_state(&ws, link, Vec3(point_m), Vec3::zero());
         let precompression = cp.preload_n / cp.stiffness_n_per_m;

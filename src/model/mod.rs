@@ -7,6 +7,7 @@ mod elements;
 mod error;
 pub mod posture;
 pub mod reference;
+pub mod scaling;
 pub mod tables;
 pub mod topology;
 

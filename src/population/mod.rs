@@ -4,6 +4,8 @@
 
 pub mod ansur;
 pub mod mvn;
+pub mod percentile;
 
 pub use ansur::{AnsurSubject, BodyStatistics, percentile, read_ansur};
 pub use mvn::MultivariateNormal;
+pub use percentile::{AnsurDerived, normal_quantile, percentile_subject};

@@ -83,6 +83,25 @@ pub struct SweepPlan {
     pub timeseries: bool,
 }
 
+/// A subject by name: `M50` is seed 001's 50th-percentile male (1.76 m, 75.3 kg), the model's reference;
+/// `ansur_F05`, `ansur_M95` … are ANSUR II percentile subjects (stature at the percentile, mass and
+/// sitting height at their means given it).
+fn named_subject(ansur: &crate::population::AnsurDerived, name: &str) -> Option<Subject> {
+    if name == "M50" {
+        return Some(Subject::ehm_m50());
+    }
+    let rest = name.strip_prefix("ansur_")?;
+    let sex = match rest.chars().next()? {
+        'F' => crate::model::Sex::Female,
+        'M' => crate::model::Sex::Male,
+        _ => return None,
+    };
+    let percent: u32 = rest[1..].parse().ok().filter(|p| (1..=99).contains(p) && rest.len() == 3)?;
+    let mut subject = crate::population::percentile_subject(ansur, sex, percent as f64).ok()?;
+    subject.label = name.to_string();
+    Some(subject)
+}
+
 /// Reads, parses and validates a sweep file; also returns its text (the manifest hashes it).
 pub fn load_sweep(path: &Path) -> anyhow::Result<(String, SweepPlan)> {
     let text = std::fs::read_to_string(path)
@@ -98,14 +117,17 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     if spec.schema_version != SCHEMA_VERSION {
         problems.push(format!("schema_version = {} is not supported; valid: {SCHEMA_VERSION}", spec.schema_version));
     }
+    let ansur = crate::population::AnsurDerived::built_in();
     let subjects: Vec<Subject> = spec
         .population
         .subjects
         .iter()
-        .filter_map(|s| match s.as_str() {
-            "M50" => Some(Subject::ehm_m50()),
-            other => {
-                problems.push(format!("population.subjects: \"{other}\" is not a known subject; valid: M50"));
+        .filter_map(|s| match named_subject(&ansur, s) {
+            Some(subject) => Some(subject),
+            None => {
+                problems.push(format!(
+                    "population.subjects: \"{s}\" is not a known subject; valid: M50 (seed 001's model), or ansur_F05, ansur_M95 … (an ANSUR II percentile, 01–99)"
+                ));
                 None
             }
         })
@@ -125,7 +147,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         })
         .collect();
     if subjects.is_empty() && problems.is_empty() {
-        problems.push("population.subjects is empty; name at least one subject (valid: M50)".into());
+        problems.push("population.subjects is empty; name at least one subject (M50, ansur_F05 …)".into());
     }
     if postures.is_empty() && problems.is_empty() {
         problems.push("seat.postures is empty; name at least one posture".into());

@@ -1,0 +1,52 @@
+//! Across the population from the 5th-percentile woman to the 95th-percentile man (ANSUR II, joint
+//! percentiles), the scaled baseline model keeps its vertical apparent-mass resonance within 4–6 Hz and
+//! its low-frequency apparent mass within 65–85 % of body mass (DESIGN §4.3, §7).
+
+use ridesweep::model::{EhmParameters, Posture, Sex, assemble_ehm};
+use ridesweep::population::{AnsurDerived, percentile_subject};
+use ridesweep::solver::{OutputLayout, Quantity, linearise, solve_equilibrium};
+
+#[test]
+fn apparent_mass_resonance_and_low_frequency_mass_stay_in_range_from_f05_to_m95() {
+    let stats = AnsurDerived::built_in();
+    let freqs: Vec<f64> = (10..=200).map(|i| 0.05 * i as f64).collect();
+    let mut rows = Vec::new();
+    for (sex, p) in [
+        (Sex::Female, 5.0),
+        (Sex::Female, 50.0),
+        (Sex::Female, 95.0),
+        (Sex::Male, 5.0),
+        (Sex::Male, 50.0),
+        (Sex::Male, 95.0),
+    ] {
+        let subject = percentile_subject(&stats, sex, p).unwrap();
+        let model = assemble_ehm(subject.clone(), Posture::erect_high(), &EhmParameters::default()).unwrap();
+        assert!((model.total_mass_kg() - subject.mass_kg).abs() < 1e-9 * subject.mass_kg);
+        let eq = solve_equilibrium(&model).unwrap();
+        let lin = linearise(&model, &eq.state);
+        let ch = OutputLayout::new(&model).find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
+        let am: Vec<f64> = lin.frequency_response(&freqs, 2, &[ch]).iter().map(|r| r[0].norm()).collect();
+        // The apparent-mass resonance: the peak of |M(f)| above 2 Hz.
+        let (i, _) = am
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| freqs[*i] >= 2.0)
+            .fold((0, 0.0), |a, (i, v)| if *v > a.1 { (i, *v) } else { a });
+        let low = lin.frequency_response(&[0.5], 2, &[ch])[0][0].norm() / model.total_mass_kg();
+        rows.push((subject.label.clone(), subject.stature_m, subject.mass_kg, freqs[i], low));
+    }
+    for (label, stature, mass, f0, low) in &rows {
+        println!(
+            "{label}: stature {stature:.3} m, mass {mass:.1} kg: resonance {f0:.2} Hz, apparent mass at 0.5 Hz {:.1} % of body mass",
+            100.0 * low
+        );
+    }
+    for (label, _, _, f0, low) in &rows {
+        assert!((4.0..=6.0).contains(f0), "{label}: resonance {f0} Hz");
+        assert!((0.65..=0.85).contains(low), "{label}: {low}");
+    }
+    // Stiffness ∝ m^(2/3) puts heavier occupants lower in frequency (Fairley & Griffin 1989).
+    let light = rows.iter().find(|r| r.0 == "F05").unwrap();
+    let heavy = rows.iter().find(|r| r.0 == "M95").unwrap();
+    assert!(heavy.3 < light.3, "resonance {} Hz (M95) is not below {} Hz (F05)", heavy.3, light.3);
+}
