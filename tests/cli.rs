@@ -129,3 +129,36 @@ fn backend_gpu_refuses_a_software_adapter() {
         assert!(stderr.contains("--backend cpu"), "the message says what to try: {stderr}");
     }
 }
+
+#[test]
+fn population_prints_and_writes_the_expanded_population() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("population.parquet");
+    let o = ridesweep(&["population", "populations/ansur_mixed.toml", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.lines().any(|l| l.contains(" F05 ") && l.contains("female")), "{stdout}");
+    let df = read(&out);
+    assert_eq!(df.height(), 206);
+    // The model's body masses sum to each subject's mass.
+    let total: Vec<f64> = (0..df.height())
+        .map(|i| {
+            df.get_column_names()
+                .iter()
+                .filter(|n| n.ends_with("_mass_kg") && n.as_str() != "mass_kg")
+                .map(|n| df.column(n.as_str()).unwrap().f64().unwrap().get(i).unwrap())
+                .sum()
+        })
+        .collect();
+    let mass = df.column("mass_kg").unwrap().f64().unwrap().clone();
+    for (i, t) in total.iter().enumerate() {
+        let m = mass.get(i).unwrap();
+        assert!((t - m).abs() < 1e-9 * m, "row {i}: body masses {t} vs {m}");
+    }
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "schema_version = 1\nname = \"x\"\npercentiles = [\"F05\", \"X10\"]\n").unwrap();
+    let o = ridesweep(&["population", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("percentiles[1]: \"X10\" is not a percentile label"), "{stderr}");
+}

@@ -34,6 +34,13 @@ pub enum Command {
     },
     /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
     Info,
+    /// Expand a population file and print it: body dimensions, the model's body masses and the static
+    /// seat load of each subject (in the erect posture with high support); `--out` writes Parquet.
+    Population {
+        path: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Parse and validate a sweep file with the real parser; prints every problem.
     Validate { sweep: PathBuf },
     /// Model inspection.
@@ -55,6 +62,11 @@ pub enum ModelCommand {
 
 pub fn main_with(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Population { path, out } => {
+            let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            let subjects = crate::population::load_population(&path.display().to_string(), &text)?;
+            print_population(&subjects, out.as_deref())
+        }
         Command::Info => {
             let adapters = list_adapters();
             if adapters.is_empty() {
@@ -160,4 +172,67 @@ fn print_model(model: &crate::model::Model) {
         );
     }
     println!("sensors: {}", model.sensors.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
+}
+
+fn print_population(subjects: &[Subject], out: Option<&std::path::Path>) -> anyhow::Result<()> {
+    use crate::output::parquet::{ColumnData, write_parquet};
+    let bodies: Vec<String> = crate::model::tables::ehm_bodies().iter().map(|b| b.name.clone()).collect();
+    let mut body_masses: Vec<Vec<f64>> = vec![Vec::new(); bodies.len()];
+    let mut seat_load = Vec::new();
+    println!(
+        "{:>6}  {:<10} {:<6} {:>9} {:>8} {:>10} {:>12} {:>13}",
+        "id", "label", "sex", "stature_m", "mass_kg", "sitting_m", "head_kg", "seat_load_n"
+    );
+    for (i, s) in subjects.iter().enumerate() {
+        let model = assemble_ehm(s.clone(), Posture::erect_high(), &EhmParameters::default())?;
+        let (scaled, _) = crate::model::scaling::BodyScaling::for_subject(s)
+            .scale_tables(&crate::model::tables::ehm_bodies(), &crate::model::tables::ehm_joints());
+        for (k, b) in scaled.iter().enumerate() {
+            body_masses[k].push(b.mass_kg);
+        }
+        let eq = crate::solver::solve_equilibrium(&model)?;
+        let dynamics = crate::solver::Dynamics::<f64>::new(&model);
+        let mut ws = crate::solver::Workspace::new(&dynamics);
+        let mut state = eq.state.clone();
+        let mut zd = vec![0.0; state.z.len()];
+        let (q, qd, z) = (state.q.clone(), state.qd.clone(), state.z.clone());
+        let rest = crate::solver::BaseMotion::at_rest(model.gravity_mps2);
+        dynamics.derivative(&mut ws, &q, &qd, &z, &mut state.anchors, &rest, false, &mut zd);
+        let load: f64 = model
+            .contacts
+            .iter()
+            .zip(&ws.contact_force)
+            .filter(|(c, _)| c.surface == crate::model::Surface::SeatPan)
+            .map(|(_, f)| f.0[2])
+            .sum();
+        seat_load.push(load);
+        println!(
+            "{i:>6}  {:<10} {:<6} {:>9.3} {:>8.1} {:>10.3} {:>12.2} {:>13.1}",
+            s.label,
+            s.sex.label(),
+            s.stature_m,
+            s.mass_kg,
+            s.sitting_height_m,
+            body_masses[0][i],
+            load
+        );
+    }
+    if let Some(path) = out {
+        let mut cols: Vec<(&str, ColumnData)> = vec![
+            ("variant_id", ColumnData::U64((0..subjects.len() as u64).collect())),
+            ("label", ColumnData::Str(subjects.iter().map(|s| s.label.clone()).collect())),
+            ("sex", ColumnData::Str(subjects.iter().map(|s| s.sex.label().to_string()).collect())),
+            ("stature_m", ColumnData::F64(subjects.iter().map(|s| s.stature_m).collect())),
+            ("mass_kg", ColumnData::F64(subjects.iter().map(|s| s.mass_kg).collect())),
+            ("sitting_height_m", ColumnData::F64(subjects.iter().map(|s| s.sitting_height_m).collect())),
+            ("seat_pan_static_load_n", ColumnData::F64(seat_load)),
+        ];
+        let names: Vec<String> = bodies.iter().map(|b| format!("{b}_mass_kg")).collect();
+        for (name, masses) in names.iter().zip(body_masses) {
+            cols.push((name.as_str(), ColumnData::F64(masses)));
+        }
+        write_parquet(path, cols)?;
+        eprintln!("ridesweep: wrote {} subjects to {}", subjects.len(), path.display());
+    }
+    Ok(())
 }

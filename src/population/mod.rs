@@ -3,9 +3,11 @@
 //! sampling designs and the scaling rules of the populations issue build on these.
 
 pub mod ansur;
+pub mod file;
 pub mod mvn;
 pub mod percentile;
 
 pub use ansur::{AnsurSubject, BodyStatistics, percentile, read_ansur};
+pub use file::load_population;
 pub use mvn::MultivariateNormal;
 pub use percentile::{AnsurDerived, normal_quantile, percentile_subject};

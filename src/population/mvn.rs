@@ -48,6 +48,21 @@ impl<const N: usize> MultivariateNormal<N> {
         Ok(MultivariateNormal { mean, cholesky: l })
     }
 
+    /// Standard normal scores of a point: `L⁻¹ (x − mean)` (forward substitution).
+    pub fn scores(&self, x: &[f64; N]) -> [f64; N] {
+        let mut z = [0.0; N];
+        for i in 0..N {
+            let s: f64 = (0..i).map(|k| self.cholesky[i][k] * z[k]).sum();
+            z[i] = (x[i] - self.mean[i] - s) / self.cholesky[i][i];
+        }
+        z
+    }
+
+    /// The point of standard normal scores `z`: `mean + L z`.
+    pub fn from_scores(&self, z: &[f64; N]) -> [f64; N] {
+        std::array::from_fn(|i| self.mean[i] + (0..=i).map(|k| self.cholesky[i][k] * z[k]).sum::<f64>())
+    }
+
     /// `count` samples from the seed.
     pub fn sample(&self, count: usize, seed: u64) -> Vec<[f64; N]> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -1,0 +1,281 @@
+//! Population files (TOML, `schema_version`, unknown keys refused): explicit subjects, named ANSUR II
+//! percentile subjects, and a statistical sample of ANSUR II (sex mix, seeded design, optional stature
+//! truncation). Parsing goes to raw `*Spec` types, then every problem is reported together with its key.
+
+use super::mvn::MultivariateNormal;
+use super::percentile::{AnsurDerived, normal_quantile, percentile_subject};
+use crate::model::{Sex, Subject};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+
+pub const SCHEMA_VERSION: u32 = 1;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationSpec {
+    pub schema_version: u32,
+    pub name: String,
+    #[serde(default)]
+    pub subjects: Vec<SubjectSpec>,
+    /// Named ANSUR II percentile subjects: `F05`, `M95` … (stature percentile, mass and sitting height
+    /// at their means given it).
+    #[serde(default)]
+    pub percentiles: Vec<String>,
+    pub sample: Option<SampleSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SubjectSpec {
+    pub label: String,
+    pub sex: String,
+    pub stature_m: f64,
+    pub mass_kg: f64,
+    pub sitting_height_m: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleSpec {
+    /// `ansur2`: the multivariate normal of populations/ansur2_derived.toml.
+    pub source: String,
+    pub count: usize,
+    /// Share of women, 0–1.
+    pub female_fraction: f64,
+    /// `random` or `latin_hypercube`.
+    pub design: String,
+    pub seed: u64,
+    /// Optional stature range as two percentile subjects, for example `["F05", "M95"]`.
+    pub truncate: Option<[String; 2]>,
+}
+
+/// Parses a percentile label `F05` … `M95` into sex and percent.
+fn parse_label(label: &str) -> Result<(Sex, f64), String> {
+    let sex = match label.chars().next() {
+        Some('F') => Sex::Female,
+        Some('M') => Sex::Male,
+        _ => {
+            return Err(format!(
+                "\"{label}\" is not a percentile label; valid: F or M and a percentile 1–99, like F05 or M95"
+            ));
+        }
+    };
+    match label[1..].parse::<f64>() {
+        Ok(p) if p > 0.0 && p < 100.0 => Ok((sex, p)),
+        _ => Err(format!("\"{label}\": the percentile must be between 0 and 100 (exclusive), like F05 or M95")),
+    }
+}
+
+fn parse_sex(s: &str) -> Option<Sex> {
+    match s {
+        "female" => Some(Sex::Female),
+        "male" => Some(Sex::Male),
+        _ => None,
+    }
+}
+
+/// Parses and expands a population file into subjects; `file` names it in messages.
+pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
+    let spec: PopulationSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let ansur = AnsurDerived::built_in();
+    let mut problems = Vec::new();
+    let mut subjects = Vec::new();
+    if spec.schema_version != SCHEMA_VERSION {
+        problems.push(format!("schema_version = {} is not supported; valid: {SCHEMA_VERSION}", spec.schema_version));
+    }
+    for (k, s) in spec.subjects.iter().enumerate() {
+        let key = format!("subjects[{k}]");
+        let sex = parse_sex(&s.sex);
+        if sex.is_none() {
+            problems.push(format!("{key}.sex = \"{}\" is not valid; valid: female, male", s.sex));
+        }
+        for (name, v, lo, hi) in [
+            ("stature_m", s.stature_m, 1.0, 2.3),
+            ("mass_kg", s.mass_kg, 30.0, 250.0),
+            ("sitting_height_m", s.sitting_height_m, 0.5, 1.2),
+        ] {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                problems.push(format!("{key}.{name} = {v} is not valid; valid: {lo}–{hi}"));
+            }
+        }
+        if s.sitting_height_m >= s.stature_m {
+            problems.push(format!(
+                "{key}.sitting_height_m = {} is not below stature_m = {}",
+                s.sitting_height_m, s.stature_m
+            ));
+        }
+        if let Some(sex) = sex {
+            subjects.push(Subject {
+                label: s.label.clone(),
+                sex,
+                stature_m: s.stature_m,
+                mass_kg: s.mass_kg,
+                sitting_height_m: s.sitting_height_m,
+            });
+        }
+    }
+    for (k, label) in spec.percentiles.iter().enumerate() {
+        match parse_label(label).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
+            Ok(s) => subjects.push(s),
+            Err(e) => problems.push(format!("percentiles[{k}]: {e}")),
+        }
+    }
+    if let Some(sample) = &spec.sample {
+        if sample.source != "ansur2" {
+            problems.push(format!("sample.source = \"{}\" is not valid; valid: ansur2", sample.source));
+        }
+        if sample.count == 0 {
+            problems.push("sample.count = 0 is not valid; valid: 1 or more".into());
+        }
+        if !(0.0..=1.0).contains(&sample.female_fraction) {
+            problems.push(format!("sample.female_fraction = {} is not valid; valid: 0–1", sample.female_fraction));
+        }
+        if !["random", "latin_hypercube"].contains(&sample.design.as_str()) {
+            problems
+                .push(format!("sample.design = \"{}\" is not valid; valid: random, latin_hypercube", sample.design));
+        }
+        let range = match &sample.truncate {
+            None => Some((f64::NEG_INFINITY, f64::INFINITY)),
+            Some([lo, hi]) => {
+                let mut get =
+                    |k: usize, l: &str| match parse_label(l).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
+                        Ok(s) => Some(s.stature_m),
+                        Err(e) => {
+                            problems.push(format!("sample.truncate[{k}]: {e}"));
+                            None
+                        }
+                    };
+                match (get(0, lo), get(1, hi)) {
+                    (Some(a), Some(b)) => Some((a, b)),
+                    _ => None,
+                }
+            }
+        };
+        if problems.is_empty() {
+            subjects.extend(sample_ansur(&ansur, sample, range.expect("checked")));
+        }
+    }
+    if problems.is_empty() && subjects.is_empty() {
+        problems.push("the population is empty: give subjects, percentiles or a sample".into());
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{file}: {} problem(s):\n  - {}", problems.len(), problems.join("\n  - "));
+    }
+    Ok(subjects)
+}
+
+/// Draws `count` subjects: each sex's share, from its multivariate normal of (stature, ln mass, sitting
+/// height), by independent draws (`random`) or a Latin hypercube over the normal scores (`latin_hypercube`:
+/// each of `n` equal-probability strata of every score holds one draw), then correlated through the
+/// Cholesky factor; draws outside the stature range are replaced (rejection).
+fn sample_ansur(ansur: &AnsurDerived, spec: &SampleSpec, (lo, hi): (f64, f64)) -> Vec<Subject> {
+    let women = (spec.count as f64 * spec.female_fraction).round() as usize;
+    let mut out = Vec::with_capacity(spec.count);
+    for (sex, n, salt) in [(Sex::Female, women, 0u64), (Sex::Male, spec.count - women, 1u64)] {
+        if n == 0 {
+            continue;
+        }
+        let stats = ansur.for_sex(sex);
+        let mvn =
+            MultivariateNormal::new(stats.mean, stats.covariance).expect("the derived covariance is positive definite");
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_mul(2).wrapping_add(salt));
+        let mut kept = 0;
+        let mut round = 0;
+        while kept < n && round < 100 {
+            round += 1;
+            let scores: Vec<[f64; 3]> = if spec.design == "latin_hypercube" {
+                let strata: [Vec<usize>; 3] = std::array::from_fn(|_| {
+                    let mut v: Vec<usize> = (0..n).collect();
+                    for i in (1..n).rev() {
+                        let j = rng.random_range(0..=i);
+                        v.swap(i, j);
+                    }
+                    v
+                });
+                (0..n)
+                    .map(|i| {
+                        std::array::from_fn(|k| normal_quantile((strata[k][i] as f64 + rng.random::<f64>()) / n as f64))
+                    })
+                    .collect()
+            } else {
+                mvn.sample(n, rng.random()).iter().map(|x| mvn.scores(x)).collect()
+            };
+            for z in scores {
+                let x = mvn.from_scores(&z);
+                if kept < n && x[0] >= lo && x[0] <= hi {
+                    kept += 1;
+                    out.push(Subject {
+                        label: format!("{}{:05}", if sex == Sex::Female { "f" } else { "m" }, out.len()),
+                        sex,
+                        stature_m: x[0],
+                        mass_kg: x[1].exp(),
+                        sitting_height_m: x[2],
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+schema_version = 1
+name = "test"
+percentiles = ["F05", "M95"]
+
+[[subjects]]
+label = "a"
+sex = "female"
+stature_m = 1.62
+mass_kg = 61.0
+sitting_height_m = 0.85
+
+[sample]
+source = "ansur2"
+count = 40
+female_fraction = 0.5
+design = "latin_hypercube"
+seed = 3
+truncate = ["F05", "M95"]
+"#;
+
+    #[test]
+    fn a_population_file_expands_into_subjects_reproducibly() {
+        let a = load_population("p.toml", GOOD).unwrap();
+        assert_eq!(a.len(), 1 + 2 + 40);
+        let b = load_population("p.toml", GOOD).unwrap();
+        assert_eq!(a, b, "same seed, same population");
+        let c = load_population("p.toml", &GOOD.replace("seed = 3", "seed = 4")).unwrap();
+        assert_ne!(a, c, "another seed, another population");
+        let f05 = &a[1];
+        let m95 = &a[2];
+        assert!(a[3..].iter().all(|s| s.stature_m >= f05.stature_m && s.stature_m <= m95.stature_m));
+        assert_eq!(a[3..].iter().filter(|s| s.sex == Sex::Female).count(), 20);
+    }
+
+    #[test]
+    fn every_problem_of_a_bad_population_file_is_reported_with_its_key() {
+        let bad = GOOD
+            .replace("sex = \"female\"", "sex = \"other\"")
+            .replace("\"M95\"]\n\n[[", "\"M150\"]\n\n[[")
+            .replace("female_fraction = 0.5", "female_fraction = 1.5")
+            .replace("mass_kg = 61.0", "mass_kg = -61.0");
+        let err = load_population("p.toml", &bad).unwrap_err().to_string();
+        assert!(err.contains("4 problem(s)"), "{err}");
+        assert!(err.contains("subjects[0].sex = \"other\" is not valid; valid: female, male"), "{err}");
+        assert!(err.contains("subjects[0].mass_kg = -61 is not valid; valid: 30–250"), "{err}");
+        assert!(err.contains("percentiles[1]: \"M150\": the percentile must be between 0 and 100"), "{err}");
+        assert!(err.contains("sample.female_fraction = 1.5 is not valid; valid: 0–1"), "{err}");
+        let unknown =
+            load_population("p.toml", &GOOD.replace("seed = 3", "seed = 3\ncolour = 1")).unwrap_err().to_string();
+        assert!(
+            unknown.starts_with("p.toml: TOML parse error at line") && unknown.contains("unknown field `colour`"),
+            "{unknown}"
+        );
+    }
+}
