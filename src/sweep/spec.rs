@@ -25,8 +25,11 @@ pub struct SweepSpec {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PopulationSpec {
-    /// Named subjects; so far `M50`, seed 001's 50th-percentile male (the population issue adds more).
+    /// Named subjects: `M50` (seed 001's 50th-percentile male) or `ansur_F05` … `ansur_M95`.
+    #[serde(default)]
     pub subjects: Vec<String>,
+    /// A population file (`populations/*.toml`), relative to the sweep file's folder.
+    pub file: Option<String>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -132,6 +135,17 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
             }
         })
         .collect();
+    let mut subjects = subjects;
+    if let Some(name) = &spec.population.file {
+        let path = Path::new(file).parent().unwrap_or(Path::new("")).join(name);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => match crate::population::load_population(&path.display().to_string(), &text) {
+                Ok(more) => subjects.extend(more),
+                Err(e) => problems.push(format!("population.file: {e}")),
+            },
+            Err(e) => problems.push(format!("population.file = \"{name}\": cannot read {}: {e}", path.display())),
+        }
+    }
     let postures: Vec<Posture> = spec
         .seat
         .postures
