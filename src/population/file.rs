@@ -38,8 +38,11 @@ pub struct SubjectSpec {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SampleSpec {
-    /// `ansur2`: the multivariate normal of populations/ansur2_derived.toml.
+    /// `ansur2`: the multivariate normal of populations/ansur2_derived.toml; `nhanes`: a bootstrap of
+    /// NHANES adults weighted by their survey weights (`path` names the file).
     pub source: String,
+    /// The data file of a bootstrap source (`nhanes`), relative to the working folder.
+    pub path: Option<String>,
     pub count: usize,
     /// Share of women, 0–1.
     pub female_fraction: f64,
@@ -122,8 +125,11 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         }
     }
     if let Some(sample) = &spec.sample {
-        if sample.source != "ansur2" {
-            problems.push(format!("sample.source = \"{}\" is not valid; valid: ansur2", sample.source));
+        if !["ansur2", "nhanes"].contains(&sample.source.as_str()) {
+            problems.push(format!("sample.source = \"{}\" is not valid; valid: ansur2, nhanes", sample.source));
+        }
+        if sample.source == "nhanes" && sample.path.is_none() {
+            problems.push("sample.path is missing: source = \"nhanes\" needs the NHANES file (for example ../shared/data/nhanes/nhanes_p_demo_bmx_2020.csv)".into());
         }
         if sample.count == 0 {
             problems.push("sample.count = 0 is not valid; valid: 1 or more".into());
@@ -153,7 +159,15 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
             }
         };
         if problems.is_empty() {
-            subjects.extend(sample_ansur(&ansur, sample, range.expect("checked")));
+            if sample.source == "nhanes" {
+                let path = sample.path.as_deref().expect("checked");
+                match super::nhanes::read_nhanes(std::path::Path::new(path)) {
+                    Ok(adults) => subjects.extend(sample_nhanes(&adults, &ansur, sample, range.expect("checked"))),
+                    Err(e) => problems.push(format!("sample.path = \"{path}\": {e}")),
+                }
+            } else {
+                subjects.extend(sample_ansur(&ansur, sample, range.expect("checked")));
+            }
         }
     }
     if problems.is_empty() && subjects.is_empty() {
@@ -163,6 +177,26 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         anyhow::bail!("{file}: {} problem(s):\n  - {}", problems.len(), problems.join("\n  - "));
     }
     Ok(subjects)
+}
+
+/// Draws `count` NHANES adults (each sex's share) by weighted bootstrap, inside the stature range.
+fn sample_nhanes(
+    adults: &[super::nhanes::NhanesAdult],
+    ansur: &AnsurDerived,
+    spec: &SampleSpec,
+    (lo, hi): (f64, f64),
+) -> Vec<Subject> {
+    let women = (spec.count as f64 * spec.female_fraction).round() as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut out = Vec::new();
+    for (sex, n) in [(Sex::Female, women), (Sex::Male, spec.count - women)] {
+        let in_range: Vec<_> = adults.iter().filter(|a| a.stature_m >= lo && a.stature_m <= hi).copied().collect();
+        for mut s in super::nhanes::bootstrap(&in_range, ansur, sex, n, &mut rng) {
+            s.label = format!("{}{:05}", if sex == Sex::Female { "f" } else { "m" }, out.len());
+            out.push(s);
+        }
+    }
+    out
 }
 
 /// Draws `count` subjects: each sex's share, from its multivariate normal of (stature, ln mass, sitting

@@ -5,6 +5,7 @@
 pub mod ansur;
 pub mod file;
 pub mod mvn;
+pub mod nhanes;
 pub mod percentile;
 
 pub use ansur::{AnsurSubject, BodyStatistics, percentile, read_ansur};
