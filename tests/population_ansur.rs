@@ -104,3 +104,21 @@ fn a_sampled_population_reproduces_the_survey_percentiles_and_correlation() {
         println!("{k}: {v}");
     }
 }
+
+/// A bootstrap of the real rows reproduces the file's own percentiles (within sampling error).
+#[test]
+fn a_bootstrap_of_real_rows_reproduces_the_file() {
+    let path = raw("MALE");
+    let file = format!(
+        "schema_version = 1\nname = \"rows\"\n[sample]\nsource = \"ansur2_rows\"\npath = \"{}\"\ncount = 20000\nfemale_fraction = 0.0\ndesign = \"random\"\nseed = 8\n",
+        path.display()
+    );
+    let subjects = ridesweep::population::load_population("rows.toml", &file).unwrap();
+    let survey: Vec<f64> = read_ansur(&path).unwrap().iter().map(|s| s.mass_kg).collect();
+    let sampled: Vec<f64> = subjects.iter().map(|s| s.mass_kg).collect();
+    assert!(subjects.iter().all(|s| s.sex == ridesweep::model::Sex::Male));
+    for p in [5.0, 50.0, 95.0] {
+        let (a, b) = (percentile(&survey, p), percentile(&sampled, p));
+        assert!((a - b).abs() < 0.01 * a, "P{p}: {a} vs {b}");
+    }
+}

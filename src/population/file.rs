@@ -38,8 +38,9 @@ pub struct SubjectSpec {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SampleSpec {
-    /// `ansur2`: the multivariate normal of populations/ansur2_derived.toml; `nhanes`: a bootstrap of
-    /// NHANES adults weighted by their survey weights (`path` names the file).
+    /// `ansur2`: the multivariate normal of populations/ansur2_derived.toml; `ansur2_rows`: a bootstrap
+    /// of the real rows of an ANSUR II file (`path`; its sex is the file's); `nhanes`: a bootstrap of
+    /// NHANES adults weighted by their survey weights (`path`).
     pub source: String,
     /// The data file of a bootstrap source (`nhanes`), relative to the working folder.
     pub path: Option<String>,
@@ -125,11 +126,17 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         }
     }
     if let Some(sample) = &spec.sample {
-        if !["ansur2", "nhanes"].contains(&sample.source.as_str()) {
-            problems.push(format!("sample.source = \"{}\" is not valid; valid: ansur2, nhanes", sample.source));
+        if !["ansur2", "ansur2_rows", "nhanes"].contains(&sample.source.as_str()) {
+            problems.push(format!(
+                "sample.source = \"{}\" is not valid; valid: ansur2, ansur2_rows, nhanes",
+                sample.source
+            ));
         }
-        if sample.source == "nhanes" && sample.path.is_none() {
-            problems.push("sample.path is missing: source = \"nhanes\" needs the NHANES file (for example ../shared/data/nhanes/nhanes_p_demo_bmx_2020.csv)".into());
+        if sample.source != "ansur2" && sample.path.is_none() {
+            problems.push(format!(
+                "sample.path is missing: source = \"{}\" needs its data file (for example ../shared/data/nhanes/nhanes_p_demo_bmx_2020.csv or ../shared/data/ansur2/ANSUR_II_MALE_Public.csv)",
+                sample.source
+            ));
         }
         if sample.count == 0 {
             problems.push("sample.count = 0 is not valid; valid: 1 or more".into());
@@ -159,7 +166,35 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
             }
         };
         if problems.is_empty() {
-            if sample.source == "nhanes" {
+            if sample.source == "ansur2_rows" {
+                let path = sample.path.as_deref().expect("checked");
+                let sex = if path.to_uppercase().contains("FEMALE") { Sex::Female } else { Sex::Male };
+                match super::ansur::read_ansur(std::path::Path::new(path)) {
+                    Ok(rows) => {
+                        let rows: Vec<_> = rows
+                            .into_iter()
+                            .filter(|r| {
+                                r.stature_m >= range.expect("checked").0 && r.stature_m <= range.expect("checked").1
+                            })
+                            .collect();
+                        let mut rng = ChaCha8Rng::seed_from_u64(sample.seed);
+                        if rows.is_empty() {
+                            problems.push(format!("sample.truncate leaves no row of {path} to draw from"));
+                        }
+                        for k in 0..if rows.is_empty() { 0 } else { sample.count } {
+                            let r = rows[rng.random_range(0..rows.len())];
+                            subjects.push(Subject {
+                                label: format!("{}{k:05}", if sex == Sex::Female { "f" } else { "m" }),
+                                sex,
+                                stature_m: r.stature_m,
+                                mass_kg: r.mass_kg,
+                                sitting_height_m: r.sitting_height_m,
+                            });
+                        }
+                    }
+                    Err(e) => problems.push(format!("sample.path = \"{path}\": {e}")),
+                }
+            } else if sample.source == "nhanes" {
                 let path = sample.path.as_deref().expect("checked");
                 match super::nhanes::read_nhanes(std::path::Path::new(path)) {
                     Ok(adults) => subjects.extend(sample_nhanes(&adults, &ansur, sample, range.expect("checked"))),
