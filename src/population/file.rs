@@ -52,6 +52,51 @@ pub struct SampleSpec {
     pub seed: u64,
     /// Optional stature range as two percentile subjects, for example `["F05", "M95"]`.
     pub truncate: Option<[String; 2]>,
+    /// For `source = "normal"`: the distribution of (stature m, ln mass, sitting height m) per sex.
+    pub female: Option<NormalSpec>,
+    pub male: Option<NormalSpec>,
+}
+
+/// A multivariate normal given by means, standard deviations and correlations.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NormalSpec {
+    pub mean: [f64; 3],
+    pub sd: [f64; 3],
+    pub correlation: [[f64; 3]; 3],
+}
+
+impl NormalSpec {
+    /// The distribution, or the problems with it (each naming its key).
+    fn resolve(&self, key: &str) -> Result<MultivariateNormal<3>, Vec<String>> {
+        let mut problems = Vec::new();
+        for (k, v) in self.sd.iter().enumerate() {
+            if !(v.is_finite() && *v > 0.0) {
+                problems.push(format!("{key}.sd[{k}] = {v} is not valid; valid: a standard deviation > 0"));
+            }
+        }
+        for i in 0..3 {
+            if self.correlation[i][i] != 1.0 {
+                problems.push(format!(
+                    "{key}.correlation[{i}][{i}] = {} is not valid; valid: 1 on the diagonal",
+                    self.correlation[i][i]
+                ));
+            }
+            for j in 0..3 {
+                let r = self.correlation[i][j];
+                if !(-1.0..=1.0).contains(&r) || r != self.correlation[j][i] {
+                    problems.push(format!(
+                        "{key}.correlation[{i}][{j}] = {r} is not valid; valid: symmetric, between −1 and 1"
+                    ));
+                }
+            }
+        }
+        if !problems.is_empty() {
+            return Err(problems);
+        }
+        let cov = std::array::from_fn(|i| std::array::from_fn(|j| self.sd[i] * self.correlation[i][j] * self.sd[j]));
+        MultivariateNormal::new(self.mean, cov).map_err(|e| vec![format!("{key}.correlation: {e}")])
+    }
 }
 
 /// Parses a percentile label `F05` … `M95` into sex and percent.
@@ -126,13 +171,27 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         }
     }
     if let Some(sample) = &spec.sample {
-        if !["ansur2", "ansur2_rows", "nhanes"].contains(&sample.source.as_str()) {
+        if !["ansur2", "ansur2_rows", "nhanes", "normal"].contains(&sample.source.as_str()) {
             problems.push(format!(
-                "sample.source = \"{}\" is not valid; valid: ansur2, ansur2_rows, nhanes",
+                "sample.source = \"{}\" is not valid; valid: ansur2, ansur2_rows, nhanes, normal",
                 sample.source
             ));
         }
-        if sample.source != "ansur2" && sample.path.is_none() {
+        let mut given = [None, None];
+        if sample.source == "normal" {
+            for (k, (name, spec)) in [("female", &sample.female), ("male", &sample.male)].into_iter().enumerate() {
+                match spec {
+                    Some(n) => match n.resolve(&format!("sample.{name}")) {
+                        Ok(mvn) => given[k] = Some(mvn),
+                        Err(p) => problems.extend(p),
+                    },
+                    None => problems.push(format!(
+                        "sample.{name} is missing: source = \"normal\" needs mean, sd and correlation per sex"
+                    )),
+                }
+            }
+        }
+        if !["ansur2", "normal"].contains(&sample.source.as_str()) && sample.path.is_none() {
             problems.push(format!(
                 "sample.path is missing: source = \"{}\" needs its data file (for example ../shared/data/nhanes/nhanes_p_demo_bmx_2020.csv or ../shared/data/ansur2/ANSUR_II_MALE_Public.csv)",
                 sample.source
@@ -201,7 +260,15 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
                     Err(e) => problems.push(format!("sample.path = \"{path}\": {e}")),
                 }
             } else {
-                subjects.extend(sample_ansur(&ansur, sample, range.expect("checked")));
+                let of = |sex: Sex, k: usize| {
+                    given[k].clone().unwrap_or_else(|| {
+                        let st = ansur.for_sex(sex);
+                        MultivariateNormal::new(st.mean, st.covariance)
+                            .expect("the derived covariance is positive definite")
+                    })
+                };
+                let mvns = [of(Sex::Female, 0), of(Sex::Male, 1)];
+                subjects.extend(sample_normal(&mvns, sample, range.expect("checked")));
             }
         }
     }
@@ -238,16 +305,14 @@ fn sample_nhanes(
 /// height), by independent draws (`random`) or a Latin hypercube over the normal scores (`latin_hypercube`:
 /// each of `n` equal-probability strata of every score holds one draw), then correlated through the
 /// Cholesky factor; draws outside the stature range are replaced (rejection).
-fn sample_ansur(ansur: &AnsurDerived, spec: &SampleSpec, (lo, hi): (f64, f64)) -> Vec<Subject> {
+fn sample_normal(mvns: &[MultivariateNormal<3>; 2], spec: &SampleSpec, (lo, hi): (f64, f64)) -> Vec<Subject> {
     let women = (spec.count as f64 * spec.female_fraction).round() as usize;
     let mut out = Vec::with_capacity(spec.count);
     for (sex, n, salt) in [(Sex::Female, women, 0u64), (Sex::Male, spec.count - women, 1u64)] {
         if n == 0 {
             continue;
         }
-        let stats = ansur.for_sex(sex);
-        let mvn =
-            MultivariateNormal::new(stats.mean, stats.covariance).expect("the derived covariance is positive definite");
+        let mvn = &mvns[salt as usize];
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_mul(2).wrapping_add(salt));
         let mut kept = 0;
         let mut round = 0;
@@ -325,6 +390,38 @@ truncate = ["F05", "M95"]
         let m95 = &a[2];
         assert!(a[3..].iter().all(|s| s.stature_m >= f05.stature_m && s.stature_m <= m95.stature_m));
         assert_eq!(a[3..].iter().filter(|s| s.sex == Sex::Female).count(), 20);
+    }
+
+    #[test]
+    fn a_normal_population_given_in_the_file_is_validated() {
+        let file = |sd: &str, r: &str| {
+            format!(
+                "schema_version = 1\nname = \"n\"\n[sample]\nsource = \"normal\"\ncount = 10\nfemale_fraction = 0.5\ndesign = \"random\"\nseed = 1\n[sample.female]\nmean = [1.63, 4.2, 0.857]\nsd = {sd}\ncorrelation = {r}\n[sample.male]\nmean = [1.76, 4.44, 0.918]\nsd = [0.069, 0.165, 0.036]\ncorrelation = [[1, 0.47, 0.78], [0.47, 1, 0.4], [0.78, 0.4, 1]]\n"
+            )
+        };
+        let ok = load_population(
+            "n.toml",
+            &file("[0.064, 0.16, 0.033]", "[[1, 0.53, 0.76], [0.53, 1, 0.4], [0.76, 0.4, 1]]"),
+        )
+        .unwrap();
+        assert_eq!(ok.len(), 10);
+        let negative = load_population(
+            "n.toml",
+            &file("[0.064, -0.16, 0.033]", "[[1, 0.53, 0.76], [0.53, 1, 0.4], [0.76, 0.4, 1]]"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            negative.contains("sample.female.sd[1] = -0.16 is not valid; valid: a standard deviation > 0"),
+            "{negative}"
+        );
+        let not_pd = load_population(
+            "n.toml",
+            &file("[0.064, 0.16, 0.033]", "[[1, 0.99, -0.99], [0.99, 1, 0.99], [-0.99, 0.99, 1]]"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(not_pd.contains("sample.female.correlation: the covariance is not positive definite"), "{not_pd}");
     }
 
     #[test]
