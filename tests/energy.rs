@@ -7,7 +7,6 @@
 
 mod common;
 use common::*;
-use ridesweep::model::ShearLaw;
 use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, Dynamics, Stepper};
 
 #[test]
@@ -31,22 +30,10 @@ fn conservative_occupant_conserves_energy_over_twenty_seconds() {
 
 /// Total energy, energy put in, and the largest drift (J) over 20 s at step `h`.
 fn energy_drift(h: f64) -> (f64, f64, f64) {
-    let mut model = m50("erect_high");
+    let model = m50("erect_high");
     let eq = equilibrium(&model);
     // Controllers become passive preloaded springs that hold the equilibrium posture.
-    for (k, c) in model.controllers.iter_mut().enumerate() {
-        let holding = -c.ki * eq.z[k];
-        c.reference = eq.q[c.dof] + holding / c.kp;
-        c.ki = 0.0;
-        c.kd = 0.0;
-    }
-    model.head_in_space.clear();
-    for c in &mut model.contacts {
-        c.damping_n_s_per_m = 0.0;
-        if let ShearLaw::Restraint { stiffness_n_per_m, .. } = c.shear {
-            c.shear = ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m: 0.0, slip_coefficient: 1e9 };
-        }
-    }
+    let model = conservative(model, Some(&eq));
     let dynamics = Dynamics::<f64>::new(&model);
     let mut stepper = Stepper::new(dynamics.clone());
     let mut state = eq.clone();

@@ -8,7 +8,6 @@ mod common;
 use common::*;
 use nalgebra::{DMatrix, DVector};
 use ridesweep::math::Vec3;
-use ridesweep::model::ShearLaw;
 use ridesweep::solver::{BaseMotion, Dynamics, Workspace};
 
 /// The seated occupant, every DOF moved by up to ±0.14° (±0.05 mm) from equilibrium (so that every contact stays
@@ -35,17 +34,7 @@ fn lagrange_residual(
     amplitude: f64,
     seated: bool,
 ) {
-    for c in model.controllers.iter_mut() {
-        c.ki = 0.0;
-        c.kd = 0.0;
-    }
-    model.head_in_space.clear();
-    for c in &mut model.contacts {
-        c.damping_n_s_per_m = 0.0;
-        if let ShearLaw::Restraint { stiffness_n_per_m, .. } = c.shear {
-            c.shear = ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m: 0.0, slip_coefficient: 1e9 };
-        }
-    }
+    model = conservative(model, None);
     if !seated {
         model.contacts.clear();
     }

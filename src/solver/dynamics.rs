@@ -32,6 +32,13 @@ impl<T: Real> BaseMotion<T> {
         BaseMotion { gravity_mps2: Vec3::from_f64([0.0, 0.0, -g_mps2]), ..Default::default() }
     }
 
+    /// The seat input as recorded beside each frame: acceleration x, y, z (m/s²) and angular
+    /// acceleration roll, pitch, yaw (rad/s²).
+    pub fn input_row(&self) -> [f64; 6] {
+        let (a, w) = (self.accel_mps2.to_f64(), self.ang_acc_radps2.to_f64());
+        [a[0], a[1], a[2], w[0], w[1], w[2]]
+    }
+
     /// Linear interpolation between two samples (`s` in 0..1), used for the RK4 half steps.
     pub fn lerp(&self, o: &Self, s: T) -> Self {
         let l = |a: Vec3<T>, b: Vec3<T>| a + (b - a).scale(s);

@@ -280,15 +280,7 @@ pub fn run_lanes<T: Real>(
                     frames[lane].push(scratch[lane].clone());
                 }
             }
-            let b = &base[n];
-            input.push([
-                b.accel_mps2.0[0],
-                b.accel_mps2.0[1],
-                b.accel_mps2.0[2],
-                b.ang_acc_radps2.0[0],
-                b.ang_acc_radps2.0[1],
-                b.ang_acc_radps2.0[2],
-            ]);
+            input.push(base[n].input_row());
         }
         previous.clone_from(&state);
         stepper.finish_step(&mut state, &b_mid, &b1, h);

@@ -55,3 +55,28 @@ pub fn h1(
     let y: Vec<f64> = rec.frames[start..].iter().map(|f| f[ch]).collect();
     transfer_estimate(&input, &y, 1.0 / rec.sample_interval_s, segment)
 }
+
+/// The occupant with damping, integral action and head-in-space control removed and the shear
+/// restraints made unlimited springs: a conservative system. With `eq`, the controllers become
+/// preloaded springs that hold that equilibrium; without, they keep their references.
+pub fn conservative(mut model: Model, eq: Option<&State<f64>>) -> Model {
+    for (k, c) in model.controllers.iter_mut().enumerate() {
+        if let Some(eq) = eq {
+            c.reference = eq.q[c.dof] - c.ki * eq.z[k] / c.kp;
+        }
+        c.ki = 0.0;
+        c.kd = 0.0;
+    }
+    model.head_in_space.clear();
+    for c in &mut model.contacts {
+        c.damping_n_s_per_m = 0.0;
+        if let ridesweep::model::ShearLaw::Restraint { stiffness_n_per_m, .. } = c.shear {
+            c.shear = ridesweep::model::ShearLaw::Restraint {
+                stiffness_n_per_m,
+                damping_n_s_per_m: 0.0,
+                slip_coefficient: 1e9,
+            };
+        }
+    }
+    model
+}

@@ -358,15 +358,7 @@ impl GpuContext {
                 .map(|v| v as f32)
                 .collect();
             for s in (first_step..first_step + steps).filter(|s| s % decimation == 0) {
-                let b = &base[s];
-                input.push([
-                    b.accel_mps2.0[0],
-                    b.accel_mps2.0[1],
-                    b.accel_mps2.0[2],
-                    b.ang_acc_radps2.0[0],
-                    b.ang_acc_radps2.0[1],
-                    b.ang_acc_radps2.0[2],
-                ]);
+                input.push(base[s].input_row());
             }
             let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
             // Queue writes take effect in submission order: the dispatch still running keeps its inputs.
