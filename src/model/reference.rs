@@ -11,6 +11,29 @@ fn subject(label: &str, mass_kg: f64) -> Subject {
     Subject { label: label.into(), sex: Sex::Male, stature_m: 0.0, mass_kg, sitting_height_m: 0.0 }
 }
 
+/// A reference model: no controllers, the given contacts and one sensor on the last link.
+fn passive_model(
+    label: &str,
+    mass_kg: f64,
+    topology: Topology,
+    contacts: Vec<ContactElement>,
+    sensor_m: [f64; 3],
+) -> Model {
+    let n = topology.links.len();
+    Model {
+        subject: subject(label, mass_kg),
+        posture: Posture::erect_high(),
+        controllers: vec![],
+        head_in_space: vec![],
+        head_link: n - 1,
+        contacts,
+        sensors: vec![Sensor { name: sensor.into(), link: n - 1, point_m: sensor_m }],
+        gravity_mps2: 9.81,
+        nominal_q: vec![0.0; n],
+        topology,
+    }
+}
+
 fn body(mass_kg: f64, com_m: [f64; 3], i: f64) -> MassProperties {
     MassProperties { mass_kg, com_m, inertia_com_kgm2: [[i, 0.0, 0.0], [0.0, i, 0.0], [0.0, 0.0, i]] }
 }
@@ -42,18 +65,7 @@ pub fn sdof_on_contact(mass_kg: f64, stiffness_n_per_m: f64, damping_n_s_per_m: 
         damping_n_s_per_m,
         shear: ShearLaw::None,
     };
-    Model {
-        subject: subject("sdof", mass_kg),
-        posture: Posture::erect_high(),
-        topology,
-        controllers: vec![],
-        head_in_space: vec![],
-        head_link: 0,
-        contacts: vec![contact],
-        sensors: vec![Sensor { name: "body".into(), link: 0, point_m: [0.0; 3] }],
-        gravity_mps2: 9.81,
-        nominal_q: vec![0.0],
-    }
+    passive_model("sdof", mass_kg, topology, vec![contact], ("body", [0.0; 3]))
 }
 
 /// A compound pendulum: a body of `mass_kg` whose centre of mass hangs `length_m` below a revolute
@@ -70,18 +82,7 @@ pub fn compound_pendulum(mass_kg: f64, length_m: f64, inertia_com_kgm2: f64) -> 
         mass: body(mass_kg, [0.0, 0.0, -length_m], inertia_com_kgm2),
         body: Some("bob".into()),
     });
-    Model {
-        subject: subject("pendulum", mass_kg),
-        posture: Posture::erect_high(),
-        topology,
-        controllers: vec![],
-        head_in_space: vec![],
-        head_link: 0,
-        contacts: vec![],
-        sensors: vec![Sensor { name: "bob".into(), link: 0, point_m: [0.0, 0.0, -length_m] }],
-        gravity_mps2: 9.81,
-        nominal_q: vec![0.0],
-    }
+    passive_model("pendulum", mass_kg, topology, vec![], ("bob", [0.0, 0.0, -length_m]))
 }
 
 /// A block of `mass_kg` on the seat pan, free to slide fore-aft (x) and to move vertically (z) on one
@@ -122,16 +123,5 @@ pub fn block_on_seat(mass_kg: f64, stiffness_n_per_m: f64, shear: ShearLaw) -> M
         damping_n_s_per_m: damping,
         shear,
     };
-    Model {
-        subject: subject("block", mass_kg),
-        posture: Posture::erect_high(),
-        topology,
-        controllers: vec![],
-        head_in_space: vec![],
-        head_link: 1,
-        contacts: vec![contact],
-        sensors: vec![Sensor { name: "block".into(), link: 1, point_m: [0.0; 3] }],
-        gravity_mps2: 9.81,
-        nominal_q: vec![0.0, 0.0],
-    }
+    passive_model("block", mass_kg, topology, vec![contact], ("block", [0.0; 3]))
 }
