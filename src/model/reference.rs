@@ -11,13 +11,13 @@ fn subject(label: &str, mass_kg: f64) -> Subject {
     Subject { label: label.into(), sex: Sex::Male, stature_m: 0.0, mass_kg, sitting_height_m: 0.0 }
 }
 
-/// A reference model: no controllers, the given contacts and one sensor on the last link.
+/// A reference model: no controllers, the given contacts and one sensor, `sensor`, on the last link.
 fn passive_model(
     label: &str,
     mass_kg: f64,
     topology: Topology,
     contacts: Vec<ContactElement>,
-    sensor_m: [f64; 3],
+    (sensor, sensor_m): (&str, [f64; 3]),
 ) -> Model {
     let n = topology.links.len();
     Model {
