@@ -40,15 +40,7 @@ fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
     for (name, ctx) in &backends {
         for batch in [1usize, 64, 1024, 16384] {
             let seconds = (800.0 / batch as f64).clamp(0.05, 10.0);
-            let excitation = RandomWideband {
-                axis: 2,
-                band_hz: [0.5, 20.0],
-                rms: 1.0,
-                settling_s: 0.0,
-                phase_in_s: 0.0,
-                duration_s: seconds,
-                seed: 1,
-            };
+            let excitation = RandomWideband::vertical(1.0, 0.0, seconds, 1);
             let base = excitation.sample(h).base_motion(model.gravity_mps2);
             let variants: Vec<_> = (0..batch).map(|_| (model.clone(), eq.clone())).collect();
             let t = Instant::now();
@@ -77,15 +69,7 @@ fn main() {
     let eq = solve_equilibrium(&model).unwrap().state;
     let h = DEFAULT_TIME_STEP_S;
     let seconds = 10.0;
-    let excitation = RandomWideband {
-        axis: 2,
-        band_hz: [0.5, 20.0],
-        rms: 1.0,
-        settling_s: 0.0,
-        phase_in_s: 1.0,
-        duration_s: seconds - 1.0,
-        seed: 1,
-    };
+    let excitation = RandomWideband::vertical(1.0, 1.0, seconds - 1.0, 1);
     let base = excitation.sample(h).base_motion(model.gravity_mps2);
 
     // Counted flops of one RK4 step (four evaluations of the dynamics function).

@@ -48,15 +48,7 @@ fn sdof_time_domain_h1_matches_closed_form_within_half_a_percent() {
     let (model, k, c) = sdof();
     let eq = solve_equilibrium(&model).unwrap();
     // 0.5 m/s² keeps the contact in compression (static deflection 9.9 mm, dynamic ≪ that).
-    let excitation = RandomWideband {
-        axis: 2,
-        band_hz: [0.5, 20.0],
-        rms: 0.5,
-        settling_s: 0.0,
-        phase_in_s: 2.0,
-        duration_s: 400.0,
-        seed: 3,
-    };
+    let excitation = RandomWideband::vertical(0.5, 2.0, 400.0, 3);
     let h = 1e-3;
     let motion = excitation.sample(h);
     let base = motion.base_motion(model.gravity_mps2);

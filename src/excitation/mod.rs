@@ -42,6 +42,12 @@ pub struct SampledMotion {
 }
 
 impl RandomWideband {
+    /// Vertical random vibration, flat 0.5–20 Hz at `rms` m/s², with no settling (runs start in
+    /// equilibrium) and a `phase_in_s` ramp before `duration_s` at full amplitude.
+    pub fn vertical(rms: f64, phase_in_s: f64, duration_s: f64, seed: u64) -> Self {
+        RandomWideband { axis: 2, band_hz: [0.5, 20.0], rms, settling_s: 0.0, phase_in_s, duration_s, seed }
+    }
+
     pub fn total_duration_s(&self) -> f64 {
         self.settling_s + self.phase_in_s + self.duration_s
     }

@@ -34,6 +34,29 @@ fn passive_model(
     }
 }
 
+/// A compression-only contact under the origin of `link`, on a horizontal seat pan at z = 0.
+fn seat_pad(
+    name: &str,
+    link: usize,
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64,
+    shear: ShearLaw,
+) -> ContactElement {
+    ContactElement {
+        name: name.into(),
+        surface: Surface::SeatPan,
+        link,
+        point_m: [0.0; 3],
+        normal: [0.0, 0.0, 1.0],
+        tangents: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        surface_point_m: [0.0; 3],
+        anchor_m: [0.0; 3],
+        stiffness_n_per_m,
+        damping_n_s_per_m,
+        shear,
+    }
+}
+
 fn body(mass_kg: f64, com_m: [f64; 3], i: f64) -> MassProperties {
     MassProperties { mass_kg, com_m, inertia_com_kgm2: [[i, 0.0, 0.0], [0.0, i, 0.0], [0.0, 0.0, i]] }
 }
@@ -52,19 +75,7 @@ pub fn sdof_on_contact(mass_kg: f64, stiffness_n_per_m: f64, damping_n_s_per_m: 
         mass: body(mass_kg, [0.0; 3], 0.1),
         body: Some("body".into()),
     });
-    let contact = ContactElement {
-        name: "spring".into(),
-        surface: Surface::SeatPan,
-        link: 0,
-        point_m: [0.0; 3],
-        normal: [0.0, 0.0, 1.0],
-        tangents: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
-        surface_point_m: [0.0; 3],
-        anchor_m: [0.0; 3],
-        stiffness_n_per_m,
-        damping_n_s_per_m,
-        shear: ShearLaw::None,
-    };
+    let contact = seat_pad("spring", 0, stiffness_n_per_m, damping_n_s_per_m, ShearLaw::None);
     passive_model("sdof", mass_kg, topology, vec![contact], ("body", [0.0; 3]))
 }
 
@@ -110,18 +121,6 @@ pub fn block_on_seat(mass_kg: f64, stiffness_n_per_m: f64, shear: ShearLaw) -> M
         body: Some("block".into()),
     });
     let damping = 1.4 * (stiffness_n_per_m * mass_kg).sqrt();
-    let contact = ContactElement {
-        name: "pad".into(),
-        surface: Surface::SeatPan,
-        link: 1,
-        point_m: [0.0; 3],
-        normal: [0.0, 0.0, 1.0],
-        tangents: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
-        surface_point_m: [0.0; 3],
-        anchor_m: [0.0; 3],
-        stiffness_n_per_m,
-        damping_n_s_per_m: damping,
-        shear,
-    };
+    let contact = seat_pad("pad", 1, stiffness_n_per_m, damping, shear);
     passive_model("block", mass_kg, topology, vec![contact], ("block", [0.0; 3]))
 }

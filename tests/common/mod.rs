@@ -20,7 +20,7 @@ pub fn equilibrium(model: &Model) -> State<f64> {
 
 /// Vertical random vibration as in seed 001 Fig. 5 but shorter settling (the run starts in equilibrium).
 pub fn vertical_random(rms: f64, duration_s: f64, seed: u64) -> RandomWideband {
-    RandomWideband { axis: 2, band_hz: [0.5, 20.0], rms, settling_s: 0.0, phase_in_s: 2.0, duration_s, seed }
+    RandomWideband::vertical(rms, 2.0, duration_s, seed)
 }
 
 /// Output rate of the test recordings (Hz).
