@@ -233,8 +233,8 @@ impl GpuContext {
         let d = &self.device;
         let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = d.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        // Buffer sizes are rounded up to 16 bytes: lavapipe drops an invocation whose last write falls in
-        // the final, partial 16-byte block of a storage buffer (seen as frames left unwritten).
+        // Buffer sizes are rounded up to whole 16-byte blocks plus one: a precaution taken while chasing
+        // lavapipe's unwritten frames, whose cause turned out to be the steps per dispatch (see `new`).
         let storage = |label: &str, bytes: &[u8], extra: wgpu::BufferUsages| {
             let mut contents = bytes.to_vec();
             contents.resize(bytes.len().div_ceil(16) * 16 + 16, 0);
