@@ -162,3 +162,57 @@ fn population_prints_and_writes_the_expanded_population() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("percentiles[1]: \"X10\" is not a percentile label"), "{stderr}");
 }
+
+/// A measured record: 20 s at 500 Hz of a 4 Hz vertical sine of 1 m/s² peak and a 1 Hz fore-aft sine of
+/// 0.5 m/s² peak.
+fn measured_csv(dir: &Path) -> std::path::PathBuf {
+    let mut text = String::from("# a test record\ntime_s,z_mps2,x_mps2\n");
+    for i in 0..10_000 {
+        let t = i as f64 / 500.0;
+        let tau = std::f64::consts::TAU;
+        text += &format!("{t:.4},{:.9},{:.9}\n", (tau * 4.0 * t).sin(), 0.5 * (tau * t).sin());
+    }
+    let path = dir.join("record.csv");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn iso2631_evaluates_a_measured_file_as_json_with_units_in_the_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = measured_csv(dir.path());
+    let o = ridesweep(&["iso2631", path.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The sines' weighted r.m.s. from the analog weightings: |Wk(4)|/√2 and 0.5·|Wd(1)|/√2, within the
+    // start-up transient's share of 20 s.
+    let az = v["aw_z_mps2"].as_f64().unwrap();
+    let ax = v["aw_x_mps2"].as_f64().unwrap();
+    assert!((az - 0.9672 / 2f64.sqrt()).abs() < 0.01 * az, "aw_z {az}");
+    assert!((ax - 0.5 * 1.0110 / 2f64.sqrt()).abs() < 0.02 * ax, "aw_x {ax}");
+    let total = v["vibration_total_value_mps2"].as_f64().unwrap();
+    assert!((total - (az * az + ax * ax).sqrt()).abs() < 1e-12);
+    assert_eq!(v["comfort_class"], "fairly uncomfortable");
+    for key in ["vdv_z_mps175", "mtvv_z_mps2", "crest_factor_z", "msdv_z_mps15", "health_aw_x_mps2", "weighting_z"] {
+        assert!(v.get(key).is_some(), "no {key} in {v}");
+    }
+}
+
+#[test]
+fn iso2631_names_the_row_and_column_of_a_malformed_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = measured_csv(dir.path());
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bad: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| if i + 1 == 7 { "0.0100,0.2,NaN\n".to_string() } else { format!("{l}\n") })
+        .collect();
+    std::fs::write(&path, bad).unwrap();
+    let o = ridesweep(&["iso2631", path.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(stderr.contains("record.csv: line 7, column x_mps2"), "{stderr}");
+    let o = ridesweep(&["iso2631", path.to_str().unwrap(), "--point", "knee"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("valid: seat, backrest, feet"));
+}

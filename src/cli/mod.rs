@@ -1,5 +1,7 @@
 //! The command line: thin wrappers over the library.
 
+mod iso2631;
+
 use crate::model::{EhmParameters, Posture, Subject, assemble_ehm};
 use crate::solver::backend::Backend;
 use crate::solver::gpu::list_adapters;
@@ -41,6 +43,18 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Evaluate a measured acceleration record by ISO 2631-1:1997: a_w, MTVV, VDV, crest factor and
+    /// ratios per axis, the vibration total value and its comfort class, MSDV_z and the health a_w.
+    /// FILE is CSV or Parquet with `time_s` and any of x_mps2, y_mps2, z_mps2, rx_radps2, ry_radps2, rz_radps2.
+    Iso2631 {
+        file: PathBuf,
+        /// Where it was measured: seat (surface), backrest, feet.
+        #[arg(long, default_value = "seat")]
+        point: String,
+        /// Print JSON, with the unit in each key.
+        #[arg(long)]
+        json: bool,
+    },
     /// Parse and validate a sweep file with the real parser; prints every problem.
     Validate { sweep: PathBuf },
     /// Model inspection.
@@ -66,6 +80,10 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             let subjects = crate::population::load_population(&path.display().to_string(), &text)?;
             print_population(&subjects, out.as_deref())
+        }
+        Command::Iso2631 { file, point, json } => {
+            let point = point.parse().map_err(|e: String| anyhow::anyhow!("--point: {e}"))?;
+            iso2631::run(&file, point, json)
         }
         Command::Info => {
             let adapters = list_adapters();

@@ -3,6 +3,8 @@
 //! Only the random wideband excitation of seed 001 lives here so far (the rest of the library is the
 //! excitation issue's). Every signal is seeded and reproducible.
 
+pub mod measured;
+
 use crate::math::{Mat3, Vec3};
 use crate::solver::BaseMotion;
 use rand::{RngExt, SeedableRng};
