@@ -381,6 +381,10 @@ fn write_frame(sample: u32, b: Base) {
     for (var k = 0u; k < header.n_controllers; k++) {
         put(sample, ch + k, w_tau[topology[header.topo_controllers + k]]);
     }
+    ch += header.n_controllers;
+    for (var k = 0u; k < header.n_controllers; k++) {
+        put(sample, ch + k, g_qd[topology[header.topo_controllers + k]]);
+    }
 }
 
 fn slot_q(i: u32) -> u32 { return i; }

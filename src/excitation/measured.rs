@@ -204,6 +204,67 @@ impl TimeSeries {
     }
 }
 
+/// A measured seat motion as an excitation: the file's axes, resampled to the solver rate. Rotations are
+/// integrated (trapezoidal, from rest) to the rates and angles the solver needs.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuredExcitation {
+    /// CSV or Parquet file, relative to the sweep file's folder.
+    pub file: String,
+    /// Rest before the record starts (s), so the occupant is settled when it begins.
+    #[serde(default)]
+    pub settling_s: f64,
+    /// The record, once read (by [`MeasuredExcitation::load`]).
+    #[serde(skip)]
+    pub record: Option<TimeSeries>,
+}
+
+impl MeasuredExcitation {
+    /// Reads the file (relative to `base_dir`).
+    pub fn load(&mut self, base_dir: &Path) -> anyhow::Result<()> {
+        self.record = Some(TimeSeries::read(&base_dir.join(&self.file))?);
+        Ok(())
+    }
+
+    pub fn validate(&self, time_step_s: f64) -> Result<(), String> {
+        let record = self.record.as_ref().ok_or_else(|| format!("file = \"{}\" was not read", self.file))?;
+        if record.sample_rate_hz() * time_step_s < 0.999 {
+            // Upsampling is allowed (the solver rate is usually the higher one); say what it means.
+            let nyquist = 0.5 * record.sample_rate_hz();
+            if nyquist < 20.0 {
+                return Err(format!(
+                    "{}: sampled at {:.1} Hz, so it holds nothing above {nyquist:.1} Hz; record at ≥ 40 Hz",
+                    record.source,
+                    record.sample_rate_hz()
+                ));
+            }
+        }
+        super::check_durations(&[("settling_s", self.settling_s, false)])
+    }
+
+    pub fn total_duration_s(&self) -> f64 {
+        self.settling_s + self.record.as_ref().map_or(0.0, TimeSeries::duration_s)
+    }
+
+    pub fn sample(&self, time_step_s: f64) -> super::SampledMotion {
+        let record = self.record.as_ref().expect("validated: the record was read").resample(1.0 / time_step_s);
+        let lead = (self.settling_s / time_step_s).round() as usize;
+        let mut motion: Option<super::SampledMotion> = None;
+        for (axis, samples) in &record.axes {
+            let mut accel = vec![0.0; lead];
+            accel.extend(samples);
+            let m = super::AxisMotion::from_acceleration(time_step_s, accel);
+            let n = m.acceleration.len();
+            let one = super::SampledMotion::single(time_step_s, *axis, m, lead, n);
+            motion = Some(match motion {
+                None => one,
+                Some(acc) => acc.superpose(&one),
+            });
+        }
+        motion.expect("a record has at least one axis")
+    }
+}
+
 /// Catmull–Rom interpolation of `x` at fractional index `u` (clamped at the ends).
 fn catmull_rom(x: &[f64], u: f64) -> f64 {
     let n = x.len() as isize;

@@ -12,14 +12,14 @@ pub enum ColumnData {
 }
 
 /// Writes `columns` (equal lengths) as a Parquet file at `path`.
-pub fn write_parquet(path: &Path, columns: Vec<(&str, ColumnData)>) -> anyhow::Result<()> {
+pub fn write_parquet<S: AsRef<str>>(path: &Path, columns: Vec<(S, ColumnData)>) -> anyhow::Result<()> {
     let cols: Vec<Column> = columns
         .into_iter()
         .map(|(name, data)| match data {
-            ColumnData::U64(v) => Column::new(name.into(), v),
-            ColumnData::F64(v) => Column::new(name.into(), v),
-            ColumnData::OptF64(v) => Column::new(name.into(), v),
-            ColumnData::Str(v) => Column::new(name.into(), v),
+            ColumnData::U64(v) => Column::new(name.as_ref().into(), v),
+            ColumnData::F64(v) => Column::new(name.as_ref().into(), v),
+            ColumnData::OptF64(v) => Column::new(name.as_ref().into(), v),
+            ColumnData::Str(v) => Column::new(name.as_ref().into(), v),
         })
         .collect();
     let mut df = DataFrame::new_infer_height(cols)

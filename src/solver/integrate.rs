@@ -274,7 +274,7 @@ pub fn run_lanes<T: Real>(
         let b_mid = b0.lerp(&b1, T::from_f64(0.5));
         stepper.evaluate(&mut state, &b0);
         if n % decimation == 0 {
-            stepper.dynamics.write_frames(&stepper.ws, &b0, &surfaces, &mut scratch);
+            stepper.dynamics.write_frames(&stepper.ws, &state.qd, &b0, &surfaces, &mut scratch);
             for lane in 0..lanes {
                 if status[lane] == VariantStatus::Ok {
                     frames[lane].push(scratch[lane].clone());

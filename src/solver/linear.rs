@@ -63,7 +63,7 @@ impl Evaluator {
         xdot.as_mut_slice()[2 * n + nc..2 * n + nc + 3].copy_from_slice(om);
         xdot.as_mut_slice()[2 * n + nc + 3..].copy_from_slice(&u[3..]);
         let mut frame = [Vec::new()];
-        self.dynamics.write_frames(&self.ws, &base, &self.surfaces, &mut frame);
+        self.dynamics.write_frames(&self.ws, qd, &base, &self.surfaces, &mut frame);
         let [frame] = frame;
         (xdot, DVector::from_vec(frame))
     }

@@ -73,6 +73,9 @@ pub enum Quantity {
     SurfaceForce,
     /// Actuator (controller) torque on a DOF (N·m, or N for the prismatic spinal DOF).
     Torque,
+    /// Rate of a controlled DOF (rad/s, or m/s for the prismatic spinal DOF): with `Torque`, the
+    /// actuator power τ·q̇ of the muscle-effort measures.
+    JointRate,
 }
 
 /// One output channel: which source, which quantity, which axis (0–2 = x/y/z or roll/pitch/yaw).
@@ -85,7 +88,7 @@ pub struct Channel {
 }
 
 /// The channels of a recorded frame, in order: per sensor accel, angular velocity and orientation; per
-/// seat surface the contact force; per controlled DOF the actuator torque.
+/// seat surface the contact force; per controlled DOF the actuator torque, then per controlled DOF its rate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputLayout {
     pub channels: Vec<Channel>,
@@ -123,11 +126,24 @@ impl OutputLayout {
             let unit = if model.topology.links[c.dof].kind == crate::model::JointKind::Prismatic { "n" } else { "nm" };
             push(dof, Quantity::Torque, 0, format!("torque.{dof}_{unit}"));
         }
+        for c in &model.controllers {
+            let dof = &model.topology.links[c.dof].name;
+            let unit =
+                if model.topology.links[c.dof].kind == crate::model::JointKind::Prismatic { "mps" } else { "radps" };
+            push(dof, Quantity::JointRate, 0, format!("rate.{dof}_{unit}"));
+        }
+        debug_assert_eq!(channels.len(), Self::channel_count(model.sensors.len(), model.controllers.len()));
         OutputLayout { channels }
     }
 
     pub fn len(&self) -> usize {
         self.channels.len()
+    }
+
+    /// How many channels `new` makes for a model with these counts: 9 per sensor (acceleration, angular
+    /// velocity, orientation), 3 per seat surface, 2 per controller (torque, rate).
+    pub fn channel_count(sensors: usize, controllers: usize) -> usize {
+        9 * sensors + 3 * SURFACES.len() + 2 * controllers
     }
 
     pub fn is_empty(&self) -> bool {
@@ -146,8 +162,15 @@ impl OutputLayout {
 
 impl<T: Real> Dynamics<T> {
     /// Writes one output frame per lane (see [`OutputLayout`]) from a workspace that holds a full
-    /// derivative evaluation (kinematics, forces and accelerations) at `base`.
-    pub fn write_frames(&self, ws: &Workspace<T>, base: &BaseMotion<T>, surfaces: &[usize], frames: &mut [Vec<f64>]) {
+    /// derivative evaluation (kinematics, forces and accelerations) at `base` and joint rates `qd`.
+    pub fn write_frames(
+        &self,
+        ws: &Workspace<T>,
+        qd: &[T],
+        base: &BaseMotion<T>,
+        surfaces: &[usize],
+        frames: &mut [Vec<f64>],
+    ) {
         let mut sensor_values = Vec::with_capacity(self.sensors.len());
         for &(link, point) in &self.sensors {
             let accel = self.point_acceleration(ws, link, point, base);
@@ -172,6 +195,9 @@ impl<T: Real> Dynamics<T> {
             }
             for c in &self.controllers {
                 frame.push(ws.tau[c.dof].lane(lane));
+            }
+            for c in &self.controllers {
+                frame.push(qd[c.dof].lane(lane));
             }
         }
         // Head-in-space torques are added to `tau` too, so the torque channels hold every actuator's total.

@@ -33,8 +33,8 @@ struct Variant {
     linear: LinearModel,
 }
 
-/// Runs `plan` and writes `variants.parquet`, `spectra.parquet`, `timeseries.parquet` (if asked) and
-/// `manifest.json` into `out_dir`. `log` receives progress lines.
+/// Runs `plan` and writes `variants.parquet`, `metrics.parquet`, `effort.parquet`, `spectra.parquet`
+/// (broadband excitations), `timeseries.parquet` (if asked) and `manifest.json` into `out_dir`. `log` receives progress lines.
 pub fn run_job(
     plan: &SweepPlan,
     sweep_text: &str,
@@ -91,7 +91,11 @@ pub fn run_job(
     ));
     let analysis_start = motion.analysis_start / plan.decimation;
     write_variants(out_dir, &variants, &recordings)?;
-    write_spectra(out_dir, plan, &variants, &recordings, analysis_start)?;
+    if let Some(band) = plan.excitation.spectral_band_hz() {
+        write_spectra(out_dir, plan, motion.dominant_axis(), band, &variants, &recordings, analysis_start)?;
+    }
+    let models: Vec<&Model> = variants.iter().map(|v| &v.model).collect();
+    super::metrics_table::write_metrics(out_dir, plan, &motion, &models, &recordings)?;
     if plan.timeseries {
         write_timeseries(out_dir, &variants, &recordings)?;
     }
@@ -108,7 +112,9 @@ pub fn run_job(
         "git_revision": env!("RIDESWEEP_GIT_REV"),
         "sweep_name": plan.name,
         "sweep_file_fnv1a64": format!("{:016x}", fnv1a(sweep_text.as_bytes())),
-        "seed": plan.excitation.seed,
+        "seed": plan.excitation.seed(),
+        "excitation": serde_json::to_value(&plan.excitation)?,
+        "iso2631_valid_to_hz": (0.2 / (plan.time_step_s * plan.decimation as f64)).min(100.0),
         "backend": if on_cpu { "cpu" } else { "gpu" },
         "adapter": runner.name(),
         "precision": if on_cpu { format!("{:?}", plan.precision) } else { "F32".to_string() },
@@ -213,12 +219,12 @@ fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
 fn write_spectra(
     out_dir: &Path,
     plan: &SweepPlan,
+    axis: usize,
+    [f_lo, f_hi]: [f64; 2],
     variants: &[Variant],
     recordings: &[Recording],
     analysis_start: usize,
 ) -> anyhow::Result<()> {
-    let axis = plan.excitation.axis;
-    let [f_lo, f_hi] = plan.excitation.band_hz;
     let (mut vid, mut input_axis, mut sensor, mut quantity, mut output_axis, mut method) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     let (mut freq, mut gain, mut phase, mut coherence) = (vec![], vec![], vec![], vec![]);

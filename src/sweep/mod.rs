@@ -2,6 +2,7 @@
 //! settings and the outputs; `run_job` expands it into variants, runs them and writes the results.
 
 pub mod job;
+pub mod metrics_table;
 pub mod spec;
 
 pub use job::{JobSummary, run_job};

@@ -1,9 +1,8 @@
 //! The sweep file (TOML): parsed into raw `*Spec` types that refuse unknown keys, then validated with
 //! every problem reported together, each naming the file, the key, the value and what would be valid.
 
-use crate::excitation::RandomWideband;
+use crate::excitation::Excitation;
 use crate::model::{Posture, Subject};
-use crate::solver::INPUT_AXES;
 use crate::solver::batch::Precision;
 use serde::Deserialize;
 use std::path::Path;
@@ -17,7 +16,7 @@ pub struct SweepSpec {
     pub name: String,
     pub population: PopulationSpec,
     pub seat: SeatSpec,
-    pub excitation: ExcitationSpec,
+    pub excitation: Excitation,
     pub solver: SolverSpec,
     pub output: OutputSpec,
 }
@@ -37,20 +36,6 @@ pub struct PopulationSpec {
 pub struct SeatSpec {
     /// Built-in postures: erect_high, erect_low, slouched_high, rig_david.
     pub postures: Vec<String>,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
-pub enum ExcitationSpec {
-    RandomWideband {
-        axis: String,
-        band_hz: [f64; 2],
-        rms_mps2: f64,
-        settling_s: f64,
-        phase_in_s: f64,
-        duration_s: f64,
-        seed: u64,
-    },
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -78,7 +63,7 @@ pub struct SweepPlan {
     pub name: String,
     pub subjects: Vec<Subject>,
     pub postures: Vec<Posture>,
-    pub excitation: RandomWideband,
+    pub excitation: Excitation,
     pub time_step_s: f64,
     pub precision: Precision,
     pub decimation: usize,
@@ -178,18 +163,16 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
             Precision::F64
         }
     };
-    let ExcitationSpec::RandomWideband { axis, band_hz, rms_mps2, settling_s, phase_in_s, duration_s, seed } =
-        spec.excitation.clone();
-    let axis_index = INPUT_AXES.iter().position(|a| *a == axis).unwrap_or_else(|| {
-        problems.push(format!("excitation.axis = \"{axis}\" is not a seat axis; valid: {}", INPUT_AXES.join(", ")));
-        2
-    });
-    let excitation =
-        RandomWideband { axis: axis_index, band_hz, rms: rms_mps2, settling_s, phase_in_s, duration_s, seed };
-    if h > 0.0
-        && let Err(e) = excitation.validate(h)
-    {
-        problems.push(format!("excitation.{e}"));
+    let mut excitation = spec.excitation.clone();
+    match excitation.load(Path::new(file).parent().unwrap_or(Path::new(""))) {
+        Err(e) => problems.push(format!("excitation: {e}")),
+        Ok(()) => {
+            if h > 0.0
+                && let Err(e) = excitation.validate(h)
+            {
+                problems.push(format!("excitation.{e}"));
+            }
+        }
     }
     let rate = spec.output.sample_rate_hz;
     let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };
@@ -201,10 +184,11 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         ));
     }
     let welch_segment_len = (spec.output.welch_segment_s * rate).round() as usize;
-    if welch_segment_len < 16 || spec.output.welch_segment_s > excitation.duration_s {
+    if welch_segment_len < 16 || spec.output.welch_segment_s > excitation.total_duration_s() {
         problems.push(format!(
-            "output.welch_segment_s = {} is not valid: need at least 16 samples and at most excitation.duration_s = {} s",
-            spec.output.welch_segment_s, excitation.duration_s
+            "output.welch_segment_s = {} is not valid: need at least 16 samples and at most the excitation's {} s",
+            spec.output.welch_segment_s,
+            excitation.total_duration_s()
         ));
     }
     if !problems.is_empty() {
@@ -234,7 +218,7 @@ mod tests {
     fn the_quickstart_file_parses() {
         let (_, plan) = parse_sweep("quickstart.toml", GOOD).unwrap();
         assert_eq!(plan.decimation, 5);
-        assert_eq!(plan.excitation.axis, 2);
+        assert_eq!(plan.excitation.sample(1e-3).dominant_axis(), 2);
     }
 
     #[test]

@@ -237,7 +237,7 @@ pub fn pack(
         n_his: nh as u32,
         n_sensors: ns as u32,
         head_link: d0.head_link as u32,
-        n_channels: (9 * ns + 9 + nc) as u32,
+        n_channels: crate::solver::OutputLayout::channel_count(ns, nc) as u32,
         topo_links: 0,
         topo_contacts: topo_contacts as u32,
         topo_controllers: topo_controllers as u32,

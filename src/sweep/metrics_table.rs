@@ -1,0 +1,171 @@
+//! `metrics.parquet` (one row per variant) and `effort.parquet` (one row per variant and actuated DOF;
+//! for the prismatic spinal DOF the "torque" is a force: N²·s and N):
+//! the measures of comfort computed from each variant's recording over the excitation's analysis window.
+//!
+//! The ISO 2631-1 weightings run at the recording rate (`output.sample_rate_hz`); their digital filters
+//! hold the standard's factors to rate/5 (see `metrics::weighting`), which the manifest states as
+//! `iso2631_valid_to_hz`. Record at 500 Hz or more for the full 0.5–80 Hz band.
+
+use super::spec::SweepPlan;
+use crate::excitation::SampledMotion;
+use crate::metrics::effort::effort;
+use crate::metrics::iso2631::{Point, WeightedChannel, comfort_weighting, evaluate_point};
+use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
+use crate::metrics::weighting::Weighting;
+use crate::model::Model;
+use crate::output::parquet::{ColumnData, write_parquet};
+use crate::solver::state::Quantity;
+use crate::solver::{OutputLayout, Recording, VariantStatus};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Named columns of optional numbers, in insertion order.
+#[derive(Default)]
+struct Columns {
+    order: Vec<String>,
+    values: BTreeMap<String, Vec<Option<f64>>>,
+}
+
+impl Columns {
+    /// Sets `name` for row `row` (rows are filled in order; missing entries are null).
+    fn set(&mut self, row: usize, name: &str, value: f64) {
+        if !self.values.contains_key(name) {
+            self.order.push(name.to_string());
+            self.values.insert(name.to_string(), Vec::new());
+        }
+        let col = self.values.get_mut(name).expect("inserted");
+        col.resize(row, None);
+        col.push(value.is_finite().then_some(value));
+    }
+
+    fn into_columns(mut self, rows: usize) -> Vec<(String, ColumnData)> {
+        self.order
+            .iter()
+            .map(|name| {
+                let mut col = self.values.remove(name).expect("named");
+                col.resize(rows, None);
+                (name.clone(), ColumnData::OptF64(col))
+            })
+            .collect()
+    }
+}
+
+/// Writes both tables, over the excitation's analysis window.
+pub fn write_metrics(
+    out_dir: &Path,
+    plan: &SweepPlan,
+    motion: &SampledMotion,
+    models: &[&Model],
+    recordings: &[Recording],
+) -> anyhow::Result<()> {
+    let decimation = plan.decimation;
+    let (start, end) = (motion.analysis_start / decimation, motion.analysis_end.div_ceil(decimation));
+    let fs = 1.0 / (plan.time_step_s * decimation as f64);
+    let mut cols = Columns::default();
+    let (mut effort_vid, mut effort_dof, mut effort_sq, mut effort_work, mut effort_rms) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    let dwell = plan.excitation.dwell_frequency_hz().is_some();
+    for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
+        let end = end.min(r.frames.len());
+        if r.status != VariantStatus::Ok || end <= start + 1 {
+            continue;
+        }
+        let layout = OutputLayout::new(model);
+        let series = |ch: usize| -> Vec<f64> { r.frames[start..end].iter().map(|f| f[ch]).collect() };
+        // Seat surface: the seat pan moves with the seat base, so the base input is the seat's motion.
+        let inputs: Vec<(usize, Vec<f64>)> = (0..6)
+            .map(|k| (k, r.input[start..end].iter().map(|u| u[k]).collect::<Vec<f64>>()))
+            .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
+            .collect();
+        if !inputs.is_empty() {
+            let axes: Vec<(usize, &[f64])> = inputs.iter().map(|(k, v)| (*k, v.as_slice())).collect();
+            let report = evaluate_point(Point::Seat, fs, &axes).map_err(anyhow::Error::msg)?;
+            for a in &report.axes {
+                let unit = if a.axis.starts_with('r') { ("radps2", "radps175") } else { ("mps2", "mps175") };
+                cols.set(row, &format!("seat_aw_{}_{}", a.axis, unit.0), a.stats.rms);
+                cols.set(row, &format!("seat_mtvv_{}_{}", a.axis, unit.0), a.stats.mtvv);
+                cols.set(row, &format!("seat_vdv_{}_{}", a.axis, unit.1), a.stats.vdv);
+                cols.set(row, &format!("seat_crest_factor_{}", a.axis), a.stats.crest_factor);
+            }
+            cols.set(row, "seat_vibration_total_value_mps2", report.total_mps2);
+            cols.set(row, "seat_vdv_total_mps175", report.total_vdv);
+            if let Some(v) = report.msdv_z {
+                cols.set(row, "seat_msdv_z_mps15", v);
+            }
+            if let Some(v) = report.health_aw {
+                cols.set(row, "seat_health_aw_mps2", v);
+            }
+            // Occupant response in the same weightings: head and pelvis, and SEAT from base to pelvis.
+            for sensor in ["head", "pelvis"] {
+                for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                    let w = if k == 2 { Weighting::Wk } else { Weighting::Wd };
+                    let Some(ch) = layout.find(sensor, Quantity::Accel, k) else { continue };
+                    let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
+                    cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), stats.rms);
+                    cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), stats.vdv);
+                    if sensor == "pelvis"
+                        && let Some(base) = inputs.iter().find(|(a, _)| *a == k).map(|(_, v)| v)
+                    {
+                        let base_aw = WeightedChannel::evaluate(w, fs, base).map_err(anyhow::Error::msg)?.rms;
+                        cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), stats.rms / base_aw);
+                    }
+                }
+            }
+        }
+        if dwell {
+            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                let Some(ch) = layout.find("head", Quantity::Accel, k) else { continue };
+                if let Some((f, a)) = first_fft_peak(&series(ch), fs, &FftPeakConfig::default()) {
+                    cols.set(row, &format!("head_fft_peak_{axis}_mps2"), a);
+                    cols.set(row, &format!("head_fft_peak_{axis}_hz"), f);
+                }
+            }
+        }
+        if let Some(ch) = layout.index("seat_pan.force_z_n") {
+            let f = series(ch);
+            let mean = f.iter().sum::<f64>() / f.len() as f64;
+            cols.set(row, "seat_pan_force_z_mean_n", mean);
+            cols.set(
+                row,
+                "seat_pan_force_z_dynamic_rms_n",
+                (f.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / f.len() as f64).sqrt(),
+            );
+            cols.set(row, "seat_pan_force_z_min_n", f.iter().copied().fold(f64::INFINITY, f64::min));
+        }
+        let (mut total_sq, mut total_work) = (0.0, 0.0);
+        for (i, c) in layout.channels.iter().enumerate().filter(|(_, c)| c.quantity == Quantity::Torque) {
+            let Some(rate) = layout.find(&c.source, Quantity::JointRate, 0) else { continue };
+            let e = effort(&series(i), &series(rate), 1.0 / fs);
+            // ∫τ² sums N²·m²·s over the rotational DOFs only (the spinal prismatic DOF's is in N²·s).
+            if layout.channels[rate].name.ends_with("_radps") {
+                total_sq += e.torque_sq_integral;
+            }
+            total_work += e.absolute_work_j;
+            effort_vid.push(row as u64);
+            effort_dof.push(c.source.clone());
+            effort_sq.push(e.torque_sq_integral);
+            effort_work.push(e.absolute_work_j);
+            effort_rms.push(e.torque_rms);
+        }
+        cols.set(row, "muscle_effort_torque_sq_integral_n2m2s", total_sq);
+        cols.set(row, "muscle_effort_absolute_work_j", total_work);
+    }
+    let rows = recordings.len();
+    let mut table: Vec<(String, ColumnData)> = vec![
+        ("variant_id".into(), ColumnData::U64((0..rows as u64).collect())),
+        ("status".into(), ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
+        ("analysis_duration_s".into(), ColumnData::F64(vec![(end - start) as f64 / fs; rows])),
+    ];
+    table.extend(cols.into_columns(rows));
+    write_parquet(&out_dir.join("metrics.parquet"), table)?;
+    write_parquet(
+        &out_dir.join("effort.parquet"),
+        vec![
+            ("variant_id", ColumnData::U64(effort_vid)),
+            ("dof", ColumnData::Str(effort_dof)),
+            ("torque_sq_integral_n2m2s", ColumnData::F64(effort_sq)),
+            ("absolute_work_j", ColumnData::F64(effort_work)),
+            ("torque_rms_nm", ColumnData::F64(effort_rms)),
+        ],
+    )
+}
