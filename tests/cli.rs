@@ -216,3 +216,49 @@ fn iso2631_names_the_row_and_column_of_a_malformed_file() {
     let o = ridesweep(&["iso2631", path.to_str().unwrap(), "--point", "knee"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("valid: seat, backrest, feet"));
 }
+
+#[test]
+fn every_shipped_sweep_file_validates() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let o = ridesweep(&["validate", path.to_str().unwrap()]);
+            assert!(o.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&o.stderr));
+            checked += 1;
+        }
+    }
+    assert!(checked >= 9, "{checked} sweep files");
+}
+
+/// Seed 000's sine dwell writes the comfort measures and the first FFT peaks; the seat's a_w is the
+/// dwell's closed form A·|Wk(5 Hz)|/√2 (the seat pan moves with the seat base).
+#[test]
+fn sine_dwell_sweep_writes_metrics_and_effort() {
+    let out = tempfile::tempdir().unwrap();
+    let o = ridesweep(&[
+        "run",
+        "sweeps/sine_dwell_seed000.toml",
+        "--out",
+        out.path().to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = read(&out.path().join("metrics.parquet"));
+    assert_eq!(m.height(), 2);
+    let get = |c: &str| m.column(c).unwrap_or_else(|_| panic!("no {c}")).f64().unwrap().get(0).unwrap();
+    let want = 0.2 * 9.80665 * 1.039 / 2f64.sqrt();
+    assert!((get("seat_aw_z_mps2") - want).abs() < 0.01 * want, "seat a_w {}", get("seat_aw_z_mps2"));
+    assert_eq!(get("head_fft_peak_z_hz"), 5.0);
+    assert!(get("head_fft_peak_z_mps2") > 1.962);
+    assert!(get("muscle_effort_absolute_work_j") > 0.0);
+    let effort = read(&out.path().join("effort.parquet"));
+    assert!(effort.height() > 20, "{} effort rows", effort.height());
+    assert!(!out.path().join("spectra.parquet").exists(), "a single-frequency dwell has no spectra");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["iso2631_valid_to_hz"], 100.0);
+    assert_eq!(manifest["excitation"]["kind"], "sine_dwell");
+}
