@@ -6,26 +6,11 @@ mod common;
 use common::*;
 use ridesweep::model::{EhmParameters, Model, Posture, ShearMode, Subject, assemble_ehm};
 use ridesweep::solver::batch::{Precision, run_batch};
-use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
+use ridesweep::solver::gpu::GpuContext;
 use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, OutputLayout, Quantity, Recording, State, VariantStatus};
 
 fn software_gpu() -> Option<GpuContext> {
-    let choice = match std::env::var("RIDESWEEP_GPU_ADAPTER").as_deref() {
-        Ok("gpu") => AdapterChoice::Gpu,
-        _ => AdapterChoice::Software,
-    };
-    match GpuContext::new(choice) {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("RIDESWEEP_REQUIRE_GPU").as_deref() == Ok("1") => {
-            panic!("RIDESWEEP_REQUIRE_GPU=1 but no {choice:?} Vulkan adapter: {e}")
-        }
-        Err(e) => {
-            // Written to stderr directly (not through the test harness's capture) so that a skip shows.
-            use std::io::Write;
-            let _ = writeln!(std::io::stderr(), "SKIPPED: GPU test, no {choice:?} Vulkan adapter ({e})");
-            None
-        }
-    }
+    or_skip(GpuContext::new(gpu_choice()))
 }
 
 /// Occupants, postures and supports varied: three postures with high support at two seat settings,

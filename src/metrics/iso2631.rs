@@ -29,6 +29,9 @@ pub struct VibrationAccumulator {
     window_next: usize,
     window_sum_sq: f64,
     mtvv: f64,
+    decay: f64,
+    exp_sq: f64,
+    mtvv_exp_sq: f64,
 }
 
 /// What [`VibrationAccumulator`] reports (units of the input: m/s² or rad/s²).
@@ -39,6 +42,9 @@ pub struct VibrationStats {
     pub rms: f64,
     /// Maximum transient vibration value: the largest 1 s running r.m.s. (linear integration, Eq. (4)).
     pub mtvv: f64,
+    /// MTVV from the exponential running r.m.s. of Eq. (5) (τ = 1 s), the form a stream evaluates
+    /// without history (see `metrics::streaming`).
+    pub mtvv_exponential: f64,
     /// Vibration dose value (∫a⁴dt)^¼, Eq. (7): m/s^1.75 for accelerations.
     pub vdv: f64,
     /// (∫a²dt)^½: the motion sickness dose value MSDV of Eq. (12) when the signal is Wf-weighted (m/s^1.5).
@@ -72,6 +78,9 @@ impl VibrationAccumulator {
             window_next: 0,
             window_sum_sq: 0.0,
             mtvv: 0.0,
+            decay: (-time_step_s / RUNNING_RMS_TAU_S).exp(),
+            exp_sq: 0.0,
+            mtvv_exp_sq: 0.0,
         }
     }
 
@@ -87,6 +96,8 @@ impl VibrationAccumulator {
         // A running sum drifts by rounding; refresh it exactly once per window.
         self.window_sum_sq =
             if self.window_next == 0 { self.window.iter().sum() } else { (self.window_sum_sq + a2 - old).max(0.0) };
+        self.exp_sq = self.decay * self.exp_sq + (1.0 - self.decay) * a2;
+        self.mtvv_exp_sq = self.mtvv_exp_sq.max(self.exp_sq);
         if self.samples as usize >= self.window.len() {
             self.mtvv = self.mtvv.max((self.window_sum_sq / self.window.len() as f64).sqrt());
         }
@@ -104,6 +115,7 @@ impl VibrationAccumulator {
             duration_s,
             rms,
             mtvv,
+            mtvv_exponential: self.mtvv_exp_sq.sqrt(),
             vdv,
             dose_2: (self.sum_sq * self.time_step_s).sqrt(),
             peak: self.peak,

@@ -6,4 +6,5 @@ pub mod fit;
 pub mod iso2631;
 pub mod peaks;
 pub mod spectral;
+pub mod streaming;
 pub mod weighting;

@@ -8,6 +8,7 @@
 //! (f5/f6)², so |Wk(1 Hz)| = 0.482.
 //!
 //! Digital form: each analog second-order section goes through the bilinear transform (no prewarping),
+//! realised as a state-variable section with trapezoidal integrators (well conditioned in f32),
 //! then one symmetric 5-tap FIR filter, fitted by least squares, restores the magnitude the bilinear
 //! frequency warping lost. At a 1 kHz solver rate the cascade is within 0.05 % of the analog magnitude
 //! from 0.1 to 100 Hz (plain bilinear: 6.6 % low at 100 Hz); the FIR delays the output by 2 samples,
@@ -119,29 +120,41 @@ impl std::str::FromStr for Weighting {
     }
 }
 
-/// A digital second-order section, `a0` normalised to 1: y = b0 x + b1 x₋₁ + b2 x₋₂ − a1 y₋₁ − a2 y₋₂.
+/// A digital second-order section in the topology-preserving state-variable form (trapezoidal
+/// integrators, Zavalishin): the bilinear transform of the analog section (m_hp·(s/ω0)² + m_bp·(s/ω0) +
+/// m_lp) / ((s/ω0)² + k·(s/ω0) + 1), with g = ω0·T/2 (no prewarping). It is the same filter as the
+/// direct-form biquad of that transform, but its states are integrator outputs: a section at 0.08 Hz
+/// run at 1 kHz keeps its accuracy in f32, where a direct form's coefficients round its poles away.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Biquad {
-    pub b: [f64; 3],
-    pub a: [f64; 2],
+pub struct Section {
+    pub g: f64,
+    pub k: f64,
+    pub m_hp: f64,
+    pub m_bp: f64,
+    pub m_lp: f64,
+    /// The analog section this one discretises (for its response).
+    analog: AnalogSection,
 }
 
-impl Biquad {
-    /// Bilinear transform s = 2fs·(1 − z⁻¹)/(1 + z⁻¹) of an analog section.
-    fn bilinear((num, den): &AnalogSection, sample_rate_hz: f64) -> Biquad {
-        let k = 2.0 * sample_rate_hz;
-        let map = |c: &[f64; 3]| {
-            let (c2, c1, c0) = (c[0] * k * k, c[1] * k, c[2]);
-            [c2 + c1 + c0, 2.0 * (c0 - c2), c2 - c1 + c0]
-        };
-        let (b, a) = (map(num), map(den));
-        Biquad { b: [b[0] / a[0], b[1] / a[0], b[2] / a[0]], a: [a[1] / a[0], a[2] / a[0]] }
+impl Section {
+    fn trapezoidal((num, den): &AnalogSection, sample_rate_hz: f64) -> Section {
+        let w0 = (den[2] / den[0]).sqrt();
+        Section {
+            g: w0 / (2.0 * sample_rate_hz),
+            k: den[1] / den[0] / w0,
+            m_hp: num[0] / den[0],
+            m_bp: num[1] * w0 / den[2],
+            m_lp: num[2] / den[2],
+            analog: (*num, *den),
+        }
     }
 
-    fn response(&self, z_inv: Complex<f64>) -> Complex<f64> {
-        let num = self.b[0] + z_inv * (self.b[1] + z_inv * self.b[2]);
-        let den = 1.0 + z_inv * (self.a[0] + z_inv * self.a[1]);
-        num / den
+    /// The response at digital frequency `frequency_hz`: the analog section at the bilinear image
+    /// s = j·2fs·tan(πf/fs).
+    fn response(&self, frequency_hz: f64, sample_rate_hz: f64) -> Complex<f64> {
+        let s = Complex::new(0.0, 2.0 * sample_rate_hz * (std::f64::consts::PI * frequency_hz / sample_rate_hz).tan());
+        let (num, den) = &self.analog;
+        (s * s * num[0] + s * num[1] + num[2]) / (s * s * den[0] + s * den[1] + den[2])
     }
 }
 
@@ -153,7 +166,7 @@ pub const CORRECTION_TAPS: usize = 5;
 pub struct WeightingFilter {
     pub weighting: Weighting,
     pub sample_rate_hz: f64,
-    pub sections: Vec<Biquad>,
+    pub sections: Vec<Section>,
     pub correction: [f64; CORRECTION_TAPS],
 }
 
@@ -165,8 +178,8 @@ impl WeightingFilter {
                 "a sample rate of {sample_rate_hz} Hz cannot carry an ISO 2631-1 weighting; valid: ≥ 20 Hz (≥ 400 Hz for the 0.5–80 Hz band)"
             ));
         }
-        let sections: Vec<Biquad> =
-            weighting.analog_sections().iter().map(|s| Biquad::bilinear(s, sample_rate_hz)).collect();
+        let sections: Vec<Section> =
+            weighting.analog_sections().iter().map(|s| Section::trapezoidal(s, sample_rate_hz)).collect();
         let mut filter = WeightingFilter { weighting, sample_rate_hz, sections, correction: [0.0, 0.0, 1.0, 0.0, 0.0] };
         filter.correction = filter.fit_correction();
         Ok(filter)
@@ -192,8 +205,7 @@ impl WeightingFilter {
     }
 
     fn cascade_response(&self, frequency_hz: f64) -> Complex<f64> {
-        let z_inv = Complex::from_polar(1.0, -TAU * frequency_hz / self.sample_rate_hz);
-        self.sections.iter().map(|s| s.response(z_inv)).product()
+        self.sections.iter().map(|s| s.response(frequency_hz, self.sample_rate_hz)).product()
     }
 
     /// The digital filter's response at `frequency_hz` (including the FIR's 2-sample delay).
@@ -220,8 +232,8 @@ impl WeightingFilter {
     }
 }
 
-/// The memory of a [`WeightingFilter`] (transposed direct form II per section, then the FIR's delay
-/// line): all a streaming evaluation keeps per channel.
+/// The memory of a [`WeightingFilter`] (two integrator states per section, then the FIR's delay line):
+/// all a streaming evaluation keeps per channel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilterState {
     sections: Vec<[f64; 2]>,
@@ -233,10 +245,14 @@ impl FilterState {
     pub fn step(&mut self, filter: &WeightingFilter, x: f64) -> f64 {
         let mut v = x;
         for (s, q) in filter.sections.iter().zip(&mut self.sections) {
-            let y = s.b[0] * v + q[0];
-            q[0] = s.b[1] * v - s.a[0] * y + q[1];
-            q[1] = s.b[2] * v - s.a[1] * y;
-            v = y;
+            let hp = (v - (s.g + s.k) * q[0] - q[1]) / (1.0 + s.g * (s.g + s.k));
+            let v1 = s.g * hp;
+            let bp = v1 + q[0];
+            q[0] = bp + v1;
+            let v2 = s.g * bp;
+            let lp = v2 + q[1];
+            q[1] = lp + v2;
+            v = s.m_hp * hp + s.m_bp * bp + s.m_lp * lp;
         }
         let c = &filter.correction;
         let y = c[0] * v + c[1] * self.fir[0] + c[2] * self.fir[1] + c[3] * self.fir[2] + c[4] * self.fir[3];

@@ -80,3 +80,30 @@ pub fn conservative(mut model: Model, eq: Option<&State<f64>>) -> Model {
     }
     model
 }
+
+/// The adapter the GPU tests ask for: lavapipe, or a real GPU with RIDESWEEP_GPU_ADAPTER=gpu.
+pub fn gpu_choice() -> ridesweep::solver::gpu::AdapterChoice {
+    match std::env::var("RIDESWEEP_GPU_ADAPTER").as_deref() {
+        Ok("gpu") => ridesweep::solver::gpu::AdapterChoice::Gpu,
+        _ => ridesweep::solver::gpu::AdapterChoice::Software,
+    }
+}
+
+/// `Some(value)`, or, when no adapter could be opened, a skip said on stderr (or a failure with
+/// RIDESWEEP_REQUIRE_GPU=1, as `.ci/run` sets).
+pub fn or_skip<T>(result: Result<T, ridesweep::solver::gpu::GpuError>) -> Option<T> {
+    use ridesweep::solver::gpu::GpuError;
+    match result {
+        Ok(v) => Some(v),
+        Err(e) if !matches!(e, GpuError::NoAdapter { .. } | GpuError::CpuAdapterRefused { .. }) => panic!("{e}"),
+        Err(e) if std::env::var("RIDESWEEP_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("RIDESWEEP_REQUIRE_GPU=1 but no {:?} Vulkan adapter: {e}", gpu_choice())
+        }
+        Err(e) => {
+            // Written to stderr directly (not through the test harness's capture) so that a skip shows.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "SKIPPED: GPU test, no {:?} Vulkan adapter ({e})", gpu_choice());
+            None
+        }
+    }
+}

@@ -78,6 +78,44 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
         .collect()
 }
 
+/// Opens the first adapter that fits `choice`: its description, limits, device and queue.
+pub fn open_device(
+    choice: AdapterChoice,
+) -> Result<(wgpu::AdapterInfo, wgpu::Limits, wgpu::Device, wgpu::Queue), GpuError> {
+    let adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN));
+    let is_cpu = |a: &wgpu::Adapter| a.get_info().device_type == wgpu::DeviceType::Cpu;
+    let adapter = match choice {
+        AdapterChoice::Software => adapters
+            .into_iter()
+            .find(is_cpu)
+            .ok_or_else(|| GpuError::NoAdapter { detail: " of CPU type (Mesa lavapipe)".into() })?,
+        AdapterChoice::Gpu => {
+            let (cpu, real): (Vec<_>, Vec<_>) = adapters.into_iter().partition(is_cpu);
+            match real.into_iter().next() {
+                Some(a) => a,
+                None => {
+                    return Err(match cpu.first() {
+                        Some(a) => GpuError::CpuAdapterRefused {
+                            name: a.get_info().name,
+                            device_type: format!("{:?}", a.get_info().device_type),
+                        },
+                        None => GpuError::NoAdapter { detail: String::new() },
+                    });
+                }
+            }
+        }
+    };
+    let info = adapter.get_info();
+    let limits = adapter.limits();
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("ridesweep"),
+        required_limits: limits.clone(),
+        ..Default::default()
+    }))
+    .map_err(|e| GpuError::Device { name: info.name.clone(), message: e.to_string() })?;
+    Ok((info, limits, device, queue))
+}
+
 /// An open device with the stepping pipeline.
 pub struct GpuContext {
     device: wgpu::Device,
@@ -95,37 +133,7 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the first adapter that fits `choice`.
     pub fn new(choice: AdapterChoice) -> Result<Self, GpuError> {
-        let adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN));
-        let is_cpu = |a: &wgpu::Adapter| a.get_info().device_type == wgpu::DeviceType::Cpu;
-        let adapter = match choice {
-            AdapterChoice::Software => adapters
-                .into_iter()
-                .find(is_cpu)
-                .ok_or_else(|| GpuError::NoAdapter { detail: " of CPU type (Mesa lavapipe)".into() })?,
-            AdapterChoice::Gpu => {
-                let (cpu, real): (Vec<_>, Vec<_>) = adapters.into_iter().partition(is_cpu);
-                match real.into_iter().next() {
-                    Some(a) => a,
-                    None => {
-                        return Err(match cpu.first() {
-                            Some(a) => GpuError::CpuAdapterRefused {
-                                name: a.get_info().name,
-                                device_type: format!("{:?}", a.get_info().device_type),
-                            },
-                            None => GpuError::NoAdapter { detail: String::new() },
-                        });
-                    }
-                }
-            }
-        };
-        let info = adapter.get_info();
-        let limits = adapter.limits();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("ridesweep"),
-            required_limits: limits.clone(),
-            ..Default::default()
-        }))
-        .map_err(|e| GpuError::Device { name: info.name.clone(), message: e.to_string() })?;
+        let (info, limits, device, queue) = open_device(choice)?;
         let source = layout::kernel_source();
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -428,25 +436,32 @@ impl GpuContext {
             .collect())
     }
 
-    /// Maps a readback buffer once `submission` has completed (later submissions may still run) and
-    /// copies it out as f32.
     fn read(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex) -> Result<Vec<f32>, GpuError> {
-        let (tx, rx) = mpsc::channel();
-        buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::Wait { submission_index: Some(submission), timeout: None })
-            .map_err(|e| GpuError::Run { message: format!("waiting for the device: {e}") })?;
-        rx.recv()
-            .map_err(|e| GpuError::Run { message: e.to_string() })?
-            .map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
-        let data = {
-            let view =
-                buffer.get_mapped_range(..).map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
-            bytemuck::cast_slice::<u8, f32>(&view).to_vec()
-        };
-        buffer.unmap();
-        Ok(data)
+        read_buffer(&self.device, buffer, submission)
     }
+}
+
+/// Maps a readback buffer once `submission` has completed (later submissions may still run) and copies
+/// it out as f32.
+pub fn read_buffer(
+    device: &wgpu::Device,
+    buffer: &wgpu::Buffer,
+    submission: wgpu::SubmissionIndex,
+) -> Result<Vec<f32>, GpuError> {
+    let (tx, rx) = mpsc::channel();
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::Wait { submission_index: Some(submission), timeout: None })
+        .map_err(|e| GpuError::Run { message: format!("waiting for the device: {e}") })?;
+    rx.recv()
+        .map_err(|e| GpuError::Run { message: e.to_string() })?
+        .map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
+    let data = {
+        let view = buffer.get_mapped_range(..).map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
+        bytemuck::cast_slice::<u8, f32>(&view).to_vec()
+    };
+    buffer.unmap();
+    Ok(data)
 }

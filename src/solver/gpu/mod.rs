@@ -4,4 +4,4 @@
 pub mod context;
 pub mod layout;
 
-pub use context::{AdapterChoice, GpuContext, GpuError, list_adapters};
+pub use context::{AdapterChoice, GpuContext, GpuError, list_adapters, open_device, read_buffer};
