@@ -262,3 +262,51 @@ fn sine_dwell_sweep_writes_metrics_and_effort() {
     assert_eq!(manifest["iso2631_valid_to_hz"], 100.0);
     assert_eq!(manifest["excitation"]["kind"], "sine_dwell");
 }
+
+/// Seed 001 Eq. 1's rotational gains under fore-aft random vibration: head pitch angular acceleration
+/// per seat acceleration from the time histories (Welch H1 of angular velocity, times jω) agrees with the
+/// linearised model's where the coherence is high. At 0.2 m/s² the seat's shear restraints hold (at
+/// 1 m/s² fore-aft they slip, coherence drops below 0.6 and the gains part: the nonlinear model).
+#[test]
+fn fore_aft_run_reports_head_pitch_gains_that_match_the_linearised_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml"))
+        .unwrap()
+        .replace("axis = \"z\"", "axis = \"x\"")
+        .replace("band_hz = [0.5, 20.0]", "band_hz = [0.2, 12.0]")
+        .replace("rms_mps2 = 1.0", "rms_mps2 = 0.2")
+        .replace("timeseries = true", "timeseries = false");
+    let sweep = dir.path().join("fore_aft.toml");
+    std::fs::write(&sweep, text).unwrap();
+    let out = dir.path().join("out");
+    let o = ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let spectra = read(&out.join("spectra.parquet"));
+    let pick = |method: &str| {
+        let mask = spectra.column("sensor").unwrap().str().unwrap().equal("head")
+            & spectra.column("quantity").unwrap().str().unwrap().equal("ang_accel")
+            & spectra.column("output_axis").unwrap().str().unwrap().equal("pitch")
+            & spectra.column("method").unwrap().str().unwrap().equal(method);
+        spectra.filter(&mask).unwrap()
+    };
+    let (welch, linear) = (pick("welch_h1"), pick("linearised"));
+    assert_eq!(welch.height(), linear.height());
+    let col =
+        |df: &DataFrame, c: &str| -> Vec<f64> { df.column(c).unwrap().f64().unwrap().into_no_null_iter().collect() };
+    let (f, gw, coh, gl) =
+        (col(&welch, "freq_hz"), col(&welch, "gain"), col(&welch, "coherence"), col(&linear, "gain"));
+    let mut checked = 0;
+    for i in 0..f.len() {
+        if (1.0..=8.0).contains(&f[i]) && coh[i] > 0.95 {
+            assert!(
+                (gw[i] - gl[i]).abs() < 0.1 * gl[i],
+                "{} Hz: Welch {} vs linearised {} (rad/s² per m/s²)",
+                f[i],
+                gw[i],
+                gl[i]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "only {checked} frequencies with coherence > 0.95");
+}

@@ -189,7 +189,13 @@ struct SpectrumChannel {
     sensor: String,
     quantity: &'static str,
     output_axis: &'static str,
+    /// The recorded channel is an angular velocity whose gain is reported as angular acceleration
+    /// (H·jω): seed 001 Eq. 1's rotational gains, rad/s² per m/s² (or per rad/s²).
+    differentiate: bool,
 }
+
+/// Sensors whose rotations are reduced to gains (seed 001 Eq. 1: head, trunk, pelvis).
+pub const ROTATION_SENSORS: [&str; 3] = ["head", "chest", "pelvis"];
 
 fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
     let layout = OutputLayout::new(model);
@@ -198,7 +204,26 @@ fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
     for sensor in SPECTRUM_SENSORS {
         for (k, a) in xyz.iter().enumerate() {
             if let Some(channel) = layout.find(sensor, Quantity::Accel, k) {
-                out.push(SpectrumChannel { channel, sensor: sensor.into(), quantity: "accel", output_axis: a });
+                out.push(SpectrumChannel {
+                    channel,
+                    sensor: sensor.into(),
+                    quantity: "accel",
+                    output_axis: a,
+                    differentiate: false,
+                });
+            }
+        }
+    }
+    for sensor in ROTATION_SENSORS {
+        for (k, a) in ["roll", "pitch", "yaw"].iter().enumerate() {
+            if let Some(channel) = layout.find(sensor, Quantity::AngVel, k) {
+                out.push(SpectrumChannel {
+                    channel,
+                    sensor: sensor.into(),
+                    quantity: "ang_accel",
+                    output_axis: a,
+                    differentiate: true,
+                });
             }
         }
     }
@@ -210,6 +235,7 @@ fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
                 sensor: surface.to_string(),
                 quantity: "apparent_mass",
                 output_axis: xyz[input_axis],
+                differentiate: false,
             });
         }
     }
@@ -248,7 +274,14 @@ fn write_spectra(
             }
             let lin = first_grid.as_ref().expect("grid");
             for (j, &i) in picks.iter().enumerate() {
-                for (m, h, coh) in [("welch_h1", est.h1[i], Some(est.coherence[i])), ("linearised", lin[j][k], None)] {
+                let jw = if ch.differentiate {
+                    realfft::num_complex::Complex::new(0.0, std::f64::consts::TAU * est.freqs_hz[i])
+                } else {
+                    realfft::num_complex::Complex::new(1.0, 0.0)
+                };
+                for (m, h, coh) in
+                    [("welch_h1", est.h1[i] * jw, Some(est.coherence[i])), ("linearised", lin[j][k] * jw, None)]
+                {
                     vid.push(id as u64);
                     input_axis.push(INPUT_AXES[axis].to_string());
                     sensor.push(ch.sensor.clone());
