@@ -4,6 +4,7 @@
 
 pub mod cli;
 pub mod excitation;
+pub mod input;
 pub mod math;
 pub mod metrics;
 pub mod model;

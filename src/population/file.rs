@@ -276,7 +276,7 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         problems.push("the population is empty: give subjects, percentiles or a sample".into());
     }
     if !problems.is_empty() {
-        anyhow::bail!("{file}: {} problem(s):\n  - {}", problems.len(), problems.join("\n  - "));
+        anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
     Ok(subjects)
 }
@@ -437,6 +437,14 @@ truncate = ["F05", "M95"]
         assert!(err.contains("subjects[0].mass_kg = -61 is not valid; valid: 30–250"), "{err}");
         assert!(err.contains("percentiles[1]: \"M150\": the percentile must be between 0 and 100"), "{err}");
         assert!(err.contains("sample.female_fraction = 1.5 is not valid; valid: 0–1"), "{err}");
+        for located in [
+            "line 8: subjects[0].sex",
+            "line 10: subjects[0].mass_kg",
+            "line 4: percentiles[1]",
+            "line 16: sample.female_fraction",
+        ] {
+            assert!(err.contains(located), "{located} in {err}");
+        }
         let unknown =
             load_population("p.toml", &GOOD.replace("seed = 3", "seed = 3\ncolour = 1")).unwrap_err().to_string();
         assert!(

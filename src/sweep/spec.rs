@@ -192,7 +192,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         ));
     }
     if !problems.is_empty() {
-        anyhow::bail!("{file}: {} problem(s):\n  - {}", problems.len(), problems.join("\n  - "));
+        anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
     let plan = SweepPlan {
         name: spec.name.clone(),
@@ -235,5 +235,6 @@ mod tests {
         assert!(err.contains("2 problem(s)"), "{err}");
         assert!(err.contains("seat.postures: \"lounging\" is not a known posture; valid: erect_high"), "{err}");
         assert!(err.contains("solver.precision = \"f16\" is not valid; valid: f32, f64"), "{err}");
+        assert!(err.contains("line 11: seat.postures") && err.contains("line 25: solver.precision"), "{err}");
     }
 }
