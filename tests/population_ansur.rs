@@ -122,3 +122,81 @@ fn a_bootstrap_of_real_rows_reproduces_the_file() {
         assert!((a - b).abs() < 0.01 * a, "P{p}: {a} vs {b}");
     }
 }
+
+fn sampled(design: &str, extra: &str, count: usize, seed: u64) -> Vec<ridesweep::model::Subject> {
+    let file = format!(
+        "schema_version = 1\nname = \"d\"\n[sample]\nsource = \"ansur2\"\ncount = {count}\nfemale_fraction = 0.5\ndesign = \"{design}\"\nseed = {seed}\n{extra}"
+    );
+    ridesweep::population::load_population("d.toml", &file).unwrap()
+}
+
+/// Every design reproduces the raw survey's per-sex stature and mass percentiles (P5, P50, P95) within
+/// 1 % with 20,000 draws per sex, and the same seed gives the same population bit for bit.
+#[test]
+fn every_design_reproduces_the_survey_and_is_reproducible() {
+    for design in ["random", "latin_hypercube", "sobol", "stratified"] {
+        let pop = sampled(design, "", 40_000, 17);
+        for (sex, name) in [(ridesweep::model::Sex::Female, "FEMALE"), (ridesweep::model::Sex::Male, "MALE")] {
+            let survey = read_ansur(&raw(name)).unwrap();
+            let mine: Vec<_> = pop.iter().filter(|s| s.sex == sex).collect();
+            assert_eq!(mine.len(), 20_000);
+            for (what, sv, sm) in [
+                (
+                    "stature",
+                    survey.iter().map(|r| r.stature_m).collect::<Vec<_>>(),
+                    mine.iter().map(|s| s.stature_m).collect::<Vec<_>>(),
+                ),
+                ("mass", survey.iter().map(|r| r.mass_kg).collect(), mine.iter().map(|s| s.mass_kg).collect()),
+            ] {
+                for p in [5.0, 50.0, 95.0] {
+                    let (s, m) = (percentile(&sv, p), percentile(&sm, p));
+                    assert!((m - s).abs() < 0.01 * s, "{design} {name} {what} P{p}: survey {s}, sampled {m}");
+                }
+            }
+        }
+        let again = sampled(design, "", 40_000, 17);
+        assert!(
+            pop.iter()
+                .zip(&again)
+                .all(|(a, b)| a.stature_m.to_bits() == b.stature_m.to_bits()
+                    && a.mass_kg.to_bits() == b.mass_kg.to_bits())
+        );
+        let other = sampled(design, "", 40_000, 18);
+        assert_ne!(pop[0].stature_m, other[0].stature_m, "{design}: another seed, another population");
+    }
+}
+
+/// Stratified by sex and percentile band: with 5 bands between the 5th-percentile woman and the
+/// 95th-percentile man, each sex's stature distribution (truncated to that range) has exactly a fifth
+/// of its draws in each fifth of its probability.
+#[test]
+fn stratified_design_fills_every_band_equally() {
+    let committed: Derived = toml::from_str(&std::fs::read_to_string(derived_path()).unwrap()).unwrap();
+    let pop = sampled("stratified", "bands = 5\ntruncate = [\"F05\", \"M95\"]\n", 1000, 4);
+    let ansur = ridesweep::population::AnsurDerived::built_in();
+    let (lo, hi) = (
+        ridesweep::population::percentile_subject(&ansur, ridesweep::model::Sex::Female, 5.0).unwrap().stature_m,
+        ridesweep::population::percentile_subject(&ansur, ridesweep::model::Sex::Male, 95.0).unwrap().stature_m,
+    );
+    for (sex, stats) in
+        [(ridesweep::model::Sex::Female, &committed.female), (ridesweep::model::Sex::Male, &committed.male)]
+    {
+        let (mu, sd) = (stats.mean[0], stats.covariance[0][0].sqrt());
+        let cdf = |x: f64| ridesweep::population::percentile::normal_cdf((x - mu) / sd);
+        let (p_lo, p_hi) = (cdf(lo), cdf(hi));
+        let mut counts = [0usize; 5];
+        for s in pop.iter().filter(|s| s.sex == sex) {
+            let u = (cdf(s.stature_m) - p_lo) / (p_hi - p_lo);
+            assert!((0.0..=1.0).contains(&u), "{} outside the range", s.stature_m);
+            counts[((u * 5.0) as usize).min(4)] += 1;
+        }
+        assert_eq!(counts, [100; 5], "{sex:?}");
+    }
+    let err = ridesweep::population::load_population(
+        "d.toml",
+        "schema_version = 1\nname = \"d\"\n[sample]\nsource = \"ansur2\"\ncount = 10\nfemale_fraction = 0.5\ndesign = \"sobol\"\nbands = 3\nseed = 1\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("line 8: sample.bands is for design = \"stratified\""), "{err}");
+}

@@ -50,3 +50,56 @@ fn apparent_mass_resonance_and_low_frequency_mass_stay_in_range_from_f05_to_m95(
     let heavy = rows.iter().find(|r| r.0 == "M95").unwrap();
     assert!(heavy.3 < light.3, "resonance {} Hz (M95) is not below {} Hz (F05)", heavy.3, light.3);
 }
+
+/// A scaling rule overridden from the population file: with contact stiffness ∝ m (exponent 1) a
+/// subject of the reference's stature and sitting height but 1.5× its mass is the reference scaled in
+/// mass alone — every vertical-plane stiffness, damping, gain and load grows with m — so its vertical
+/// apparent mass per kilogram equals the reference's at every frequency (the lateral widening moves
+/// the contacts symmetrically; what is left, 4·10⁻⁴, is geometric: widening splays the legs, which turns
+/// the knee axes a little).
+/// With the default exponent 2/3 the heavier subject's resonance falls.
+#[test]
+fn a_scaling_rule_overridden_in_the_population_file_takes_effect() {
+    let file = |exponent: &str| {
+        format!(
+            "schema_version = 1\nname = \"s\"\n[[subjects]]\nlabel = \"ref\"\nsex = \"male\"\nstature_m = 1.76\nmass_kg = 75.3\nsitting_height_m = 0.92\n[[subjects]]\nlabel = \"heavy\"\nsex = \"male\"\nstature_m = 1.76\nmass_kg = 112.95\nsitting_height_m = 0.92\n{exponent}"
+        )
+    };
+    let per_kg = |text: &str| -> Vec<Vec<f64>> {
+        let subjects = ridesweep::population::load_population("s.toml", text).unwrap();
+        subjects
+            .iter()
+            .map(|s| {
+                let model = ridesweep::model::assemble_ehm(
+                    s.clone(),
+                    ridesweep::model::Posture::erect_high(),
+                    &ridesweep::model::EhmParameters::default(),
+                )
+                .unwrap();
+                let eq = ridesweep::solver::solve_equilibrium(&model).unwrap();
+                let layout = ridesweep::solver::OutputLayout::new(&model);
+                let ch = layout.index("seat_pan.force_z_n").unwrap();
+                let freqs: Vec<f64> = (1..=40).map(|i| 0.25 * i as f64).collect();
+                let h = ridesweep::solver::linearise(&model, &eq.state).frequency_response(&freqs, 2, &[ch]);
+                h.iter().map(|row| row[0].norm() / s.mass_kg).collect()
+            })
+            .collect()
+    };
+    let worst = |v: &[Vec<f64>]| v[0].iter().zip(&v[1]).map(|(a, b)| (a - b).abs() / a).fold(0.0f64, f64::max);
+    let same = per_kg(&file("[scaling]\ncontact_stiffness_mass_exponent = 1.0\n"));
+    let default = per_kg(&file(""));
+    println!(
+        "apparent mass per kg, heavy vs reference: exponent 1 {:.1e}, default {:.1e}",
+        worst(&same),
+        worst(&default)
+    );
+    assert!(worst(&same) < 1e-3, "exponent 1: apparent mass per kg differs by {}", worst(&same));
+    assert!(worst(&default) > 2e-2, "default: apparent mass per kg differs by only {}", worst(&default));
+    let peak = |v: &Vec<f64>| (0..v.len()).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
+    assert!(peak(&default[1]) < peak(&default[0]), "default: the heavier subject's resonance is lower");
+    let err =
+        ridesweep::population::load_population("s.toml", &file("[scaling]\ncontact_stiffness_mass_exponent = 3.0\n"))
+            .unwrap_err()
+            .to_string();
+    assert!(err.contains("scaling.contact_stiffness_mass_exponent = 3 is not valid; valid: 0–1.5"), "{err}");
+}

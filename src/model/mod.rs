@@ -43,12 +43,21 @@ pub struct Subject {
     pub stature_m: f64,
     pub mass_kg: f64,
     pub sitting_height_m: f64,
+    /// The rules that scale the model to this subject (defaults: DESIGN §4.3).
+    pub scaling: scaling::ScalingRules,
 }
 
 impl Subject {
     /// Seed 001 §2.1: the 50th-percentile male of the EHM, 1.76 m, 75.3 kg, erect sitting height 0.92 m.
     pub fn ehm_m50() -> Subject {
-        Subject { label: "M50".into(), sex: Sex::Male, stature_m: 1.76, mass_kg: 75.3, sitting_height_m: 0.92 }
+        Subject {
+            label: "M50".into(),
+            sex: Sex::Male,
+            stature_m: 1.76,
+            mass_kg: 75.3,
+            sitting_height_m: 0.92,
+            scaling: Default::default(),
+        }
     }
 }
 

@@ -8,7 +8,14 @@ use super::topology::{JointKind, Link, MassProperties, Topology};
 use super::{Model, Posture, Sex, Subject};
 
 fn subject(label: &str, mass_kg: f64) -> Subject {
-    Subject { label: label.into(), sex: Sex::Male, stature_m: 0.0, mass_kg, sitting_height_m: 0.0 }
+    Subject {
+        label: label.into(),
+        sex: Sex::Male,
+        stature_m: 0.0,
+        mass_kg,
+        sitting_height_m: 0.0,
+        scaling: Default::default(),
+    }
 }
 
 /// A reference model: no controllers, the given contacts and one sensor, `sensor`, on the last link.

@@ -42,6 +42,64 @@ fn leg_side(body: &str) -> Option<&'static str> {
     }
 }
 
+/// How controller gains follow the body.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GainRule {
+    /// κ ∝ m·L²: each joint keeps its natural frequency and damping ratio (DESIGN §4.3).
+    #[default]
+    MassLengthSquared,
+    /// κ ∝ m: gains grow with mass only.
+    Mass,
+    /// The reference male's gains for every subject.
+    Unscaled,
+}
+
+/// Where segment masses come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SegmentMassRule {
+    /// de Leva (1996) sex-specific fractions, relative to the male's (the reference keeps Table 1).
+    #[default]
+    DeLeva,
+    /// Seed 001 Table 1's fractions for everyone.
+    Reference,
+}
+
+/// The scaling rules that a population file may override (`[scaling]`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScalingRules {
+    /// Exponent of the body-mass ratio on contact stiffness: 2/3 (default: contact area of a body of
+    /// fixed density), 1 keeps stiffness per kilogram (every subject the same seat resonance), 0 keeps
+    /// the reference's stiffness. Valid 0–1.5.
+    pub contact_stiffness_mass_exponent: f64,
+    pub controller_gains: GainRule,
+    pub segment_masses: SegmentMassRule,
+}
+
+impl Default for ScalingRules {
+    fn default() -> Self {
+        ScalingRules {
+            contact_stiffness_mass_exponent: 2.0 / 3.0,
+            controller_gains: GainRule::default(),
+            segment_masses: SegmentMassRule::default(),
+        }
+    }
+}
+
+impl ScalingRules {
+    /// What is not valid, naming the key under `prefix`.
+    pub fn problems(&self, prefix: &str) -> Vec<String> {
+        let e = self.contact_stiffness_mass_exponent;
+        if e.is_finite() && (0.0..=1.5).contains(&e) {
+            Vec::new()
+        } else {
+            vec![format!("{prefix}.contact_stiffness_mass_exponent = {e} is not valid; valid: 0–1.5 (default 2/3)")]
+        }
+    }
+}
+
 /// Scale factors of one subject relative to seed 001's 50th-percentile male.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BodyScaling {
@@ -55,6 +113,7 @@ pub struct BodyScaling {
     pub lateral: f64,
     /// Body mass over the reference's 75.3 kg.
     pub mass_ratio: f64,
+    pub rules: ScalingRules,
 }
 
 impl BodyScaling {
@@ -67,6 +126,7 @@ impl BodyScaling {
             leg: (s.stature_m - s.sitting_height_m) / (r.stature_m - r.sitting_height_m),
             lateral: ((s.mass_kg / s.stature_m) / (r.mass_kg / r.stature_m)).sqrt(),
             mass_ratio: s.mass_kg / r.mass_kg,
+            rules: s.scaling.clone(),
         }
     }
 
@@ -96,7 +156,7 @@ impl BodyScaling {
         let hips = [("left", hip("left")), ("right", hip("right"))];
         let share = |body: &str| {
             let (_, f, m) = DELEVA_GROUPS.iter().find(|(g, _, _)| *g == deleva_group(body)).expect("group");
-            if self.sex == Sex::Female { f / m } else { 1.0 }
+            if self.sex == Sex::Female && self.rules.segment_masses == SegmentMassRule::DeLeva { f / m } else { 1.0 }
         };
         let weights: Vec<f64> = bodies.iter().map(|b| b.mass_kg * share(&b.name)).collect();
         let total: f64 = weights.iter().sum();
@@ -123,12 +183,12 @@ impl BodyScaling {
         (scaled_bodies, scaled_joints)
     }
 
-    /// Contact coefficients for this subject: stiffness ∝ contact area ∝ m^(2/3) (an area of a body of
+    /// Contact coefficients for this subject: by default stiffness ∝ contact area ∝ m^(2/3) (an area of a body of
     /// fixed density scales as mass^(2/3)), so that heavier occupants settle a little lower in frequency
     /// (Fairley & Griffin 1989 report resonance falling with body mass) instead of keeping k/m; damping
     /// ∝ √(k·m) keeps each contact's damping ratio; the backrest preload ∝ m.
     pub fn scale_parameters(&self, params: &EhmParameters) -> EhmParameters {
-        let k = self.mass_ratio.powf(2.0 / 3.0);
+        let k = self.mass_ratio.powf(self.rules.contact_stiffness_mass_exponent);
         let c = (k * self.mass_ratio).sqrt();
         let mut p = params.clone();
         for cp in [&mut p.buttock, &mut p.thigh, &mut p.backrest, &mut p.foot] {
@@ -138,7 +198,11 @@ impl BodyScaling {
             cp.shear_damping_n_s_per_m *= c;
             cp.preload_n *= self.mass_ratio;
         }
-        let his = self.mass_ratio * self.trunk * self.trunk;
+        let his = match self.rules.controller_gains {
+            GainRule::Unscaled => 1.0,
+            GainRule::Mass => self.mass_ratio,
+            GainRule::MassLengthSquared => self.mass_ratio * self.trunk * self.trunk,
+        };
         p.his_pitch_nms_per_rad *= his;
         p.his_roll_nms_per_rad *= his;
         p.his_yaw_nms_per_rad *= his;
@@ -148,11 +212,13 @@ impl BodyScaling {
     /// The factor on a joint's PID gains: κ ∝ m·L² keeps each joint's natural frequency and damping
     /// ratio (DESIGN §4.3); a translation (spinal compression) scales with m.
     pub fn gain_factor(&self, joint: &str, primitive: &str) -> f64 {
-        if primitive == "axial" {
-            return self.mass_ratio;
-        }
         let length = if joint.starts_with("hip") || joint.starts_with("knee") { self.leg } else { self.trunk };
-        self.mass_ratio * length * length
+        match self.rules.controller_gains {
+            GainRule::Unscaled => 1.0,
+            GainRule::Mass => self.mass_ratio,
+            GainRule::MassLengthSquared if primitive == "axial" => self.mass_ratio,
+            GainRule::MassLengthSquared => self.mass_ratio * length * length,
+        }
     }
 }
 
@@ -182,7 +248,14 @@ mod tests {
     #[test]
     fn segment_masses_sum_to_body_mass_for_any_subject() {
         for (sex, mass) in [(Sex::Female, 51.3), (Sex::Male, 110.7)] {
-            let subject = Subject { label: "x".into(), sex, stature_m: 1.6, mass_kg: mass, sitting_height_m: 0.84 };
+            let subject = Subject {
+                label: "x".into(),
+                sex,
+                stature_m: 1.6,
+                mass_kg: mass,
+                sitting_height_m: 0.84,
+                scaling: Default::default(),
+            };
             let (bodies, _) = BodyScaling::for_subject(&subject).scale_tables(&ehm_bodies(), &ehm_joints());
             let total: f64 = bodies.iter().map(|b| b.mass_kg).sum();
             assert!((total - mass).abs() < 1e-9 * mass, "{total} vs {mass}");

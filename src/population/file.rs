@@ -11,6 +11,9 @@ use serde::Deserialize;
 
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// Sampling designs of a statistical population.
+pub const DESIGNS: [&str; 4] = ["random", "latin_hypercube", "sobol", "stratified"];
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PopulationSpec {
@@ -23,6 +26,8 @@ pub struct PopulationSpec {
     #[serde(default)]
     pub percentiles: Vec<String>,
     pub sample: Option<SampleSpec>,
+    /// Overrides of the scaling rules for every subject of the file (DESIGN §4.3 defaults otherwise).
+    pub scaling: Option<crate::model::scaling::ScalingRules>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -47,8 +52,11 @@ pub struct SampleSpec {
     pub count: usize,
     /// Share of women, 0–1.
     pub female_fraction: f64,
-    /// `random` or `latin_hypercube`.
+    /// `random`, `latin_hypercube`, `sobol` or `stratified` (by sex and stature percentile band).
     pub design: String,
+    /// For `design = "stratified"`: equal-probability stature bands per sex (default 5: P0–20, …, P80–100
+    /// of the truncated range).
+    pub bands: Option<usize>,
     pub seed: u64,
     /// Optional stature range as two percentile subjects, for example `["F05", "M95"]`.
     pub truncate: Option<[String; 2]>,
@@ -161,6 +169,7 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
                 stature_m: s.stature_m,
                 mass_kg: s.mass_kg,
                 sitting_height_m: s.sitting_height_m,
+                scaling: Default::default(),
             });
         }
     }
@@ -203,9 +212,15 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         if !(0.0..=1.0).contains(&sample.female_fraction) {
             problems.push(format!("sample.female_fraction = {} is not valid; valid: 0–1", sample.female_fraction));
         }
-        if !["random", "latin_hypercube"].contains(&sample.design.as_str()) {
-            problems
-                .push(format!("sample.design = \"{}\" is not valid; valid: random, latin_hypercube", sample.design));
+        if !DESIGNS.contains(&sample.design.as_str()) {
+            problems.push(format!("sample.design = \"{}\" is not valid; valid: {}", sample.design, DESIGNS.join(", ")));
+        }
+        if let Some(b) = sample.bands {
+            if sample.design != "stratified" {
+                problems.push(format!("sample.bands is for design = \"stratified\", not \"{}\"", sample.design));
+            } else if !(1..=100).contains(&b) || b > sample.count.max(1) {
+                problems.push(format!("sample.bands = {b} is not valid; valid: 1–100 and at most sample.count"));
+            }
         }
         let range = match &sample.truncate {
             None => Some((f64::NEG_INFINITY, f64::INFINITY)),
@@ -248,6 +263,7 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
                                 stature_m: r.stature_m,
                                 mass_kg: r.mass_kg,
                                 sitting_height_m: r.sitting_height_m,
+                                scaling: Default::default(),
                             });
                         }
                     }
@@ -275,6 +291,10 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
     if problems.is_empty() && subjects.is_empty() {
         problems.push("the population is empty: give subjects, percentiles or a sample".into());
     }
+    if let Some(rules) = &spec.scaling {
+        problems.extend(rules.problems("scaling"));
+        subjects.iter_mut().for_each(|s| s.scaling = rules.clone());
+    }
     if !problems.is_empty() {
         anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
@@ -301,10 +321,53 @@ fn sample_nhanes(
     out
 }
 
+/// Normal scores (independent standard normals, one per body dimension) of `n` draws by `design`:
+/// `random` independent draws; `latin_hypercube` one draw in each of `n` equal-probability strata of
+/// every score; `sobol` a digitally shifted Sobol sequence continued from `sobol`; `stratified` the
+/// stature score spread evenly over `bands` equal-probability bands of the stature range
+/// `(p_lo, p_hi)` (in probability), the other scores random. The Cholesky factor is lower triangular, so
+/// stature depends on the first score alone and its strata are stature strata.
+fn design_scores(
+    mvn: &MultivariateNormal<3>,
+    design: &str,
+    n: usize,
+    bands: usize,
+    (p_lo, p_hi): (f64, f64),
+    rng: &mut ChaCha8Rng,
+    sobol: &mut super::sobol::Sobol,
+) -> Vec<[f64; 3]> {
+    let normal = |rng: &mut ChaCha8Rng| normal_quantile(rng.random::<f64>().clamp(1e-12, 1.0 - 1e-12));
+    match design {
+        "latin_hypercube" => {
+            let strata: [Vec<usize>; 3] = std::array::from_fn(|_| {
+                let mut v: Vec<usize> = (0..n).collect();
+                for i in (1..n).rev() {
+                    let j = rng.random_range(0..=i);
+                    v.swap(i, j);
+                }
+                v
+            });
+            (0..n)
+                .map(|i| {
+                    std::array::from_fn(|k| normal_quantile((strata[k][i] as f64 + rng.random::<f64>()) / n as f64))
+                })
+                .collect()
+        }
+        "sobol" => (0..n).map(|_| sobol.next_point()).map(|u| std::array::from_fn(|k| normal_quantile(u[k]))).collect(),
+        "stratified" => (0..n)
+            .map(|i| {
+                let band = i * bands / n;
+                let u = (band as f64 + rng.random::<f64>()) / bands as f64;
+                [normal_quantile(p_lo + (p_hi - p_lo) * u), normal(rng), normal(rng)]
+            })
+            .collect(),
+        _ => mvn.sample(n, rng.random()).iter().map(|x| mvn.scores(x)).collect(),
+    }
+}
+
 /// Draws `count` subjects: each sex's share, from its multivariate normal of (stature, ln mass, sitting
-/// height), by independent draws (`random`) or a Latin hypercube over the normal scores (`latin_hypercube`:
-/// each of `n` equal-probability strata of every score holds one draw), then correlated through the
-/// Cholesky factor; draws outside the stature range are replaced (rejection).
+/// height), through the design's normal scores and the Cholesky factor; draws outside the stature range
+/// are replaced (rejection; the stratified design draws inside it by construction).
 fn sample_normal(mvns: &[MultivariateNormal<3>; 2], spec: &SampleSpec, (lo, hi): (f64, f64)) -> Vec<Subject> {
     let women = (spec.count as f64 * spec.female_fraction).round() as usize;
     let mut out = Vec::with_capacity(spec.count);
@@ -313,28 +376,26 @@ fn sample_normal(mvns: &[MultivariateNormal<3>; 2], spec: &SampleSpec, (lo, hi):
             continue;
         }
         let mvn = &mvns[salt as usize];
-        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_mul(2).wrapping_add(salt));
+        let seed = spec.seed.wrapping_mul(2).wrapping_add(salt);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut sobol = super::sobol::Sobol::new(3, Some(seed));
+        // The stature range in probability, for the stratified design.
+        let probability = |x: f64| {
+            if x.is_finite() {
+                super::percentile::normal_cdf((x - mvn.mean[0]) / mvn.sd(0))
+            } else if x > 0.0 {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let range_p = (probability(lo), probability(hi));
         let mut kept = 0;
         let mut round = 0;
         while kept < n && round < 100 {
             round += 1;
-            let scores: Vec<[f64; 3]> = if spec.design == "latin_hypercube" {
-                let strata: [Vec<usize>; 3] = std::array::from_fn(|_| {
-                    let mut v: Vec<usize> = (0..n).collect();
-                    for i in (1..n).rev() {
-                        let j = rng.random_range(0..=i);
-                        v.swap(i, j);
-                    }
-                    v
-                });
-                (0..n)
-                    .map(|i| {
-                        std::array::from_fn(|k| normal_quantile((strata[k][i] as f64 + rng.random::<f64>()) / n as f64))
-                    })
-                    .collect()
-            } else {
-                mvn.sample(n, rng.random()).iter().map(|x| mvn.scores(x)).collect()
-            };
+            let scores =
+                design_scores(mvn, &spec.design, n - kept, spec.bands.unwrap_or(5), range_p, &mut rng, &mut sobol);
             for z in scores {
                 let x = mvn.from_scores(&z);
                 if kept < n && x[0] >= lo && x[0] <= hi {
@@ -345,6 +406,7 @@ fn sample_normal(mvns: &[MultivariateNormal<3>; 2], spec: &SampleSpec, (lo, hi):
                         stature_m: x[0],
                         mass_kg: x[1].exp(),
                         sitting_height_m: x[2],
+                        scaling: Default::default(),
                     });
                 }
             }

@@ -1,12 +1,13 @@
-//! Populations of occupants from anthropometric survey data. So far: the ANSUR II statistics
-//! (`ansur`) and seeded multivariate-normal sampling of body dimensions (`mvn`); population files,
-//! sampling designs and the scaling rules of the populations issue build on these.
+//! Populations of occupants from anthropometric survey data: the ANSUR II statistics (`ansur`,
+//! `percentile`), NHANES adults (`nhanes`), seeded multivariate-normal sampling (`mvn`) with random,
+//! Latin-hypercube, Sobol (`sobol`) and stratified designs, and population files (`file`).
 
 pub mod ansur;
 pub mod file;
 pub mod mvn;
 pub mod nhanes;
 pub mod percentile;
+pub mod sobol;
 
 pub use ansur::{AnsurSubject, BodyStatistics, percentile, read_ansur};
 pub use file::load_population;

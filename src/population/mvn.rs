@@ -48,6 +48,11 @@ impl<const N: usize> MultivariateNormal<N> {
         Ok(MultivariateNormal { mean, cholesky: l })
     }
 
+    /// The marginal standard deviation of dimension `k`.
+    pub fn sd(&self, k: usize) -> f64 {
+        (0..=k).map(|j| self.cholesky[k][j] * self.cholesky[k][j]).sum::<f64>().sqrt()
+    }
+
     /// Standard normal scores of a point: `L⁻¹ (x − mean)` (forward substitution).
     pub fn scores(&self, x: &[f64; N]) -> [f64; N] {
         let mut z = [0.0; N];

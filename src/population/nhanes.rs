@@ -95,6 +95,7 @@ pub fn bootstrap(
                 stature_m: a.stature_m,
                 mass_kg: a.mass_kg,
                 sitting_height_m: sitting_height_given_stature(ansur, sex, a.stature_m),
+                scaling: Default::default(),
             }
         })
         .collect()

@@ -67,6 +67,22 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
+/// The standard normal distribution Φ(x), through erfc (Numerical Recipes' Chebyshev fit, fractional
+/// error below 1.2e-7 everywhere).
+pub fn normal_cdf(x: f64) -> f64 {
+    let z = (x / std::f64::consts::SQRT_2).abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.26551223
+        + t * (1.00002368
+            + t * (0.37409196
+                + t * (0.09678418
+                    + t * (-0.18628806
+                        + t * (0.27886807
+                            + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277))))))));
+    let erfc = t * poly.exp();
+    if x >= 0.0 { 1.0 - 0.5 * erfc } else { 0.5 * erfc }
+}
+
 /// The subject at `percent` (0–100, exclusive) of stature for `sex`, with mass and sitting height at
 /// their conditional means; labelled like `F05` or `M95`.
 pub fn percentile_subject(stats: &AnsurDerived, sex: Sex, percent: f64) -> Result<Subject, String> {
@@ -83,12 +99,24 @@ pub fn percentile_subject(stats: &AnsurDerived, sex: Sex, percent: f64) -> Resul
         stature_m: stature,
         mass_kg: given(1).exp(),
         sitting_height_m: given(2),
+        scaling: Default::default(),
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Φ at tabulated points (Abramowitz & Stegun Table 26.1), and Φ(Φ⁻¹(p)) = p.
+    #[test]
+    fn normal_cdf_against_the_table_and_the_quantile() {
+        for (x, want) in [(0.0, 0.5), (1.0, 0.841_344_746), (1.96, 0.975_002_105), (-2.5, 0.006_209_665)] {
+            assert!((normal_cdf(x) - want).abs() < 2e-7, "Φ({x}) = {} vs {want}", normal_cdf(x));
+        }
+        for p in [0.001, 0.05, 0.3, 0.5, 0.9, 0.999] {
+            assert!((normal_cdf(normal_quantile(p)) - p).abs() < 2e-7 * p.max(1e-3) / 1e-3);
+        }
+    }
 
     #[test]
     fn normal_quantile_matches_tabulated_values() {
