@@ -73,7 +73,10 @@ fn validate_reports_every_problem_of_a_bad_sweep_file() {
     assert!(stderr.contains("solver.time_step_s = -1 is not valid: need 0 < time_step_s ≤ 0.01 s"), "{stderr}");
     let ok = ridesweep(&["validate", "sweeps/quickstart.toml"]);
     assert!(ok.status.success());
-    assert!(String::from_utf8_lossy(&ok.stdout).contains("valid; 1 subject(s) × 1 posture(s) = 1 variant(s)"));
+    assert!(
+        String::from_utf8_lossy(&ok.stdout)
+            .contains("valid; 1 subject(s) × 1 posture(s) × 1 feature set(s) = 1 variant(s)")
+    );
 }
 
 #[test]
@@ -309,4 +312,50 @@ fn fore_aft_run_reports_head_pitch_gains_that_match_the_linearised_model() {
         }
     }
     assert!(checked > 20, "only {checked} frequencies with coherence > 0.95");
+}
+
+#[test]
+fn model_show_prints_any_feature_set_and_refuses_unknown_features() {
+    let o =
+        ridesweep(&["model", "show", "--features", "wobbling_viscera,no_spine_compression", "--subject", "ansur_F05"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("features on: head_in_space, seat_shear, wobbling_viscera"), "{out}");
+    assert!(
+        out.contains("31 degrees of freedom") && out.contains("thoracic_viscera.z") && !out.contains("t12.axial"),
+        "{out}"
+    );
+    assert!(out.contains("subject ansur_F05"), "{out}");
+    let o = ridesweep(&["model", "show", "--features", "wobbly"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("\"wobbly\" is not a feature; valid: spine_compression"));
+}
+
+/// `feature_sets` makes features a design variable: relaxed and tensed run as two variants, named in
+/// variants.parquet.
+#[test]
+fn a_sweep_runs_every_feature_set() {
+    let out = tempfile::tempdir().unwrap();
+    let o =
+        ridesweep(&["run", "sweeps/relaxed_tensed.toml", "--out", out.path().to_str().unwrap(), "--backend", "cpu"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = read(&out.path().join("variants.parquet"));
+    let col = v.column("features").unwrap().str().unwrap().clone();
+    let features: Vec<&str> = (0..col.len()).filter_map(|i| col.get(i)).collect();
+    assert_eq!(
+        features,
+        vec!["spine_compression,head_in_space,seat_shear", "spine_compression,head_in_space,seat_shear,muscle_tension"]
+    );
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/relaxed_tensed.toml")).unwrap();
+    let bad = text
+        .replace("[[], [\"muscle_tension\"]]", "[[], [\"tensed\"]]")
+        .replace("stiffness_factor = 2.0", "stiffness_factor = 20.0");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, bad).unwrap();
+    let o = ridesweep(&["validate", path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("model.feature_sets[1]: \"tensed\" is not a feature"), "{err}");
+    assert!(err.contains("model.muscle_tension.stiffness_factor = 20 is not valid; valid: 1–10"), "{err}");
 }

@@ -145,3 +145,38 @@ fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_var
         assert_eq!(planted[i].frames, all[i].frames, "variant {i} changed next to an unstable neighbour");
     }
 }
+
+/// Every feature runs on the GPU as on the CPU (f32): time histories within 5 % of each channel's
+/// r.m.s. (for stick-slip friction, the channels that carry signal). Sensor mounting runs with two
+/// mounted sensors (32 links, the reference kernel's size): its default three need the 48-link kernel,
+/// which lavapipe's LLVM takes many minutes to compile (a real GPU's driver does not; the sized kernels
+/// are validated by naga in the unit tests).
+#[test]
+fn gpu_runs_every_feature_like_the_cpu() {
+    let Some(gpu) = software_gpu() else { return };
+    let base = base(5.0);
+    let mut sets: Vec<Vec<String>> = ridesweep::model::Features::built().iter().map(|f| vec![f.to_string()]).collect();
+    sets.extend(["spine_compression", "head_in_space", "seat_shear"].iter().map(|f| vec![format!("no_{f}")]));
+    for set in sets {
+        let mut features = ridesweep::model::Features::from_names(&set).unwrap();
+        if let Some(s) = &mut features.sensor_mounting {
+            s.sensors = vec!["head".into(), "pelvis".into()];
+        }
+        let params = EhmParameters { features, ..Default::default() };
+        let m = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &params).unwrap();
+        let eq = ridesweep::solver::solve_equilibrium(&m).unwrap().state;
+        let vs = vec![(m.clone(), eq)];
+        let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap_or_else(|e| panic!("{set:?}: {e}"));
+        let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
+        let layout = OutputLayout::new(&m);
+        assert_eq!(out[0].status, VariantStatus::Ok, "{set:?}");
+        let ((rel, ch), (rel_s, ch_s)) = relative_difference(&layout, &out[0], &cpu[0]);
+        println!(
+            "{set:?}: largest difference {rel:.2e} ({}), among signal channels {rel_s:.2e} ({})",
+            layout.channels[ch].name, layout.channels[ch_s].name
+        );
+        let friction = matches!(m.contacts[0].shear, ridesweep::model::ShearLaw::Friction { .. });
+        let checked = if friction { rel_s } else { rel };
+        assert!(checked < 0.05, "{set:?}: differs by {checked:.3e} of the r.m.s.");
+    }
+}

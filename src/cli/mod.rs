@@ -71,6 +71,13 @@ pub enum ModelCommand {
         /// Built-in posture: erect_high, erect_low, slouched_high, rig_david.
         #[arg(long, default_value = "erect_high")]
         posture: String,
+        /// Features to turn on at their defaults, or off with a `no_` prefix (comma-separated), for
+        /// example `muscle_tension,no_spine_compression`.
+        #[arg(long, value_delimiter = ',')]
+        features: Vec<String>,
+        /// The occupant: M50 (seed 001's model) or an ANSUR II percentile such as ansur_F05.
+        #[arg(long, default_value = "M50")]
+        subject: String,
     },
 }
 
@@ -137,19 +144,28 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Validate { sweep } => {
             let (_, plan) = load_sweep(&sweep)?;
             println!(
-                "{}: valid; {} subject(s) × {} posture(s) = {} variant(s)",
+                "{}: valid; {} subject(s) × {} posture(s) × {} feature set(s) = {} variant(s)",
                 sweep.display(),
                 plan.subjects.len(),
                 plan.postures.len(),
-                plan.subjects.len() * plan.postures.len()
+                plan.feature_sets.len(),
+                plan.subjects.len() * plan.postures.len() * plan.feature_sets.len()
             );
             Ok(())
         }
-        Command::Model { command: ModelCommand::Show { posture } } => {
+        Command::Model { command: ModelCommand::Show { posture, features, subject } } => {
             let p = Posture::by_name(&posture).ok_or_else(|| {
                 anyhow::anyhow!("--posture {posture}: not a known posture; valid: {}", Posture::BUILT_IN.join(", "))
             })?;
-            let model = assemble_ehm(Subject::ehm_m50(), p, &EhmParameters::default())?;
+            let features =
+                crate::model::Features::from_names(&features).map_err(|e| anyhow::anyhow!("--features: {e}"))?;
+            let subject = crate::sweep::spec::named_subject(&crate::population::AnsurDerived::built_in(), &subject)
+                .ok_or_else(|| {
+                    anyhow::anyhow!("--subject {subject}: not a known subject; valid: M50, ansur_F05 … ansur_M95")
+                })?;
+            let params = EhmParameters { features: features.clone(), ..Default::default() };
+            let model = assemble_ehm(subject, p, &params)?;
+            println!("features on: {}", features.enabled().join(", "));
             print_model(&model);
             Ok(())
         }
@@ -158,6 +174,16 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
 
 fn print_model(model: &crate::model::Model) {
     println!("EHM (seed 001), subject {}, posture {}", model.subject.label, model.posture.name);
+    let springs = model.controllers.iter().filter(|c| c.ki == 0.0).count();
+    println!(
+        "{} links, {} controllers ({springs} of them passive spring-dampers of hung masses), {} head-in-space loops, {} contacts ({:?}), {} sensors",
+        model.topology.links.len(),
+        model.controllers.len(),
+        model.head_in_space.len(),
+        model.contacts.len(),
+        model.contacts.first().map(|c| &c.shear),
+        model.sensors.len()
+    );
     println!("{} degrees of freedom, total mass {:.3} kg", model.dof_count(), model.total_mass_kg());
     println!("\n{:>3}  {:<20} {:<10} {:<9} {:>26}  {:>8}  body", "dof", "link", "parent", "kind", "axis", "mass_kg");
     for (i, l) in model.topology.links.iter().enumerate() {
@@ -189,7 +215,15 @@ fn print_model(model: &crate::model::Model) {
             c.name, c.surface, c.stiffness_n_per_m, c.damping_n_s_per_m, c.shear
         );
     }
-    println!("sensors: {}", model.sensors.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
+    println!(
+        "sensors: {}",
+        model
+            .sensors
+            .iter()
+            .map(|s| format!("{} on {}", s.name, model.topology.links[s.link].body.as_deref().unwrap_or("?")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
 }
 
 fn print_population(subjects: &[Subject], out: Option<&std::path::Path>) -> anyhow::Result<()> {

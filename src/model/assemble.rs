@@ -2,6 +2,7 @@
 //! primitives, the controllers, the seat contacts and the sensors.
 
 use super::elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
+use super::features::Features;
 use super::posture::{BackSupport, Posture};
 use super::scaling::BodyScaling;
 use super::tables::{self, BodyRow, JointRow, JointType, mirror_y};
@@ -62,6 +63,8 @@ pub struct EhmParameters {
     /// Gains that replace [`default_gains`] for named DOFs (`t12.pitch`, `knee_left.flexion`…).
     pub gain_overrides: Vec<(String, JointGains)>,
     pub gravity_mps2: f64,
+    /// Switchable model features (DESIGN §4.2); the default is the reference occupant.
+    pub features: Features,
 }
 
 impl Default for EhmParameters {
@@ -114,6 +117,7 @@ impl Default for EhmParameters {
             his_yaw_nms_per_rad: 1.0,
             gain_overrides: vec![],
             gravity_mps2: 9.81,
+            features: Features::default(),
         }
     }
 }
@@ -331,6 +335,9 @@ pub fn build_topology(bodies: &[BodyRow], joints: &[JointRow], posture: &Posture
                     let below = joint_below.unwrap_or(mp.com_m);
                     vec![("flexion", JointKind::Revolute, limb_plane_axis(above, at, below))]
                 }
+                JointType::Translation => {
+                    vec![("x", JointKind::Prismatic, X), ("y", JointKind::Prismatic, Y), ("z", JointKind::Prismatic, Z)]
+                }
                 JointType::Locked => unreachable!(),
             };
             let origin = placement.link_point(at);
@@ -396,6 +403,61 @@ pub fn assemble_ehm(subject: Subject, posture: Posture, params: &EhmParameters) 
     assemble_with(subject, posture, &scaled, &bodies, &joints, Some(&scaling))
 }
 
+/// The springs of the features' hung masses: (joint, mass kg, natural frequency Hz, damping ratio).
+type HungMass = (String, f64, f64, f64);
+
+/// Applies the features to the tables and parameters: joints locked or freed, masses hung on springs
+/// (visceral masses scaled with body mass), the tangential law, the head-in-space gains. Returns the
+/// edited tables and the hung masses.
+fn apply_features(
+    params: &EhmParameters,
+    bodies: &[BodyRow],
+    joints: &[JointRow],
+    mass_ratio: f64,
+    move_point: &dyn Fn(&str, [f64; 3]) -> [f64; 3],
+) -> (EhmParameters, Vec<BodyRow>, Vec<JointRow>, Vec<HungMass>) {
+    let f = &params.features;
+    let mut p = params.clone();
+    if !f.seat_shear && p.shear_mode == ShearMode::Restraint {
+        // Madymo's default ramp velocity; a `shear_mode` given as friction keeps its own.
+        p.shear_mode = ShearMode::Friction { ramp_velocity_mps: 0.1 };
+    }
+    if !f.head_in_space {
+        (p.his_pitch_nms_per_rad, p.his_roll_nms_per_rad, p.his_yaw_nms_per_rad) = (0.0, 0.0, 0.0);
+    }
+    let mut bodies = bodies.to_vec();
+    let mut joints = joints.to_vec();
+    let mut scaled = f.clone();
+    if let Some(v) = &mut scaled.wobbling_viscera {
+        v.thoracic_mass_kg *= mass_ratio;
+        v.abdominal_mass_kg *= mass_ratio;
+    }
+    let added = scaled.edit_tables(&mut bodies, &mut joints);
+    let mut hung: Vec<HungMass> = added
+        .iter()
+        .map(|j| {
+            let v = scaled.wobbling_viscera.expect("viscera added");
+            let m = bodies.iter().find(|b| b.name == j.child).map_or(0.0, |b| b.mass_kg);
+            (j.name.clone(), m, v.natural_frequency_hz, v.damping_ratio)
+        })
+        .collect();
+    joints.extend(added);
+    if let Some(s) = &f.sensor_mounting
+        && s.mass_kg > 0.0
+    {
+        for name in &s.sensors {
+            if let Some((_, body, point)) = SENSOR_POINTS.iter().find(|(n, _, _)| n == name) {
+                let at = tables::mirror_y(move_point(body, *point));
+                let joint =
+                    super::features::take_mass(&mut bodies, &format!("sensor_{name}"), s.mass_kg, &[body], Some(at));
+                hung.push((joint.name.clone(), s.mass_kg, s.natural_frequency_hz, s.damping_ratio));
+                joints.push(joint);
+            }
+        }
+    }
+    (p, bodies, joints, hung)
+}
+
 /// Assembles a model from body and joint tables as given (for example read with
 /// [`tables::parse_body_table`]), without scaling.
 pub fn assemble(
@@ -430,26 +492,49 @@ fn assemble_with(
         Some(s) => s.point(body, p, &reference_hips),
         None => p,
     };
-    let topology = build_topology(bodies, joints, &posture)?;
-    let nominal_q: Vec<f64> = topology.links.iter().map(|l| posture.joint_angle(&l.name)).collect();
+    let mass_ratio = scaling.map_or(1.0, |s| s.mass_ratio);
+    let (params, bodies, joints, hung) = apply_features(params, bodies, joints, mass_ratio, &move_point);
+    let params = &params;
+    let topology = build_topology(&bodies, &joints, &posture)?;
+    // A joint freed by a feature starts where the posture locked it.
+    let nominal_q: Vec<f64> = topology
+        .links
+        .iter()
+        .map(|l| match (posture.joint_angles_rad.iter().find(|(n, _)| *n == l.name), l.name.split_once('.')) {
+            (Some((_, v)), _) => *v,
+            (None, Some((joint, "pitch"))) => posture.locked_angle(joint),
+            _ => 0.0,
+        })
+        .collect();
     let mut controllers = Vec::new();
     for (dof, link) in topology.links.iter().enumerate() {
         let (joint, primitive) = link.name.split_once('.').expect("joint.primitive");
         if joint == "pelvis" {
             continue;
         }
-        let gains = params
+        if let Some((_, m, f_hz, zeta)) = hung.iter().find(|h| h.0 == joint) {
+            // A hung mass's spring-damper: no integral action, so it sags under gravity.
+            let w = std::f64::consts::TAU * f_hz;
+            controllers.push(JointController { dof, reference: 0.0, kp: m * w * w, ki: 0.0, kd: 2.0 * zeta * m * w });
+            continue;
+        }
+        let mut gains = params
             .gain_overrides
             .iter()
             .find(|(n, _)| *n == link.name)
             .map_or_else(|| default_gains(joint, primitive), |(_, g)| *g);
+        if let (Some(p), "sacroiliac") = (&params.features.pelvis_mobility, joint) {
+            gains = JointGains { kp: p.stiffness_nm_per_rad, kd: p.damping_nms_per_rad };
+        }
         let factor = scaling.map_or(1.0, |s| s.gain_factor(joint, primitive));
+        let (tension_k, tension_c) =
+            params.features.muscle_tension.map_or((1.0, 1.0), |t| (t.stiffness_factor, t.damping_factor));
         controllers.push(JointController {
             dof,
             reference: nominal_q[dof],
-            kp: gains.kp * factor,
-            ki: gains.kp * factor * params.integral_rate_per_s,
-            kd: gains.kd * factor,
+            kp: gains.kp * factor * tension_k,
+            ki: gains.kp * factor * tension_k * params.integral_rate_per_s,
+            kd: gains.kd * factor * tension_c,
         });
     }
     let dof = |name: &str| topology.link_index(name);
@@ -467,6 +552,9 @@ fn assemble_with(
     let sensors = SENSOR_POINTS
         .iter()
         .map(|(name, body, p)| {
+            // A skin-mounted sensor reads its own mass (sensor_mounting), at that mass's centre.
+            let mounted = format!("sensor_{name}");
+            let body = if topology.body(&mounted).is_some() { mounted.as_str() } else { body };
             place(&topology, &format!("sensor.{name}"), body, move_point(body, *p)).map(|(link, point_m)| Sensor {
                 name: name.to_string(),
                 link,

@@ -5,6 +5,7 @@
 pub mod assemble;
 mod elements;
 mod error;
+pub mod features;
 pub mod posture;
 pub mod reference;
 pub mod scaling;
@@ -14,6 +15,7 @@ pub mod topology;
 pub use assemble::{ContactParameters, EhmParameters, JointGains, ShearMode, assemble_ehm};
 pub use elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
 pub use error::ModelError;
+pub use features::Features;
 pub use posture::{BackSupport, Posture};
 pub use topology::{BodyPlacement, JointKind, Link, MassProperties, Topology};
 

@@ -32,6 +32,8 @@ pub enum JointType {
     Revolute,
     /// A joint that carries no degree of freedom.
     Locked,
+    /// Three translations along the parent body's axes (a mass hung on a 3-D spring: features).
+    Translation,
 }
 
 impl JointType {

@@ -27,6 +27,7 @@ pub struct JobSummary {
 
 struct Variant {
     model: Model,
+    features: crate::model::Features,
     initial: State<f64>,
     residual: f64,
     /// The linearisation about `initial`: checks the time step, then gives the `linearised` spectra.
@@ -47,10 +48,10 @@ pub fn run_job(
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
-    let params = EhmParameters::default();
     let mut variants = Vec::new();
     for subject in &plan.subjects {
-        for posture in &plan.postures {
+        for (posture, features) in plan.postures.iter().flat_map(|p| plan.feature_sets.iter().map(move |f| (p, f))) {
+            let params = EhmParameters { features: features.clone(), ..Default::default() };
             let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
             let eq = solve_equilibrium(&model)?;
             let linear = linearise(&model, &eq.state);
@@ -61,7 +62,13 @@ pub fn run_job(
                     posture.name
                 )
             })?;
-            variants.push(Variant { model, initial: eq.state, residual: eq.residual, linear });
+            variants.push(Variant {
+                model,
+                features: features.clone(),
+                initial: eq.state,
+                residual: eq.residual,
+                linear,
+            });
         }
     }
     let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
@@ -153,6 +160,8 @@ fn write_variants(out_dir: &Path, variants: &[Variant], recordings: &[Recording]
             ("posture", s(&|v| v.model.posture.name.clone())),
             ("back_support", s(&|v| format!("{:?}", v.model.posture.back_support).to_lowercase())),
             ("backrest_angle_deg", x(&|v| v.model.posture.backrest_angle_deg)),
+            ("features", s(&|v| v.features.enabled().join(","))),
+            ("dof_count", ColumnData::U64(variants.iter().map(|v| v.model.dof_count() as u64).collect())),
             ("status", ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
             (
                 "failed_at_s",

@@ -16,9 +16,82 @@ pub struct SweepSpec {
     pub name: String,
     pub population: PopulationSpec,
     pub seat: SeatSpec,
+    #[serde(default)]
+    pub model: ModelSpec,
     pub excitation: Excitation,
     pub solver: SolverSpec,
     pub output: OutputSpec,
+}
+
+/// `[model]`: the features of the occupant (DESIGN §4.2). `features` changes the reference occupant
+/// (`muscle_tension` on, `no_spine_compression` off); `feature_sets` instead runs every listed set as
+/// its own variants (a design variable: relaxed and tensed); a parameter table (`[model.muscle_tension]`)
+/// sets that feature's parameters wherever it is on (and, with `features`, turns it on).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    #[serde(default)]
+    pub features: Vec<String>,
+    pub feature_sets: Option<Vec<Vec<String>>>,
+    pub muscle_tension: Option<crate::model::features::MuscleTension>,
+    pub pelvis_mobility: Option<crate::model::features::PelvisMobility>,
+    pub wobbling_viscera: Option<crate::model::features::WobblingViscera>,
+    pub sensor_mounting: Option<crate::model::features::SensorMounting>,
+}
+
+impl ModelSpec {
+    /// The feature sets the sweep runs, or the problems (each naming its key).
+    pub fn feature_sets(&self) -> Result<Vec<crate::model::Features>, Vec<String>> {
+        let lists: Vec<(String, &Vec<String>)> = match &self.feature_sets {
+            Some(sets) => sets.iter().enumerate().map(|(i, s)| (format!("model.feature_sets[{i}]"), s)).collect(),
+            None => vec![("model.features".to_string(), &self.features)],
+        };
+        let mut problems = Vec::new();
+        if self.feature_sets.is_some() && !self.features.is_empty() {
+            problems.push("model.features and model.feature_sets: give one of them".to_string());
+        }
+        let mut out = Vec::new();
+        for (key, names) in lists {
+            match crate::model::Features::from_names(names) {
+                Ok(mut f) => {
+                    // In a list of sets a parameter table applies where its feature is on; a single
+                    // `features` list is turned on by it.
+                    let sets = self.feature_sets.is_some();
+                    if let Some(p) = self.muscle_tension
+                        && (!sets || f.muscle_tension.is_some())
+                    {
+                        f.muscle_tension = Some(p);
+                    }
+                    if let Some(p) = self.pelvis_mobility
+                        && (!sets || f.pelvis_mobility.is_some())
+                    {
+                        f.pelvis_mobility = Some(p);
+                    }
+                    if let Some(p) = self.wobbling_viscera
+                        && (!sets || f.wobbling_viscera.is_some())
+                    {
+                        f.wobbling_viscera = Some(p);
+                    }
+                    if let Some(p) = &self.sensor_mounting
+                        && (!sets || f.sensor_mounting.is_some())
+                    {
+                        f.sensor_mounting = Some(p.clone());
+                    }
+                    out.push(f);
+                }
+                Err(e) => problems.push(format!("{key}: {e}")),
+            }
+        }
+        let given = crate::model::Features {
+            muscle_tension: self.muscle_tension,
+            pelvis_mobility: self.pelvis_mobility,
+            wobbling_viscera: self.wobbling_viscera,
+            sensor_mounting: self.sensor_mounting.clone(),
+            ..Default::default()
+        };
+        problems.extend(given.problems().into_iter().map(|p| p.replacen("features.", "model.", 1)));
+        if problems.is_empty() { Ok(out) } else { Err(problems) }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -63,6 +136,8 @@ pub struct SweepPlan {
     pub name: String,
     pub subjects: Vec<Subject>,
     pub postures: Vec<Posture>,
+    /// The feature sets; every subject × posture runs with each.
+    pub feature_sets: Vec<crate::model::Features>,
     pub excitation: Excitation,
     pub time_step_s: f64,
     pub precision: Precision,
@@ -74,7 +149,7 @@ pub struct SweepPlan {
 /// A subject by name: `M50` is seed 001's 50th-percentile male (1.76 m, 75.3 kg), the model's reference;
 /// `ansur_F05`, `ansur_M95` … are ANSUR II percentile subjects (stature at the percentile, mass and
 /// sitting height at their means given it).
-fn named_subject(ansur: &crate::population::AnsurDerived, name: &str) -> Option<Subject> {
+pub fn named_subject(ansur: &crate::population::AnsurDerived, name: &str) -> Option<Subject> {
     if name == "M50" {
         return Some(Subject::ehm_m50());
     }
@@ -163,6 +238,10 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
             Precision::F64
         }
     };
+    let feature_sets = spec.model.feature_sets().unwrap_or_else(|p| {
+        problems.extend(p);
+        vec![]
+    });
     let mut excitation = spec.excitation.clone();
     match excitation.load(Path::new(file).parent().unwrap_or(Path::new(""))) {
         Err(e) => problems.push(format!("excitation: {e}")),
@@ -198,6 +277,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         name: spec.name.clone(),
         subjects,
         postures,
+        feature_sets,
         excitation,
         time_step_s: h,
         precision,

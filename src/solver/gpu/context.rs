@@ -116,11 +116,41 @@ pub fn open_device(
     Ok((info, limits, device, queue))
 }
 
+/// Compiles the stepping kernel with private arrays of `sizes`.
+fn compile(
+    device: &wgpu::Device,
+    info: &wgpu::AdapterInfo,
+    sizes: layout::KernelSizes,
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    let source = layout::kernel_source_sized(sizes);
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("step.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("step"),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Device {
+            name: info.name.clone(),
+            message: format!("the kernel failed to compile: {e}"),
+        });
+    }
+    Ok(pipeline)
+}
+
 /// An open device with the stepping pipeline.
 pub struct GpuContext {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::ComputePipeline,
+    /// The stepping pipeline per kernel size, compiled when a batch first needs it.
+    pipelines: std::sync::Mutex<Vec<(layout::KernelSizes, std::sync::Arc<wgpu::ComputePipeline>)>>,
     pub info: wgpu::AdapterInfo,
     limits: wgpu::Limits,
     /// Time steps per dispatch (the kernel loops over them; one readback each), halved on a retry.
@@ -134,32 +164,32 @@ impl GpuContext {
     /// Opens the first adapter that fits `choice`.
     pub fn new(choice: AdapterChoice) -> Result<Self, GpuError> {
         let (info, limits, device, queue) = open_device(choice)?;
-        let source = layout::kernel_source();
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("step.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("step"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Device {
-                name: info.name.clone(),
-                message: format!("the kernel failed to compile: {e}"),
-            });
-        }
+        let pipeline = compile(&device, &info, layout::KernelSizes::default())?;
         // Mesa lavapipe (llvmpipe 15) stops an invocation after about 50 RK4 steps of this kernel in one
         // dispatch, leaving its outputs unwritten (measured: 49–60 steps, depending on how many frames it
         // writes, for any batch size); 25 keeps a margin. Real GPUs get more steps per dispatch, and a
         // dispatch that leaves outputs unwritten is retried with half as many (`run`).
         let steps_per_dispatch = if info.device_type == wgpu::DeviceType::Cpu { 25 } else { 500 };
-        Ok(GpuContext { device, queue, pipeline, info, limits, steps_per_dispatch, max_variants_per_chunk: usize::MAX })
+        Ok(GpuContext {
+            device,
+            queue,
+            pipelines: std::sync::Mutex::new(vec![(layout::KernelSizes::default(), std::sync::Arc::new(pipeline))]),
+            info,
+            limits,
+            steps_per_dispatch,
+            max_variants_per_chunk: usize::MAX,
+        })
+    }
+
+    /// The pipeline of the kernel sized for `sizes`, compiled on first use.
+    fn pipeline(&self, sizes: layout::KernelSizes) -> Result<std::sync::Arc<wgpu::ComputePipeline>, GpuError> {
+        let mut cache = self.pipelines.lock().expect("pipeline cache");
+        if let Some((_, p)) = cache.iter().find(|(s, _)| *s == sizes) {
+            return Ok(p.clone());
+        }
+        let p = std::sync::Arc::new(compile(&self.device, &self.info, sizes)?);
+        cache.push((sizes, p.clone()));
+        Ok(p)
     }
 
     /// Runs every `(model, initial state)` through the seat motion `base` (solver rate) with
@@ -232,6 +262,9 @@ impl GpuContext {
         let initials: Vec<&State<f64>> = variants.iter().map(|(_, s)| s).collect();
         let nominals: Vec<&[f64]> = variants.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
         let packed = layout::pack(&dynamics, &initials, &nominals)?;
+        let d0 = &dynamics[0];
+        let pipeline =
+            self.pipeline(layout::KernelSizes::for_counts(d0.links.len(), d0.contacts.len(), d0.controllers.len())?)?;
         let nv = variants.len();
         let nch = packed.header.n_channels as usize;
         let range = PlausibleRange::default();
@@ -281,7 +314,7 @@ impl GpuContext {
         let binds = [0, 1].map(|k| {
             d.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("step"),
-                layout: &self.pipeline.get_bind_group_layout(0),
+                layout: &pipeline.get_bind_group_layout(0),
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: header_buf.as_entire_binding() },
                     wgpu::BindGroupEntry { binding: 1, resource: topo_buf.as_entire_binding() },
@@ -378,7 +411,7 @@ impl GpuContext {
             {
                 let mut pass = encoder
                     .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
-                pass.set_pipeline(&self.pipeline);
+                pass.set_pipeline(&pipeline);
                 pass.set_bind_group(0, &binds[set], &[]);
                 pass.dispatch_workgroups((nv as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
             }

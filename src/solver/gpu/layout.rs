@@ -7,12 +7,50 @@ use crate::solver::dynamics::{Dynamics, ShearConst};
 use crate::solver::state::State;
 use bytemuck::{Pod, Zeroable};
 
-/// Largest number of links (1-DOF primitives) the kernel's private arrays hold.
+/// Largest number of links (1-DOF primitives) the kernel's private arrays hold. The kernel is compiled
+/// for the smallest sizes that hold a batch ([`KernelSizes::for_counts`]), from these up to the caps.
 pub const MAX_LINKS: usize = 32;
-/// Largest number of contact elements.
+/// Largest number of contact elements (the smallest kernel's).
 pub const MAX_CONTACTS: usize = 16;
-/// Largest number of joint controllers.
+/// Largest number of joint controllers (the smallest kernel's).
 pub const MAX_CONTROLLERS: usize = 32;
+/// The largest kernel compiled: beyond this a model runs on the CPU only.
+pub const CAP_LINKS: usize = 96;
+pub const CAP_CONTACTS: usize = 32;
+pub const CAP_CONTROLLERS: usize = 96;
+
+/// The sizes of the kernel's private arrays: the reference occupant's kernel is 32/16/32; a model with
+/// features that add links (hung masses, freed joints) gets a kernel sized up in steps of 16.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct KernelSizes {
+    pub links: usize,
+    pub contacts: usize,
+    pub controllers: usize,
+}
+
+impl Default for KernelSizes {
+    fn default() -> Self {
+        KernelSizes { links: MAX_LINKS, contacts: MAX_CONTACTS, controllers: MAX_CONTROLLERS }
+    }
+}
+
+impl KernelSizes {
+    /// The smallest sizes (multiples of 16, at least the defaults) that hold these counts, or why none do.
+    pub fn for_counts(links: usize, contacts: usize, controllers: usize) -> Result<KernelSizes, LayoutError> {
+        let size = |what: &'static str, count: usize, min: usize, cap: usize| {
+            if count > cap {
+                Err(LayoutError::TooLarge { what, count, limit: cap })
+            } else {
+                Ok(count.div_ceil(16).max(1) * 16).map(|v: usize| v.max(min))
+            }
+        };
+        Ok(KernelSizes {
+            links: size("links", links, MAX_LINKS, CAP_LINKS)?,
+            contacts: size("contacts", contacts, MAX_CONTACTS, CAP_CONTACTS)?,
+            controllers: size("controllers", controllers, MAX_CONTROLLERS, CAP_CONTROLLERS)?,
+        })
+    }
+}
 /// Floats per link in the parameter vector: axis (3), origin (3), spatial inertia blocks a, b, c (27,
 /// row-major).
 pub const LINK_FLOATS: usize = 33;
@@ -77,17 +115,23 @@ header! {
     pad1: u32,
 }
 
-/// The WGSL source of the kernel with its generated preamble (the `Header` struct and the constants).
+/// The WGSL source of the reference-sized kernel.
 pub fn kernel_source() -> String {
+    kernel_source_sized(KernelSizes::default())
+}
+
+/// The WGSL source of the kernel with its generated preamble (the `Header` struct and the constants),
+/// its private arrays of `sizes`.
+pub fn kernel_source_sized(sizes: KernelSizes) -> String {
     let mut s = String::from("// Generated from src/solver/gpu/layout.rs — do not edit here.\nstruct Header {\n");
     for (name, t) in Header::FIELDS {
         s.push_str(&format!("    {name}: {t},\n"));
     }
     s.push_str("}\n");
     for (name, value) in [
-        ("MAX_LINKS", MAX_LINKS as u32),
-        ("MAX_CONTACTS", MAX_CONTACTS as u32),
-        ("MAX_CONTROLLERS", MAX_CONTROLLERS as u32),
+        ("MAX_LINKS", sizes.links as u32),
+        ("MAX_CONTACTS", sizes.contacts as u32),
+        ("MAX_CONTROLLERS", sizes.controllers as u32),
         ("LINK_FLOATS", LINK_FLOATS as u32),
         ("CONTACT_FLOATS", CONTACT_FLOATS as u32),
         ("CONTROLLER_FLOATS", CONTROLLER_FLOATS as u32),
@@ -104,7 +148,7 @@ pub fn kernel_source() -> String {
 /// Why a batch does not fit the kernel.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LayoutError {
-    #[error("the model has {count} {what}, more than the kernel's {limit} (raise MAX_{upper} in src/solver/gpu/layout.rs, or run with --backend cpu)", upper = what.to_uppercase())]
+    #[error("the model has {count} {what}, more than the largest kernel's {limit} (raise CAP_{upper} in src/solver/gpu/layout.rs, or run with --backend cpu)", upper = what.to_uppercase())]
     TooLarge { what: &'static str, count: usize, limit: usize },
     #[error("variant {variant} has another structure than variant 0 ({what}); a GPU batch shares one structure")]
     Structure { variant: usize, what: &'static str },
@@ -133,13 +177,7 @@ pub fn pack(
     let d0 = &dynamics[0];
     let n = d0.links.len();
     let (nk, nc, nh, ns) = (d0.contacts.len(), d0.controllers.len(), d0.head_in_space.len(), d0.sensors.len());
-    for (what, count, limit) in
-        [("links", n, MAX_LINKS), ("contacts", nk, MAX_CONTACTS), ("controllers", nc, MAX_CONTROLLERS)]
-    {
-        if count > limit {
-            return Err(LayoutError::TooLarge { what, count, limit });
-        }
-    }
+    KernelSizes::for_counts(n, nk, nc)?;
     let structure = |d: &Dynamics<f32>| -> Vec<u32> {
         let mut t = Vec::new();
         for l in &d.links {
@@ -264,11 +302,27 @@ mod tests {
     }
 
     #[test]
-    fn the_kernel_parses_and_validates() {
-        let module = module();
-        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&kernel_source())));
+    fn the_kernel_parses_and_validates_at_every_size() {
+        let largest = KernelSizes { links: CAP_LINKS, contacts: CAP_CONTACTS, controllers: CAP_CONTROLLERS };
+        for sizes in [KernelSizes::default(), KernelSizes::for_counts(35, 10, 29).unwrap(), largest] {
+            let source = kernel_source_sized(sizes);
+            let module =
+                naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{sizes:?}: {}", e.emit_to_string(&source)));
+        }
+    }
+
+    #[test]
+    fn kernel_sizes_grow_in_steps_of_16_up_to_the_caps() {
+        assert_eq!(KernelSizes::for_counts(26, 10, 20).unwrap(), KernelSizes::default());
+        assert_eq!(
+            KernelSizes::for_counts(35, 10, 29).unwrap(),
+            KernelSizes { links: 48, contacts: 16, controllers: 32 }
+        );
+        let e = KernelSizes::for_counts(CAP_LINKS + 1, 10, 20).unwrap_err().to_string();
+        assert!(e.contains("more than the largest kernel's 96") && e.contains("--backend cpu"), "{e}");
     }
 
     /// naga's reflection of the WGSL `Header` against the Rust struct: every member at the same offset

@@ -1,0 +1,350 @@
+//! Model features (DESIGN §4.2): the effects the papers disagree about, as switchable, nested parts of
+//! the occupant. A feature is data: it edits the joint and body tables (a degree of freedom locked or
+//! freed, a mass taken out of a body and hung on a spring), the controllers' gains, or a contact law;
+//! the stepper and the kernel run whatever tables result. At its null value a feature vanishes exactly
+//! (a factor of 1, or the part not added at all).
+//!
+//! The reference occupant (seed 001's EHM) has `spine_compression`, `head_in_space` and `seat_shear` on
+//! and the rest off.
+
+use super::tables::{BodyRow, JointRow, JointType};
+use serde::{Deserialize, Serialize};
+
+/// Every feature of DESIGN §4.2, in its order.
+pub const FEATURE_NAMES: [&str; 10] = [
+    "spine_compression",
+    "head_in_space",
+    "seat_shear",
+    "wobbling_viscera",
+    "separate_arms",
+    "muscle_tension",
+    "foam_nonlinearity",
+    "sensor_mounting",
+    "pelvis_mobility",
+    "reflex_delay",
+];
+
+/// Features not built yet: named so that a request for one says so instead of being ignored.
+pub const NOT_BUILT: [&str; 3] = ["separate_arms", "foam_nonlinearity", "reflex_delay"];
+
+/// The braced state (seed 000 §3: subjects relaxed or tensed): co-contraction raises every joint
+/// controller's stiffness and, more, its damping. Null value: both factors 1 (relaxed).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MuscleTension {
+    /// Factor on every joint controller's proportional (and so integral) gain; chosen 2 for tensed
+    /// (seed 000 gives no value). Valid 1–10.
+    pub stiffness_factor: f64,
+    /// Factor on every joint controller's derivative gain; chosen 1.3 for tensed, which keeps the RK4
+    /// stability limit above the default 1 ms step (1.07 ms; the neck's damping sets it: ×2 needs
+    /// 0.5 ms). Valid 1–10.
+    pub damping_factor: f64,
+}
+
+impl Default for MuscleTension {
+    fn default() -> Self {
+        MuscleTension { stiffness_factor: 2.0, damping_factor: 1.3 }
+    }
+}
+
+/// The sacroiliac joint (locked in seed 001 §2.2) unlocked as a spherical joint with PID control.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PelvisMobility {
+    /// Proportional gain per rotation (N·m/rad); chosen like the lumbar joints, 400. Valid 10–10,000.
+    pub stiffness_nm_per_rad: f64,
+    /// Derivative gain (N·m·s/rad); chosen 40. Valid 0–1,000.
+    pub damping_nms_per_rad: f64,
+}
+
+impl Default for PelvisMobility {
+    fn default() -> Self {
+        PelvisMobility { stiffness_nm_per_rad: 400.0, damping_nms_per_rad: 40.0 }
+    }
+}
+
+/// The internal organs as two lumped masses (seed 000 §2.2): a thoracic mass taken out of the upper
+/// torso and an abdominal–pelvic mass taken out of the lower torso and pelvis, each tied to its cavity
+/// by a 3-D spring-damper (a translational joint with a PD controller and no integral action). Null
+/// value: both masses 0 (nothing added).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WobblingViscera {
+    /// Thoracic mass (kg), DESIGN §4.2 about 5; valid 0–8 (of the upper torso's 13.3 kg).
+    pub thoracic_mass_kg: f64,
+    /// Abdominal and pelvic mass (kg), DESIGN §4.2 about 10; valid 0–15 (of the lower torso's and
+    /// pelvis's 21.6 kg).
+    pub abdominal_mass_kg: f64,
+    /// Natural frequency of each mass on its spring (Hz); chosen 4.5, inside the 4–8 Hz abdominal mode
+    /// reported for seated people (Kitazaki & Griffin 1998 put it near 5 Hz); valid 1–20.
+    pub natural_frequency_hz: f64,
+    /// Damping ratio of each mass on its spring; chosen 0.3; valid 0–2.
+    pub damping_ratio: f64,
+}
+
+impl Default for WobblingViscera {
+    fn default() -> Self {
+        WobblingViscera {
+            thoracic_mass_kg: 5.0,
+            abdominal_mass_kg: 10.0,
+            natural_frequency_hz: 4.5,
+            damping_ratio: 0.3,
+        }
+    }
+}
+
+/// Each body sensor as a small mass on a soft-tissue spring (seed 001 §3.1: IMUs strapped to head,
+/// trunk and pelvis). The sensor channel reads the mass, not the body under it. Null value: mass 0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorMounting {
+    /// Sensor and strap mass (kg); chosen 0.05 (an IMU with its strap); valid 0–0.5.
+    pub mass_kg: f64,
+    /// Natural frequency of the mass on the tissue (Hz); chosen 12, in the 8–20 Hz range of
+    /// skin-mounted accelerometers; valid 2–100.
+    pub natural_frequency_hz: f64,
+    /// Damping ratio; chosen 0.2; valid 0–2.
+    pub damping_ratio: f64,
+    /// Sensors that are skin-mounted (names of the model's sensors); default the IMU suit's head,
+    /// chest and pelvis.
+    pub sensors: Vec<String>,
+}
+
+impl Default for SensorMounting {
+    fn default() -> Self {
+        SensorMounting {
+            mass_kg: 0.05,
+            natural_frequency_hz: 12.0,
+            damping_ratio: 0.2,
+            sensors: vec!["head".into(), "chest".into(), "pelvis".into()],
+        }
+    }
+}
+
+/// Which features are on, with their parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Features {
+    /// The axial degree of freedom at T12 (seed 001: locking it raised the vertical acceleration errors
+    /// ×3.8 pelvis, ×2.7 trunk, ×8.8 head). Null: locked.
+    pub spine_compression: bool,
+    /// Head rotational-velocity feedback to the neck (seed 001 §6). Null: zero gains.
+    pub head_in_space: bool,
+    /// Shear restraints with a force limit (seed 001 §4.2). Null: stick-slip friction only (§4.1).
+    pub seat_shear: bool,
+    pub muscle_tension: Option<MuscleTension>,
+    pub pelvis_mobility: Option<PelvisMobility>,
+    pub wobbling_viscera: Option<WobblingViscera>,
+    pub sensor_mounting: Option<SensorMounting>,
+}
+
+impl Default for Features {
+    /// The reference occupant.
+    fn default() -> Self {
+        Features {
+            spine_compression: true,
+            head_in_space: true,
+            seat_shear: true,
+            muscle_tension: None,
+            pelvis_mobility: None,
+            wobbling_viscera: None,
+            sensor_mounting: None,
+        }
+    }
+}
+
+impl Features {
+    /// The reference features changed by a list of names: `muscle_tension` turns a feature on at its
+    /// defaults, `no_spine_compression` turns one off.
+    pub fn from_names<S: AsRef<str>>(names: &[S]) -> Result<Features, String> {
+        let mut f = Features::default();
+        for name in names {
+            let name = name.as_ref();
+            let (on, feature) = match name.strip_prefix("no_") {
+                Some(rest) => (false, rest),
+                None => (true, name),
+            };
+            f.set(feature, on)?;
+        }
+        Ok(f)
+    }
+
+    /// Turns one feature on (at its defaults) or off.
+    pub fn set(&mut self, feature: &str, on: bool) -> Result<(), String> {
+        match feature {
+            "spine_compression" => self.spine_compression = on,
+            "head_in_space" => self.head_in_space = on,
+            "seat_shear" => self.seat_shear = on,
+            "muscle_tension" => self.muscle_tension = on.then(MuscleTension::default),
+            "pelvis_mobility" => self.pelvis_mobility = on.then(PelvisMobility::default),
+            "wobbling_viscera" => self.wobbling_viscera = on.then(WobblingViscera::default),
+            "sensor_mounting" => self.sensor_mounting = on.then(SensorMounting::default),
+            f if NOT_BUILT.contains(&f) => {
+                if on {
+                    return Err(format!("feature \"{f}\" is not built yet; built: {}", Self::built().join(", ")));
+                }
+            }
+            f => {
+                return Err(format!(
+                    "\"{f}\" is not a feature; valid: {} (prefix no_ to turn one off)",
+                    FEATURE_NAMES.join(", ")
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The features that can be switched on.
+    pub fn built() -> Vec<&'static str> {
+        FEATURE_NAMES.iter().copied().filter(|f| !NOT_BUILT.contains(f)).collect()
+    }
+
+    /// The names of the features that are on.
+    pub fn enabled(&self) -> Vec<&'static str> {
+        let on = [
+            self.spine_compression,
+            self.head_in_space,
+            self.seat_shear,
+            self.wobbling_viscera.is_some(),
+            false,
+            self.muscle_tension.is_some(),
+            false,
+            self.sensor_mounting.is_some(),
+            self.pelvis_mobility.is_some(),
+            false,
+        ];
+        FEATURE_NAMES.iter().zip(on).filter(|(_, on)| *on).map(|(n, _)| *n).collect()
+    }
+
+    /// Every parameter outside its plausible range, each with its key and the range.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut check = |key: &str, v: f64, lo: f64, hi: f64| {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                out.push(format!("features.{key} = {v} is not valid; valid: {lo}–{hi}"));
+            }
+        };
+        if let Some(m) = &self.muscle_tension {
+            check("muscle_tension.stiffness_factor", m.stiffness_factor, 1.0, 10.0);
+            check("muscle_tension.damping_factor", m.damping_factor, 1.0, 10.0);
+        }
+        if let Some(p) = &self.pelvis_mobility {
+            check("pelvis_mobility.stiffness_nm_per_rad", p.stiffness_nm_per_rad, 10.0, 10_000.0);
+            check("pelvis_mobility.damping_nms_per_rad", p.damping_nms_per_rad, 0.0, 1_000.0);
+        }
+        if let Some(v) = &self.wobbling_viscera {
+            check("wobbling_viscera.thoracic_mass_kg", v.thoracic_mass_kg, 0.0, 8.0);
+            check("wobbling_viscera.abdominal_mass_kg", v.abdominal_mass_kg, 0.0, 15.0);
+            check("wobbling_viscera.natural_frequency_hz", v.natural_frequency_hz, 1.0, 20.0);
+            check("wobbling_viscera.damping_ratio", v.damping_ratio, 0.0, 2.0);
+        }
+        if let Some(s) = &self.sensor_mounting {
+            check("sensor_mounting.mass_kg", s.mass_kg, 0.0, 0.5);
+            check("sensor_mounting.natural_frequency_hz", s.natural_frequency_hz, 2.0, 100.0);
+            check("sensor_mounting.damping_ratio", s.damping_ratio, 0.0, 2.0);
+        }
+        out
+    }
+
+    /// Edits the joint and body tables: locks or frees joints, and takes the visceral masses out of their
+    /// bodies as new bodies; returns the translational joints that hang them (the caller adds them, and
+    /// the skin-mounted sensors, whose points it knows).
+    pub fn edit_tables(&self, bodies: &mut Vec<BodyRow>, joints: &mut [JointRow]) -> Vec<JointRow> {
+        for j in joints.iter_mut() {
+            if j.name == "t12" && !self.spine_compression && j.joint_type == JointType::SphericalTranslation {
+                j.joint_type = JointType::Spherical;
+            }
+            if j.name == "sacroiliac" && self.pelvis_mobility.is_some() && j.joint_type == JointType::Locked {
+                j.joint_type = JointType::Spherical;
+            }
+        }
+        let mut added = Vec::new();
+        if let Some(v) = &self.wobbling_viscera {
+            for (name, mass, from) in [
+                ("thoracic_viscera", v.thoracic_mass_kg, &["upper_torso_with_arms"][..]),
+                ("abdominal_viscera", v.abdominal_mass_kg, &["lower_torso", "pelvis"][..]),
+            ] {
+                if mass > 0.0 {
+                    added.push(take_mass(bodies, name, mass, from, None));
+                }
+            }
+        }
+        added
+    }
+}
+
+/// Takes `mass` out of the bodies `from` (in proportion to their masses, each at its own centre of
+/// gravity, so no centre moves) into a new body `name` at the mass-weighted centre (or at `at`, table
+/// coordinates in the printed frame), on a translational joint to the first of `from`. The taken bodies
+/// keep their inertia per kilogram; the new one gets a solid sphere's of 0.08 m radius (chosen).
+pub(crate) fn take_mass(
+    bodies: &mut Vec<BodyRow>,
+    name: &str,
+    mass: f64,
+    from: &[&str],
+    at: Option<[f64; 3]>,
+) -> JointRow {
+    let available: f64 = bodies.iter().filter(|b| from.contains(&b.name.as_str())).map(|b| b.mass_kg).sum();
+    let mut centre = [0.0; 3];
+    for b in bodies.iter_mut().filter(|b| from.contains(&b.name.as_str())) {
+        let share = mass * b.mass_kg / available;
+        for (c, p) in centre.iter_mut().zip(b.cg_printed_m) {
+            *c += share * p / mass;
+        }
+        let keep = (b.mass_kg - share) / b.mass_kg;
+        b.inertia_kgm2 = b.inertia_kgm2.map(|i| i * keep);
+        b.mass_kg -= share;
+    }
+    let centre = at.unwrap_or(centre);
+    let radius_m: f64 = 0.08;
+    let i = 0.4 * mass * radius_m * radius_m;
+    bodies.push(BodyRow { name: name.into(), mass_kg: mass, inertia_kgm2: [i; 3], cg_printed_m: centre });
+    JointRow {
+        name: name.into(),
+        parent: from[0].into(),
+        child: name.into(),
+        joint_type: JointType::Translation,
+        position_printed_m: centre,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_turn_features_on_and_off_and_unknown_names_are_refused() {
+        let f = Features::from_names(&["muscle_tension", "no_spine_compression"]).unwrap();
+        assert!(!f.spine_compression && f.muscle_tension.is_some() && f.head_in_space);
+        assert_eq!(f.enabled(), vec!["head_in_space", "seat_shear", "muscle_tension"]);
+        let e = Features::from_names(&["wobbly"]).unwrap_err();
+        assert!(e.contains("\"wobbly\" is not a feature; valid: spine_compression, head_in_space"), "{e}");
+        let e = Features::from_names(&["reflex_delay"]).unwrap_err();
+        assert!(e.contains("not built yet"), "{e}");
+        let bad = Features {
+            muscle_tension: Some(MuscleTension { stiffness_factor: 0.5, damping_factor: 1.3 }),
+            ..Default::default()
+        };
+        assert_eq!(
+            bad.problems(),
+            vec!["features.muscle_tension.stiffness_factor = 0.5 is not valid; valid: 1–10".to_string()]
+        );
+    }
+
+    #[test]
+    fn taking_a_mass_keeps_total_mass_and_the_first_moment() {
+        let mut bodies = super::super::tables::ehm_bodies();
+        let before: f64 = bodies.iter().map(|b| b.mass_kg).sum();
+        let moment = |bs: &[BodyRow]| -> [f64; 3] {
+            std::array::from_fn(|k| bs.iter().map(|b| b.mass_kg * b.cg_printed_m[k]).sum())
+        };
+        let m0 = moment(&bodies);
+        take_mass(&mut bodies, "v", 10.0, &["lower_torso", "pelvis"], None);
+        let after: f64 = bodies.iter().map(|b| b.mass_kg).sum();
+        assert!((after - before).abs() < 1e-12);
+        let m1 = moment(&bodies);
+        for k in 0..3 {
+            assert!((m0[k] - m1[k]).abs() < 1e-12, "first moment {k}: {} vs {}", m0[k], m1[k]);
+        }
+    }
+}

@@ -1,0 +1,311 @@
+//! Model features (DESIGN §4.2): null values reproduce the reference exactly, and each feature switched
+//! on changes the response the way its source says.
+
+mod common;
+use ridesweep::model::features::{Features, MuscleTension, SensorMounting, WobblingViscera};
+use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
+use ridesweep::solver::{LinearModel, OutputLayout, Quantity, linearise, solve_equilibrium};
+
+fn model_with(features: Features) -> Model {
+    let params = EhmParameters { features, ..Default::default() };
+    assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &params).unwrap()
+}
+
+fn linear(model: &Model) -> LinearModel {
+    linearise(model, &solve_equilibrium(model).unwrap().state)
+}
+
+/// |H(f)| of `(sensor, quantity, axis)` over the seat input on `input_axis` at each of `freqs`.
+fn gains(
+    model: &Model,
+    lin: &LinearModel,
+    channel: (&str, Quantity, usize),
+    input_axis: usize,
+    freqs: &[f64],
+) -> Vec<f64> {
+    let ch = OutputLayout::new(model).find(channel.0, channel.1, channel.2).unwrap();
+    lin.frequency_response(freqs, input_axis, &[ch]).iter().map(|r| r[0].norm()).collect()
+}
+
+fn grid() -> Vec<f64> {
+    (1..=120).map(|i| 0.1 * i as f64).collect()
+}
+
+fn peak(f: &[f64], v: &[f64]) -> (f64, f64) {
+    let i = (0..v.len()).max_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap();
+    (f[i], v[i])
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+/// Time histories of 3 s of vertical and fore-aft random vibration on the nonlinear model (f64) at the
+/// default 1 ms step, checked to be stable.
+fn run(model: &Model) -> Vec<Vec<f64>> {
+    run_at(model, 1e-3)
+}
+
+fn run_at(model: &Model, h: f64) -> Vec<Vec<f64>> {
+    linear(model).check_time_step(h).unwrap();
+    let eq = solve_equilibrium(model).unwrap();
+    let motion = ridesweep::excitation::RandomWideband::vertical(1.0, 0.5, 2.5, 5).sample(h).superpose(
+        &ridesweep::excitation::RandomWideband {
+            axis: 0,
+            seed: 6,
+            ..ridesweep::excitation::RandomWideband::vertical(0.5, 0.5, 2.5, 6)
+        }
+        .sample(h),
+    );
+    let base = motion.base_motion(model.gravity_mps2);
+    let rec = ridesweep::solver::run_variant(
+        ridesweep::solver::Dynamics::<f64>::new(model),
+        &eq.state,
+        &model.nominal_q,
+        &base,
+        h,
+        5,
+    );
+    assert_eq!(rec.status, ridesweep::solver::VariantStatus::Ok);
+    rec.frames
+}
+
+#[test]
+fn at_their_null_values_features_reproduce_the_reference_exactly() {
+    let reference = run(&model_with(Features::default()));
+    for (name, features) in [
+        (
+            "muscle_tension at factors 1",
+            Features {
+                muscle_tension: Some(MuscleTension { stiffness_factor: 1.0, damping_factor: 1.0 }),
+                ..Default::default()
+            },
+        ),
+        (
+            "wobbling_viscera of no mass",
+            Features {
+                wobbling_viscera: Some(WobblingViscera {
+                    thoracic_mass_kg: 0.0,
+                    abdominal_mass_kg: 0.0,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            },
+        ),
+        (
+            "sensor_mounting of no mass",
+            Features {
+                sensor_mounting: Some(SensorMounting { mass_kg: 0.0, ..Default::default() }),
+                ..Default::default()
+            },
+        ),
+    ] {
+        let frames = run(&model_with(features));
+        assert_eq!(frames.len(), reference.len(), "{name}");
+        assert!(
+            frames.iter().zip(&reference).all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())),
+            "{name}: time histories differ"
+        );
+    }
+}
+
+/// Seed 001 §5.1 (its "locked spine compression" column): with the T12 compression joint the vertical
+/// acceleration grows from pelvis to trunk to head; locked, the amplification is gone — trunk and pelvis
+/// move nearly alike and the head no more than they do.
+#[test]
+fn spine_compression_carries_the_amplification_from_pelvis_to_head() {
+    let f = grid();
+    for (locked, features) in
+        [(false, Features::default()), (true, Features::from_names(&["no_spine_compression"]).unwrap())]
+    {
+        let m = model_with(features);
+        let lin = linear(&m);
+        let g = |s: &str| gains(&m, &lin, (s, Quantity::Accel, 2), 2, &f);
+        let (pelvis, chest, head) = (g("pelvis"), g("chest"), g("head"));
+        let (fh, _) = peak(&f, &head);
+        let k = f.iter().position(|x| *x == fh).unwrap();
+        let (trunk_ratio, head_ratio) = (chest[k] / pelvis[k], head[k] / pelvis[k]);
+        println!(
+            "locked {locked}: at the head's peak {fh:.1} Hz, trunk/pelvis {trunk_ratio:.2}, head/pelvis {head_ratio:.2}; DOFs {}",
+            m.dof_count()
+        );
+        if locked {
+            assert_eq!(m.dof_count(), 25);
+            assert!(
+                (trunk_ratio - 1.0).abs() < 0.1 && head_ratio < 1.0,
+                "locked: trunk/pelvis {trunk_ratio}, head/pelvis {head_ratio}"
+            );
+        } else {
+            assert!(
+                trunk_ratio > 1.2 && head_ratio > trunk_ratio,
+                "unlocked: trunk/pelvis {trunk_ratio}, head/pelvis {head_ratio}"
+            );
+        }
+    }
+}
+
+/// Seed 001 §6: without head-in-space feedback the head rotates more in fore-aft (pitch) and lateral
+/// (roll) excitation.
+#[test]
+fn head_in_space_steadies_the_head_in_pitch_and_roll() {
+    let f = grid();
+    let measure = |features: Features| {
+        let m = model_with(features);
+        let lin = linear(&m);
+        (
+            rms(&gains(&m, &lin, ("head", Quantity::AngVel, 1), 0, &f)),
+            rms(&gains(&m, &lin, ("head", Quantity::AngVel, 0), 1, &f)),
+        )
+    };
+    let (pitch_on, roll_on) = measure(Features::default());
+    let (pitch_off, roll_off) = measure(Features::from_names(&["no_head_in_space"]).unwrap());
+    println!(
+        "head pitch rate per fore-aft accel (r.m.s. over 0.1–12 Hz): on {pitch_on:.4}, off {pitch_off:.4}; roll per lateral: on {roll_on:.4}, off {roll_off:.4}"
+    );
+    assert!(pitch_off > 1.03 * pitch_on && roll_off > 1.2 * roll_on);
+}
+
+/// Seed 001 §4.1–4.2: with stick-slip friction only (no shear restraint) the seat transmits less
+/// fore-aft motion to the pelvis near 5 Hz, and the result depends on the friction ramp velocity (the
+/// law is viscous below it: μN/v_ramp).
+#[test]
+fn seat_shear_and_the_friction_ramp_shape_horizontal_transmission() {
+    let f = grid();
+    let pelvis_x_at_5hz = |params: EhmParameters| {
+        let m = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &params).unwrap();
+        gains(&m, &linear(&m), ("pelvis", Quantity::Accel, 0), 0, &f)[49]
+    };
+    let restraint = pelvis_x_at_5hz(EhmParameters::default());
+    let friction = |ramp: f64| {
+        pelvis_x_at_5hz(EhmParameters {
+            features: Features::from_names(&["no_seat_shear"]).unwrap(),
+            shear_mode: ridesweep::model::ShearMode::Friction { ramp_velocity_mps: ramp },
+            ..Default::default()
+        })
+    };
+    let (slow, mid, fast) = (friction(0.05), friction(0.1), friction(0.2));
+    println!(
+        "pelvis x per seat x at 5 Hz: restraint {restraint:.3}; friction ramp 0.05 {slow:.3}, 0.1 {mid:.3}, 0.2 {fast:.3} m/s"
+    );
+    assert!(mid < 0.9 * restraint, "friction only should transmit less: {mid} vs {restraint}");
+    assert!(slow < mid && mid < fast, "the ramp velocity changes the transmission: {slow}, {mid}, {fast}");
+    let default_friction = pelvis_x_at_5hz(EhmParameters {
+        features: Features::from_names(&["no_seat_shear"]).unwrap(),
+        ..Default::default()
+    });
+    assert_eq!(default_friction, mid, "no_seat_shear uses Madymo's 0.1 m/s ramp");
+}
+
+/// Muscle tension stiffens the body: the vertical apparent-mass resonance rises (Matsumoto & Griffin
+/// 2002 report higher resonance frequencies with tensed muscles). Against seed 000 (case 6, tensed,
+/// against case 1, relaxed, fore-aft at 5 Hz) the model's head responses move the other way (head x up
+/// where the paper's falls 5 %, head z down where the paper's rises 80 %): a gap the diagnosis is to
+/// explain, recorded here rather than tuned away.
+#[test]
+fn muscle_tension_raises_the_resonance() {
+    let f = grid();
+    let resonance = |features: Features| {
+        let m = model_with(features);
+        peak(&f, &gains(&m, &linear(&m), ("seat_pan", Quantity::SurfaceForce, 2), 2, &f)).0
+    };
+    let (relaxed, tensed) =
+        (resonance(Features::default()), resonance(Features::from_names(&["muscle_tension"]).unwrap()));
+    println!("apparent-mass resonance: relaxed {relaxed:.1} Hz, tensed {tensed:.1} Hz");
+    assert!(tensed > relaxed + 0.3, "relaxed {relaxed} Hz, tensed {tensed} Hz");
+}
+
+/// Seed 000 §2.2: the visceral masses are taken out of the trunk, so total mass and static seat load
+/// stay; hung on their springs they add modes (6 DOFs) that change the chest's vertical response near
+/// their frequency.
+#[test]
+fn wobbling_viscera_keep_the_mass_and_change_the_chest_response() {
+    let f = grid();
+    let reference = model_with(Features::default());
+    let viscera = model_with(Features::from_names(&["wobbling_viscera"]).unwrap());
+    assert_eq!(viscera.dof_count(), reference.dof_count() + 6);
+    assert!((viscera.total_mass_kg() - reference.total_mass_kg()).abs() < 1e-9);
+    let seat_load = |m: &Model| {
+        let eq = solve_equilibrium(m).unwrap();
+        let layout = OutputLayout::new(m);
+        let rec = ridesweep::solver::run_variant(
+            ridesweep::solver::Dynamics::<f64>::new(m),
+            &eq.state,
+            &m.nominal_q,
+            &[ridesweep::solver::BaseMotion::at_rest(m.gravity_mps2); 2],
+            1e-3,
+            1,
+        );
+        rec.frames[0][layout.index("seat_pan.force_z_n").unwrap()]
+    };
+    let (a, b) = (seat_load(&reference), seat_load(&viscera));
+    println!("static seat-pan load: reference {a:.3} N, with viscera {b:.3} N");
+    assert!((a - b).abs() < 1e-4 * a, "static seat-pan load {a} N vs {b} N");
+    let chest = |m: &Model| gains(m, &linear(m), ("chest", Quantity::Accel, 2), 2, &f)[44];
+    let (c0, c1) = (chest(&reference), chest(&viscera));
+    println!("chest z per seat z at 4.5 Hz: reference {c0:.3}, with viscera {c1:.3}");
+    assert!((c1 - c0).abs() > 0.1 * c0);
+}
+
+/// Seed 001 §3.1 (IMUs strapped on): a skin-mounted sensor reads the body below 5 Hz but resonates on
+/// its tissue near its 12 Hz natural frequency, which the body underneath does not.
+#[test]
+fn sensor_mounting_adds_a_soft_tissue_resonance_to_the_channel() {
+    let f = grid();
+    let body = model_with(Features::default());
+    let mounted = model_with(Features::from_names(&["sensor_mounting"]).unwrap());
+    assert_eq!(mounted.dof_count(), body.dof_count() + 9);
+    assert!((mounted.total_mass_kg() - body.total_mass_kg()).abs() < 1e-9);
+    let hb = gains(&body, &linear(&body), ("head", Quantity::Accel, 2), 2, &f);
+    let hm = gains(&mounted, &linear(&mounted), ("head", Quantity::Accel, 2), 2, &f);
+    let ratio: Vec<f64> = hm.iter().zip(&hb).map(|(m, b)| m / b).collect();
+    let (fr, r) = peak(&f[40..], &ratio[40..]);
+    println!("head sensor over body: at 1 Hz {:.3}, 2 Hz {:.3}; peak {r:.2} at {fr:.1} Hz", ratio[9], ratio[19]);
+    assert!((ratio[9] - 1.0).abs() < 0.02 && (ratio[19] - 1.0).abs() < 0.05);
+    assert!(r > 1.3 && (9.0..=12.0).contains(&fr), "peak {r} at {fr} Hz");
+}
+
+/// The sacroiliac joint freed (seed 001 §2.2 locks it): three more DOFs and the same mass, and the
+/// pelvis no longer carries the lower torso rigidly, so its pitch in fore-aft vibration falls.
+#[test]
+fn pelvis_mobility_frees_the_pelvis_from_the_lower_torso() {
+    let f = grid();
+    let locked = model_with(Features::default());
+    let free = model_with(Features::from_names(&["pelvis_mobility"]).unwrap());
+    assert_eq!(free.dof_count(), locked.dof_count() + 3);
+    assert!((free.total_mass_kg() - locked.total_mass_kg()).abs() < 1e-9);
+    let pitch = |m: &Model| rms(&gains(m, &linear(m), ("pelvis", Quantity::AngVel, 1), 0, &f[5..60]));
+    let (a, b) = (pitch(&locked), pitch(&free));
+    println!("pelvis pitch rate per fore-aft accel (r.m.s. 0.6–6 Hz): locked {a:.4}, free {b:.4}");
+    assert!(b < 0.8 * a);
+}
+
+/// Every built feature alone, every feature off alone, and a sample of combinations.
+fn feature_sets() -> Vec<Vec<String>> {
+    let mut sets: Vec<Vec<String>> = Features::built().iter().map(|f| vec![f.to_string()]).collect();
+    sets.extend(Features::built().iter().map(|f| vec![format!("no_{f}")]));
+    for pair in [
+        ["wobbling_viscera", "sensor_mounting"],
+        ["muscle_tension", "pelvis_mobility"],
+        ["no_spine_compression", "wobbling_viscera"],
+        ["no_seat_shear", "no_head_in_space"],
+    ] {
+        sets.push(pair.iter().map(|s| s.to_string()).collect());
+    }
+    sets
+}
+
+/// Every single feature and a sample of combinations assembles, finds its equilibrium and runs on the
+/// CPU without going unstable: each feature alone at the default 1 ms step, a combination at a step
+/// inside its RK4 stability limit (muscle tension with a free pelvis needs 0.9 ms; `ridesweep run`
+/// refuses a step above the limit and names it).
+#[test]
+fn features_combine() {
+    for set in feature_sets() {
+        let m = model_with(Features::from_names(&set).unwrap());
+        let limit = linear(&m).stability_limit_s().0;
+        println!("{set:?}: RK4 stability limit {:.3} ms", 1e3 * limit);
+        let h = if set.len() == 1 { 1e-3 } else { (0.9 * limit).min(1e-3) };
+        let frames = run_at(&m, h);
+        assert!(frames.iter().all(|f| f.iter().all(|v| v.is_finite())), "{set:?} went unstable");
+    }
+}
