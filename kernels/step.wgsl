@@ -222,7 +222,11 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         let v_abs = rot * (v.lin + cross(v.ang, point));
         let v_rel = v_abs - cross(seat_ang_vel, p);
         let depth = dot(surface - p, normal);
-        let pushing = max(stiffness * depth - damping * dot(v_rel, normal), 0.0);
+        // Foam law (dynamics.rs): exactly k·δ when linear.
+        let rate = -dot(v_rel, normal);
+        let r = rate * param(o + 22u);
+        let elastic = stiffness * depth * (1.0 + param(o + 20u) * depth * depth) * (1.0 + param(o + 21u) * r / sqrt(1.0 + r * r));
+        let pushing = max(elastic + damping * rate, 0.0);
         let normal_force = select(0.0, pushing, depth > 0.0);
         var force = normal * normal_force;
         let tiny = 1e-12;

@@ -309,3 +309,68 @@ fn features_combine() {
         assert!(frames.iter().all(|f| f.iter().all(|v| v.is_finite())), "{set:?} went unstable");
     }
 }
+
+/// Thigh vertical response (FFT first peak over seat amplitude) to a 4 Hz vertical sine dwell of `g`.
+fn thigh_transmissibility(features: Features, g: f64) -> f64 {
+    use ridesweep::excitation::{Excitation, SineDwell};
+    use ridesweep::metrics::peaks::{FftPeakConfig, first_fft_peak};
+    let m = model_with(features);
+    let eq = solve_equilibrium(&m).unwrap();
+    let dwell = SineDwell {
+        axis: 2,
+        frequency_hz: 4.0,
+        amplitude_mps2: None,
+        amplitude_g: Some(g),
+        amplitude_radps2: None,
+        duration_s: 12.0,
+        ramp_s: 1.0,
+        drop_s: 2.0,
+    };
+    let motion = Excitation::SineDwell(dwell).sample(1e-3);
+    let base = motion.base_motion(m.gravity_mps2);
+    let rec = ridesweep::solver::run_variant(
+        ridesweep::solver::Dynamics::<f64>::new(&m),
+        &eq.state,
+        &m.nominal_q,
+        &base,
+        1e-3,
+        2,
+    );
+    let ch = OutputLayout::new(&m).find("thigh_left", Quantity::Accel, 2).unwrap();
+    let y: Vec<f64> = rec.frames[motion.analysis_start / 2..motion.analysis_end / 2].iter().map(|f| f[ch]).collect();
+    first_fft_peak(&y, 500.0, &FftPeakConfig::default()).unwrap().1 / (g * 9.80665)
+}
+
+/// Seed 004 Fig. 6: with a stiffening, hysteretic cushion the thighs' vertical transmissibility depends
+/// on the input amplitude — from 0.02 g to 0.3 g it rises by a fifth, the hysteresis's share of the
+/// cushion force falling with amplitude — where the linear contact's changes by under 2 % (what its
+/// shear restraints' slip adds at 0.3 g). At its null value (no stiffening, no hysteresis) the foam law
+/// is the linear one, exactly.
+#[test]
+fn foam_nonlinearity_makes_transmissibility_depend_on_amplitude() {
+    use ridesweep::model::features::FoamNonlinearity;
+    let null = Features {
+        foam_nonlinearity: Some(FoamNonlinearity {
+            doubling_depth_m: f64::INFINITY,
+            hysteresis: 0.0,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let reference = run(&model_with(Features::default()));
+    assert!(
+        run(&model_with(null))
+            .iter()
+            .zip(&reference)
+            .all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()))
+    );
+    let change = |features: Features| {
+        let (small, large) = (thigh_transmissibility(features.clone(), 0.02), thigh_transmissibility(features, 0.3));
+        (small, large, (large - small).abs() / small)
+    };
+    let (ls, ll, linear_change) = change(Features::default());
+    let (fs, fl, foam_change) = change(Features::from_names(&["foam_nonlinearity"]).unwrap());
+    println!("thigh z transmissibility at 4 Hz, 0.02 g → 0.3 g: linear {ls:.3} → {ll:.3}; foam {fs:.3} → {fl:.3}");
+    assert!(linear_change < 0.02, "linear contact changed by {linear_change}");
+    assert!(foam_change > 0.1 && foam_change > 4.0 * linear_change, "foam changed by only {foam_change}");
+}

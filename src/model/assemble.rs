@@ -635,6 +635,10 @@ fn place_contacts(
             stiffness_n_per_m: cp.stiffness_n_per_m,
             damping_n_s_per_m: cp.damping_n_s_per_m,
             shear,
+            foam: match (&params.features.foam_nonlinearity, surface) {
+                (Some(f), Surface::SeatPan | Surface::Backrest) => f.law(),
+                _ => Default::default(),
+            },
         });
     }
     Ok(contacts)

@@ -45,6 +45,29 @@ pub struct ContactElement {
     pub stiffness_n_per_m: f64,
     pub damping_n_s_per_m: f64,
     pub shear: ShearLaw,
+    /// The cushion's nonlinearity (linear unless the `foam_nonlinearity` feature is on).
+    pub foam: FoamLaw,
+}
+
+/// A cushion's stiffening and hysteresis (seed 001 §4.4: foam loading and unloading functions; seed
+/// 004 Fig. 6: transmissibility that depends on the input amplitude): the elastic normal force
+/// k·δ·(1 + s·δ²)·(1 + h·r/√(1 + r²)) with r = δ̇/v_h the compression rate over a smoothing velocity, so
+/// loading is stiffer than unloading by the factor (1 + h)/(1 − h) and the loop's width grows with the
+/// amplitude. Linear (the default): s = 0, h = 0, which leaves k·δ exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FoamLaw {
+    /// s (1/m²): the elastic stiffness doubles at δ = 1/√s.
+    pub stiffening_per_m2: f64,
+    /// h, 0 ≤ h < 1.
+    pub hysteresis: f64,
+    /// v_h (m/s), > 0.
+    pub hysteresis_velocity_mps: f64,
+}
+
+impl Default for FoamLaw {
+    fn default() -> Self {
+        FoamLaw { stiffening_per_m2: 0.0, hysteresis: 0.0, hysteresis_velocity_mps: 0.01 }
+    }
 }
 
 /// A PID controller on one joint degree of freedom (seed 001 §2.3): torque (N·m, or N for a prismatic

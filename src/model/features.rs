@@ -25,7 +25,39 @@ pub const FEATURE_NAMES: [&str; 10] = [
 ];
 
 /// Features not built yet: named so that a request for one says so instead of being ignored.
-pub const NOT_BUILT: [&str; 3] = ["separate_arms", "foam_nonlinearity", "reflex_delay"];
+pub const NOT_BUILT: [&str; 2] = ["separate_arms", "reflex_delay"];
+
+/// Stiffening and hysteretic seat and backrest cushions (seed 001 §4.4, seed 004 Fig. 6), in the law
+/// of [`super::FoamLaw`]. Null value: stiffening 0 and hysteresis 0 (the linear contact).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FoamNonlinearity {
+    /// Compression (m) at which the cushion's elastic stiffness doubles; chosen 0.02 (the buttock
+    /// contacts sit about 8 mm deep under the reference male). Valid 0.002–1 (or `f64::INFINITY`: none).
+    pub doubling_depth_m: f64,
+    /// Loading-over-unloading asymmetry h; chosen 0.2 (loading 1.5× stiffer than unloading, within
+    /// the loops of polyurethane seat foams). Valid 0–0.8.
+    pub hysteresis: f64,
+    /// Compression rate over which the hysteresis switches (m/s); chosen 0.01. Valid 0.0001–1.
+    pub hysteresis_velocity_mps: f64,
+}
+
+impl Default for FoamNonlinearity {
+    fn default() -> Self {
+        FoamNonlinearity { doubling_depth_m: 0.02, hysteresis: 0.2, hysteresis_velocity_mps: 0.01 }
+    }
+}
+
+impl FoamNonlinearity {
+    /// The contact law of these parameters.
+    pub fn law(&self) -> super::FoamLaw {
+        super::FoamLaw {
+            stiffening_per_m2: 1.0 / (self.doubling_depth_m * self.doubling_depth_m),
+            hysteresis: self.hysteresis,
+            hysteresis_velocity_mps: self.hysteresis_velocity_mps,
+        }
+    }
+}
 
 /// The braced state (seed 000 §3: subjects relaxed or tensed): co-contraction raises every joint
 /// controller's stiffness and, more, its damping. Null value: both factors 1 (relaxed).
@@ -136,6 +168,7 @@ pub struct Features {
     pub pelvis_mobility: Option<PelvisMobility>,
     pub wobbling_viscera: Option<WobblingViscera>,
     pub sensor_mounting: Option<SensorMounting>,
+    pub foam_nonlinearity: Option<FoamNonlinearity>,
 }
 
 impl Default for Features {
@@ -149,6 +182,7 @@ impl Default for Features {
             pelvis_mobility: None,
             wobbling_viscera: None,
             sensor_mounting: None,
+            foam_nonlinearity: None,
         }
     }
 }
@@ -179,6 +213,7 @@ impl Features {
             "pelvis_mobility" => self.pelvis_mobility = on.then(PelvisMobility::default),
             "wobbling_viscera" => self.wobbling_viscera = on.then(WobblingViscera::default),
             "sensor_mounting" => self.sensor_mounting = on.then(SensorMounting::default),
+            "foam_nonlinearity" => self.foam_nonlinearity = on.then(FoamNonlinearity::default),
             f if NOT_BUILT.contains(&f) => {
                 if on {
                     return Err(format!("feature \"{f}\" is not built yet; built: {}", Self::built().join(", ")));
@@ -208,7 +243,7 @@ impl Features {
             self.wobbling_viscera.is_some(),
             false,
             self.muscle_tension.is_some(),
-            false,
+            self.foam_nonlinearity.is_some(),
             self.sensor_mounting.is_some(),
             self.pelvis_mobility.is_some(),
             false,
@@ -237,6 +272,13 @@ impl Features {
             check("wobbling_viscera.abdominal_mass_kg", v.abdominal_mass_kg, 0.0, 15.0);
             check("wobbling_viscera.natural_frequency_hz", v.natural_frequency_hz, 1.0, 20.0);
             check("wobbling_viscera.damping_ratio", v.damping_ratio, 0.0, 2.0);
+        }
+        if let Some(f) = &self.foam_nonlinearity {
+            if f.doubling_depth_m != f64::INFINITY {
+                check("foam_nonlinearity.doubling_depth_m", f.doubling_depth_m, 0.002, 1.0);
+            }
+            check("foam_nonlinearity.hysteresis", f.hysteresis, 0.0, 0.8);
+            check("foam_nonlinearity.hysteresis_velocity_mps", f.hysteresis_velocity_mps, 1e-4, 1.0);
         }
         if let Some(s) = &self.sensor_mounting {
             check("sensor_mounting.mass_kg", s.mass_kg, 0.0, 0.5);

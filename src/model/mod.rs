@@ -13,7 +13,7 @@ pub mod tables;
 pub mod topology;
 
 pub use assemble::{ContactParameters, EhmParameters, JointGains, ShearMode, assemble_ehm};
-pub use elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
+pub use elements::{ContactElement, FoamLaw, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
 pub use error::ModelError;
 pub use features::Features;
 pub use posture::{BackSupport, Posture};

@@ -61,6 +61,7 @@ fn seat_pad(
         stiffness_n_per_m,
         damping_n_s_per_m,
         shear,
+        foam: Default::default(),
     }
 }
 

@@ -77,6 +77,10 @@ pub struct ContactConst<T> {
     pub damping: T,
     pub shear: ShearConst<T>,
     pub surface: Surface,
+    /// Foam law (model::FoamLaw): stiffening s (1/m²), hysteresis h, 1/v_h (s/m).
+    pub stiffening: T,
+    pub hysteresis: T,
+    pub inv_hysteresis_velocity: T,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -261,6 +265,9 @@ impl<T: Real> Dynamics<T> {
                     surface_point: v(&|m| m.contacts[k].surface_point_m),
                     stiffness: f(&|m| m.contacts[k].stiffness_n_per_m),
                     damping: f(&|m| m.contacts[k].damping_n_s_per_m),
+                    stiffening: f(&|m| m.contacts[k].foam.stiffening_per_m2),
+                    hysteresis: f(&|m| m.contacts[k].foam.hysteresis),
+                    inv_hysteresis_velocity: f(&|m| 1.0 / m.contacts[k].foam.hysteresis_velocity_mps),
                     shear: match c.shear {
                         ShearLaw::None => ShearConst::None,
                         ShearLaw::Restraint { .. } => ShearConst::Restraint {
@@ -392,8 +399,15 @@ impl<T: Real> Dynamics<T> {
             // Below 1e-12 a magnitude is treated as zero (guards the divisions of the limit laws).
             let tiny = T::from_f64(1e-12);
             let depth = (c.surface_point - p).dot(c.normal);
-            // Compression only, and no adhesion: the damper cannot pull the body onto the seat.
-            let pushing = (c.stiffness * depth - c.damping * v_rel.dot(c.normal)).max(zero);
+            // Foam law (exactly k·δ when linear: both factors are then 1), then compression only, and no
+            // adhesion: the damper cannot pull the body onto the seat.
+            let rate = -v_rel.dot(c.normal);
+            let r = rate * c.inv_hysteresis_velocity;
+            let elastic = c.stiffness
+                * depth
+                * (one + c.stiffening * depth * depth)
+                * (one + c.hysteresis * r / (one + r * r).sqrt());
+            let pushing = (elastic + c.damping * rate).max(zero);
             let normal_force = depth.select_gt(zero, pushing, zero);
             let mut force = c.normal.scale(normal_force);
             match c.shear {

@@ -55,8 +55,9 @@ impl KernelSizes {
 /// row-major).
 pub const LINK_FLOATS: usize = 33;
 /// Floats per contact: point, normal, tangent 1, tangent 2, surface point (15), stiffness, damping,
-/// three shear-law values (restraint: stiffness, damping, slip coefficient; friction: μ, ramp velocity).
-pub const CONTACT_FLOATS: usize = 20;
+/// three shear-law values (restraint: stiffness, damping, slip coefficient; friction: μ, ramp velocity),
+/// the foam law's stiffening, hysteresis and inverse hysteresis velocity.
+pub const CONTACT_FLOATS: usize = 23;
 /// Floats per controller: reference, kp, ki, kd.
 pub const CONTROLLER_FLOATS: usize = 4;
 /// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
@@ -229,6 +230,7 @@ pub fn pack(
                 }
                 ShearConst::Friction { coefficient, ramp_velocity } => [coefficient, ramp_velocity, 0.0],
             });
+            p.extend([c.stiffening, c.hysteresis, c.inv_hysteresis_velocity]);
         }
         for c in &d.controllers {
             p.extend([c.reference, c.kp, c.ki, c.kd]);
