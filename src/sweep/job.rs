@@ -161,6 +161,7 @@ fn write_variants(out_dir: &Path, variants: &[Variant], recordings: &[Recording]
             ("back_support", s(&|v| format!("{:?}", v.model.posture.back_support).to_lowercase())),
             ("backrest_angle_deg", x(&|v| v.model.posture.backrest_angle_deg)),
             ("features", s(&|v| v.features.enabled().join(","))),
+            ("feature_parameters_json", s(&|v| serde_json::to_string(&v.features).unwrap_or_default())),
             ("dof_count", ColumnData::U64(variants.iter().map(|v| v.model.dof_count() as u64).collect())),
             ("status", ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
             (

@@ -37,6 +37,39 @@ pub struct ModelSpec {
     pub pelvis_mobility: Option<crate::model::features::PelvisMobility>,
     pub wobbling_viscera: Option<crate::model::features::WobblingViscera>,
     pub sensor_mounting: Option<crate::model::features::SensorMounting>,
+    /// Feature parameters to sweep: `"muscle_tension.stiffness_factor" = [1.0, 1.5, 2.0]` runs every
+    /// feature set once per value (every combination, when several parameters are given), turning the
+    /// feature on where it is off.
+    #[serde(default)]
+    pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
+}
+
+/// `features` with `value` set at `path` (`feature.parameter`), the feature turned on at its defaults
+/// first if it is off.
+fn set_feature_parameter(
+    features: &crate::model::Features,
+    path: &str,
+    value: f64,
+) -> Result<crate::model::Features, String> {
+    let (feature, parameter) = path
+        .split_once('.')
+        .ok_or_else(|| format!("\"{path}\" is not feature.parameter (for example muscle_tension.stiffness_factor)"))?;
+    let mut f = features.clone();
+    let mut json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
+    if json.get(feature).is_none_or(|v| v.is_null()) {
+        f.set(feature, true)?;
+        json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
+    }
+    let table = json
+        .get_mut(feature)
+        .and_then(|v| v.as_object_mut())
+        .ok_or_else(|| format!("feature \"{feature}\" has no parameters"))?;
+    if !table.contains_key(parameter) {
+        let valid: Vec<&String> = table.keys().collect();
+        return Err(format!("\"{parameter}\" is not a parameter of {feature}; valid: {valid:?}"));
+    }
+    table.insert(parameter.to_string(), serde_json::json!(value));
+    serde_json::from_value(json).map_err(|e| e.to_string())
 }
 
 impl ModelSpec {
@@ -82,6 +115,28 @@ impl ModelSpec {
                 Err(e) => problems.push(format!("{key}: {e}")),
             }
         }
+        for (path, values) in &self.sweep {
+            if values.is_empty() {
+                problems.push(format!("model.sweep.\"{path}\": give at least one value"));
+                continue;
+            }
+            let mut expanded = Vec::new();
+            for f in &out {
+                for v in values {
+                    match set_feature_parameter(f, path, *v) {
+                        Ok(g) => {
+                            problems
+                                .extend(g.problems().into_iter().map(|p| p.replacen("features.", "model.sweep.", 1)));
+                            expanded.push(g);
+                        }
+                        Err(e) => problems.push(format!("model.sweep.\"{path}\": {e}")),
+                    }
+                }
+            }
+            out = expanded;
+        }
+        let mut seen = std::collections::HashSet::new();
+        problems.retain(|p| seen.insert(p.clone()));
         let given = crate::model::Features {
             muscle_tension: self.muscle_tension,
             pelvis_mobility: self.pelvis_mobility,
@@ -299,6 +354,32 @@ mod tests {
         let (_, plan) = parse_sweep("quickstart.toml", GOOD).unwrap();
         assert_eq!(plan.decimation, 5);
         assert_eq!(plan.excitation.sample(1e-3).dominant_axis(), 2);
+    }
+
+    #[test]
+    fn feature_parameters_are_swept_and_bad_ones_refused() {
+        let with = |table: &str| {
+            GOOD.replace(
+                "[excitation]",
+                &format!(
+                    "[model]\nfeature_sets = [[], [\"no_head_in_space\"]]\n\n[model.sweep]\n{table}\n\n[excitation]"
+                ),
+            )
+        };
+        let (_, plan) = parse_sweep("q.toml", &with("\"muscle_tension.stiffness_factor\" = [1.0, 1.5, 2.0]")).unwrap();
+        assert_eq!(plan.feature_sets.len(), 6);
+        let factors: Vec<f64> = plan.feature_sets.iter().map(|f| f.muscle_tension.unwrap().stiffness_factor).collect();
+        assert_eq!(factors, vec![1.0, 1.5, 2.0, 1.0, 1.5, 2.0]);
+        assert!(!plan.feature_sets[3].head_in_space);
+        let err = parse_sweep("q.toml", &with("\"muscle_tension.stiffnes\" = [1.0]")).unwrap_err().to_string();
+        assert!(
+            err.contains("\"stiffnes\" is not a parameter of muscle_tension; valid:")
+                && err.contains("stiffness_factor"),
+            "{err}"
+        );
+        let err = parse_sweep("q.toml", &with("\"muscle_tension.stiffness_factor\" = [0.5]")).unwrap_err().to_string();
+        assert!(err.contains("model.sweep.muscle_tension.stiffness_factor = 0.5 is not valid; valid: 1–10"), "{err}");
+        assert!(err.contains("1 problem(s)"), "the same problem once, not once per set: {err}");
     }
 
     #[test]
