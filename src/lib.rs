@@ -11,4 +11,5 @@ pub mod model;
 pub mod output;
 pub mod population;
 pub mod solver;
+pub mod study;
 pub mod sweep;

@@ -359,3 +359,63 @@ fn a_sweep_runs_every_feature_set() {
     assert!(err.contains("model.feature_sets[1]: \"tensed\" is not a feature"), "{err}");
     assert!(err.contains("model.muscle_tension.stiffness_factor = 20 is not valid; valid: 1–10"), "{err}");
 }
+
+/// DESIGN §9: shards (N = 1, 3, 7) of a 4-variant sweep, concatenated, equal the unsharded run row for
+/// row (variants and metrics; an empty shard writes empty tables); a bad `--shard` is refused.
+#[test]
+fn sharded_runs_concatenate_to_the_unsharded_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/postures.toml"))
+        .unwrap()
+        .replace("duration_s = 60.0", "duration_s = 4.0")
+        .replace("settling_s = 5.0", "settling_s = 0.0")
+        .replace("phase_in_s = 5.0", "phase_in_s = 1.0")
+        .replace("welch_segment_s = 10.24", "welch_segment_s = 2.0")
+        .replace("timeseries = true", "timeseries = false");
+    let sweep = dir.path().join("s.toml");
+    std::fs::write(&sweep, text).unwrap();
+    let run = |out: &Path, shard: Option<String>| {
+        let mut args = vec![
+            "run".to_string(),
+            sweep.to_str().unwrap().into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+            "--backend".into(),
+            "cpu".into(),
+        ];
+        if let Some(s) = shard {
+            args.extend(["--shard".to_string(), s]);
+        }
+        let o = ridesweep(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let whole = dir.path().join("whole");
+    run(&whole, None);
+    for table in ["variants.parquet", "metrics.parquet"] {
+        let reference = read(&whole.join(table));
+        assert_eq!(reference.height(), 4);
+        for n in [1usize, 3, 7] {
+            let out = dir.path().join(format!("n{n}"));
+            if table == "variants.parquet" {
+                for i in 1..=n {
+                    run(&out, Some(format!("{i}/{n}")));
+                }
+            }
+            let parts: Vec<DataFrame> = (1..=n)
+                .map(|i| read(&out.join(format!("shard-{i}-of-{n}")).join(table)))
+                .filter(|d| d.height() > 0)
+                .collect();
+            let mut joined = parts[0].clone();
+            for p in &parts[1..] {
+                joined.vstack_mut(p).unwrap();
+            }
+            assert_eq!(joined.height(), reference.height(), "{table}, N = {n}");
+            for name in reference.get_column_names() {
+                let (a, b) = (reference.column(name).unwrap(), joined.column(name).unwrap());
+                assert!(a.equals_missing(b), "{table}, N = {n}: column {name} differs");
+            }
+        }
+    }
+    let o = ridesweep(&["run", sweep.to_str().unwrap(), "--shard", "4/3", "--backend", "cpu"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give I/N with 1 ≤ I ≤ N"));
+}

@@ -33,6 +33,10 @@ pub enum Command {
         /// the WGSL kernels on Mesa lavapipe.
         #[arg(long, value_enum, default_value = "auto")]
         backend: Backend,
+        /// Run only shard I of N (a deterministic contiguous slice of the variants), writing into
+        /// OUT/shard-I-of-N/; the shards' tables together are the whole run.
+        #[arg(long)]
+        shard: Option<crate::sweep::job::Shard>,
     },
     /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
     Info,
@@ -125,12 +129,12 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Run { sweep, out, backend } => {
+        Command::Run { sweep, out, backend, shard } => {
             let (text, plan) = match &sweep {
                 Some(path) => load_sweep(path)?,
                 None => (QUICKSTART.to_string(), parse_sweep("built-in quickstart", QUICKSTART)?.1),
             };
-            let summary = run_job(&plan, &text, &out, backend, &mut |line| eprintln!("ridesweep: {line}"))?;
+            let summary = run_job(&plan, &text, &out, backend, shard, &mut |line| eprintln!("ridesweep: {line}"))?;
             eprintln!(
                 "ridesweep: {} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
                 summary.variants,

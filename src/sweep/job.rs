@@ -26,6 +26,8 @@ pub struct JobSummary {
 }
 
 struct Variant {
+    /// The variant's index in the whole sweep (the same in every shard).
+    id: u64,
     model: Model,
     features: crate::model::Features,
     initial: State<f64>,
@@ -34,42 +36,84 @@ struct Variant {
     linear: LinearModel,
 }
 
+/// A deterministic slice of a sweep's variants (DESIGN §9): shard `index` of `count` (1-based) runs the
+/// contiguous block of variants ⌊(index−1)·V/count⌋ … ⌊index·V/count⌋ − 1 and writes its tables into
+/// `shard-I-of-N/` under the output folder; the shards' tables together are the unsharded run's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let parsed = s.split_once('/').and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
+        match parsed {
+            Some((index, count)) if count >= 1 && (1..=count).contains(&index) => Ok(Shard { index, count }),
+            _ => Err(format!("--shard {s}: give I/N with 1 ≤ I ≤ N, for example 2/8")),
+        }
+    }
+}
+
+impl Shard {
+    /// The variant ids of this shard out of `total`.
+    pub fn range(&self, total: usize) -> std::ops::Range<usize> {
+        (self.index - 1) * total / self.count..self.index * total / self.count
+    }
+
+    pub fn folder(&self) -> String {
+        format!("shard-{}-of-{}", self.index, self.count)
+    }
+}
+
 /// Runs `plan` and writes `variants.parquet`, `metrics.parquet`, `effort.parquet`, `spectra.parquet`
-/// (broadband excitations), `timeseries.parquet` (if asked) and `manifest.json` into `out_dir`. `log` receives progress lines.
+/// (broadband excitations), `timeseries.parquet` (if asked) and `manifest.json` into `out_dir` (or into
+/// its `shard-I-of-N/` for a shard). `log` receives progress lines.
 pub fn run_job(
     plan: &SweepPlan,
     sweep_text: &str,
     out_dir: &Path,
     backend: Backend,
+    shard: Option<Shard>,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<JobSummary> {
+    let out_dir = &match shard {
+        Some(s) => out_dir.join(s.folder()),
+        None => out_dir.to_path_buf(),
+    };
     let started = Instant::now();
     let started_utc =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
     let mut variants = Vec::new();
-    for subject in &plan.subjects {
-        for (posture, features) in plan.postures.iter().flat_map(|p| plan.feature_sets.iter().map(move |f| (p, f))) {
-            let params = EhmParameters { features: features.clone(), ..Default::default() };
-            let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
-            let eq = solve_equilibrium(&model)?;
-            let linear = linearise(&model, &eq.state);
-            linear.check_time_step(plan.time_step_s).map_err(|e| {
-                anyhow::anyhow!(
-                    "{e}\n(subject {}, posture {}): set solver.time_step_s in the sweep file to at most the limit",
-                    subject.label,
-                    posture.name
-                )
-            })?;
-            variants.push(Variant {
-                model,
-                features: features.clone(),
-                initial: eq.state,
-                residual: eq.residual,
-                linear,
-            });
-        }
+    let combinations: Vec<_> = plan
+        .subjects
+        .iter()
+        .flat_map(|s| plan.postures.iter().flat_map(move |p| plan.feature_sets.iter().map(move |f| (s, p, f))))
+        .collect();
+    let selected = shard.map_or(0..combinations.len(), |s| s.range(combinations.len()));
+    for (id, &(subject, posture, features)) in combinations.iter().enumerate().filter(|(id, _)| selected.contains(id)) {
+        let params = EhmParameters { features: features.clone(), ..Default::default() };
+        let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
+        let eq = solve_equilibrium(&model)?;
+        let linear = linearise(&model, &eq.state);
+        linear.check_time_step(plan.time_step_s).map_err(|e| {
+            anyhow::anyhow!(
+                "{e}\n(subject {}, posture {}): set solver.time_step_s in the sweep file to at most the limit",
+                subject.label,
+                posture.name
+            )
+        })?;
+        variants.push(Variant {
+            id: id as u64,
+            model,
+            features: features.clone(),
+            initial: eq.state,
+            residual: eq.residual,
+            linear,
+        });
     }
     let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
     let motion = plan.excitation.sample(plan.time_step_s);
@@ -102,7 +146,8 @@ pub fn run_job(
         write_spectra(out_dir, plan, motion.dominant_axis(), band, &variants, &recordings, analysis_start)?;
     }
     let models: Vec<&Model> = variants.iter().map(|v| &v.model).collect();
-    super::metrics_table::write_metrics(out_dir, plan, &motion, &models, &recordings)?;
+    let ids: Vec<u64> = variants.iter().map(|v| v.id).collect();
+    super::metrics_table::write_metrics(out_dir, plan, &motion, &models, &ids, &recordings)?;
     if plan.timeseries {
         write_timeseries(out_dir, &variants, &recordings)?;
     }
@@ -120,6 +165,8 @@ pub fn run_job(
         "sweep_name": plan.name,
         "sweep_file_fnv1a64": format!("{:016x}", fnv1a(sweep_text.as_bytes())),
         "seed": plan.excitation.seed(),
+        "shard": shard.map(|s| format!("{}/{}", s.index, s.count)),
+        "variants_in_sweep": combinations.len(),
         "excitation": serde_json::to_value(&plan.excitation)?,
         "iso2631_valid_to_hz": (0.2 / (plan.time_step_s * plan.decimation as f64)).min(100.0),
         "backend": if on_cpu { "cpu" } else { "gpu" },
@@ -151,7 +198,7 @@ fn write_variants(out_dir: &Path, variants: &[Variant], recordings: &[Recording]
     write_parquet(
         &out_dir.join("variants.parquet"),
         vec![
-            ("variant_id", ColumnData::U64((0..variants.len() as u64).collect())),
+            ("variant_id", ColumnData::U64(variants.iter().map(|v| v.id).collect())),
             ("subject", s(&|v| v.model.subject.label.clone())),
             ("sex", s(&|v| v.model.subject.sex.label().to_string())),
             ("stature_m", x(&|v| v.model.subject.stature_m)),
@@ -264,7 +311,8 @@ fn write_spectra(
     let (mut vid, mut input_axis, mut sensor, mut quantity, mut output_axis, mut method) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     let (mut freq, mut gain, mut phase, mut coherence) = (vec![], vec![], vec![], vec![]);
-    for (id, (v, r)) in variants.iter().zip(recordings).enumerate() {
+    for (v, r) in variants.iter().zip(recordings) {
+        let id = v.id;
         if r.status != VariantStatus::Ok || r.frames.len() <= analysis_start + plan.welch_segment_len {
             continue;
         }
@@ -292,7 +340,7 @@ fn write_spectra(
                 for (m, h, coh) in
                     [("welch_h1", est.h1[i] * jw, Some(est.coherence[i])), ("linearised", lin[j][k] * jw, None)]
                 {
-                    vid.push(id as u64);
+                    vid.push(id);
                     input_axis.push(INPUT_AXES[axis].to_string());
                     sensor.push(ch.sensor.clone());
                     quantity.push(ch.quantity.to_string());
@@ -330,9 +378,9 @@ fn write_timeseries(out_dir: &Path, variants: &[Variant], recordings: &[Recordin
     let mut time = Vec::new();
     let mut inputs: [Vec<f64>; 6] = Default::default();
     let mut channels: Vec<Vec<f64>> = vec![Vec::new(); layout.len()];
-    for (id, r) in recordings.iter().enumerate() {
+    for (v, r) in variants.iter().zip(recordings) {
         for (n, (frame, u)) in r.frames.iter().zip(&r.input).enumerate() {
-            vid.push(id as u64);
+            vid.push(v.id);
             time.push(n as f64 * r.sample_interval_s);
             for k in 0..6 {
                 inputs[k].push(u[k]);

@@ -56,6 +56,7 @@ pub fn write_metrics(
     plan: &SweepPlan,
     motion: &SampledMotion,
     models: &[&Model],
+    ids: &[u64],
     recordings: &[Recording],
 ) -> anyhow::Result<()> {
     let decimation = plan.decimation;
@@ -141,7 +142,7 @@ pub fn write_metrics(
                 total_sq += e.torque_sq_integral;
             }
             total_work += e.absolute_work_j;
-            effort_vid.push(row as u64);
+            effort_vid.push(ids[row]);
             effort_dof.push(c.source.clone());
             effort_sq.push(e.torque_sq_integral);
             effort_work.push(e.absolute_work_j);
@@ -152,7 +153,7 @@ pub fn write_metrics(
     }
     let rows = recordings.len();
     let mut table: Vec<(String, ColumnData)> = vec![
-        ("variant_id".into(), ColumnData::U64((0..rows as u64).collect())),
+        ("variant_id".into(), ColumnData::U64(ids.to_vec())),
         ("status".into(), ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
         ("analysis_duration_s".into(), ColumnData::F64(vec![(end - start) as f64 / fs; rows])),
     ];
