@@ -264,6 +264,15 @@ fn sine_dwell_sweep_writes_metrics_and_effort() {
         serde_json::from_str(&std::fs::read_to_string(out.path().join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["iso2631_valid_to_hz"], 100.0);
     assert_eq!(manifest["excitation"]["kind"], "sine_dwell");
+    // summary.json: over the two variants P50 is their mean and the worst their maximum.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).unwrap()).unwrap();
+    let head = summary.as_array().unwrap().iter().find(|m| m["metric"] == "head_fft_peak_z_mps2").unwrap();
+    let col = m.column("head_fft_peak_z_mps2").unwrap().f64().unwrap().clone();
+    let (a, b) = (col.get(0).unwrap(), col.get(1).unwrap());
+    assert!((head["p50"].as_f64().unwrap() - 0.5 * (a + b)).abs() < 1e-12);
+    assert_eq!(head["worst"].as_f64().unwrap(), a.max(b));
+    assert_eq!(head["count"], 2);
 }
 
 /// Seed 001 Eq. 1's rotational gains under fore-aft random vibration: head pitch angular acceleration

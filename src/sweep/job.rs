@@ -68,7 +68,7 @@ impl Shard {
 }
 
 /// Runs `plan` and writes `variants.parquet`, `metrics.parquet`, `effort.parquet`, `spectra.parquet`
-/// (broadband excitations), `timeseries.parquet` (if asked) and `manifest.json` into `out_dir` (or into
+/// (broadband excitations), `timeseries.parquet` (if asked), `manifest.json` and `summary.json` into `out_dir` (or into
 /// its `shard-I-of-N/` for a shard). `log` receives progress lines.
 pub fn run_job(
     plan: &SweepPlan,
@@ -181,6 +181,12 @@ pub fn run_job(
         "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
     });
     std::fs::write(out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?)?;
+    let population = super::summary::summarize(out_dir)?;
+    std::fs::write(out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?)?;
+    if !population.is_empty() {
+        log("the main metrics over the variants (summary.json):");
+        super::summary::table(&population).iter().for_each(|l| log(l));
+    }
     Ok(summary)
 }
 

@@ -4,6 +4,7 @@
 pub mod job;
 pub mod metrics_table;
 pub mod spec;
+pub mod summary;
 
 pub use job::{JobSummary, run_job};
 pub use spec::{SweepSpec, load_sweep};
