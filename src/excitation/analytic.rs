@@ -58,9 +58,20 @@ impl Amplitude {
     }
 }
 
-/// A displacement −A/ω²·w(t)·sin(ωt) whose acceleration is A sin(ωt) wherever the taper w is 1.
-fn tapered_sine(amplitude: f64, omega: f64, taper: Taper) -> impl Fn(Jet) -> Jet {
-    tapered(taper, move |t: Jet| t.scale(omega).sin().scale(-amplitude / (omega * omega)))
+/// Samples `formula` (a displacement) over `duration_s`, raised-cosine ramps of `ramp_s` at both ends,
+/// the analysis window from `window_s.0` to `duration_s − window_s.1`.
+fn ramped(
+    time_step_s: f64,
+    axis: usize,
+    duration_s: f64,
+    ramp_s: f64,
+    window_s: (f64, f64),
+    formula: impl Fn(Jet) -> Jet,
+) -> SampledMotion {
+    let taper = Taper { start_s: 0.0, rise_s: ramp_s, end_s: duration_s, fall_s: ramp_s };
+    let m = AxisMotion::from_formula(time_step_s, duration_s, tapered(taper, formula));
+    let at = |s: f64| (s / time_step_s).round() as usize;
+    SampledMotion::single(time_step_s, axis, m, at(window_s.0), at(duration_s - window_s.1))
 }
 
 /// w(t)·f(t): the taper's jet is already in t, so the product rule gives the derivatives.
@@ -129,10 +140,10 @@ impl SineDwell {
 
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
         let a = self.amplitude().resolve(self.axis).unwrap_or(0.0);
-        let taper = Taper { start_s: 0.0, rise_s: self.ramp_s, end_s: self.duration_s, fall_s: self.ramp_s };
-        let m = AxisMotion::from_formula(time_step_s, self.duration_s, tapered_sine(a, TAU * self.frequency_hz, taper));
-        let window = |s: f64| (s / time_step_s).round() as usize;
-        SampledMotion::single(time_step_s, self.axis, m, window(self.drop_s), window(self.duration_s - self.drop_s))
+        let w = TAU * self.frequency_hz;
+        ramped(time_step_s, self.axis, self.duration_s, self.ramp_s, (self.drop_s, self.drop_s), move |t| {
+            t.scale(w).sin().scale(-a / (w * w))
+        })
     }
 }
 
@@ -193,20 +204,8 @@ impl HarmonicDisplacement {
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
         let d = self.amplitude_m().unwrap_or(0.0);
         let omega = TAU * self.frequency_hz;
-        let taper = Taper { start_s: 0.0, rise_s: self.ramp_s, end_s: self.duration_s, fall_s: self.ramp_s };
-        let m = AxisMotion::from_formula(
-            time_step_s,
-            self.duration_s,
-            tapered(taper, move |t| t.scale(omega).sin().scale(d)),
-        );
-        let window = |s: f64| (s / time_step_s).round() as usize;
-        SampledMotion::single(
-            time_step_s,
-            self.axis,
-            m,
-            window(self.ramp_s + self.settle_s),
-            window(self.duration_s - self.ramp_s),
-        )
+        let window = (self.ramp_s + self.settle_s, self.ramp_s);
+        ramped(time_step_s, self.axis, self.duration_s, self.ramp_s, window, move |t| t.scale(omega).sin().scale(d))
     }
 }
 
@@ -275,15 +274,12 @@ impl SweptSine {
 
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
         let a = self.amplitude().resolve(self.axis).unwrap_or(0.0);
-        let taper = Taper { start_s: 0.0, rise_s: self.ramp_s, end_s: self.duration_s, fall_s: self.ramp_s };
         // Displacement −A/ω(t)²·sin φ(t): acceleration A sin φ plus terms in ω̇/ω², small for a slow sweep.
         let formula = |t: Jet| {
             let w = self.omega(t);
             (w * w).recip() * self.phase(t).sin().scale(-a)
         };
-        let m = AxisMotion::from_formula(time_step_s, self.duration_s, tapered(taper, formula));
-        let window = |s: f64| (s / time_step_s).round() as usize;
-        SampledMotion::single(time_step_s, self.axis, m, window(self.ramp_s), window(self.duration_s - self.ramp_s))
+        ramped(time_step_s, self.axis, self.duration_s, self.ramp_s, (self.ramp_s, self.ramp_s), formula)
     }
 }
 
@@ -329,7 +325,6 @@ impl MultiSine {
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let phases: Vec<f64> = self.frequencies_hz.iter().map(|_| rng.random::<f64>() * TAU).collect();
-        let taper = Taper { start_s: 0.0, rise_s: self.ramp_s, end_s: self.duration_s, fall_s: self.ramp_s };
         let formula = |t: Jet| {
             self.frequencies_hz.iter().zip(&self.amplitudes).zip(&phases).fold(
                 Jet::constant(0.0),
@@ -339,9 +334,7 @@ impl MultiSine {
                 },
             )
         };
-        let m = AxisMotion::from_formula(time_step_s, self.duration_s, tapered(taper, formula));
-        let window = |s: f64| (s / time_step_s).round() as usize;
-        SampledMotion::single(time_step_s, self.axis, m, window(self.ramp_s), window(self.duration_s - self.ramp_s))
+        ramped(time_step_s, self.axis, self.duration_s, self.ramp_s, (self.ramp_s, self.ramp_s), formula)
     }
 }
 
