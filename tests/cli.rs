@@ -25,8 +25,9 @@ fn quickstart_writes_variants_spectra_and_time_histories() {
     for col in ["variant_id", "sex", "stature_m", "mass_kg", "status"] {
         assert!(variants.column(col).is_ok(), "variants.parquet lacks {col}");
     }
-    assert_eq!(variants.height(), 1);
-    assert_eq!(variants.column("sex").unwrap().str().unwrap().get(0), Some("male"));
+    assert_eq!(variants.height(), 3, "F05, M50, M95");
+    let sex = variants.column("sex").unwrap().str().unwrap().clone();
+    assert_eq!((sex.get(0), sex.get(1), sex.get(2)), (Some("female"), Some("male"), Some("male")));
     let spectra = read(&out.path().join("spectra.parquet"));
     for col in
         ["variant_id", "input_axis", "sensor", "quantity", "output_axis", "freq_hz", "gain", "phase_deg", "coherence"]
@@ -52,10 +53,10 @@ fn quickstart_writes_variants_spectra_and_time_histories() {
     assert!((4.0..=6.0).contains(&fp), "head peak at {fp} Hz");
     let ts = read(&out.path().join("timeseries.parquet"));
     assert!(ts.column("head.accel_z_mps2").is_ok() && ts.column("seat.accel_z_mps2").is_ok());
-    assert_eq!(ts.height(), 70 * 200, "70 s at 200 Hz");
+    assert_eq!(ts.height(), 3 * 70 * 200, "three occupants, 70 s at 200 Hz");
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(manifest["status_counts"]["ok"], 1);
+    assert_eq!(manifest["status_counts"]["ok"], 3);
 }
 
 #[test]
@@ -75,7 +76,7 @@ fn validate_reports_every_problem_of_a_bad_sweep_file() {
     assert!(ok.status.success());
     assert!(
         String::from_utf8_lossy(&ok.stdout)
-            .contains("valid; 1 subject(s) × 1 posture(s) × 1 feature set(s) = 1 variant(s)")
+            .contains("valid; 3 subject(s) × 1 posture(s) × 1 feature set(s) = 3 variant(s)")
     );
 }
 

@@ -396,6 +396,6 @@ mod tests {
         assert!(err.contains("2 problem(s)"), "{err}");
         assert!(err.contains("seat.postures: \"lounging\" is not a known posture; valid: erect_high"), "{err}");
         assert!(err.contains("solver.precision = \"f16\" is not valid; valid: f32, f64"), "{err}");
-        assert!(err.contains("line 11: seat.postures") && err.contains("line 25: solver.precision"), "{err}");
+        assert!(err.contains("line 12: seat.postures") && err.contains("line 26: solver.precision"), "{err}");
     }
 }
