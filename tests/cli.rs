@@ -429,3 +429,38 @@ fn sharded_runs_concatenate_to_the_unsharded_run() {
     let o = ridesweep(&["run", sweep.to_str().unwrap(), "--shard", "4/3", "--backend", "cpu"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("give I/N with 1 ≤ I ≤ N"));
 }
+
+/// A population file turns features on for its subjects, on top of the sweep's; a bad name is refused
+/// with its line.
+#[test]
+fn a_population_file_turns_features_on_for_its_subjects() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("tensed.toml"),
+        "schema_version = 1\nname = \"tensed\"\nfeatures = [\"muscle_tension\"]\npercentiles = [\"M50\"]\n",
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml"))
+        .unwrap()
+        .replace("subjects = [\"ansur_F05\", \"M50\", \"ansur_M95\"]", "subjects = [\"M50\"]\nfile = \"tensed.toml\"")
+        .replace("duration_s = 60.0", "duration_s = 3.0")
+        .replace("welch_segment_s = 10.24", "welch_segment_s = 2.0")
+        .replace("timeseries = true", "timeseries = false");
+    let sweep = dir.path().join("s.toml");
+    std::fs::write(&sweep, &text).unwrap();
+    let out = dir.path().join("out");
+    let o = ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = read(&out.join("variants.parquet"));
+    let col = v.column("features").unwrap().str().unwrap().clone();
+    assert_eq!(col.get(0), Some("spine_compression,head_in_space,seat_shear"), "the sweep's own subject");
+    assert_eq!(col.get(1), Some("spine_compression,head_in_space,seat_shear,muscle_tension"), "the file's subject");
+    std::fs::write(
+        dir.path().join("tensed.toml"),
+        "schema_version = 1\nname = \"tensed\"\nfeatures = [\"tense\"]\npercentiles = [\"M50\"]\n",
+    )
+    .unwrap();
+    let o = ridesweep(&["validate", sweep.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("line 3: features: \"tense\" is not a feature"), "{err}");
+}

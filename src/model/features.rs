@@ -203,6 +203,21 @@ impl Features {
         Ok(f)
     }
 
+    /// These features changed by a list of names (as [`Features::from_names`] changes the reference); a
+    /// feature already on keeps its parameters.
+    pub fn with_names<S: AsRef<str>>(&self, names: &[S]) -> Result<Features, String> {
+        let mut f = self.clone();
+        for name in names {
+            let name = name.as_ref();
+            match name.strip_prefix("no_") {
+                Some(rest) => f.set(rest, false)?,
+                None if f.enabled().contains(&name) => {}
+                None => f.set(name, true)?,
+            }
+        }
+        Ok(f)
+    }
+
     /// Turns one feature on (at its defaults) or off.
     pub fn set(&mut self, feature: &str, on: bool) -> Result<(), String> {
         match feature {

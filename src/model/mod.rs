@@ -47,6 +47,9 @@ pub struct Subject {
     pub sitting_height_m: f64,
     /// The rules that scale the model to this subject (defaults: DESIGN §4.3).
     pub scaling: scaling::ScalingRules,
+    /// Features turned on (or off, `no_` prefix) for this subject on top of the sweep's, from its
+    /// population file (for example a tensed subgroup).
+    pub features: Vec<String>,
 }
 
 impl Subject {
@@ -59,6 +62,7 @@ impl Subject {
             mass_kg: 75.3,
             sitting_height_m: 0.92,
             scaling: Default::default(),
+            features: Vec::new(),
         }
     }
 }

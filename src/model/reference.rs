@@ -15,6 +15,7 @@ fn subject(label: &str, mass_kg: f64) -> Subject {
         mass_kg,
         sitting_height_m: 0.0,
         scaling: Default::default(),
+        features: Vec::new(),
     }
 }
 

@@ -255,6 +255,7 @@ mod tests {
                 mass_kg: mass,
                 sitting_height_m: 0.84,
                 scaling: Default::default(),
+                features: Vec::new(),
             };
             let (bodies, _) = BodyScaling::for_subject(&subject).scale_tables(&ehm_bodies(), &ehm_joints());
             let total: f64 = bodies.iter().map(|b| b.mass_kg).sum();

@@ -28,6 +28,10 @@ pub struct PopulationSpec {
     pub sample: Option<SampleSpec>,
     /// Overrides of the scaling rules for every subject of the file (DESIGN §4.3 defaults otherwise).
     pub scaling: Option<crate::model::scaling::ScalingRules>,
+    /// Model features for every subject of the file, on top of the sweep's (`muscle_tension`,
+    /// `no_head_in_space` …).
+    #[serde(default)]
+    pub features: Vec<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -170,6 +174,7 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
                 mass_kg: s.mass_kg,
                 sitting_height_m: s.sitting_height_m,
                 scaling: Default::default(),
+                features: Vec::new(),
             });
         }
     }
@@ -264,6 +269,7 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
                                 mass_kg: r.mass_kg,
                                 sitting_height_m: r.sitting_height_m,
                                 scaling: Default::default(),
+                                features: Vec::new(),
                             });
                         }
                     }
@@ -290,6 +296,12 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
     }
     if problems.is_empty() && subjects.is_empty() {
         problems.push("the population is empty: give subjects, percentiles or a sample".into());
+    }
+    if !spec.features.is_empty() {
+        match crate::model::Features::from_names(&spec.features) {
+            Ok(_) => subjects.iter_mut().for_each(|s| s.features = spec.features.clone()),
+            Err(e) => problems.push(format!("features: {e}")),
+        }
     }
     if let Some(rules) = &spec.scaling {
         problems.extend(rules.problems("scaling"));
@@ -407,6 +419,7 @@ fn sample_normal(mvns: &[MultivariateNormal<3>; 2], spec: &SampleSpec, (lo, hi):
                         mass_kg: x[1].exp(),
                         sitting_height_m: x[2],
                         scaling: Default::default(),
+                        features: Vec::new(),
                     });
                 }
             }

@@ -96,6 +96,7 @@ pub fn bootstrap(
                 mass_kg: a.mass_kg,
                 sitting_height_m: sitting_height_given_stature(ansur, sex, a.stature_m),
                 scaling: Default::default(),
+                features: Vec::new(),
             }
         })
         .collect()

@@ -100,6 +100,7 @@ pub fn percentile_subject(stats: &AnsurDerived, sex: Sex, percent: f64) -> Resul
         mass_kg: given(1).exp(),
         sitting_height_m: given(2),
         scaling: Default::default(),
+        features: Vec::new(),
     })
 }
 

@@ -95,6 +95,9 @@ pub fn run_job(
         .collect();
     let selected = shard.map_or(0..combinations.len(), |s| s.range(combinations.len()));
     for (id, &(subject, posture, features)) in combinations.iter().enumerate().filter(|(id, _)| selected.contains(id)) {
+        // A subject's own features (from its population file) go on top of the sweep's.
+        let features =
+            &features.with_names(&subject.features).map_err(|e| anyhow::anyhow!("subject {}: {e}", subject.label))?;
         let params = EhmParameters { features: features.clone(), ..Default::default() };
         let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
         let eq = solve_equilibrium(&model)?;
