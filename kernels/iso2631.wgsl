@@ -4,16 +4,16 @@
 // metrics/streaming.rs (the preamble above this line); f32 throughout.
 //
 // Bindings (group 0):
-//   0 params        uniform                  n_signals, first_sample, n_samples, decay (exp(−dt/τ))
+//   0 params        uniform                  n_signals, n_samples (this chunk's), decay (exp(−dt/τ)), pad
 //   1 coefficients  storage array<f32> read  COEFF_FLOATS per signal: n_sections, MAX_SECTIONS × (g k m_hp m_bp m_lp), 5 FIR taps
 //   2 signals       storage array<f32> read  [sample * n_signals + signal], this chunk's samples
 //   3 state         storage array<f32> rw    [slot * n_signals + signal], ACC_FLOATS slots per signal
 
 struct Params {
     n_signals: u32,
-    first_sample: u32,
     n_samples: u32,
     decay: f32,
+    pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;

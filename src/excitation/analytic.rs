@@ -11,51 +11,38 @@ use std::f64::consts::TAU;
 /// Standard gravity for amplitudes given in g (m/s²), ISO 80000-3.
 pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
 
-/// An amplitude given in one of its units: m/s² or g for a translation, rad/s² for a rotation.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Amplitude {
-    pub amplitude_mps2: Option<f64>,
-    pub amplitude_g: Option<f64>,
-    pub amplitude_radps2: Option<f64>,
-}
-
-impl Amplitude {
-    /// The amplitude in the axis's SI unit, or why it is not valid.
-    pub fn resolve(&self, axis: usize) -> Result<f64, String> {
-        let given: Vec<(&str, f64)> = [
-            ("amplitude_mps2", self.amplitude_mps2),
-            ("amplitude_g", self.amplitude_g),
-            ("amplitude_radps2", self.amplitude_radps2),
-        ]
+/// An amplitude given as exactly one of `amplitude_mps2`, `amplitude_g` (translations) or
+/// `amplitude_radps2` (rotations), in the axis's SI unit, or why it is not valid.
+fn resolve_amplitude(axis: usize, [mps2, g, radps2]: [Option<f64>; 3]) -> Result<f64, String> {
+    let given: Vec<(&str, f64)> = [("amplitude_mps2", mps2), ("amplitude_g", g), ("amplitude_radps2", radps2)]
         .into_iter()
         .filter_map(|(k, v)| v.map(|v| (k, v)))
         .collect();
-        let [(key, value)] = given.as_slice() else {
-            return Err(format!(
-                "give exactly one of amplitude_mps2, amplitude_g (translations) or amplitude_radps2 (rotations); found {}",
-                if given.is_empty() {
-                    "none".to_string()
-                } else {
-                    given.iter().map(|g| g.0).collect::<Vec<_>>().join(", ")
-                }
-            ));
-        };
-        let rotation = axis >= 3;
-        if rotation != (*key == "amplitude_radps2") {
-            return Err(format!(
-                "{key} does not suit a {} axis",
-                if rotation {
-                    "rotational (use amplitude_radps2)"
-                } else {
-                    "translational (use amplitude_mps2 or amplitude_g)"
-                }
-            ));
-        }
-        if !(value.is_finite() && *value > 0.0) {
-            return Err(format!("{key} = {value} is not valid: need a finite value > 0"));
-        }
-        Ok(if *key == "amplitude_g" { value * STANDARD_GRAVITY_MPS2 } else { *value })
+    let [(key, value)] = given.as_slice() else {
+        return Err(format!(
+            "give exactly one of amplitude_mps2, amplitude_g (translations) or amplitude_radps2 (rotations); found {}",
+            if given.is_empty() {
+                "none".to_string()
+            } else {
+                given.iter().map(|g| g.0).collect::<Vec<_>>().join(", ")
+            }
+        ));
+    };
+    let rotation = axis >= 3;
+    if rotation != (*key == "amplitude_radps2") {
+        return Err(format!(
+            "{key} does not suit a {} axis",
+            if rotation {
+                "rotational (use amplitude_radps2)"
+            } else {
+                "translational (use amplitude_mps2 or amplitude_g)"
+            }
+        ));
     }
+    if !(value.is_finite() && *value > 0.0) {
+        return Err(format!("{key} = {value} is not valid: need a finite value > 0"));
+    }
+    Ok(if *key == "amplitude_g" { value * STANDARD_GRAVITY_MPS2 } else { *value })
 }
 
 /// Samples `formula` (a displacement) over `duration_s`, raised-cosine ramps of `ramp_s` at both ends,
@@ -72,6 +59,14 @@ fn ramped(
     let m = AxisMotion::from_formula(time_step_s, duration_s, tapered(taper, formula));
     let at = |s: f64| (s / time_step_s).round() as usize;
     SampledMotion::single(time_step_s, axis, m, at(window_s.0), at(duration_s - window_s.1))
+}
+
+/// Ramps of `ramp_s` at both ends must leave some of `duration_s`.
+fn check_ramps(ramp_s: f64, duration_s: f64) -> Result<(), String> {
+    if 2.0 * ramp_s >= duration_s {
+        return Err(format!("ramp_s = {ramp_s} leaves nothing of duration_s = {duration_s}"));
+    }
+    Ok(())
 }
 
 /// w(t)·f(t): the taper's jet is already in t, so the product rule gives the derivatives.
@@ -113,16 +108,8 @@ fn ten() -> f64 {
 }
 
 impl SineDwell {
-    fn amplitude(&self) -> Amplitude {
-        Amplitude {
-            amplitude_mps2: self.amplitude_mps2,
-            amplitude_g: self.amplitude_g,
-            amplitude_radps2: self.amplitude_radps2,
-        }
-    }
-
     pub fn validate(&self, time_step_s: f64) -> Result<(), String> {
-        self.amplitude().resolve(self.axis)?;
+        resolve_amplitude(self.axis, [self.amplitude_mps2, self.amplitude_g, self.amplitude_radps2])?;
         super::check_frequency("frequency_hz", self.frequency_hz, time_step_s)?;
         super::check_durations(&[
             ("duration_s", self.duration_s, true),
@@ -139,7 +126,8 @@ impl SineDwell {
     }
 
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
-        let a = self.amplitude().resolve(self.axis).unwrap_or(0.0);
+        let a =
+            resolve_amplitude(self.axis, [self.amplitude_mps2, self.amplitude_g, self.amplitude_radps2]).unwrap_or(0.0);
         let w = TAU * self.frequency_hz;
         ramped(time_step_s, self.axis, self.duration_s, self.ramp_s, (self.drop_s, self.drop_s), move |t| {
             t.scale(w).sin().scale(-a / (w * w))
@@ -231,23 +219,12 @@ pub struct SweptSine {
 }
 
 impl SweptSine {
-    fn amplitude(&self) -> Amplitude {
-        Amplitude {
-            amplitude_mps2: self.amplitude_mps2,
-            amplitude_g: self.amplitude_g,
-            amplitude_radps2: self.amplitude_radps2,
-        }
-    }
-
     pub fn validate(&self, time_step_s: f64) -> Result<(), String> {
-        self.amplitude().resolve(self.axis)?;
+        resolve_amplitude(self.axis, [self.amplitude_mps2, self.amplitude_g, self.amplitude_radps2])?;
         super::check_frequency("start_hz", self.start_hz, time_step_s)?;
         super::check_frequency("end_hz", self.end_hz, time_step_s)?;
         super::check_durations(&[("duration_s", self.duration_s, true), ("ramp_s", self.ramp_s, false)])?;
-        if 2.0 * self.ramp_s >= self.duration_s {
-            return Err(format!("ramp_s = {} leaves nothing of duration_s = {}", self.ramp_s, self.duration_s));
-        }
-        Ok(())
+        check_ramps(self.ramp_s, self.duration_s)
     }
 
     /// Instantaneous angular frequency ω(t) (rad/s) as a jet of t.
@@ -273,7 +250,8 @@ impl SweptSine {
     }
 
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {
-        let a = self.amplitude().resolve(self.axis).unwrap_or(0.0);
+        let a =
+            resolve_amplitude(self.axis, [self.amplitude_mps2, self.amplitude_g, self.amplitude_radps2]).unwrap_or(0.0);
         // Displacement −A/ω(t)²·sin φ(t): acceleration A sin φ plus terms in ω̇/ω², small for a slow sweep.
         let formula = |t: Jet| {
             let w = self.omega(t);
@@ -316,10 +294,7 @@ impl MultiSine {
             return Err(format!("amplitudes[{i}] = {a} is not valid: need a finite value ≥ 0"));
         }
         super::check_durations(&[("duration_s", self.duration_s, true), ("ramp_s", self.ramp_s, false)])?;
-        if 2.0 * self.ramp_s >= self.duration_s {
-            return Err(format!("ramp_s = {} leaves nothing of duration_s = {}", self.ramp_s, self.duration_s));
-        }
-        Ok(())
+        check_ramps(self.ramp_s, self.duration_s)
     }
 
     pub fn sample(&self, time_step_s: f64) -> SampledMotion {

@@ -76,9 +76,10 @@ pub struct StreamStats {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Params {
     n_signals: u32,
-    first_sample: u32,
     n_samples: u32,
     decay: f32,
+    /// A uniform's size is a multiple of 16 bytes.
+    pad: u32,
 }
 
 /// Weights and accumulates `signals` (equal lengths, sampled at the filters' common rate), each with its
@@ -146,7 +147,7 @@ pub fn evaluate_on_gpu(
                 chunk[i * n + s] = signal[first + i] as f32;
             }
         }
-        let params = Params { n_signals: n as u32, first_sample: first as u32, n_samples: count as u32, decay };
+        let params = Params { n_signals: n as u32, n_samples: count as u32, decay, pad: 0 };
         queue.write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&chunk_buf, 0, bytemuck::cast_slice(&chunk));
         let mut encoder = device.create_command_encoder(&Default::default());

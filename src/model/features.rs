@@ -191,16 +191,7 @@ impl Features {
     /// The reference features changed by a list of names: `muscle_tension` turns a feature on at its
     /// defaults, `no_spine_compression` turns one off.
     pub fn from_names<S: AsRef<str>>(names: &[S]) -> Result<Features, String> {
-        let mut f = Features::default();
-        for name in names {
-            let name = name.as_ref();
-            let (on, feature) = match name.strip_prefix("no_") {
-                Some(rest) => (false, rest),
-                None => (true, name),
-            };
-            f.set(feature, on)?;
-        }
-        Ok(f)
+        Features::default().with_names(names)
     }
 
     /// These features changed by a list of names (as [`Features::from_names`] changes the reference); a

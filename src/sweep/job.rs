@@ -150,7 +150,7 @@ pub fn run_job(
     }
     let models: Vec<&Model> = variants.iter().map(|v| &v.model).collect();
     let ids: Vec<u64> = variants.iter().map(|v| v.id).collect();
-    super::metrics_table::write_metrics(out_dir, plan, &motion, &models, &ids, &recordings)?;
+    let metric_values = super::metrics_table::write_metrics(out_dir, plan, &motion, &models, &ids, &recordings)?;
     if plan.timeseries {
         write_timeseries(out_dir, &variants, &recordings)?;
     }
@@ -184,7 +184,8 @@ pub fn run_job(
         "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
     });
     std::fs::write(out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?)?;
-    let population = super::summary::summarize(out_dir)?;
+    let sexes: Vec<&str> = variants.iter().map(|v| v.model.subject.sex.label()).collect();
+    let population = super::summary::summarize(&ids, &sexes, &metric_values);
     std::fs::write(out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?)?;
     if !population.is_empty() {
         log("the main metrics over the variants (summary.json):");

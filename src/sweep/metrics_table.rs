@@ -9,9 +9,8 @@
 use super::spec::SweepPlan;
 use crate::excitation::SampledMotion;
 use crate::metrics::effort::effort;
-use crate::metrics::iso2631::{Point, WeightedChannel, comfort_weighting, evaluate_point};
+use crate::metrics::iso2631::{AXES, Point, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
-use crate::metrics::weighting::Weighting;
 use crate::model::Model;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::state::Quantity;
@@ -50,7 +49,8 @@ impl Columns {
     }
 }
 
-/// Writes both tables, over the excitation's analysis window.
+/// Writes both tables, over the excitation's analysis window; returns the metric columns by name (one
+/// entry per variant, in `ids` order) for the run's summary.
 pub fn write_metrics(
     out_dir: &Path,
     plan: &SweepPlan,
@@ -58,7 +58,7 @@ pub fn write_metrics(
     models: &[&Model],
     ids: &[u64],
     recordings: &[Recording],
-) -> anyhow::Result<()> {
+) -> anyhow::Result<BTreeMap<String, Vec<Option<f64>>>> {
     let decimation = plan.decimation;
     let (start, end) = (motion.analysis_start / decimation, motion.analysis_end.div_ceil(decimation));
     let fs = 1.0 / (plan.time_step_s * decimation as f64);
@@ -66,6 +66,7 @@ pub fn write_metrics(
     let (mut effort_vid, mut effort_dof, mut effort_sq, mut effort_work, mut effort_rms) =
         (vec![], vec![], vec![], vec![], vec![]);
     let dwell = plan.excitation.dwell_frequency_hz().is_some();
+    let mut seat_report: Option<crate::metrics::iso2631::PointReport> = None;
     for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
         let end = end.min(r.frames.len());
         if r.status != VariantStatus::Ok || end <= start + 1 {
@@ -79,8 +80,12 @@ pub fn write_metrics(
             .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
             .collect();
         if !inputs.is_empty() {
-            let axes: Vec<(usize, &[f64])> = inputs.iter().map(|(k, v)| (*k, v.as_slice())).collect();
-            let report = evaluate_point(Point::Seat, fs, &axes).map_err(anyhow::Error::msg)?;
+            // Every variant sits on the same seat motion: its evaluation is made once.
+            if seat_report.is_none() {
+                let axes: Vec<(usize, &[f64])> = inputs.iter().map(|(k, v)| (*k, v.as_slice())).collect();
+                seat_report = Some(evaluate_point(Point::Seat, fs, &axes).map_err(anyhow::Error::msg)?);
+            }
+            let report = seat_report.as_ref().expect("evaluated");
             for a in &report.axes {
                 let unit = if a.axis.starts_with('r') { ("radps2", "radps175") } else { ("mps2", "mps175") };
                 cols.set(row, &format!("seat_aw_{}_{}", a.axis, unit.0), a.stats.rms);
@@ -96,19 +101,19 @@ pub fn write_metrics(
             if let Some(v) = report.health_aw {
                 cols.set(row, "seat_health_aw_mps2", v);
             }
-            // Occupant response in the same weightings: head and pelvis, and SEAT from base to pelvis.
+            // Occupant response in the seat's weightings (Wd, Wd, Wk): head and pelvis, and SEAT from
+            // the base to the pelvis.
             for sensor in ["head", "pelvis"] {
-                for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                    let w = if k == 2 { Weighting::Wk } else { Weighting::Wd };
+                for (k, axis) in AXES[..3].iter().enumerate() {
+                    let (w, _) = comfort_weighting(Point::Seat, k).expect("seat translations are weighted");
                     let Some(ch) = layout.find(sensor, Quantity::Accel, k) else { continue };
                     let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
                     cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), stats.rms);
                     cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), stats.vdv);
                     if sensor == "pelvis"
-                        && let Some(base) = inputs.iter().find(|(a, _)| *a == k).map(|(_, v)| v)
+                        && let Some(base) = report.axes.iter().find(|a| a.axis == *axis)
                     {
-                        let base_aw = WeightedChannel::evaluate(w, fs, base).map_err(anyhow::Error::msg)?.rms;
-                        cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), stats.rms / base_aw);
+                        cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), stats.rms / base.stats.rms);
                     }
                 }
             }
@@ -157,7 +162,15 @@ pub fn write_metrics(
         ("status".into(), ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
         ("analysis_duration_s".into(), ColumnData::F64(vec![(end - start) as f64 / fs; rows])),
     ];
-    table.extend(cols.into_columns(rows));
+    let columns = cols.into_columns(rows);
+    let values: BTreeMap<String, Vec<Option<f64>>> = columns
+        .iter()
+        .filter_map(|(name, data)| match data {
+            ColumnData::OptF64(v) => Some((name.clone(), v.clone())),
+            _ => None,
+        })
+        .collect();
+    table.extend(columns);
     write_parquet(&out_dir.join("metrics.parquet"), table)?;
     write_parquet(
         &out_dir.join("effort.parquet"),
@@ -168,5 +181,6 @@ pub fn write_metrics(
             ("absolute_work_j", ColumnData::F64(effort_work)),
             ("torque_rms_nm", ColumnData::F64(effort_rms)),
         ],
-    )
+    )?;
+    Ok(values)
 }

@@ -37,11 +37,29 @@ pub struct ModelSpec {
     pub pelvis_mobility: Option<crate::model::features::PelvisMobility>,
     pub wobbling_viscera: Option<crate::model::features::WobblingViscera>,
     pub sensor_mounting: Option<crate::model::features::SensorMounting>,
+    pub foam_nonlinearity: Option<crate::model::features::FoamNonlinearity>,
     /// Feature parameters to sweep: `"muscle_tension.stiffness_factor" = [1.0, 1.5, 2.0]` runs every
     /// feature set once per value (every combination, when several parameters are given), turning the
     /// feature on where it is off.
     #[serde(default)]
     pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
+}
+
+/// `features` with the parameter tables of `given` (its features that are on) applied: everywhere when
+/// `only_where_on` is false, else only to features `features` has on.
+fn with_parameter_tables(
+    features: &crate::model::Features,
+    given: &crate::model::Features,
+    only_where_on: bool,
+) -> Result<crate::model::Features, String> {
+    let mut json = serde_json::to_value(features).map_err(|e| e.to_string())?;
+    let tables = serde_json::to_value(given).map_err(|e| e.to_string())?;
+    for (feature, table) in tables.as_object().into_iter().flatten().filter(|(_, t)| t.is_object()) {
+        if !only_where_on || json.get(feature).is_some_and(|v| !v.is_null()) {
+            json[feature] = table.clone();
+        }
+    }
+    serde_json::from_value(json).map_err(|e| e.to_string())
 }
 
 /// `features` with `value` set at `path` (`feature.parameter`), the feature turned on at its defaults
@@ -83,34 +101,24 @@ impl ModelSpec {
         if self.feature_sets.is_some() && !self.features.is_empty() {
             problems.push("model.features and model.feature_sets: give one of them".to_string());
         }
+        let given = crate::model::Features {
+            muscle_tension: self.muscle_tension,
+            pelvis_mobility: self.pelvis_mobility,
+            wobbling_viscera: self.wobbling_viscera,
+            sensor_mounting: self.sensor_mounting.clone(),
+            foam_nonlinearity: self.foam_nonlinearity,
+            ..Default::default()
+        };
         let mut out = Vec::new();
         for (key, names) in lists {
             match crate::model::Features::from_names(names) {
-                Ok(mut f) => {
+                Ok(f) => {
                     // In a list of sets a parameter table applies where its feature is on; a single
                     // `features` list is turned on by it.
-                    let sets = self.feature_sets.is_some();
-                    if let Some(p) = self.muscle_tension
-                        && (!sets || f.muscle_tension.is_some())
-                    {
-                        f.muscle_tension = Some(p);
+                    match with_parameter_tables(&f, &given, self.feature_sets.is_some()) {
+                        Ok(f) => out.push(f),
+                        Err(e) => problems.push(format!("{key}: {e}")),
                     }
-                    if let Some(p) = self.pelvis_mobility
-                        && (!sets || f.pelvis_mobility.is_some())
-                    {
-                        f.pelvis_mobility = Some(p);
-                    }
-                    if let Some(p) = self.wobbling_viscera
-                        && (!sets || f.wobbling_viscera.is_some())
-                    {
-                        f.wobbling_viscera = Some(p);
-                    }
-                    if let Some(p) = &self.sensor_mounting
-                        && (!sets || f.sensor_mounting.is_some())
-                    {
-                        f.sensor_mounting = Some(p.clone());
-                    }
-                    out.push(f);
                 }
                 Err(e) => problems.push(format!("{key}: {e}")),
             }
@@ -137,13 +145,6 @@ impl ModelSpec {
         }
         let mut seen = std::collections::HashSet::new();
         problems.retain(|p| seen.insert(p.clone()));
-        let given = crate::model::Features {
-            muscle_tension: self.muscle_tension,
-            pelvis_mobility: self.pelvis_mobility,
-            wobbling_viscera: self.wobbling_viscera,
-            sensor_mounting: self.sensor_mounting.clone(),
-            ..Default::default()
-        };
         problems.extend(given.problems().into_iter().map(|p| p.replacen("features.", "model.", 1)));
         if problems.is_empty() { Ok(out) } else { Err(problems) }
     }
@@ -380,6 +381,19 @@ mod tests {
         let err = parse_sweep("q.toml", &with("\"muscle_tension.stiffness_factor\" = [0.5]")).unwrap_err().to_string();
         assert!(err.contains("model.sweep.muscle_tension.stiffness_factor = 0.5 is not valid; valid: 1–10"), "{err}");
         assert!(err.contains("1 problem(s)"), "the same problem once, not once per set: {err}");
+    }
+
+    /// A parameter table turns its feature on for a `features` list (foam included), and applies only
+    /// where its feature is on in `feature_sets`.
+    #[test]
+    fn parameter_tables_set_their_features() {
+        let with = |model: &str| GOOD.replace("[excitation]", &format!("[model]\n{model}\n\n[excitation]"));
+        let (_, plan) = parse_sweep("q.toml", &with("[model.foam_nonlinearity]\nhysteresis = 0.3")).unwrap();
+        assert_eq!(plan.feature_sets[0].foam_nonlinearity.unwrap().hysteresis, 0.3);
+        let sets = with("feature_sets = [[], [\"foam_nonlinearity\"]]\n[model.foam_nonlinearity]\nhysteresis = 0.3");
+        let (_, plan) = parse_sweep("q.toml", &sets).unwrap();
+        assert!(plan.feature_sets[0].foam_nonlinearity.is_none());
+        assert_eq!(plan.feature_sets[1].foam_nonlinearity.unwrap().hysteresis, 0.3);
     }
 
     #[test]

@@ -1,9 +1,8 @@
 //! The end-of-run summary: the main metrics over the population (P5, P50, P95, the worst variant, and
 //! the median by sex), printed as a table and written as `summary.json`.
 
-use crate::output::parquet::read_parquet;
 use crate::population::percentile;
-use std::path::Path;
+use std::collections::BTreeMap;
 
 /// The metrics a summary reports, where the run has them (larger is worse for each).
 pub const MAIN_METRICS: [&str; 10] = [
@@ -34,19 +33,12 @@ pub struct MetricSummary {
     pub p50_male: Option<f64>,
 }
 
-/// Reads `variants.parquet` and `metrics.parquet` in `out_dir` and summarises the main metrics.
-pub fn summarize(out_dir: &Path) -> anyhow::Result<Vec<MetricSummary>> {
-    let variants = read_parquet(&out_dir.join("variants.parquet"))?;
-    let metrics = read_parquet(&out_dir.join("metrics.parquet"))?;
-    let id_col = metrics.column("variant_id")?.u64()?.clone();
-    let ids: Vec<u64> = (0..id_col.len()).map(|i| id_col.get(i).unwrap_or(0)).collect();
-    let sex_col = variants.column("sex")?.str()?.clone();
-    let sexes: Vec<String> = (0..sex_col.len()).map(|i| sex_col.get(i).unwrap_or("").to_string()).collect();
+/// Summarises the main metrics: `values` maps a metric to one entry per variant (`ids`, `sexes` in the
+/// same order; `None` where the variant has no value).
+pub fn summarize(ids: &[u64], sexes: &[&str], values: &BTreeMap<String, Vec<Option<f64>>>) -> Vec<MetricSummary> {
     let mut out = Vec::new();
     for name in MAIN_METRICS {
-        let Ok(col) = metrics.column(name) else { continue };
-        let ca = col.f64()?.clone();
-        let values: Vec<Option<f64>> = (0..ca.len()).map(|i| ca.get(i)).collect();
+        let Some(values) = values.get(name) else { continue };
         let present: Vec<(usize, f64)> =
             values.iter().enumerate().filter_map(|(i, v)| v.filter(|x| x.is_finite()).map(|x| (i, x))).collect();
         if present.is_empty() {
@@ -57,7 +49,7 @@ pub fn summarize(out_dir: &Path) -> anyhow::Result<Vec<MetricSummary>> {
             present.iter().copied().fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
         let by_sex = |sex: &str| {
             let v: Vec<f64> =
-                present.iter().filter(|(i, _)| sexes.get(*i).is_some_and(|s| s == sex)).map(|p| p.1).collect();
+                present.iter().filter(|(i, _)| sexes.get(*i).is_some_and(|s| *s == sex)).map(|p| p.1).collect();
             (!v.is_empty()).then(|| percentile(&v, 50.0))
         };
         out.push(MetricSummary {
@@ -72,7 +64,7 @@ pub fn summarize(out_dir: &Path) -> anyhow::Result<Vec<MetricSummary>> {
             p50_male: by_sex("male"),
         });
     }
-    Ok(out)
+    out
 }
 
 /// The summary as table lines.
