@@ -9,6 +9,7 @@ pub mod math;
 pub mod metrics;
 pub mod model;
 pub mod output;
+pub mod plot;
 pub mod population;
 pub mod solver;
 pub mod study;

@@ -51,7 +51,7 @@ fn quickstart_writes_variants_spectra_and_time_histories() {
         .map(|i| (f.get(i).unwrap(), g.get(i).unwrap()))
         .fold((0.0, 0.0), |a, (f, g)| if g > a.1 { (f, g) } else { a });
     assert!((4.0..=6.0).contains(&fp), "head peak at {fp} Hz");
-    let ts = read(&out.path().join("timeseries.parquet"));
+    let ts = read(&out.path().join("timeseries/timeseries-000000.parquet"));
     assert!(ts.column("head.accel_z_mps2").is_ok() && ts.column("seat.accel_z_mps2").is_ok());
     assert_eq!(ts.height(), 3 * 70 * 200, "three occupants, 70 s at 200 Hz");
     let manifest: serde_json::Value =
@@ -74,10 +74,9 @@ fn validate_reports_every_problem_of_a_bad_sweep_file() {
     assert!(stderr.contains("solver.time_step_s = -1 is not valid: need 0 < time_step_s ≤ 0.01 s"), "{stderr}");
     let ok = ridesweep(&["validate", "sweeps/quickstart.toml"]);
     assert!(ok.status.success());
-    assert!(
-        String::from_utf8_lossy(&ok.stdout)
-            .contains("valid; 3 subject(s) × 1 posture(s) × 1 feature set(s) = 3 variant(s)")
-    );
+    assert!(String::from_utf8_lossy(&ok.stdout).contains(
+        "valid; 1 excitation(s) × 3 subject(s) × 1 seat(s) × 1 posture(s) × 1 feature set(s) = 3 variant(s)"
+    ));
 }
 
 #[test]
@@ -260,7 +259,7 @@ fn sine_dwell_sweep_writes_metrics_and_effort() {
     assert!(get("muscle_effort_absolute_work_j") > 0.0);
     let effort = read(&out.path().join("effort.parquet"));
     assert!(effort.height() > 20, "{} effort rows", effort.height());
-    assert!(!out.path().join("spectra.parquet").exists(), "a single-frequency dwell has no spectra");
+    assert_eq!(read(&out.path().join("spectra.parquet")).height(), 0, "a single-frequency dwell has no spectra");
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["iso2631_valid_to_hz"], 100.0);

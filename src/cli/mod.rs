@@ -37,6 +37,21 @@ pub enum Command {
         /// OUT/shard-I-of-N/; the shards' tables together are the whole run.
         #[arg(long)]
         shard: Option<crate::sweep::job::Shard>,
+        /// Continue an interrupted run in OUT: only the batches it had not finished are run.
+        #[arg(long)]
+        resume: bool,
+        /// Write a rerun recording of chosen variants (bodies in 3-D, sensor traces, transmissibility).
+        #[arg(long, value_name = "FILE.rrd")]
+        rerun: Option<PathBuf>,
+        /// Stream the recording to a rerun viewer (spawned if none is listening) instead of a file.
+        #[arg(long, conflicts_with = "rerun")]
+        spawn: bool,
+        /// The variant ids to record (comma-separated); default the first three.
+        #[arg(long, value_delimiter = ',')]
+        rerun_variants: Vec<u64>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
     },
     /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
     Info,
@@ -61,10 +76,44 @@ pub enum Command {
     },
     /// Parse and validate a sweep file with the real parser; prints every problem.
     Validate { sweep: PathBuf },
+    /// Studies over a finished run's tables, written into OUT/study_<name>/ (Parquet and SVG).
+    Study {
+        #[command(subcommand)]
+        command: StudyCommand,
+    },
     /// Model inspection.
     Model {
         #[command(subcommand)]
         command: ModelCommand,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum StudyCommand {
+    /// Population comfort statistics: a metric by sex and stature band, the share above each ISO 2631-1
+    /// comfort reaction, and what the worst-off tenth have in common.
+    Comfort {
+        /// The run's output folder.
+        out: PathBuf,
+        /// The metric (a metrics.parquet column); default the occupant-side vibration total value.
+        #[arg(long)]
+        metric: Option<String>,
+    },
+    /// Seat design-space exploration: P50 and P95 per design point, the Pareto front between two
+    /// metrics, the best design per sex and stature band.
+    Design {
+        out: PathBuf,
+        /// Two metrics to trade off (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        metrics: Vec<String>,
+    },
+    /// Monte-Carlo sensitivity over a morris or saltelli seat design: Morris μ*, σ or Sobol indices
+    /// with bootstrap intervals, per metric and per octave band of the head's transmissibility.
+    Sensitivity {
+        out: PathBuf,
+        /// Metrics (comma-separated); default the main metrics the run has.
+        #[arg(long, value_delimiter = ',')]
+        metrics: Vec<String>,
     },
 }
 
@@ -129,12 +178,21 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Run { sweep, out, backend, shard } => {
+        Command::Run { sweep, out, backend, shard, resume, rerun, spawn, rerun_variants, quiet } => {
             let (text, plan) = match &sweep {
                 Some(path) => load_sweep(path)?,
                 None => (QUICKSTART.to_string(), parse_sweep("built-in quickstart", QUICKSTART)?.1),
             };
-            let summary = run_job(&plan, &text, &out, backend, shard, &mut |line| eprintln!("ridesweep: {line}"))?;
+            use crate::output::rerun_log::RerunTarget;
+            let options = crate::sweep::RunOptions {
+                backend,
+                shard,
+                resume,
+                progress: !quiet,
+                rerun: if spawn { Some(RerunTarget::Spawn) } else { rerun.map(RerunTarget::File) },
+                rerun_variants,
+            };
+            let summary = run_job(&plan, &text, &out, &options, &mut |line| eprintln!("ridesweep: {line}"))?;
             eprintln!(
                 "ridesweep: {} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
                 summary.variants,
@@ -145,15 +203,40 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Study { command } => {
+            use crate::study::RunTables;
+            let written = match command {
+                StudyCommand::Comfort { out, metric } => {
+                    crate::study::comfort::comfort_study(&RunTables::open(&out)?, metric.as_deref())?
+                }
+                StudyCommand::Design { out, metrics } => {
+                    crate::study::design_space::design_study(&RunTables::open(&out)?, &metrics)?
+                }
+                StudyCommand::Sensitivity { out, metrics } => {
+                    crate::study::sensitivity_study::sensitivity_study(&RunTables::open(&out)?, &metrics)?
+                }
+            };
+            for path in written {
+                println!("{}", path.display());
+            }
+            Ok(())
+        }
         Command::Validate { sweep } => {
             let (_, plan) = load_sweep(&sweep)?;
             println!(
-                "{}: valid; {} subject(s) × {} posture(s) × {} feature set(s) = {} variant(s)",
+                "{}: valid; {} excitation(s) × {} subject(s) × {} seat(s){} × {} posture(s) × {} feature set(s) = {} variant(s)",
                 sweep.display(),
+                plan.excitations.len(),
                 plan.subjects.len(),
+                plan.seats.len(),
+                if plan.design.as_ref().is_some_and(|d| d.pairing == crate::sweep::design::Pairing::Joint) {
+                    " (paired with the subjects)"
+                } else {
+                    ""
+                },
                 plan.postures.len(),
                 plan.feature_sets.len(),
-                plan.subjects.len() * plan.postures.len() * plan.feature_sets.len()
+                crate::sweep::job::expand(&plan).len()
             );
             Ok(())
         }

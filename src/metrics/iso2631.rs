@@ -207,19 +207,21 @@ pub fn health_factor(axis: usize) -> Option<f64> {
     }
 }
 
+/// ISO 2631-1 Annex C.2.3's comfort reactions: (from m/s², below m/s², name); the bands overlap.
+pub const COMFORT_BANDS: [(f64, f64, &str); 6] = [
+    (0.0, 0.315, "not uncomfortable"),
+    (0.315, 0.63, "a little uncomfortable"),
+    (0.5, 1.0, "fairly uncomfortable"),
+    (0.8, 1.6, "uncomfortable"),
+    (1.25, 2.5, "very uncomfortable"),
+    (2.0, f64::INFINITY, "extremely uncomfortable"),
+];
+
 /// Likely comfort reactions to a vibration total value (m/s²), ISO 2631-1 Annex C.2.3. The bands
 /// overlap; a value in an overlap gets both names ("fairly uncomfortable to uncomfortable").
 pub fn comfort_class(total_mps2: f64) -> String {
-    const BANDS: [(f64, f64, &str); 6] = [
-        (0.0, 0.315, "not uncomfortable"),
-        (0.315, 0.63, "a little uncomfortable"),
-        (0.5, 1.0, "fairly uncomfortable"),
-        (0.8, 1.6, "uncomfortable"),
-        (1.25, 2.5, "very uncomfortable"),
-        (2.0, f64::INFINITY, "extremely uncomfortable"),
-    ];
     let names: Vec<&str> =
-        BANDS.iter().filter(|(lo, hi, _)| total_mps2 >= *lo && total_mps2 < *hi).map(|b| b.2).collect();
+        COMFORT_BANDS.iter().filter(|(lo, hi, _)| total_mps2 >= *lo && total_mps2 < *hi).map(|b| b.2).collect();
     match names.as_slice() {
         [] => "not evaluated".to_string(),
         [one] => one.to_string(),

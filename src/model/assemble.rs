@@ -63,6 +63,9 @@ pub struct EhmParameters {
     /// Gains that replace [`default_gains`] for named DOFs (`t12.pitch`, `knee_left.flexion`…).
     pub gain_overrides: Vec<(String, JointGains)>,
     pub gravity_mps2: f64,
+    /// Height of the upper backrest pads above their reference point at the inferior angle of the
+    /// scapula, m along the trunk (table z); valid −0.15–0.15 m, 0 for seed 001's seat.
+    pub back_high_pad_offset_m: f64,
     /// Switchable model features (DESIGN §4.2); the default is the reference occupant.
     pub features: Features,
 }
@@ -117,6 +120,7 @@ impl Default for EhmParameters {
             his_yaw_nms_per_rad: 1.0,
             gain_overrides: vec![],
             gravity_mps2: 9.81,
+            back_high_pad_offset_m: 0.0,
             features: Features::default(),
         }
     }
@@ -609,6 +613,7 @@ fn place_contacts(
             (Surface::Backrest, _) => params.backrest,
             (Surface::Floor, _) => params.foot,
         };
+        let p = if name.starts_with("back_high") { [p[0], p[1], p[2] + params.back_high_pad_offset_m] } else { p };
         let (link, point_m) = place(&model.topology, &format!("contact.{name}"), body, move_point(body, p))?;
         let (normal, tangents) = surface_frame(surface, &model.posture);
         let (nominal, _) = dynamics.point_state(&ws, link, Vec3(point_m), Vec3::zero());
@@ -671,6 +676,13 @@ fn validate_parameters(params: &EhmParameters) -> Result<(), ModelError> {
     }
     check("integral_rate_per_s".into(), params.integral_rate_per_s, false)?;
     check("gravity_mps2".into(), params.gravity_mps2, false)?;
+    if params.back_high_pad_offset_m.is_nan() || params.back_high_pad_offset_m.abs() > 0.15 {
+        return Err(ModelError::InvalidParameter {
+            key: "back_high_pad_offset_m".into(),
+            value: params.back_high_pad_offset_m,
+            valid: "−0.15–0.15 m".into(),
+        });
+    }
     if let ShearMode::Friction { ramp_velocity_mps } = params.shear_mode {
         check("shear_mode.ramp_velocity_mps".into(), ramp_velocity_mps, true)?;
     }

@@ -11,7 +11,8 @@ pub enum ColumnData {
     Str(Vec<String>),
 }
 
-/// Writes `columns` (equal lengths) as a Parquet file at `path`.
+/// Writes `columns` (equal lengths) as a Parquet file at `path`, through a temporary file
+/// (`NAME.tmp`) renamed when complete, so a file under its final name is always whole.
 pub fn write_parquet<S: AsRef<str>>(path: &Path, columns: Vec<(S, ColumnData)>) -> anyhow::Result<()> {
     let cols: Vec<Column> = columns
         .into_iter()
@@ -24,17 +25,40 @@ pub fn write_parquet<S: AsRef<str>>(path: &Path, columns: Vec<(S, ColumnData)>) 
         .collect();
     let mut df = DataFrame::new_infer_height(cols)
         .map_err(|e| anyhow::anyhow!("{}: cannot build the table: {e}", path.display()))?;
-    let file = std::fs::File::create(path).map_err(|e| {
+    let tmp = crate::sweep::parts::temporary(path);
+    let file = std::fs::File::create(&tmp).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the file: {e}; check that the output folder is writable", path.display())
     })?;
     ParquetWriter::new(file)
         .finish(&mut df)
         .map_err(|e| anyhow::anyhow!("{}: cannot write Parquet: {e}", path.display()))?;
-    Ok(())
+    std::fs::rename(&tmp, path).map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", path.display()))
 }
 
 /// Reads a Parquet file into a data frame (for tests and tools).
 pub fn read_parquet(path: &Path) -> anyhow::Result<DataFrame> {
     let file = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     ParquetReader::new(file).finish().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+/// Column `name` of `df` as optional numbers (any numeric type), or an error naming the column.
+pub fn column_f64(df: &DataFrame, name: &str) -> anyhow::Result<Vec<Option<f64>>> {
+    let c = df.column(name).map_err(|_| anyhow::anyhow!("the table has no column {name}"))?;
+    let c = c.cast(&DataType::Float64).map_err(|e| anyhow::anyhow!("column {name}: {e}"))?;
+    let ca = c.f64().map_err(|e| anyhow::anyhow!("column {name}: {e}"))?;
+    Ok((0..ca.len()).map(|i| ca.get(i)).collect())
+}
+
+/// Column `name` of `df` as unsigned integers (nulls as 0).
+pub fn column_u64(df: &DataFrame, name: &str) -> anyhow::Result<Vec<u64>> {
+    let c = df.column(name).map_err(|_| anyhow::anyhow!("the table has no column {name}"))?;
+    let ca = c.u64().map_err(|e| anyhow::anyhow!("column {name}: {e}"))?;
+    Ok((0..ca.len()).map(|i| ca.get(i).unwrap_or_default()).collect())
+}
+
+/// Column `name` of `df` as strings (nulls as "").
+pub fn column_str(df: &DataFrame, name: &str) -> anyhow::Result<Vec<String>> {
+    let c = df.column(name).map_err(|_| anyhow::anyhow!("the table has no column {name}"))?;
+    let ca = c.str().map_err(|e| anyhow::anyhow!("column {name}: {e}"))?;
+    Ok((0..ca.len()).map(|i| ca.get(i).unwrap_or_default().to_string()).collect())
 }

@@ -314,3 +314,36 @@ pub fn run_lanes<T: Real>(
         })
         .collect()
 }
+
+/// A callback of [`run_observed`]: step index, workspace, state.
+pub type Observer<'a> = dyn FnMut(usize, &Workspace<f64>, &State<f64>) + 'a;
+
+/// Runs one variant in f64 through `base` like [`run_lanes`], calling `observe(step, workspace, state)`
+/// every `every`-th step after the derivative evaluation (the workspace then holds that state's link
+/// poses, contact forces and accelerations). For inspection (rerun recordings), not for batches.
+/// Stops early, returning the step, where the state leaves the plausible range.
+pub fn run_observed(
+    model: &crate::model::Model,
+    initial: &State<f64>,
+    base: &[BaseMotion<f64>],
+    time_step_s: f64,
+    every: usize,
+    observe: &mut Observer,
+) -> Option<usize> {
+    let _flush = SubnormalsFlushed::new();
+    let mut stepper = Stepper::new(Dynamics::<f64>::new(model));
+    let mut state = initial.clone();
+    let range = PlausibleRange::default();
+    for n in 0..base.len().saturating_sub(1) {
+        let b_mid = base[n].lerp(&base[n + 1], 0.5);
+        stepper.evaluate(&mut state, &base[n]);
+        if n % every.max(1) == 0 {
+            observe(n, &stepper.ws, &state);
+        }
+        stepper.finish_step(&mut state, &b_mid, &base[n + 1], time_step_s);
+        if stepper.implausible(&state, 0, &model.nominal_q, &range).is_some() {
+            return Some(n + 1);
+        }
+    }
+    None
+}

@@ -14,7 +14,7 @@ pub mod state;
 pub use dynamics::{BaseMotion, Dynamics, Workspace};
 pub use equilibrium::{Equilibrium, solve_equilibrium};
 pub use integrate::{
-    DEFAULT_TIME_STEP_S, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes, run_variant,
+    DEFAULT_TIME_STEP_S, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes, run_observed, run_variant,
 };
 pub use linear::{INPUT_AXES, LinearModel, linearise};
 pub use state::{Channel, OutputLayout, Quantity, State};

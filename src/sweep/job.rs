@@ -1,20 +1,16 @@
 //! The main job: expand the plan into variants, solve each one's equilibrium, run the batch on the CPU
 //! solver, reduce the time histories to spectra and write the outputs.
 
+use super::batch_tables::{write_spectra, write_timeseries, write_variants};
+use super::parts::{PartStore, RunIdentity, TABLES, write_atomically};
+use super::progress::Progress;
 use super::spec::SweepPlan;
-use crate::metrics::spectral::transfer_estimate;
 use crate::model::{EhmParameters, Model, assemble_ehm};
-use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::backend::{Backend, Runner};
-use crate::solver::state::{Quantity, SURFACES};
-use crate::solver::{
-    INPUT_AXES, LinearModel, OutputLayout, Recording, State, VariantStatus, linearise, solve_equilibrium,
-};
+use crate::solver::{LinearModel, OutputLayout, Recording, State, linearise, solve_equilibrium};
+use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
-
-/// Sensors whose accelerations are reduced to spectra.
-pub const SPECTRUM_SENSORS: [&str; 6] = ["head", "head_forehead", "chest", "pelvis", "thigh_left", "thigh_right"];
 
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct JobSummary {
@@ -25,15 +21,19 @@ pub struct JobSummary {
     pub wall_s: f64,
 }
 
-struct Variant {
+/// One assembled variant of a batch.
+pub struct Variant {
     /// The variant's index in the whole sweep (the same in every shard).
-    id: u64,
-    model: Model,
-    features: crate::model::Features,
-    initial: State<f64>,
-    residual: f64,
+    pub id: u64,
+    pub key: VariantKey,
+    pub excitation_label: String,
+    pub seat: super::design::SeatDesignPoint,
+    pub model: Model,
+    pub features: crate::model::Features,
+    pub initial: State<f64>,
+    pub residual: f64,
     /// The linearisation about `initial`: checks the time step, then gives the `linearised` spectra.
-    linear: LinearModel,
+    pub linear: LinearModel,
 }
 
 /// A deterministic slice of a sweep's variants (DESIGN §9): shard `index` of `count` (1-based) runs the
@@ -67,110 +67,283 @@ impl Shard {
     }
 }
 
-/// Runs `plan` and writes `variants.parquet`, `metrics.parquet`, `effort.parquet`, `spectra.parquet`
-/// (broadband excitations), `timeseries.parquet` (if asked), `manifest.json` and `summary.json` into `out_dir` (or into
-/// its `shard-I-of-N/` for a shard). `log` receives progress lines.
+/// How to run a sweep: the backend, a shard, whether to resume an interrupted run, whether to draw the
+/// progress bar, and which variants to record for rerun.
+pub struct RunOptions {
+    pub backend: Backend,
+    pub shard: Option<Shard>,
+    pub resume: bool,
+    pub progress: bool,
+    pub rerun: Option<crate::output::rerun_log::RerunTarget>,
+    pub rerun_variants: Vec<u64>,
+}
+
+impl RunOptions {
+    /// CPU, unsharded, fresh, silent, no recording: what tests use.
+    pub fn cpu() -> RunOptions {
+        RunOptions {
+            backend: Backend::Cpu,
+            shard: None,
+            resume: false,
+            progress: false,
+            rerun: None,
+            rerun_variants: vec![],
+        }
+    }
+}
+
+/// Which excitation, subject, seat, posture and feature set a variant combines (indices into the plan).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VariantKey {
+    pub excitation: usize,
+    pub subject: usize,
+    pub seat: usize,
+    pub posture: usize,
+    pub features: usize,
+}
+
+/// Every variant of the sweep in id order: excitation, then subject (and seat: crossed, or paired
+/// with its subject for a joint design), posture, feature set.
+pub fn expand(plan: &SweepPlan) -> Vec<VariantKey> {
+    let joint = plan.design.as_ref().is_some_and(|d| d.pairing == super::design::Pairing::Joint);
+    let mut out = Vec::new();
+    for excitation in 0..plan.excitations.len() {
+        for subject in 0..plan.subjects.len() {
+            let seats = if joint { subject..subject + 1 } else { 0..plan.seats.len() };
+            for seat in seats {
+                for posture in 0..plan.postures.len() {
+                    for features in 0..plan.feature_sets.len() {
+                        out.push(VariantKey { excitation, subject, seat, posture, features });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Assembles variant `key` (id `id`): the occupant on its seat, at equilibrium, linearised.
+pub fn build_variant(plan: &SweepPlan, id: u64, key: VariantKey) -> anyhow::Result<Variant> {
+    let subject = &plan.subjects[key.subject];
+    let mut posture = plan.postures[key.posture].clone();
+    let seat = plan.seats[key.seat].clone();
+    // A subject's own features (from its population file) go on top of the sweep's.
+    let features = plan.feature_sets[key.features]
+        .with_names(&subject.features)
+        .map_err(|e| anyhow::anyhow!("subject {}: {e}", subject.label))?;
+    let mut params = EhmParameters { features: features.clone(), ..Default::default() };
+    seat.apply(&mut params, &mut posture);
+    let model = assemble_ehm(subject.clone(), posture, &params)
+        .map_err(|e| anyhow::anyhow!("variant {id} (subject {}, seat point {}): {e}", subject.label, seat.index))?;
+    let eq = solve_equilibrium(&model)
+        .map_err(|e| anyhow::anyhow!("variant {id} (subject {}, seat point {}): {e}", subject.label, seat.index))?;
+    let linear = linearise(&model, &eq.state);
+    linear.check_time_step(plan.time_step_s).map_err(|e| {
+        anyhow::anyhow!(
+            "{e}\n(variant {id}: subject {}, posture {}, seat point {}): set solver.time_step_s in the sweep file to at most the limit",
+            subject.label,
+            model.posture.name,
+            seat.index
+        )
+    })?;
+    Ok(Variant {
+        id,
+        key,
+        excitation_label: plan.excitations[key.excitation].0.clone(),
+        seat,
+        model,
+        features,
+        initial: eq.state,
+        residual: eq.residual,
+        linear,
+    })
+}
+
+/// Recording memory per batch that the default batch size keeps to (bytes).
+const BATCH_MEMORY_BYTES: f64 = 256.0 * 1024.0 * 1024.0;
+
+/// Variants per batch: the sweep's `solver.batch_variants`, or as many as keep a batch's recordings
+/// (frames × channels × 8 bytes, the largest model of the sweep) within [`BATCH_MEMORY_BYTES`].
+fn batch_size(plan: &SweepPlan) -> anyhow::Result<usize> {
+    if let Some(n) = plan.batch_variants {
+        return Ok(n);
+    }
+    let mut channels = 0;
+    for features in &plan.feature_sets {
+        let params = EhmParameters { features: features.clone(), ..Default::default() };
+        let model = assemble_ehm(crate::model::Subject::ehm_m50(), plan.postures[0].clone(), &params)?;
+        channels = channels.max(OutputLayout::new(&model).len() + 6);
+    }
+    let frames = plan.max_duration_s() / (plan.time_step_s * plan.decimation as f64);
+    let bytes = frames * channels as f64 * 8.0 * 1.25;
+    Ok(((BATCH_MEMORY_BYTES / bytes) as usize).clamp(1, 1024))
+}
+
+/// The batches of `selected` (variant ids): contiguous runs of at most `size` ids sharing one
+/// excitation. An empty selection is one empty batch, so that an empty shard writes empty tables.
+fn batches(keys: &[VariantKey], selected: std::ops::Range<usize>, size: usize) -> Vec<std::ops::Range<usize>> {
+    let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+    for id in selected.clone() {
+        match out.last_mut() {
+            Some(b) if b.len() < size && keys[b.start].excitation == keys[id].excitation => b.end = id + 1,
+            _ => out.push(id..id + 1),
+        }
+    }
+    if out.is_empty() {
+        out.push(selected.start..selected.start);
+    }
+    out
+}
+
+/// Runs `plan` in batches and writes `variants.parquet`, `metrics.parquet`, `effort.parquet`,
+/// `spectra.parquet`, `timeseries/` (if asked), `manifest.json` and `summary.json` into `out_dir` (or
+/// its `shard-I-of-N/`), and the rerun recording if asked. Every batch's tables are written as parts
+/// when it finishes (see `parts`), so memory is bounded by one batch and `resume` continues a killed
+/// run. `log` receives progress lines.
 pub fn run_job(
     plan: &SweepPlan,
     sweep_text: &str,
     out_dir: &Path,
-    backend: Backend,
-    shard: Option<Shard>,
+    options: &RunOptions,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<JobSummary> {
+    let shard = options.shard;
     let out_dir = &match shard {
         Some(s) => out_dir.join(s.folder()),
         None => out_dir.to_path_buf(),
     };
     let started = Instant::now();
-    let started_utc =
-        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let started_utc = unix_now();
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
-    let mut variants = Vec::new();
-    let combinations: Vec<_> = plan
-        .subjects
-        .iter()
-        .flat_map(|s| plan.postures.iter().flat_map(move |p| plan.feature_sets.iter().map(move |f| (s, p, f))))
-        .collect();
-    let selected = shard.map_or(0..combinations.len(), |s| s.range(combinations.len()));
-    for (id, &(subject, posture, features)) in combinations.iter().enumerate().filter(|(id, _)| selected.contains(id)) {
-        // A subject's own features (from its population file) go on top of the sweep's.
-        let features =
-            &features.with_names(&subject.features).map_err(|e| anyhow::anyhow!("subject {}: {e}", subject.label))?;
-        let params = EhmParameters { features: features.clone(), ..Default::default() };
-        let model = assemble_ehm(subject.clone(), posture.clone(), &params)?;
-        let eq = solve_equilibrium(&model)?;
-        let linear = linearise(&model, &eq.state);
-        linear.check_time_step(plan.time_step_s).map_err(|e| {
-            anyhow::anyhow!(
-                "{e}\n(subject {}, posture {}): set solver.time_step_s in the sweep file to at most the limit",
-                subject.label,
-                posture.name
-            )
-        })?;
-        variants.push(Variant {
-            id: id as u64,
-            model,
-            features: features.clone(),
-            initial: eq.state,
-            residual: eq.residual,
-            linear,
+    let keys = expand(plan);
+    let selected = shard.map_or(0..keys.len(), |s| s.range(keys.len()));
+    let size = batch_size(plan)?;
+    let batches = batches(&keys, selected.clone(), size);
+    let sweep_hash = format!("{:016x}", fnv1a(sweep_text.as_bytes()));
+    if options.resume && !out_dir.join(".parts").exists() && out_dir.join("manifest.json").exists() {
+        log(&format!("{}: the run is already complete; nothing to resume", out_dir.display()));
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json"))?)?;
+        let count = |k: &str| manifest["status_counts"][k].as_u64().unwrap_or(0) as usize;
+        return Ok(JobSummary {
+            variants: count("ok") + count("unstable"),
+            ok: count("ok"),
+            unstable: count("unstable"),
+            simulated_s_per_variant: plan.max_duration_s(),
+            wall_s: started.elapsed().as_secs_f64(),
         });
     }
-    let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
-    let motion = plan.excitation.sample(plan.time_step_s);
-    let base = motion.base_motion(g);
-    let runner = Runner::new(backend, log)?;
+    let runner = Runner::new(options.backend, log)?;
     let on_cpu = matches!(runner, Runner::Cpu);
+    let identity = RunIdentity {
+        sweep_file_fnv1a64: sweep_hash.clone(),
+        shard: shard.map(|s| format!("{}/{}", s.index, s.count)),
+        variants: selected.len(),
+        batches: batches.len(),
+        batch_variants: size,
+        backend: if on_cpu { format!("cpu {:?}", plan.precision) } else { format!("gpu {}", runner.name()) },
+    };
+    let parts = PartStore::open(out_dir, &identity, options.resume)?;
+    let already: usize = batches.iter().enumerate().filter(|(b, _)| parts.is_done(*b)).map(|(_, r)| r.len()).sum();
     log(&format!(
-        "{}: {} variant(s), {:.1} s of seat motion at a {} s step",
+        "{}: {} variant(s) in {} batch(es) of up to {size}, {} excitation(s), {} s step{}",
         if on_cpu {
             format!("backend cpu ({} threads, {:?})", rayon::current_num_threads(), plan.precision)
         } else {
             format!("backend gpu ({}, F32)", runner.name())
         },
-        variants.len(),
-        plan.excitation.total_duration_s(),
-        plan.time_step_s
+        selected.len(),
+        batches.len(),
+        plan.excitations.len(),
+        plan.time_step_s,
+        if already > 0 { format!("; resuming: {already} variant(s) already done") } else { String::new() }
     ));
-    let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
-    let t_run = Instant::now();
-    let recordings = runner.run(&batch, &base, plan.time_step_s, plan.decimation, plan.precision)?;
-    let run_s = t_run.elapsed().as_secs_f64();
-    log(&format!(
-        "simulated {:.0} occupant-seconds in {run_s:.2} s ({:.1} occupant-s/s)",
-        variants.len() as f64 * plan.excitation.total_duration_s(),
-        variants.len() as f64 * plan.excitation.total_duration_s() / run_s
-    ));
-    let analysis_start = motion.analysis_start / plan.decimation;
-    write_variants(out_dir, &variants, &recordings)?;
-    if let Some(band) = plan.excitation.spectral_band_hz() {
-        write_spectra(out_dir, plan, motion.dominant_axis(), band, &variants, &recordings, analysis_start)?;
+    let seat_variables: Vec<String> = {
+        let mut names: Vec<String> = plan.seats.iter().flat_map(|s| s.values.iter().map(|(k, _)| k.clone())).collect();
+        names.sort();
+        names.dedup();
+        names
+    };
+    let mut progress = Progress::new(selected.len(), already, options.progress);
+    let mut run_s = 0.0;
+    // Fault injection for the resume tests: abort (as a kill would) after this many batches.
+    let abort_after: Option<usize> = std::env::var("RIDESWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
+    let mut batches_run = 0;
+    for (b, range) in batches.iter().enumerate() {
+        if parts.is_done(b) {
+            continue;
+        }
+        let variants: Vec<Variant> = range
+            .clone()
+            .into_par_iter()
+            .map(|id| build_variant(plan, id as u64, keys[id]))
+            .collect::<anyhow::Result<_>>()?;
+        let excitation = &plan.excitations[keys.get(range.start).map_or(0, |k| k.excitation)].1;
+        let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
+        let motion = excitation.sample(plan.time_step_s);
+        let base = motion.base_motion(g);
+        let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
+        let t_run = Instant::now();
+        let recordings = runner.run(&batch, &base, plan.time_step_s, plan.decimation, plan.precision)?;
+        run_s += t_run.elapsed().as_secs_f64();
+        write_batch(plan, &parts, b, excitation, &motion, &variants, &recordings, &seat_variables)?;
+        parts.mark_done(b)?;
+        progress.advance(variants.len(), excitation.total_duration_s());
+        batches_run += 1;
+        if abort_after == Some(batches_run) {
+            std::process::abort();
+        }
     }
-    let models: Vec<&Model> = variants.iter().map(|v| &v.model).collect();
-    let ids: Vec<u64> = variants.iter().map(|v| v.id).collect();
-    let metric_values = super::metrics_table::write_metrics(out_dir, plan, &motion, &models, &ids, &recordings)?;
-    if plan.timeseries {
-        write_timeseries(out_dir, &variants, &recordings)?;
+    if run_s > 0.0 {
+        let simulated: f64 = batches
+            .iter()
+            .flat_map(|r| r.clone())
+            .map(|id| plan.excitations[keys[id].excitation].1.total_duration_s())
+            .sum();
+        log(&format!("stepping: {run_s:.2} s wall ({:.1} occupant-s/s over the batches run now)", simulated / run_s));
     }
-    let ok = recordings.iter().filter(|r| r.status == VariantStatus::Ok).count();
+    for table in TABLES {
+        parts.merge(table, batches.len(), &out_dir.join(format!("{table}.parquet")))?;
+    }
+    let series: Vec<std::path::PathBuf> =
+        (0..batches.len()).map(|b| parts.part("timeseries", b)).filter(|p| p.exists()).collect();
+    if !series.is_empty() {
+        let folder = out_dir.join("timeseries");
+        std::fs::create_dir_all(&folder)?;
+        for p in &series {
+            std::fs::rename(p, folder.join(p.file_name().expect("part name")))?;
+        }
+    }
+    let (ids, sexes, statuses) = variant_columns(&out_dir.join("variants.parquet"))?;
+    let ok = statuses.iter().filter(|s| *s == "ok").count();
     let summary = JobSummary {
-        variants: variants.len(),
+        variants: ids.len(),
         ok,
-        unstable: variants.len() - ok,
-        simulated_s_per_variant: plan.excitation.total_duration_s(),
+        unstable: ids.len() - ok,
+        simulated_s_per_variant: plan.max_duration_s(),
         wall_s: started.elapsed().as_secs_f64(),
     };
+    let sex_refs: Vec<&str> = sexes.iter().map(String::as_str).collect();
+    let metric_values = super::summary::read_main_metrics(&out_dir.join("metrics.parquet"))?;
+    let population = super::summary::summarize(&ids, &sex_refs, &metric_values);
+    write_atomically(&out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?.as_bytes())?;
+    let first = &plan.excitations[0].1;
     let manifest = serde_json::json!({
         "ridesweep_version": env!("CARGO_PKG_VERSION"),
         "git_revision": env!("RIDESWEEP_GIT_REV"),
         "sweep_name": plan.name,
-        "sweep_file_fnv1a64": format!("{:016x}", fnv1a(sweep_text.as_bytes())),
-        "seed": plan.excitation.seed(),
+        "sweep_file_fnv1a64": sweep_hash,
+        "seed": first.seed(),
         "shard": shard.map(|s| format!("{}/{}", s.index, s.count)),
-        "variants_in_sweep": combinations.len(),
-        "excitation": serde_json::to_value(&plan.excitation)?,
+        "variants_in_sweep": keys.len(),
+        "excitation": serde_json::to_value(first)?,
+        "excitations": plan.excitations.iter().enumerate().map(|(i, (label, e))| serde_json::json!({
+            "excitation_id": i, "label": label, "excitation": e,
+        })).collect::<Vec<_>>(),
+        "seat_design": plan.design,
+        "batches": batches.len(),
+        "batch_variants": size,
         "iso2631_valid_to_hz": (0.2 / (plan.time_step_s * plan.decimation as f64)).min(100.0),
         "backend": if on_cpu { "cpu" } else { "gpu" },
         "adapter": runner.name(),
@@ -179,242 +352,93 @@ pub fn run_job(
         "time_step_s": plan.time_step_s,
         "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
         "start_unix_s": started_utc,
-        "end_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0),
+        "end_unix_s": unix_now(),
         "wall_s": summary.wall_s,
+        "resumed": already > 0,
+        "peak_resident_memory_bytes": peak_resident_memory_bytes(),
         "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
     });
-    std::fs::write(out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?)?;
-    let sexes: Vec<&str> = variants.iter().map(|v| v.model.subject.sex.label()).collect();
-    let population = super::summary::summarize(&ids, &sexes, &metric_values);
-    std::fs::write(out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?)?;
+    write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    parts.remove()?;
+    let plots = super::plots::write_run_plots(out_dir)?;
+    log(&format!("{} plot(s) in {}", plots.len(), out_dir.join("plots").display()));
     if !population.is_empty() {
         log("the main metrics over the variants (summary.json):");
         super::summary::table(&population).iter().for_each(|l| log(l));
     }
+    if let Some(target) = &options.rerun {
+        let chosen: Vec<u64> = if options.rerun_variants.is_empty() {
+            ids.iter().copied().take(3).collect()
+        } else {
+            options.rerun_variants.clone()
+        };
+        crate::output::rerun_log::record(plan, &keys, &chosen, out_dir, target, log)?;
+    }
     Ok(summary)
+}
+
+/// Writes one batch's part tables.
+#[allow(clippy::too_many_arguments)]
+fn write_batch(
+    plan: &SweepPlan,
+    parts: &PartStore,
+    b: usize,
+    excitation: &crate::excitation::Excitation,
+    motion: &crate::excitation::SampledMotion,
+    variants: &[Variant],
+    recordings: &[Recording],
+    seat_variables: &[String],
+) -> anyhow::Result<()> {
+    let analysis_start = motion.analysis_start / plan.decimation;
+    write_variants(&parts.part("variants", b), variants, recordings, seat_variables)?;
+    let models: Vec<&Model> = variants.iter().map(|v| &v.model).collect();
+    let ids: Vec<u64> = variants.iter().map(|v| v.id).collect();
+    super::metrics_table::write_metrics(
+        &parts.part("metrics", b),
+        &parts.part("effort", b),
+        plan,
+        excitation,
+        motion,
+        &models,
+        &ids,
+        recordings,
+    )?;
+    let band = excitation.spectral_band_hz().unwrap_or([f64::INFINITY, f64::INFINITY]);
+    write_spectra(&parts.part("spectra", b), plan, motion.dominant_axis(), band, variants, recordings, analysis_start)?;
+    let picked: Vec<usize> = (0..variants.len()).filter(|&i| plan.timeseries.includes(variants[i].id)).collect();
+    if !picked.is_empty() {
+        let v: Vec<&Variant> = picked.iter().map(|&i| &variants[i]).collect();
+        let r: Vec<&Recording> = picked.iter().map(|&i| &recordings[i]).collect();
+        write_timeseries(&parts.part("timeseries", b), &v, &r)?;
+    }
+    Ok(())
+}
+
+/// Ids, sexes and statuses from a `variants.parquet`.
+fn variant_columns(path: &Path) -> anyhow::Result<(Vec<u64>, Vec<String>, Vec<String>)> {
+    use crate::output::parquet::{column_str, column_u64, read_parquet};
+    let df = read_parquet(path)?;
+    let named = |e: anyhow::Error| anyhow::anyhow!("{}: {e}", path.display());
+    Ok((
+        column_u64(&df, "variant_id").map_err(named)?,
+        column_str(&df, "sex").map_err(named)?,
+        column_str(&df, "status").map_err(named)?,
+    ))
+}
+
+/// The process's peak resident set size (bytes), from `VmHWM` in /proc/self/status (Linux; None
+/// elsewhere): the memory benchmark reads it from the manifest.
+pub fn peak_resident_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+fn unix_now() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf29ce484222325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100000001b3))
-}
-
-fn write_variants(out_dir: &Path, variants: &[Variant], recordings: &[Recording]) -> anyhow::Result<()> {
-    let s = |f: &dyn Fn(&Variant) -> String| ColumnData::Str(variants.iter().map(f).collect());
-    let x = |f: &dyn Fn(&Variant) -> f64| ColumnData::F64(variants.iter().map(f).collect());
-    let first = |r: &Recording, name: &str, v: &Variant| {
-        let layout = OutputLayout::new(&v.model);
-        layout.index(name).and_then(|k| r.frames.first().map(|f| f[k])).unwrap_or(f64::NAN)
-    };
-    write_parquet(
-        &out_dir.join("variants.parquet"),
-        vec![
-            ("variant_id", ColumnData::U64(variants.iter().map(|v| v.id).collect())),
-            ("subject", s(&|v| v.model.subject.label.clone())),
-            ("sex", s(&|v| v.model.subject.sex.label().to_string())),
-            ("stature_m", x(&|v| v.model.subject.stature_m)),
-            ("mass_kg", x(&|v| v.model.total_mass_kg())),
-            ("sitting_height_m", x(&|v| v.model.subject.sitting_height_m)),
-            ("posture", s(&|v| v.model.posture.name.clone())),
-            ("back_support", s(&|v| format!("{:?}", v.model.posture.back_support).to_lowercase())),
-            ("backrest_angle_deg", x(&|v| v.model.posture.backrest_angle_deg)),
-            ("features", s(&|v| v.features.enabled().join(","))),
-            ("feature_parameters_json", s(&|v| serde_json::to_string(&v.features).unwrap_or_default())),
-            ("dof_count", ColumnData::U64(variants.iter().map(|v| v.model.dof_count() as u64).collect())),
-            ("status", ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
-            (
-                "failed_at_s",
-                ColumnData::OptF64(
-                    recordings
-                        .iter()
-                        .map(|r| match r.status {
-                            VariantStatus::Unstable { time_s, .. } => Some(time_s),
-                            VariantStatus::Ok => None,
-                        })
-                        .collect(),
-                ),
-            ),
-            ("equilibrium_residual", x(&|v| v.residual)),
-            (
-                "seat_pan_static_force_n",
-                ColumnData::F64(
-                    variants.iter().zip(recordings).map(|(v, r)| first(r, "seat_pan.force_z_n", v)).collect(),
-                ),
-            ),
-            (
-                "backrest_static_force_x_n",
-                ColumnData::F64(
-                    variants.iter().zip(recordings).map(|(v, r)| first(r, "backrest.force_x_n", v)).collect(),
-                ),
-            ),
-        ],
-    )
-}
-
-/// One spectral channel: the output channel index, and its labels.
-struct SpectrumChannel {
-    channel: usize,
-    sensor: String,
-    quantity: &'static str,
-    output_axis: &'static str,
-    /// The recorded channel is an angular velocity whose gain is reported as angular acceleration
-    /// (H·jω): seed 001 Eq. 1's rotational gains, rad/s² per m/s² (or per rad/s²).
-    differentiate: bool,
-}
-
-/// Sensors whose rotations are reduced to gains (seed 001 Eq. 1: head, trunk, pelvis).
-pub const ROTATION_SENSORS: [&str; 3] = ["head", "chest", "pelvis"];
-
-fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
-    let layout = OutputLayout::new(model);
-    let xyz = ["x", "y", "z"];
-    let mut out = Vec::new();
-    for sensor in SPECTRUM_SENSORS {
-        for (k, a) in xyz.iter().enumerate() {
-            if let Some(channel) = layout.find(sensor, Quantity::Accel, k) {
-                out.push(SpectrumChannel {
-                    channel,
-                    sensor: sensor.into(),
-                    quantity: "accel",
-                    output_axis: a,
-                    differentiate: false,
-                });
-            }
-        }
-    }
-    for sensor in ROTATION_SENSORS {
-        for (k, a) in ["roll", "pitch", "yaw"].iter().enumerate() {
-            if let Some(channel) = layout.find(sensor, Quantity::AngVel, k) {
-                out.push(SpectrumChannel {
-                    channel,
-                    sensor: sensor.into(),
-                    quantity: "ang_accel",
-                    output_axis: a,
-                    differentiate: true,
-                });
-            }
-        }
-    }
-    if input_axis < 3 {
-        for (_, surface) in &SURFACES[..2] {
-            let channel = layout.find(surface, Quantity::SurfaceForce, input_axis).expect("surface force");
-            out.push(SpectrumChannel {
-                channel,
-                sensor: surface.to_string(),
-                quantity: "apparent_mass",
-                output_axis: xyz[input_axis],
-                differentiate: false,
-            });
-        }
-    }
-    out
-}
-
-fn write_spectra(
-    out_dir: &Path,
-    plan: &SweepPlan,
-    axis: usize,
-    [f_lo, f_hi]: [f64; 2],
-    variants: &[Variant],
-    recordings: &[Recording],
-    analysis_start: usize,
-) -> anyhow::Result<()> {
-    let (mut vid, mut input_axis, mut sensor, mut quantity, mut output_axis, mut method) =
-        (vec![], vec![], vec![], vec![], vec![], vec![]);
-    let (mut freq, mut gain, mut phase, mut coherence) = (vec![], vec![], vec![], vec![]);
-    for (v, r) in variants.iter().zip(recordings) {
-        let id = v.id;
-        if r.status != VariantStatus::Ok || r.frames.len() <= analysis_start + plan.welch_segment_len {
-            continue;
-        }
-        let channels = spectrum_channels(&v.model, axis);
-        let input: Vec<f64> = r.input[analysis_start..].iter().map(|u| u[axis]).collect();
-        let fs = 1.0 / r.sample_interval_s;
-        let outputs: Vec<usize> = channels.iter().map(|c| c.channel).collect();
-        let mut first_grid = None;
-        for (k, ch) in channels.iter().enumerate() {
-            let output: Vec<f64> = r.frames[analysis_start..].iter().map(|f| f[ch.channel]).collect();
-            let est = transfer_estimate(&input, &output, fs, plan.welch_segment_len);
-            let picks: Vec<usize> =
-                (0..est.freqs_hz.len()).filter(|&i| est.freqs_hz[i] >= f_lo && est.freqs_hz[i] <= f_hi).collect();
-            let freqs: Vec<f64> = picks.iter().map(|&i| est.freqs_hz[i]).collect();
-            if first_grid.is_none() {
-                first_grid = Some(v.linear.frequency_response(&freqs, axis, &outputs));
-            }
-            let lin = first_grid.as_ref().expect("grid");
-            for (j, &i) in picks.iter().enumerate() {
-                let jw = if ch.differentiate {
-                    realfft::num_complex::Complex::new(0.0, std::f64::consts::TAU * est.freqs_hz[i])
-                } else {
-                    realfft::num_complex::Complex::new(1.0, 0.0)
-                };
-                for (m, h, coh) in
-                    [("welch_h1", est.h1[i] * jw, Some(est.coherence[i])), ("linearised", lin[j][k] * jw, None)]
-                {
-                    vid.push(id);
-                    input_axis.push(INPUT_AXES[axis].to_string());
-                    sensor.push(ch.sensor.clone());
-                    quantity.push(ch.quantity.to_string());
-                    output_axis.push(ch.output_axis.to_string());
-                    method.push(m.to_string());
-                    freq.push(est.freqs_hz[i]);
-                    gain.push(h.norm());
-                    phase.push(h.arg().to_degrees());
-                    coherence.push(coh);
-                }
-            }
-        }
-    }
-    write_parquet(
-        &out_dir.join("spectra.parquet"),
-        vec![
-            ("variant_id", ColumnData::U64(vid)),
-            ("input_axis", ColumnData::Str(input_axis)),
-            ("sensor", ColumnData::Str(sensor)),
-            ("quantity", ColumnData::Str(quantity)),
-            ("output_axis", ColumnData::Str(output_axis)),
-            ("method", ColumnData::Str(method)),
-            ("freq_hz", ColumnData::F64(freq)),
-            ("gain", ColumnData::F64(gain)),
-            ("phase_deg", ColumnData::F64(phase)),
-            ("coherence", ColumnData::OptF64(coherence)),
-        ],
-    )
-}
-
-fn write_timeseries(out_dir: &Path, variants: &[Variant], recordings: &[Recording]) -> anyhow::Result<()> {
-    let Some(first) = variants.first() else { return Ok(()) };
-    let layout = OutputLayout::new(&first.model);
-    let mut vid = Vec::new();
-    let mut time = Vec::new();
-    let mut inputs: [Vec<f64>; 6] = Default::default();
-    let mut channels: Vec<Vec<f64>> = vec![Vec::new(); layout.len()];
-    for (v, r) in variants.iter().zip(recordings) {
-        for (n, (frame, u)) in r.frames.iter().zip(&r.input).enumerate() {
-            vid.push(v.id);
-            time.push(n as f64 * r.sample_interval_s);
-            for k in 0..6 {
-                inputs[k].push(u[k]);
-            }
-            for (k, v) in frame.iter().enumerate() {
-                channels[k].push(*v);
-            }
-        }
-    }
-    let input_names = [
-        "seat.accel_x_mps2",
-        "seat.accel_y_mps2",
-        "seat.accel_z_mps2",
-        "seat.ang_acc_roll_radps2",
-        "seat.ang_acc_pitch_radps2",
-        "seat.ang_acc_yaw_radps2",
-    ];
-    let mut cols: Vec<(&str, ColumnData)> =
-        vec![("variant_id", ColumnData::U64(vid)), ("time_s", ColumnData::F64(time))];
-    for (name, data) in input_names.iter().zip(inputs) {
-        cols.push((name, ColumnData::F64(data)));
-    }
-    for (ch, data) in layout.channels.iter().zip(channels) {
-        cols.push((ch.name.as_str(), ColumnData::F64(data)));
-    }
-    write_parquet(&out_dir.join("timeseries.parquet"), cols)
 }

@@ -7,7 +7,7 @@
 //! `iso2631_valid_to_hz`. Record at 500 Hz or more for the full 0.5–80 Hz band.
 
 use super::spec::SweepPlan;
-use crate::excitation::SampledMotion;
+use crate::excitation::{Excitation, SampledMotion};
 use crate::metrics::effort::effort;
 use crate::metrics::iso2631::{AXES, Point, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
@@ -49,23 +49,25 @@ impl Columns {
     }
 }
 
-/// Writes both tables, over the excitation's analysis window; returns the metric columns by name (one
-/// entry per variant, in `ids` order) for the run's summary.
+/// Writes both tables of a batch, over the excitation's analysis window.
+#[allow(clippy::too_many_arguments)]
 pub fn write_metrics(
-    out_dir: &Path,
+    metrics_path: &Path,
+    effort_path: &Path,
     plan: &SweepPlan,
+    excitation: &Excitation,
     motion: &SampledMotion,
     models: &[&Model],
     ids: &[u64],
     recordings: &[Recording],
-) -> anyhow::Result<BTreeMap<String, Vec<Option<f64>>>> {
+) -> anyhow::Result<()> {
     let decimation = plan.decimation;
     let (start, end) = (motion.analysis_start / decimation, motion.analysis_end.div_ceil(decimation));
     let fs = 1.0 / (plan.time_step_s * decimation as f64);
     let mut cols = Columns::default();
     let (mut effort_vid, mut effort_dof, mut effort_sq, mut effort_work, mut effort_rms) =
         (vec![], vec![], vec![], vec![], vec![]);
-    let dwell = plan.excitation.dwell_frequency_hz().is_some();
+    let dwell = excitation.dwell_frequency_hz().is_some();
     let mut seat_report: Option<crate::metrics::iso2631::PointReport> = None;
     for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
         let end = end.min(r.frames.len());
@@ -104,11 +106,15 @@ pub fn write_metrics(
             // Occupant response in the seat's weightings (Wd, Wd, Wk): head and pelvis, and SEAT from
             // the base to the pelvis.
             for sensor in ["head", "pelvis"] {
+                // ISO 2631-1 §8.2.3 vibration total value with the comfort factors of the seat
+                // surface's translations (k = 1), on the occupant's side of the seat.
+                let mut total_sq = 0.0;
                 for (k, axis) in AXES[..3].iter().enumerate() {
                     let (w, _) = comfort_weighting(Point::Seat, k).expect("seat translations are weighted");
                     let Some(ch) = layout.find(sensor, Quantity::Accel, k) else { continue };
                     let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
                     cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), stats.rms);
+                    total_sq += stats.rms * stats.rms;
                     cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), stats.vdv);
                     if sensor == "pelvis"
                         && let Some(base) = report.axes.iter().find(|a| a.axis == *axis)
@@ -116,6 +122,7 @@ pub fn write_metrics(
                         cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), stats.rms / base.stats.rms);
                     }
                 }
+                cols.set(row, &format!("{sensor}_vibration_total_value_mps2"), total_sq.sqrt());
             }
         }
         if dwell {
@@ -162,18 +169,10 @@ pub fn write_metrics(
         ("status".into(), ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
         ("analysis_duration_s".into(), ColumnData::F64(vec![(end - start) as f64 / fs; rows])),
     ];
-    let columns = cols.into_columns(rows);
-    let values: BTreeMap<String, Vec<Option<f64>>> = columns
-        .iter()
-        .filter_map(|(name, data)| match data {
-            ColumnData::OptF64(v) => Some((name.clone(), v.clone())),
-            _ => None,
-        })
-        .collect();
-    table.extend(columns);
-    write_parquet(&out_dir.join("metrics.parquet"), table)?;
+    table.extend(cols.into_columns(rows));
+    write_parquet(metrics_path, table)?;
     write_parquet(
-        &out_dir.join("effort.parquet"),
+        effort_path,
         vec![
             ("variant_id", ColumnData::U64(effort_vid)),
             ("dof", ColumnData::Str(effort_dof)),
@@ -181,6 +180,5 @@ pub fn write_metrics(
             ("absolute_work_j", ColumnData::F64(effort_work)),
             ("torque_rms_nm", ColumnData::F64(effort_rms)),
         ],
-    )?;
-    Ok(values)
+    )
 }

@@ -19,6 +19,11 @@ pub struct SweepSpec {
     #[serde(default)]
     pub model: ModelSpec,
     pub excitation: Excitation,
+    /// Excitation variants: each table crosses its lists of `[excitation]` fields (`axis`,
+    /// `frequency_hz`, `amplitude_g` …) and the tables are concatenated; every resulting excitation runs
+    /// the whole population as its own group of batches (a batch shares one seat motion).
+    #[serde(default)]
+    pub excitation_sweep: Vec<std::collections::BTreeMap<String, Vec<toml::Value>>>,
     pub solver: SolverSpec,
     pub output: OutputSpec,
 }
@@ -165,6 +170,11 @@ pub struct PopulationSpec {
 pub struct SeatSpec {
     /// Built-in postures: erect_high, erect_low, slouched_high, rig_david.
     pub postures: Vec<String>,
+    /// Seat design variables fixed for every variant (`sweep::design::SEAT_VARIABLES`).
+    #[serde(default)]
+    pub values: std::collections::BTreeMap<String, f64>,
+    /// A design over seat variables (grid, latin_hypercube, sobol, morris, saltelli).
+    pub design: Option<super::design::DesignSpec>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -173,6 +183,9 @@ pub struct SolverSpec {
     pub time_step_s: f64,
     /// `f32` or `f64`.
     pub precision: String,
+    /// Variants per batch (default: as many as keep one batch's recordings within 256 MiB, at most
+    /// 1024). Results do not depend on it; memory and the granularity of `--resume` do.
+    pub batch_variants: Option<usize>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -182,8 +195,10 @@ pub struct OutputSpec {
     pub sample_rate_hz: f64,
     /// Welch segment length for the spectra (s).
     pub welch_segment_s: f64,
-    /// Whether to write `timeseries.parquet`.
+    /// Whether to write the time histories (`timeseries/`, one file per batch).
     pub timeseries: bool,
+    /// Only these variants' time histories (implies `timeseries`).
+    pub timeseries_variants: Option<Vec<u64>>,
 }
 
 /// A validated sweep: what the job runs.
@@ -194,12 +209,91 @@ pub struct SweepPlan {
     pub postures: Vec<Posture>,
     /// The feature sets; every subject × posture runs with each.
     pub feature_sets: Vec<crate::model::Features>,
-    pub excitation: Excitation,
+    /// The seats: the design's points with the fixed values, or the one reference seat.
+    pub seats: Vec<super::design::SeatDesignPoint>,
+    pub design: Option<super::design::SeatDesign>,
+    /// The excitations with their labels; the first is `[excitation]` itself when nothing is swept.
+    pub excitations: Vec<(String, Excitation)>,
     pub time_step_s: f64,
     pub precision: Precision,
     pub decimation: usize,
     pub welch_segment_len: usize,
-    pub timeseries: bool,
+    /// Which variants' time histories to write: none, all, or the listed ids.
+    pub timeseries: TimeseriesSelection,
+    pub batch_variants: Option<usize>,
+}
+
+/// Which variants' time histories are written.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TimeseriesSelection {
+    None,
+    All,
+    Variants(Vec<u64>),
+}
+
+impl TimeseriesSelection {
+    pub fn includes(&self, id: u64) -> bool {
+        match self {
+            TimeseriesSelection::None => false,
+            TimeseriesSelection::All => true,
+            TimeseriesSelection::Variants(ids) => ids.contains(&id),
+        }
+    }
+}
+
+impl SweepPlan {
+    /// The longest excitation (s).
+    pub fn max_duration_s(&self) -> f64 {
+        self.excitations.iter().map(|(_, e)| e.total_duration_s()).fold(0.0, f64::max)
+    }
+}
+
+/// The excitations of `[excitation]` and `[[excitation_sweep]]`, labelled by their swept fields.
+fn expand_excitations(
+    base: &Excitation,
+    sweep: &[std::collections::BTreeMap<String, Vec<toml::Value>>],
+) -> Result<Vec<(String, Excitation)>, Vec<String>> {
+    let kind = serde_json::to_value(base).ok().and_then(|v| v["kind"].as_str().map(str::to_string)).unwrap_or_default();
+    if sweep.is_empty() {
+        return Ok(vec![(kind, base.clone())]);
+    }
+    let json = serde_json::to_value(base).map_err(|e| vec![e.to_string()])?;
+    let mut problems = Vec::new();
+    let mut out = Vec::new();
+    for (t, table) in sweep.iter().enumerate() {
+        let mut combos: Vec<(String, serde_json::Value)> = vec![(kind.clone(), json.clone())];
+        for (key, values) in table {
+            if key == "kind" {
+                problems.push(format!("excitation_sweep[{t}].kind: the kind is not swept; give another sweep file"));
+                continue;
+            }
+            if values.is_empty() {
+                problems.push(format!("excitation_sweep[{t}].{key}: give at least one value"));
+            }
+            let mut next = Vec::new();
+            for (label, j) in &combos {
+                for v in values {
+                    let mut j = j.clone();
+                    let value = serde_json::to_value(v).map_err(|e| vec![e.to_string()])?;
+                    j[key.as_str()] = value.clone();
+                    let shown = match &value {
+                        serde_json::Value::String(s) => s.clone(),
+                        other => other.to_string(),
+                    };
+                    next.push((format!("{label} {key}={shown}"), j));
+                }
+            }
+            combos = next;
+        }
+        for (label, j) in combos {
+            match serde_json::from_value::<Excitation>(j) {
+                Ok(e) => out.push((label, e)),
+                Err(e) => problems.push(format!("excitation_sweep[{t}]: {e}")),
+            }
+        }
+    }
+    problems.dedup();
+    if problems.is_empty() { Ok(out) } else { Err(problems) }
 }
 
 /// A subject by name: `M50` is seed 001's 50th-percentile male (1.76 m, 75.3 kg), the model's reference;
@@ -298,17 +392,68 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         problems.extend(p);
         vec![]
     });
-    let mut excitation = spec.excitation.clone();
-    match excitation.load(Path::new(file).parent().unwrap_or(Path::new(""))) {
-        Err(e) => problems.push(format!("excitation: {e}")),
-        Ok(()) => {
-            if h > 0.0
-                && let Err(e) = excitation.validate(h)
-            {
-                problems.push(format!("excitation.{e}"));
+    let folder = Path::new(file).parent().unwrap_or(Path::new(""));
+    let excitations = match expand_excitations(&spec.excitation, &spec.excitation_sweep) {
+        Ok(list) => list,
+        Err(p) => {
+            problems.extend(p);
+            vec![]
+        }
+    };
+    let mut loaded = Vec::new();
+    for (label, mut excitation) in excitations {
+        let key =
+            if spec.excitation_sweep.is_empty() { "excitation".to_string() } else { format!("excitation ({label})") };
+        match excitation.load(folder) {
+            Err(e) => problems.push(format!("{key}: {e}")),
+            Ok(()) => {
+                if h > 0.0
+                    && let Err(e) = excitation.validate(h)
+                {
+                    problems.push(if spec.excitation_sweep.is_empty() {
+                        format!("excitation.{e}")
+                    } else {
+                        format!("{key}: {e}")
+                    });
+                }
             }
         }
+        loaded.push((label, excitation));
     }
+    let excitations = loaded;
+    let fixed = super::design::fixed_values(&spec.seat.values).unwrap_or_else(|p| {
+        problems.extend(p);
+        vec![]
+    });
+    let design =
+        spec.seat.design.as_ref().and_then(|d| super::design::expand_design(d).map_err(|p| problems.extend(p)).ok());
+    let seats: Vec<super::design::SeatDesignPoint> = match &design {
+        Some(d) => d
+            .points
+            .iter()
+            .map(|p| {
+                let mut point = p.clone();
+                point.values.extend(fixed.iter().filter(|(k, _)| !d.variables.contains(k)).cloned());
+                point
+            })
+            .collect(),
+        None => vec![super::design::SeatDesignPoint { index: 0, values: fixed.clone() }],
+    };
+    if let Some(d) = &design
+        && d.pairing == super::design::Pairing::Joint
+        && d.points.len() != subjects.len()
+        && problems.is_empty()
+    {
+        problems.push(format!(
+            "seat.design.pairing = \"joint\" pairs subject i with design point i: the design has {} points and the population {} subjects; give as many of each, or pairing = \"crossed\"",
+            d.points.len(),
+            subjects.len()
+        ));
+    }
+    if spec.solver.batch_variants == Some(0) {
+        problems.push("solver.batch_variants = 0 is not valid: give at least 1 (or leave it out)".into());
+    }
+    let max_duration = excitations.iter().map(|(_, e)| e.total_duration_s()).fold(f64::INFINITY, f64::min);
     let rate = spec.output.sample_rate_hz;
     let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };
     if decimation == 0 || ((decimation as f64) * h * rate - 1.0).abs() > 1e-9 {
@@ -319,11 +464,10 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         ));
     }
     let welch_segment_len = (spec.output.welch_segment_s * rate).round() as usize;
-    if welch_segment_len < 16 || spec.output.welch_segment_s > excitation.total_duration_s() {
+    if welch_segment_len < 16 || spec.output.welch_segment_s > max_duration {
         problems.push(format!(
             "output.welch_segment_s = {} is not valid: need at least 16 samples and at most the excitation's {} s",
-            spec.output.welch_segment_s,
-            excitation.total_duration_s()
+            spec.output.welch_segment_s, max_duration
         ));
     }
     if !problems.is_empty() {
@@ -334,12 +478,19 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         subjects,
         postures,
         feature_sets,
-        excitation,
+        seats,
+        design,
+        excitations,
         time_step_s: h,
         precision,
         decimation,
         welch_segment_len,
-        timeseries: spec.output.timeseries,
+        timeseries: match (&spec.output.timeseries_variants, spec.output.timeseries) {
+            (Some(ids), _) => TimeseriesSelection::Variants(ids.clone()),
+            (None, true) => TimeseriesSelection::All,
+            (None, false) => TimeseriesSelection::None,
+        },
+        batch_variants: spec.solver.batch_variants,
     };
     Ok((spec, plan))
 }
@@ -354,7 +505,7 @@ mod tests {
     fn the_quickstart_file_parses() {
         let (_, plan) = parse_sweep("quickstart.toml", GOOD).unwrap();
         assert_eq!(plan.decimation, 5);
-        assert_eq!(plan.excitation.sample(1e-3).dominant_axis(), 2);
+        assert_eq!(plan.excitations[0].1.sample(1e-3).dominant_axis(), 2);
     }
 
     #[test]

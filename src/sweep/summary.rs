@@ -5,8 +5,9 @@ use crate::population::percentile;
 use std::collections::BTreeMap;
 
 /// The metrics a summary reports, where the run has them (larger is worse for each).
-pub const MAIN_METRICS: [&str; 10] = [
+pub const MAIN_METRICS: [&str; 11] = [
     "seat_vibration_total_value_mps2",
+    "pelvis_vibration_total_value_mps2",
     "head_aw_z_mps2",
     "head_aw_x_mps2",
     "head_vdv_z_mps175",
@@ -65,6 +66,20 @@ pub fn summarize(ids: &[u64], sexes: &[&str], values: &BTreeMap<String, Vec<Opti
         });
     }
     out
+}
+
+/// The main metrics' columns of a `metrics.parquet` (those it has), one entry per row.
+pub fn read_main_metrics(path: &std::path::Path) -> anyhow::Result<BTreeMap<String, Vec<Option<f64>>>> {
+    let df = crate::output::parquet::read_parquet(path)?;
+    let mut out = BTreeMap::new();
+    for name in MAIN_METRICS {
+        if let Ok(c) = df.column(name)
+            && let Ok(ca) = c.f64()
+        {
+            out.insert(name.to_string(), (0..ca.len()).map(|i| ca.get(i)).collect());
+        }
+    }
+    Ok(out)
 }
 
 /// The summary as table lines.

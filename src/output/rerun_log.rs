@@ -1,0 +1,216 @@
+//! The rerun recording of chosen variants (`--rerun FILE.rrd`, or `--spawn` to a viewer): each
+//! occupant's bodies moving in 3-D as their equivalent ellipsoids on the moving seat, the sensor traces
+//! and the seat input on the `sim_time` timeline, and the transmissibility curves of `spectra.parquet`
+//! on a `frequency_mhz` sequence timeline (frequency in millihertz).
+//!
+//! A body's ellipsoid is the uniform solid ellipsoid of its mass and principal moments: semi-axis
+//! a² = 5·(I_yy + I_zz − I_xx)/(2m) and its cyclic permutations (the link's inertia about its centre of
+//! mass, diagonal part). The chosen variants are re-simulated on the CPU in f64 (they are few), from the
+//! same plan, so the recording shows exactly the variant of the tables.
+
+use crate::solver::state::Quantity;
+use crate::solver::{OutputLayout, run_observed};
+use crate::sweep::job::{VariantKey, build_variant};
+use crate::sweep::spec::SweepPlan;
+use std::path::{Path, PathBuf};
+
+/// Where the recording goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RerunTarget {
+    File(PathBuf),
+    /// A viewer spawned (or already listening) on this machine.
+    Spawn,
+}
+
+/// Frames per second of the 3-D poses.
+const POSE_RATE_HZ: f64 = 50.0;
+
+/// Lateral spacing of the variants' seats in the scene (m).
+const SEAT_SPACING_M: f32 = 1.0;
+
+/// Semi-axes (m) of the uniform solid ellipsoid with `mass_kg` and principal moments `inertia`.
+pub fn equivalent_ellipsoid(mass_kg: f64, inertia: [f64; 3]) -> [f64; 3] {
+    let [ixx, iyy, izz] = inertia;
+    let semi = |a: f64, b: f64, c: f64| (5.0 * (b + c - a) / (2.0 * mass_kg)).max(1e-4).sqrt();
+    [semi(ixx, iyy, izz), semi(iyy, izz, ixx), semi(izz, ixx, iyy)]
+}
+
+/// Records `chosen` variant ids of `plan` (ids index `keys`).
+pub fn record(
+    plan: &SweepPlan,
+    keys: &[VariantKey],
+    chosen: &[u64],
+    out_dir: &Path,
+    target: &RerunTarget,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<()> {
+    let builder = rerun::RecordingStreamBuilder::new("ridesweep");
+    let rec = match target {
+        RerunTarget::File(path) => builder.save(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+        RerunTarget::Spawn => builder.spawn().map_err(|e| {
+            anyhow::anyhow!("--spawn: cannot start or reach a rerun viewer: {e}; install it (pip install rerun-sdk==0.36.3) or use --rerun FILE.rrd")
+        })?,
+    };
+    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    let spectra = crate::output::parquet::read_parquet(&out_dir.join("spectra.parquet")).ok();
+    for (slot, &id) in chosen.iter().enumerate() {
+        let Some(&key) = keys.get(id as usize) else {
+            anyhow::bail!("--rerun-variants: {id} is not a variant of this sweep (it has {})", keys.len());
+        };
+        let variant = build_variant(plan, id, key)?;
+        let excitation = &plan.excitations[key.excitation].1;
+        let motion = excitation.sample(plan.time_step_s);
+        let base = motion.base_motion(variant.model.gravity_mps2);
+        let root = format!("world/variant_{id}");
+        let seat = format!("{root}/seat");
+        // The bodies: one ellipsoid per massive link, logged once; their poses move.
+        let links: Vec<(usize, String, [f64; 3])> = variant
+            .model
+            .topology
+            .links
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.mass.mass_kg > 0.0)
+            .map(|(i, l)| {
+                let name = l.body.clone().unwrap_or_else(|| l.name.clone());
+                let inertia = [0, 1, 2].map(|k| l.mass.inertia_com_kgm2[k][k]);
+                (i, name, equivalent_ellipsoid(l.mass.mass_kg, inertia))
+            })
+            .collect();
+        for (i, name, semi) in &links {
+            let com = variant.model.topology.links[*i].mass.com_m;
+            let entity = format!("{seat}/bodies/{name}");
+            rec.log_static(
+                format!("{entity}/shape"),
+                &rerun::Ellipsoids3D::from_centers_and_half_sizes(
+                    [[com[0] as f32, com[1] as f32, com[2] as f32]],
+                    [[semi[0] as f32, semi[1] as f32, semi[2] as f32]],
+                )
+                .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        rec.log_static(
+            format!("{root}/label"),
+            &rerun::TextDocument::new(format!(
+                "variant {id}: {} ({}, {:.2} m, {:.1} kg), posture {}, seat point {}, {}",
+                variant.model.subject.label,
+                variant.model.subject.sex.label(),
+                variant.model.subject.stature_m,
+                variant.model.total_mass_kg(),
+                variant.model.posture.name,
+                variant.seat.index,
+                variant.excitation_label
+            )),
+        )?;
+        let layout = OutputLayout::new(&variant.model);
+        let traces: Vec<(usize, String)> = ["head", "chest", "pelvis"]
+            .iter()
+            .flat_map(|s| (0..3).map(move |k| (*s, k)))
+            .filter_map(|(s, k)| layout.find(s, Quantity::Accel, k).map(|ch| (ch, layout.channels[ch].name.clone())))
+            .collect();
+        let every = ((1.0 / POSE_RATE_HZ) / plan.time_step_s).round().max(1.0) as usize;
+        let dynamics = crate::solver::Dynamics::<f64>::new(&variant.model);
+        let surfaces = dynamics.contact_surfaces();
+        let mut frame = vec![Vec::new()];
+        let mut failure: Option<anyhow::Error> = None;
+        let unstable =
+            run_observed(&variant.model, &variant.initial, &base, plan.time_step_s, every, &mut |n, ws, state| {
+                if failure.is_some() {
+                    return;
+                }
+                let t = n as f64 * plan.time_step_s;
+                rec.set_duration_secs("sim_time", t);
+                let mut go = || -> anyhow::Result<()> {
+                    let d = |k: usize| motion.axis(k).map_or(0.0, |m| m.displacement[n]) as f32;
+                    rec.log(
+                        seat.as_str(),
+                        &rerun::Transform3D::from_translation([d(0), d(1) + slot as f32 * SEAT_SPACING_M, d(2)]),
+                    )?;
+                    for (i, name, _) in &links {
+                        let (r, p) = (ws.rot[*i].0, ws.pos[*i].0);
+                        let m = rerun::datatypes::Mat3x3::from([
+                            [r[0][0] as f32, r[1][0] as f32, r[2][0] as f32],
+                            [r[0][1] as f32, r[1][1] as f32, r[2][1] as f32],
+                            [r[0][2] as f32, r[1][2] as f32, r[2][2] as f32],
+                        ]);
+                        rec.log(
+                            format!("{seat}/bodies/{name}"),
+                            &rerun::Transform3D::from_translation_mat3x3([p[0] as f32, p[1] as f32, p[2] as f32], m),
+                        )?;
+                    }
+                    dynamics.write_frames(ws, &state.qd, &base[n], &surfaces, &mut frame);
+                    for (ch, name) in &traces {
+                        rec.log(format!("{root}/sensors/{name}"), &rerun::Scalars::single(frame[0][*ch]))?;
+                    }
+                    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                        rec.log(
+                            format!("{root}/seat_input/accel_{axis}_mps2"),
+                            &rerun::Scalars::single(base[n].accel_mps2.0[k]),
+                        )?;
+                    }
+                    Ok(())
+                };
+                if let Err(e) = go() {
+                    failure = Some(e);
+                }
+            });
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        if let Some(step) = unstable {
+            log(&format!(
+                "rerun: variant {id} went unstable at {:.3} s; recorded until then",
+                step as f64 * plan.time_step_s
+            ));
+        }
+        if let Some(df) = &spectra {
+            log_transmissibility(&rec, &root, id, df)?;
+        }
+    }
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("rerun: {e}"))?;
+    if let RerunTarget::File(path) = target {
+        log(&format!("rerun recording of {} variant(s): {}", chosen.len(), path.display()));
+    }
+    Ok(())
+}
+
+/// The Welch H1 gains of variant `id` from `spectra.parquet`, one series per sensor, quantity and axis.
+fn log_transmissibility(
+    rec: &rerun::RecordingStream,
+    root: &str,
+    id: u64,
+    df: &polars::prelude::DataFrame,
+) -> anyhow::Result<()> {
+    let sp = crate::sweep::batch_tables::SpectraColumns::from_frame(df)?;
+    for i in 0..sp.len() {
+        if sp.variant_id[i] != id || sp.method[i] != "welch_h1" {
+            continue;
+        }
+        let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
+        rec.set_time_sequence("frequency_mhz", (f * 1000.0).round() as i64);
+        rec.log(
+            format!("{root}/transmissibility/{}/{}_{}", sp.sensor[i], sp.quantity[i], sp.output_axis[i]),
+            &rerun::Scalars::single(g),
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sphere of radius r: I = 2/5·m·r² about every axis.
+    #[test]
+    fn the_equivalent_ellipsoid_of_a_sphere_is_the_sphere() {
+        let (m, r) = (3.0, 0.1);
+        let i = 0.4 * m * r * r;
+        let semi = equivalent_ellipsoid(m, [i, i, i]);
+        assert!(semi.iter().all(|a| (a - r).abs() < 1e-12), "{semi:?}");
+        // An ellipsoid with semi-axes (a, b, c): I_xx = m(b² + c²)/5.
+        let (a, b, c) = (0.1, 0.2, 0.3);
+        let semi =
+            equivalent_ellipsoid(m, [m * (b * b + c * c) / 5.0, m * (a * a + c * c) / 5.0, m * (a * a + b * b) / 5.0]);
+        assert!((semi[0] - a).abs() < 1e-12 && (semi[1] - b).abs() < 1e-12 && (semi[2] - c).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,94 @@
+//! A finished run's tables, read back for a study: `variants.parquet` and `metrics.parquet` (row for
+//! row the same variants), `manifest.json`, and `spectra.parquet` on demand.
+
+use crate::output::parquet::{column_f64, column_str, column_u64, read_parquet};
+use polars::prelude::DataFrame;
+use std::path::{Path, PathBuf};
+
+pub struct RunTables {
+    pub dir: PathBuf,
+    pub variants: DataFrame,
+    pub metrics: DataFrame,
+    pub manifest: serde_json::Value,
+    pub ids: Vec<u64>,
+}
+
+impl RunTables {
+    pub fn open(dir: &Path) -> anyhow::Result<RunTables> {
+        if dir.join(".parts").exists() {
+            anyhow::bail!(
+                "{}: the run is not finished (it has .parts/); finish it with `ridesweep run … --resume` first",
+                dir.display()
+            );
+        }
+        let manifest_path = dir.join("manifest.json");
+        let text = std::fs::read_to_string(&manifest_path).map_err(|e| {
+            anyhow::anyhow!("{}: {e}; give the output folder of a finished `ridesweep run`", manifest_path.display())
+        })?;
+        let manifest: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", manifest_path.display()))?;
+        let variants = read_parquet(&dir.join("variants.parquet"))?;
+        let metrics = read_parquet(&dir.join("metrics.parquet"))?;
+        let ids = column_u64(&variants, "variant_id")?;
+        if column_u64(&metrics, "variant_id")? != ids {
+            anyhow::bail!(
+                "{}: variants.parquet and metrics.parquet do not list the same variants in the same order",
+                dir.display()
+            );
+        }
+        Ok(RunTables { dir: dir.to_path_buf(), variants, metrics, manifest, ids })
+    }
+
+    pub fn spectra(&self) -> anyhow::Result<DataFrame> {
+        read_parquet(&self.dir.join("spectra.parquet"))
+    }
+
+    /// A metric column (by name), or an error listing the metrics the run has.
+    pub fn metric(&self, name: &str) -> anyhow::Result<Vec<Option<f64>>> {
+        column_f64(&self.metrics, name).map_err(|_| {
+            let names: Vec<String> = self
+                .metrics
+                .get_column_names()
+                .iter()
+                .map(|s| s.to_string())
+                .filter(|s| s != "variant_id" && s != "status")
+                .collect();
+            anyhow::anyhow!(
+                "{}: metrics.parquet has no metric \"{name}\"; it has: {}",
+                self.dir.display(),
+                names.join(", ")
+            )
+        })
+    }
+
+    pub fn variant_f64(&self, name: &str) -> anyhow::Result<Vec<Option<f64>>> {
+        column_f64(&self.variants, name).map_err(|e| anyhow::anyhow!("{}: variants.parquet: {e}", self.dir.display()))
+    }
+
+    pub fn variant_str(&self, name: &str) -> anyhow::Result<Vec<String>> {
+        column_str(&self.variants, name).map_err(|e| anyhow::anyhow!("{}: variants.parquet: {e}", self.dir.display()))
+    }
+
+    pub fn variant_u64(&self, name: &str) -> anyhow::Result<Vec<u64>> {
+        column_u64(&self.variants, name).map_err(|e| anyhow::anyhow!("{}: variants.parquet: {e}", self.dir.display()))
+    }
+
+    /// The seat design variables of the run (`seat_*` columns of variants.parquet), without the prefix.
+    pub fn seat_variables(&self) -> Vec<String> {
+        self.variants.get_column_names().iter().filter_map(|s| s.strip_prefix("seat_").map(str::to_string)).collect()
+    }
+
+    /// The first metric of `candidates` the run has.
+    pub fn first_metric(&self, candidates: &[&str]) -> anyhow::Result<String> {
+        candidates.iter().find(|m| column_f64(&self.metrics, m).is_ok()).map(|m| m.to_string()).ok_or_else(|| {
+            anyhow::anyhow!("{}: none of the metrics {candidates:?} is in metrics.parquet", self.dir.display())
+        })
+    }
+
+    /// A study's output folder `OUT/study_<name>/`.
+    pub fn study_dir(&self, name: &str) -> anyhow::Result<PathBuf> {
+        let dir = self.dir.join(format!("study_{name}"));
+        std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
+        Ok(dir)
+    }
+}

@@ -1,0 +1,223 @@
+//! Monte-Carlo sensitivity of a run over its seat design (`ridesweep study sensitivity OUT`): Morris
+//! screening (μ*, μ, σ) for a `morris` design, Sobol first-order and total indices with bootstrap 95 %
+//! intervals for a `saltelli` design (`study::sensitivity`), per metric and per octave band of the
+//! head's transmissibility along the excitation axis.
+//!
+//! The model output at a design point is the population mean of the metric over the subjects seated
+//! on it (every subject with a crossed design; its one subject with a joint design). The design is
+//! rebuilt from the manifest and checked against the seat values in `variants.parquet`, so indices are
+//! never matched to the wrong rows.
+
+use super::run_tables::RunTables;
+use super::sensitivity::{MorrisDesign, SaltelliDesign};
+use crate::output::parquet::{ColumnData, column_f64, write_parquet};
+use crate::plot::{Chart, Layer, PALETTE};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Octave bands of the transmissibility (Hz).
+pub const OCTAVE_BANDS_HZ: [(f64, f64); 6] =
+    [(0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, 16.0), (16.0, 32.0)];
+
+/// The statistics columns of `sensitivity.parquet`: Morris' (null for Sobol rows), then Sobol's.
+const COLUMNS: [&str; 9] = [
+    "mu_star",
+    "mu",
+    "sigma",
+    "first_order",
+    "first_order_ci_low",
+    "first_order_ci_high",
+    "total",
+    "total_ci_low",
+    "total_ci_high",
+];
+
+/// Bootstrap resamples for the Sobol intervals.
+const RESAMPLES: usize = 500;
+
+/// Runs the study over `metrics` (default: the main metrics the run has); returns the files.
+pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<PathBuf>> {
+    let design = &run.manifest["seat_design"];
+    let kind = design["kind"].as_str().unwrap_or("");
+    if kind != "morris" && kind != "saltelli" {
+        anyhow::bail!(
+            "{}: a sensitivity study needs a run whose [seat.design] kind is morris or saltelli (this run's is {})",
+            run.dir.display(),
+            if kind.is_empty() { "none".to_string() } else { format!("\"{kind}\"") }
+        );
+    }
+    let variables: Vec<String> =
+        design["variables"].as_array().into_iter().flatten().filter_map(|v| v.as_str().map(str::to_string)).collect();
+    let d = variables.len();
+    let seed = design["seed"].as_u64().unwrap_or(0);
+    let ranges: Vec<(f64, f64, bool)> = serde_json::from_value(design["ranges"].clone())?;
+    let (unit, morris, saltelli) = match kind {
+        "morris" => {
+            let m = MorrisDesign::new(
+                d,
+                design["trajectories"].as_u64().unwrap_or(10) as usize,
+                design["levels"].as_u64().unwrap_or(4) as usize,
+                seed,
+            )
+            .map_err(anyhow::Error::msg)?;
+            (m.points(), Some(m), None)
+        }
+        _ => {
+            let s = SaltelliDesign::new(d, design["base_points"].as_u64().unwrap_or(0) as usize, seed)
+                .map_err(anyhow::Error::msg)?;
+            (s.points.clone(), None, Some(s))
+        }
+    };
+    // Rows per design point, and the check that the run's seats are the design's.
+    let point = run.variant_u64("design_point")?;
+    let mut rows_of: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+    for (i, p) in point.iter().enumerate() {
+        rows_of.entry(*p).or_default().push(i);
+    }
+    if rows_of.len() != unit.len() || rows_of.keys().copied().ne(0..unit.len() as u64) {
+        anyhow::bail!(
+            "{}: the run has {} design points, the {kind} design {}; study a whole run (all shards merged)",
+            run.dir.display(),
+            rows_of.len(),
+            unit.len()
+        );
+    }
+    for (k, v) in variables.iter().enumerate() {
+        let column = run.variant_f64(&format!("seat_{v}"))?;
+        for (p, rows) in &rows_of {
+            let u = unit[*p as usize][k];
+            let (lo, hi, log) = ranges[k];
+            let expected = if log { (lo.ln() + u * (hi / lo).ln()).exp() } else { lo + u * (hi - lo) };
+            let found = column[rows[0]].unwrap_or(f64::NAN);
+            if (found - expected).abs() > 1e-9 * expected.abs().max(1.0) {
+                anyhow::bail!(
+                    "{}: design point {p} has seat_{v} = {found}, the design says {expected}",
+                    run.dir.display()
+                );
+            }
+        }
+    }
+    let mean_at = |column: &[Option<f64>]| -> Vec<f64> {
+        rows_of
+            .values()
+            .map(|rows| {
+                let v: Vec<f64> = rows.iter().filter_map(|&i| column[i]).collect();
+                if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 }
+            })
+            .collect()
+    };
+    // Outputs: the metrics, then the transmissibility bands.
+    let mut outputs: Vec<(String, String, Vec<f64>)> = Vec::new();
+    let names: Vec<String> = if metrics.is_empty() {
+        crate::sweep::summary::MAIN_METRICS
+            .iter()
+            .filter(|m| column_f64(&run.metrics, m).is_ok_and(|c| c.iter().any(Option::is_some)))
+            .map(|m| m.to_string())
+            .collect()
+    } else {
+        metrics.to_vec()
+    };
+    for m in &names {
+        outputs.push((m.clone(), "all".into(), mean_at(&run.metric(m)?)));
+    }
+    let spectra = run.spectra()?;
+    if spectra.height() > 0 {
+        let sp = crate::sweep::batch_tables::SpectraColumns::from_frame(&spectra)?;
+        let row_of: BTreeMap<u64, usize> = run.ids.iter().enumerate().map(|(i, id)| (*id, i)).collect();
+        for (lo, hi) in OCTAVE_BANDS_HZ {
+            // Band mean of the head's gain per variant.
+            let mut sums = vec![(0.0, 0usize); run.ids.len()];
+            for i in 0..sp.len() {
+                let in_band = sp.freq_hz[i].is_some_and(|f| f >= lo && f < hi);
+                if in_band
+                    && sp.is_head_transmissibility(i)
+                    && sp.method[i] == "welch_h1"
+                    && let (Some(&r), Some(g)) = (row_of.get(&sp.variant_id[i]), sp.gain[i])
+                {
+                    sums[r].0 += g;
+                    sums[r].1 += 1;
+                }
+            }
+            if sums.iter().all(|s| s.1 == 0) {
+                continue;
+            }
+            let column: Vec<Option<f64>> = sums.iter().map(|(s, n)| (*n > 0).then(|| s / *n as f64)).collect();
+            outputs.push(("head_transmissibility".into(), format!("{lo}–{hi} Hz"), mean_at(&column)));
+        }
+    }
+    let (mut o_metric, mut o_band, mut o_input, mut o_method) = (vec![], vec![], vec![], vec![]);
+    let mut values: Vec<[Option<f64>; 9]> = Vec::new();
+    let mut chart_rows: Vec<(String, Vec<f64>)> = Vec::new();
+    for (metric, band, y) in &outputs {
+        if y.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let mut rows: Vec<(usize, &str, [Option<f64>; 9], f64)> = Vec::new();
+        if let Some(m) = &morris {
+            for e in m.effects(y).map_err(anyhow::Error::msg)? {
+                let v = [Some(e.mu_star), Some(e.mu), Some(e.sigma), None, None, None, None, None, None];
+                rows.push((e.input, "morris", v, e.mu_star));
+            }
+        }
+        if let Some(s) = &saltelli {
+            for e in s.indices(y, RESAMPLES, seed ^ 0x5eed).map_err(anyhow::Error::msg)? {
+                let v = [e.first, e.first_ci[0], e.first_ci[1], e.total, e.total_ci[0], e.total_ci[1]].map(Some);
+                rows.push((e.input, "sobol", [None, None, None, v[0], v[1], v[2], v[3], v[4], v[5]], e.total));
+            }
+        }
+        for (input, method, v, _) in &rows {
+            o_metric.push(metric.clone());
+            o_band.push(band.clone());
+            o_input.push(variables[*input].clone());
+            o_method.push(method.to_string());
+            values.push(*v);
+        }
+        let label = if band == "all" { metric.clone() } else { format!("{metric} {band}") };
+        chart_rows.push((label, rows.iter().map(|r| r.3).collect()));
+    }
+    let dir = run.study_dir("sensitivity")?;
+    let mut table: Vec<(String, ColumnData)> = vec![
+        ("metric".into(), ColumnData::Str(o_metric)),
+        ("frequency_band".into(), ColumnData::Str(o_band)),
+        ("input".into(), ColumnData::Str(o_input)),
+        ("method".into(), ColumnData::Str(o_method)),
+    ];
+    for (k, name) in COLUMNS.iter().enumerate() {
+        table.push((name.to_string(), ColumnData::OptF64(values.iter().map(|v| v[k]).collect())));
+    }
+    let path = dir.join("sensitivity.parquet");
+    write_parquet(&path, table)?;
+    let mut written = vec![path];
+    // One chart: per input, its μ* (Morris, normalised per output) or S_T (Sobol) over the outputs.
+    let measure = if morris.is_some() { "μ* / max μ*" } else { "total index S_T" };
+    let mut chart = Chart::new(
+        &format!("Sensitivity of each output to the seat variables ({kind})"),
+        "output (index, see sensitivity.parquet)",
+        measure,
+    );
+    for (k, v) in variables.iter().enumerate() {
+        let points: Vec<(f64, f64)> = chart_rows
+            .iter()
+            .enumerate()
+            .map(|(j, (_, bars))| {
+                let scale = if morris.is_some() { bars.iter().copied().fold(0.0, f64::max).max(1e-300) } else { 1.0 };
+                (j as f64, bars[k] / scale)
+            })
+            .collect();
+        chart.layers.push(Layer::Line {
+            points,
+            colour: PALETTE[k % PALETTE.len()].into(),
+            label: v.clone(),
+            dashed: false,
+        });
+    }
+    let path = dir.join("sensitivity.svg");
+    chart.write(&path)?;
+    written.push(path);
+    let legend: Vec<String> = chart_rows.iter().enumerate().map(|(j, (name, _))| format!("{j}\t{name}")).collect();
+    crate::sweep::parts::write_atomically(
+        &dir.join("outputs.tsv"),
+        format!("index\toutput\n{}\n", legend.join("\n")).as_bytes(),
+    )?;
+    Ok(written)
+}

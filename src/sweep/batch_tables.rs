@@ -1,0 +1,296 @@
+//! The tables of one batch: `variants`, `spectra` and the time histories, built from its variants and
+//! their recordings (the metrics are `metrics_table`'s).
+
+use super::job::Variant;
+use super::spec::SweepPlan;
+use crate::metrics::spectral::transfer_estimate;
+use crate::model::Model;
+use crate::output::parquet::{ColumnData, write_parquet};
+use crate::solver::state::{Quantity, SURFACES};
+use crate::solver::{INPUT_AXES, OutputLayout, Recording, VariantStatus};
+use std::path::Path;
+
+/// Sensors whose accelerations are reduced to spectra.
+pub const SPECTRUM_SENSORS: [&str; 6] = ["head", "head_forehead", "chest", "pelvis", "thigh_left", "thigh_right"];
+
+/// `variants.parquet` rows of a batch; `seat_variables` are the design and fixed seat variables of
+/// the sweep (a column each, `seat_<name>`).
+pub fn write_variants(
+    path: &Path,
+    variants: &[Variant],
+    recordings: &[Recording],
+    seat_variables: &[String],
+) -> anyhow::Result<()> {
+    let s = |f: &dyn Fn(&Variant) -> String| ColumnData::Str(variants.iter().map(f).collect());
+    let x = |f: &dyn Fn(&Variant) -> f64| ColumnData::F64(variants.iter().map(f).collect());
+    let first = |r: &Recording, name: &str, v: &Variant| {
+        let layout = OutputLayout::new(&v.model);
+        layout.index(name).and_then(|k| r.frames.first().map(|f| f[k])).unwrap_or(f64::NAN)
+    };
+    let mut columns: Vec<(String, ColumnData)> = vec![
+        ("variant_id".into(), ColumnData::U64(variants.iter().map(|v| v.id).collect())),
+        ("excitation_id".into(), ColumnData::U64(variants.iter().map(|v| v.key.excitation as u64).collect())),
+        ("excitation".into(), s(&|v| v.excitation_label.clone())),
+        ("design_point".into(), ColumnData::U64(variants.iter().map(|v| v.seat.index as u64).collect())),
+        ("subject".into(), s(&|v| v.model.subject.label.clone())),
+        ("sex".into(), s(&|v| v.model.subject.sex.label().to_string())),
+        ("stature_m".into(), x(&|v| v.model.subject.stature_m)),
+        ("mass_kg".into(), x(&|v| v.model.total_mass_kg())),
+        ("sitting_height_m".into(), x(&|v| v.model.subject.sitting_height_m)),
+        ("posture".into(), s(&|v| v.model.posture.name.clone())),
+        ("back_support".into(), s(&|v| format!("{:?}", v.model.posture.back_support).to_lowercase())),
+        ("backrest_angle_deg".into(), x(&|v| v.model.posture.backrest_angle_deg)),
+        ("features".into(), s(&|v| v.features.enabled().join(","))),
+        ("feature_parameters_json".into(), s(&|v| serde_json::to_string(&v.features).unwrap_or_default())),
+        ("dof_count".into(), ColumnData::U64(variants.iter().map(|v| v.model.dof_count() as u64).collect())),
+        ("status".into(), ColumnData::Str(recordings.iter().map(|r| r.status.label().to_string()).collect())),
+        (
+            "failed_at_s".into(),
+            ColumnData::OptF64(
+                recordings
+                    .iter()
+                    .map(|r| match r.status {
+                        VariantStatus::Unstable { time_s, .. } => Some(time_s),
+                        VariantStatus::Ok => None,
+                    })
+                    .collect(),
+            ),
+        ),
+        ("equilibrium_residual".into(), x(&|v| v.residual)),
+        (
+            "seat_pan_static_force_n".into(),
+            ColumnData::F64(variants.iter().zip(recordings).map(|(v, r)| first(r, "seat_pan.force_z_n", v)).collect()),
+        ),
+        (
+            "backrest_static_force_x_n".into(),
+            ColumnData::F64(variants.iter().zip(recordings).map(|(v, r)| first(r, "backrest.force_x_n", v)).collect()),
+        ),
+    ];
+    for name in seat_variables {
+        let value = |v: &Variant| v.seat.values.iter().find(|(k, _)| k == name).map(|(_, x)| *x);
+        columns.push((format!("seat_{name}"), ColumnData::OptF64(variants.iter().map(value).collect())));
+    }
+    write_parquet(path, columns)
+}
+
+/// One spectral channel: the output channel index, and its labels.
+struct SpectrumChannel {
+    channel: usize,
+    sensor: String,
+    quantity: &'static str,
+    output_axis: &'static str,
+    /// The recorded channel is an angular velocity whose gain is reported as angular acceleration
+    /// (H·jω): seed 001 Eq. 1's rotational gains, rad/s² per m/s² (or per rad/s²).
+    differentiate: bool,
+}
+
+/// Sensors whose rotations are reduced to gains (seed 001 Eq. 1: head, trunk, pelvis).
+pub const ROTATION_SENSORS: [&str; 3] = ["head", "chest", "pelvis"];
+
+fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
+    let layout = OutputLayout::new(model);
+    let xyz = ["x", "y", "z"];
+    let mut out = Vec::new();
+    for sensor in SPECTRUM_SENSORS {
+        for (k, a) in xyz.iter().enumerate() {
+            if let Some(channel) = layout.find(sensor, Quantity::Accel, k) {
+                out.push(SpectrumChannel {
+                    channel,
+                    sensor: sensor.into(),
+                    quantity: "accel",
+                    output_axis: a,
+                    differentiate: false,
+                });
+            }
+        }
+    }
+    for sensor in ROTATION_SENSORS {
+        for (k, a) in ["roll", "pitch", "yaw"].iter().enumerate() {
+            if let Some(channel) = layout.find(sensor, Quantity::AngVel, k) {
+                out.push(SpectrumChannel {
+                    channel,
+                    sensor: sensor.into(),
+                    quantity: "ang_accel",
+                    output_axis: a,
+                    differentiate: true,
+                });
+            }
+        }
+    }
+    if input_axis < 3 {
+        for (_, surface) in &SURFACES[..2] {
+            let channel = layout.find(surface, Quantity::SurfaceForce, input_axis).expect("surface force");
+            out.push(SpectrumChannel {
+                channel,
+                sensor: surface.to_string(),
+                quantity: "apparent_mass",
+                output_axis: xyz[input_axis],
+                differentiate: false,
+            });
+        }
+    }
+    out
+}
+
+/// `spectra.parquet` rows of a batch: Welch H1 and the linearised model's response on its grid, for
+/// every spectrum channel, input along the excitation's dominant `axis`.
+pub fn write_spectra(
+    path: &Path,
+    plan: &SweepPlan,
+    axis: usize,
+    [f_lo, f_hi]: [f64; 2],
+    variants: &[Variant],
+    recordings: &[Recording],
+    analysis_start: usize,
+) -> anyhow::Result<()> {
+    let (mut vid, mut input_axis, mut sensor, mut quantity, mut output_axis, mut method) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut freq, mut gain, mut phase, mut coherence) = (vec![], vec![], vec![], vec![]);
+    for (v, r) in variants.iter().zip(recordings).filter(|_| f_lo.is_finite()) {
+        let id = v.id;
+        if r.status != VariantStatus::Ok || r.frames.len() <= analysis_start + plan.welch_segment_len {
+            continue;
+        }
+        let channels = spectrum_channels(&v.model, axis);
+        let input: Vec<f64> = r.input[analysis_start..].iter().map(|u| u[axis]).collect();
+        let fs = 1.0 / r.sample_interval_s;
+        let outputs: Vec<usize> = channels.iter().map(|c| c.channel).collect();
+        let mut first_grid = None;
+        for (k, ch) in channels.iter().enumerate() {
+            let output: Vec<f64> = r.frames[analysis_start..].iter().map(|f| f[ch.channel]).collect();
+            let est = transfer_estimate(&input, &output, fs, plan.welch_segment_len);
+            let picks: Vec<usize> =
+                (0..est.freqs_hz.len()).filter(|&i| est.freqs_hz[i] >= f_lo && est.freqs_hz[i] <= f_hi).collect();
+            let freqs: Vec<f64> = picks.iter().map(|&i| est.freqs_hz[i]).collect();
+            if first_grid.is_none() {
+                first_grid = Some(v.linear.frequency_response(&freqs, axis, &outputs));
+            }
+            let lin = first_grid.as_ref().expect("grid");
+            for (j, &i) in picks.iter().enumerate() {
+                let jw = if ch.differentiate {
+                    realfft::num_complex::Complex::new(0.0, std::f64::consts::TAU * est.freqs_hz[i])
+                } else {
+                    realfft::num_complex::Complex::new(1.0, 0.0)
+                };
+                for (m, h, coh) in
+                    [("welch_h1", est.h1[i] * jw, Some(est.coherence[i])), ("linearised", lin[j][k] * jw, None)]
+                {
+                    vid.push(id);
+                    input_axis.push(INPUT_AXES[axis].to_string());
+                    sensor.push(ch.sensor.clone());
+                    quantity.push(ch.quantity.to_string());
+                    output_axis.push(ch.output_axis.to_string());
+                    method.push(m.to_string());
+                    freq.push(est.freqs_hz[i]);
+                    gain.push(h.norm());
+                    phase.push(h.arg().to_degrees());
+                    coherence.push(coh);
+                }
+            }
+        }
+    }
+    write_parquet(
+        path,
+        vec![
+            ("variant_id", ColumnData::U64(vid)),
+            ("input_axis", ColumnData::Str(input_axis)),
+            ("sensor", ColumnData::Str(sensor)),
+            ("quantity", ColumnData::Str(quantity)),
+            ("output_axis", ColumnData::Str(output_axis)),
+            ("method", ColumnData::Str(method)),
+            ("freq_hz", ColumnData::F64(freq)),
+            ("gain", ColumnData::F64(gain)),
+            ("phase_deg", ColumnData::F64(phase)),
+            ("coherence", ColumnData::OptF64(coherence)),
+        ],
+    )
+}
+
+/// The time histories of the batch's `selected` variants (wide: a column per channel, the union over
+/// the variants' layouts, null where a variant's model has no such channel).
+pub fn write_timeseries(path: &Path, variants: &[&Variant], recordings: &[&Recording]) -> anyhow::Result<()> {
+    let mut names: Vec<String> = Vec::new();
+    for v in variants {
+        for ch in OutputLayout::new(&v.model).channels {
+            if !names.contains(&ch.name) {
+                names.push(ch.name);
+            }
+        }
+    }
+    let mut vid = Vec::new();
+    let mut time = Vec::new();
+    let mut inputs: [Vec<f64>; 6] = Default::default();
+    let mut channels: Vec<Vec<Option<f64>>> = vec![Vec::new(); names.len()];
+    for (v, r) in variants.iter().zip(recordings) {
+        let layout = OutputLayout::new(&v.model);
+        let index: Vec<Option<usize>> = names.iter().map(|n| layout.index(n)).collect();
+        for (n, (frame, u)) in r.frames.iter().zip(&r.input).enumerate() {
+            vid.push(v.id);
+            time.push(n as f64 * r.sample_interval_s);
+            for k in 0..6 {
+                inputs[k].push(u[k]);
+            }
+            for (k, i) in index.iter().enumerate() {
+                channels[k].push(i.map(|i| frame[i]));
+            }
+        }
+    }
+    let input_names = [
+        "seat.accel_x_mps2",
+        "seat.accel_y_mps2",
+        "seat.accel_z_mps2",
+        "seat.ang_acc_roll_radps2",
+        "seat.ang_acc_pitch_radps2",
+        "seat.ang_acc_yaw_radps2",
+    ];
+    let mut cols: Vec<(&str, ColumnData)> =
+        vec![("variant_id", ColumnData::U64(vid)), ("time_s", ColumnData::F64(time))];
+    for (name, data) in input_names.iter().zip(inputs) {
+        cols.push((name, ColumnData::F64(data)));
+    }
+    for (name, data) in names.iter().zip(channels) {
+        cols.push((name.as_str(), ColumnData::OptF64(data)));
+    }
+    write_parquet(path, cols)
+}
+
+/// The columns of a `spectra.parquet` read back (for plots, studies and recordings).
+pub struct SpectraColumns {
+    pub variant_id: Vec<u64>,
+    pub input_axis: Vec<String>,
+    pub sensor: Vec<String>,
+    pub quantity: Vec<String>,
+    pub output_axis: Vec<String>,
+    pub method: Vec<String>,
+    pub freq_hz: Vec<Option<f64>>,
+    pub gain: Vec<Option<f64>>,
+}
+
+impl SpectraColumns {
+    pub fn from_frame(df: &polars::prelude::DataFrame) -> anyhow::Result<SpectraColumns> {
+        use crate::output::parquet::{column_f64, column_str, column_u64};
+        Ok(SpectraColumns {
+            variant_id: column_u64(df, "variant_id")?,
+            input_axis: column_str(df, "input_axis")?,
+            sensor: column_str(df, "sensor")?,
+            quantity: column_str(df, "quantity")?,
+            output_axis: column_str(df, "output_axis")?,
+            method: column_str(df, "method")?,
+            freq_hz: column_f64(df, "freq_hz")?,
+            gain: column_f64(df, "gain")?,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.variant_id.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.variant_id.is_empty()
+    }
+
+    /// Whether row `i` is the head's acceleration along the input axis (its transmissibility).
+    pub fn is_head_transmissibility(&self, i: usize) -> bool {
+        self.sensor[i] == "head" && self.quantity[i] == "accel" && self.output_axis[i] == self.input_axis[i]
+    }
+}

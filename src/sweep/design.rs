@@ -1,0 +1,468 @@
+//! Seat design variables and the designs over them (`[seat.values]`, `[seat.design]` of a sweep file).
+//!
+//! A design variable is a named seat property in SI units (`buttock_stiffness_n_per_m`,
+//! `backrest_angle_deg` …) that replaces the reference seat's value (seed 004 Table 1, seed 001 §2.1,
+//! §4.1) before the occupant's scaling is applied, so a design value is the value for seed 001's
+//! 50th-percentile male and scales with each occupant like the reference seat does.
+//!
+//! Designs place points in the unit hypercube and map them onto each variable's range (linear, or
+//! logarithmic for `scale = "log"`): a full factorial `grid` (each variable's `values`, or `levels`
+//! evenly spaced points of its range), `latin_hypercube`, `sobol` (digitally shifted), `morris`
+//! trajectories and `saltelli` samples (for `study sensitivity`, see `study::sensitivity`).
+
+use crate::model::{EhmParameters, Posture};
+use crate::study::sensitivity::{MorrisDesign, SaltelliDesign};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// A seat design variable: its name (with unit), plausible range and where it acts.
+pub struct SeatVariable {
+    pub name: &'static str,
+    /// Plausible range (inclusive), in the variable's unit.
+    pub range: (f64, f64),
+    pub doc: &'static str,
+    apply: fn(&mut EhmParameters, &mut Posture, f64),
+}
+
+/// Every seat design variable. Ranges: foam pads of a few kN/m to stiff pads of 200 kN/m (seed 004's
+/// 37 kN/m and 11 kN/m inside); backrest and seat-pan angles as `Posture` documents them.
+pub const SEAT_VARIABLES: [SeatVariable; 14] = [
+    SeatVariable {
+        name: "buttock_stiffness_n_per_m",
+        range: (1e3, 2e5),
+        doc: "seat-pan stiffness under each ischial tuberosity (seed 004: 37 kN/m)",
+        apply: |p, _, v| p.buttock.stiffness_n_per_m = v,
+    },
+    SeatVariable {
+        name: "buttock_damping_n_s_per_m",
+        range: (0.0, 5e3),
+        doc: "seat-pan damping under each buttock (seed 004: 140 N·s/m)",
+        apply: |p, _, v| p.buttock.damping_n_s_per_m = v,
+    },
+    SeatVariable {
+        name: "thigh_stiffness_n_per_m",
+        range: (1e3, 2e5),
+        doc: "cushion stiffness under each mid-thigh (seed 004: 11 kN/m)",
+        apply: |p, _, v| p.thigh.stiffness_n_per_m = v,
+    },
+    SeatVariable {
+        name: "thigh_damping_n_s_per_m",
+        range: (0.0, 5e3),
+        doc: "cushion damping under each mid-thigh (seed 004: 47 N·s/m)",
+        apply: |p, _, v| p.thigh.damping_n_s_per_m = v,
+    },
+    SeatVariable {
+        name: "backrest_stiffness_n_per_m",
+        range: (1e3, 2e5),
+        doc: "stiffness of each backrest pad (seed 004: 37 kN/m)",
+        apply: |p, _, v| p.backrest.stiffness_n_per_m = v,
+    },
+    SeatVariable {
+        name: "backrest_damping_n_s_per_m",
+        range: (0.0, 5e3),
+        doc: "damping of each backrest pad (seed 004: 140 N·s/m)",
+        apply: |p, _, v| p.backrest.damping_n_s_per_m = v,
+    },
+    SeatVariable {
+        name: "cushion_shear_stiffness_n_per_m",
+        range: (0.0, 2e5),
+        doc: "shear restraint of the seat-pan pads (buttocks and thighs; chosen 10 kN/m)",
+        apply: |p, _, v| {
+            p.buttock.shear_stiffness_n_per_m = v;
+            p.thigh.shear_stiffness_n_per_m = v;
+        },
+    },
+    SeatVariable {
+        name: "cushion_shear_damping_n_s_per_m",
+        range: (0.0, 5e3),
+        doc: "shear damping of the seat-pan pads (chosen 50 N·s/m)",
+        apply: |p, _, v| {
+            p.buttock.shear_damping_n_s_per_m = v;
+            p.thigh.shear_damping_n_s_per_m = v;
+        },
+    },
+    SeatVariable {
+        name: "backrest_shear_stiffness_n_per_m",
+        range: (0.0, 2e5),
+        doc: "shear restraint of the backrest pads (chosen 3 kN/m)",
+        apply: |p, _, v| p.backrest.shear_stiffness_n_per_m = v,
+    },
+    SeatVariable {
+        name: "cushion_friction_coefficient",
+        range: (0.05, 5.0),
+        doc: "seat-pan friction coefficient, the shear restraint's slip limit (seed 001 §4.1: 1.6)",
+        apply: |p, _, v| {
+            p.buttock.friction_coefficient = v;
+            p.thigh.friction_coefficient = v;
+        },
+    },
+    SeatVariable {
+        name: "backrest_friction_coefficient",
+        range: (0.05, 5.0),
+        doc: "backrest friction coefficient (seed 001 §4.1: 1.2)",
+        apply: |p, _, v| p.backrest.friction_coefficient = v,
+    },
+    SeatVariable {
+        name: "backrest_angle_deg",
+        range: (0.0, 45.0),
+        doc: "backrest angle from vertical: the pads' plane turns about their contact points (seed 001: 12°)",
+        apply: |_, posture, v| posture.backrest_angle_deg = v,
+    },
+    SeatVariable {
+        name: "seat_pan_angle_deg",
+        range: (-10.0, 30.0),
+        doc: "seat-pan angle from horizontal, front edge up (seed 001: 5°)",
+        apply: |_, posture, v| posture.seat_pan_angle_deg = v,
+    },
+    SeatVariable {
+        name: "back_support_height_m",
+        range: (-0.15, 0.15),
+        doc: "height of the upper backrest pads above the inferior angle of the scapula (0 m)",
+        apply: |p, _, v| p.back_high_pad_offset_m = v,
+    },
+];
+
+/// The variable called `name`, or the list of valid names.
+pub fn seat_variable(name: &str) -> Result<&'static SeatVariable, String> {
+    SEAT_VARIABLES.iter().find(|v| v.name == name).ok_or_else(|| {
+        let valid: Vec<&str> = SEAT_VARIABLES.iter().map(|v| v.name).collect();
+        format!("\"{name}\" is not a seat design variable; valid: {}", valid.join(", "))
+    })
+}
+
+/// One seat: values of design variables (the rest stay at the reference seat's).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct SeatDesignPoint {
+    /// The point's index in its design (0 for a sweep without a design).
+    pub index: usize,
+    pub values: Vec<(String, f64)>,
+}
+
+impl SeatDesignPoint {
+    /// Applies the values to the occupant's parameters and posture.
+    pub fn apply(&self, params: &mut EhmParameters, posture: &mut Posture) {
+        for (name, value) in &self.values {
+            let variable = seat_variable(name).expect("validated when the sweep was read");
+            (variable.apply)(params, posture, *value);
+        }
+    }
+}
+
+/// How the population meets the seat designs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pairing {
+    /// Every subject sits on every seat.
+    #[default]
+    Crossed,
+    /// Subject i sits on design point i (the population and the design sampled jointly: equal counts).
+    Joint,
+}
+
+/// A variable's range or values in `[seat.design.variables]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariableSpec {
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// `linear` (default) or `log` (for stiffness and damping spanning decades; min > 0).
+    #[serde(default)]
+    pub scale: Option<String>,
+    /// Explicit levels (grid only).
+    pub values: Option<Vec<f64>>,
+}
+
+/// `[seat.design]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSpec {
+    /// grid, latin_hypercube, sobol, morris, saltelli.
+    pub kind: String,
+    /// Points of a latin_hypercube or sobol design.
+    pub points: Option<usize>,
+    /// Levels per variable: a grid's evenly spaced points (default 3), Morris' grid (default 4, even).
+    pub levels: Option<usize>,
+    /// Morris trajectories (default 10).
+    pub trajectories: Option<usize>,
+    /// Saltelli base rows (a power of two; the design has base·(d + 2) points).
+    pub base_points: Option<usize>,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub pairing: Pairing,
+    pub variables: BTreeMap<String, VariableSpec>,
+}
+
+pub const DESIGN_KINDS: [&str; 5] = ["grid", "latin_hypercube", "sobol", "morris", "saltelli"];
+
+/// A validated design: its points, and what a study needs to read the results back.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SeatDesign {
+    pub kind: String,
+    pub pairing: Pairing,
+    pub seed: u64,
+    pub variables: Vec<String>,
+    /// Each variable's range (min, max) and scale, as mapped.
+    pub ranges: Vec<(f64, f64, bool)>,
+    /// Points of a latin_hypercube or sobol design.
+    pub sample_points: Option<usize>,
+    pub levels: Option<usize>,
+    pub trajectories: Option<usize>,
+    pub base_points: Option<usize>,
+    #[serde(skip)]
+    pub points: Vec<SeatDesignPoint>,
+}
+
+fn lerp((lo, hi, log): (f64, f64, bool), u: f64) -> f64 {
+    if log { (lo.ln() + u * (hi / lo).ln()).exp() } else { lo + u * (hi - lo) }
+}
+
+impl SeatDesign {
+    /// The design's points in the unit hypercube (before mapping), by kind.
+    pub fn unit_points(&self) -> Result<Vec<Vec<f64>>, String> {
+        let d = self.variables.len();
+        match self.kind.as_str() {
+            "latin_hypercube" => {
+                let n = self.sample_points.unwrap_or(0).max(1);
+                let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+                let strata: Vec<Vec<usize>> = (0..d)
+                    .map(|_| {
+                        let mut v: Vec<usize> = (0..n).collect();
+                        for i in (1..n).rev() {
+                            v.swap(i, rng.random_range(0..=i));
+                        }
+                        v
+                    })
+                    .collect();
+                Ok((0..n)
+                    .map(|i| (0..d).map(|k| (strata[k][i] as f64 + rng.random::<f64>()) / n as f64).collect())
+                    .collect())
+            }
+            "sobol" => {
+                let mut sobol = crate::population::sobol::Sobol::new(d, Some(self.seed));
+                Ok((0..self.sample_points.unwrap_or(0)).map(|_| sobol.next_point()).collect())
+            }
+            "morris" => {
+                Ok(MorrisDesign::new(d, self.trajectories.unwrap_or(10), self.levels.unwrap_or(4), self.seed)?.points())
+            }
+            "saltelli" => Ok(SaltelliDesign::new(d, self.base_points.unwrap_or(0), self.seed)?.points),
+            other => Err(format!("{other} has no unit points")),
+        }
+    }
+}
+
+/// Validates `[seat.design]` and expands it; every problem is returned (each naming its key).
+pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
+    let mut problems = Vec::new();
+    let key = |name: &str| format!("seat.design.variables.{name}");
+    if !DESIGN_KINDS.contains(&spec.kind.as_str()) {
+        problems.push(format!("seat.design.kind = \"{}\" is not valid; valid: {}", spec.kind, DESIGN_KINDS.join(", ")));
+    }
+    if spec.variables.is_empty() {
+        problems.push("seat.design.variables is empty; name at least one seat design variable".into());
+    }
+    let grid = spec.kind == "grid";
+    let mut ranges = Vec::new();
+    let mut grid_levels: Vec<Vec<f64>> = Vec::new();
+    for (name, v) in &spec.variables {
+        let variable = match seat_variable(name) {
+            Ok(v) => v,
+            Err(e) => {
+                problems.push(format!("{}: {e}", key(name)));
+                continue;
+            }
+        };
+        let (lo, hi) = variable.range;
+        let in_range = |x: f64| x.is_finite() && x >= lo && x <= hi;
+        let log = match v.scale.as_deref() {
+            None | Some("linear") => false,
+            Some("log") => true,
+            Some(other) => {
+                problems.push(format!("{}.scale = \"{other}\" is not valid; valid: linear, log", key(name)));
+                false
+            }
+        };
+        if let Some(values) = &v.values {
+            if !grid {
+                problems.push(format!("{}.values: explicit values are for a grid; give min and max", key(name)));
+            }
+            if values.is_empty() {
+                problems.push(format!("{}.values is empty", key(name)));
+            }
+            for x in values.iter().filter(|x| !in_range(**x)) {
+                problems.push(format!("{}.values: {x} is outside the plausible range {lo}–{hi}", key(name)));
+            }
+            grid_levels.push(values.clone());
+            ranges.push((
+                values.iter().copied().fold(f64::INFINITY, f64::min),
+                values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                log,
+            ));
+            continue;
+        }
+        match (v.min, v.max) {
+            (Some(a), Some(b)) => {
+                for (which, x) in [("min", a), ("max", b)] {
+                    if !in_range(x) {
+                        problems.push(format!("{}.{which} = {x} is outside the plausible range {lo}–{hi}", key(name)));
+                    }
+                }
+                if a >= b {
+                    problems.push(format!("{}: min = {a} must be below max = {b}", key(name)));
+                }
+                if log && a <= 0.0 {
+                    problems.push(format!("{}: a log scale needs min > 0", key(name)));
+                }
+                let levels = spec.levels.unwrap_or(3).max(2);
+                grid_levels.push((0..levels).map(|i| lerp((a, b, log), i as f64 / (levels - 1) as f64)).collect());
+                ranges.push((a, b, log));
+            }
+            _ => problems.push(format!("{}: give min and max (or values, for a grid)", key(name))),
+        }
+    }
+    let d = spec.variables.len();
+    let mut design = SeatDesign {
+        kind: spec.kind.clone(),
+        pairing: spec.pairing,
+        seed: spec.seed,
+        variables: spec.variables.keys().cloned().collect(),
+        ranges: ranges.clone(),
+        sample_points: None,
+        levels: spec.levels,
+        trajectories: spec.trajectories,
+        base_points: spec.base_points,
+        points: vec![],
+    };
+    match spec.kind.as_str() {
+        "latin_hypercube" | "sobol" => match spec.points {
+            Some(n) if n >= 1 => design.sample_points = Some(n),
+            _ => problems.push(format!("seat.design.points: a {} design needs points ≥ 1", spec.kind)),
+        },
+        "saltelli" if spec.base_points.is_none() => {
+            problems.push("seat.design.base_points: a saltelli design needs base_points (a power of two ≥ 16)".into())
+        }
+        "morris" if spec.levels.is_none() => design.levels = Some(4),
+        _ => {}
+    }
+    if !problems.is_empty() {
+        return Err(problems);
+    }
+    let values: Vec<Vec<f64>> = if grid {
+        grid_levels.iter().fold(vec![vec![]], |acc, levels| {
+            acc.iter().flat_map(|row| levels.iter().map(move |x| [row.clone(), vec![*x]].concat())).collect()
+        })
+    } else {
+        match design.unit_points() {
+            Ok(unit) => unit.iter().map(|u| u.iter().zip(&ranges).map(|(u, r)| lerp(*r, *u)).collect()).collect(),
+            Err(e) => return Err(vec![format!("seat.design: {e}")]),
+        }
+    };
+    design.points = values
+        .into_iter()
+        .enumerate()
+        .map(|(index, row)| SeatDesignPoint { index, values: design.variables.iter().cloned().zip(row).collect() })
+        .collect();
+    debug_assert!(design.points.iter().all(|p| p.values.len() == d));
+    Ok(design)
+}
+
+/// Validates `[seat.values]` (fixed values for every variant).
+pub fn fixed_values(values: &BTreeMap<String, f64>) -> Result<Vec<(String, f64)>, Vec<String>> {
+    let mut problems = Vec::new();
+    for (name, x) in values {
+        match seat_variable(name) {
+            Ok(v) if !(x.is_finite() && *x >= v.range.0 && *x <= v.range.1) => problems
+                .push(format!("seat.values.{name} = {x} is outside the plausible range {}–{}", v.range.0, v.range.1)),
+            Ok(_) => {}
+            Err(e) => problems.push(format!("seat.values.{name}: {e}")),
+        }
+    }
+    if problems.is_empty() { Ok(values.iter().map(|(k, v)| (k.clone(), *v)).collect()) } else { Err(problems) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(kind: &str, vars: &[(&str, VariableSpec)]) -> DesignSpec {
+        DesignSpec {
+            kind: kind.into(),
+            points: Some(8),
+            levels: None,
+            trajectories: Some(3),
+            base_points: Some(16),
+            seed: 1,
+            pairing: Pairing::Crossed,
+            variables: vars.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+        }
+    }
+
+    fn range(min: f64, max: f64) -> VariableSpec {
+        VariableSpec { min: Some(min), max: Some(max), scale: None, values: None }
+    }
+
+    #[test]
+    fn a_grid_is_every_combination_and_maps_log_ranges() {
+        let mut log = range(1e4, 1e5);
+        log.scale = Some("log".into());
+        let d = expand_design(&spec(
+            "grid",
+            &[
+                ("buttock_stiffness_n_per_m", log),
+                (
+                    "backrest_angle_deg",
+                    VariableSpec { values: Some(vec![5.0, 20.0]), min: None, max: None, scale: None },
+                ),
+            ],
+        ))
+        .unwrap();
+        assert_eq!(d.points.len(), 6);
+        // Variables are in name order: backrest_angle_deg first.
+        assert_eq!(d.points[0].values[0], ("backrest_angle_deg".into(), 5.0));
+        let k: Vec<f64> = d.points.iter().take(3).map(|p| p.values[1].1).collect();
+        assert!((k[1] - 10f64.powf(4.5)).abs() < 1e-6 * k[1], "{k:?}");
+    }
+
+    #[test]
+    fn latin_hypercube_has_one_point_per_stratum() {
+        let d = expand_design(&spec("latin_hypercube", &[("seat_pan_angle_deg", range(0.0, 10.0))])).unwrap();
+        let mut strata: Vec<usize> = d.points.iter().map(|p| (p.values[0].1 / 10.0 * 8.0) as usize).collect();
+        strata.sort();
+        assert_eq!(strata, (0..8).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn sampled_designs_have_the_sizes_of_their_kind() {
+        let vars = [("seat_pan_angle_deg", range(0.0, 10.0)), ("backrest_angle_deg", range(5.0, 25.0))];
+        assert_eq!(expand_design(&spec("morris", &vars)).unwrap().points.len(), 3 * 3);
+        assert_eq!(expand_design(&spec("saltelli", &vars)).unwrap().points.len(), 16 * 4);
+        assert_eq!(expand_design(&spec("sobol", &vars)).unwrap().points.len(), 8);
+    }
+
+    #[test]
+    fn every_problem_is_named() {
+        let mut bad = range(5.0, 1.0);
+        bad.scale = Some("cubic".into());
+        let err = expand_design(&spec(
+            "lattice",
+            &[
+                ("cushion_colour", range(0.0, 1.0)),
+                ("backrest_angle_deg", range(50.0, 60.0)),
+                ("seat_pan_angle_deg", bad),
+            ],
+        ))
+        .unwrap_err()
+        .join("\n");
+        for needle in [
+            "seat.design.kind = \"lattice\" is not valid; valid: grid, latin_hypercube",
+            "seat.design.variables.cushion_colour: \"cushion_colour\" is not a seat design variable; valid: buttock_stiffness_n_per_m",
+            "seat.design.variables.backrest_angle_deg.min = 50 is outside the plausible range 0–45",
+            "seat.design.variables.seat_pan_angle_deg.scale = \"cubic\" is not valid",
+            "seat.design.variables.seat_pan_angle_deg: min = 5 must be below max = 1",
+        ] {
+            assert!(err.contains(needle), "missing {needle:?} in\n{err}");
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! The plots of a run, written as SVG into `OUT/plots/` from its tables: the head's transmissibility
+//! along the excitation axis with the population's P5–P95 band (per excitation with a broadband
+//! spectrum), the distribution of each main metric, and, for a seat design over two or more variables,
+//! a design-space map of the population median of the first main metric.
+
+use crate::output::parquet::{column_f64, column_str, column_u64, read_parquet};
+use crate::plot::{Chart, Layer, PALETTE, histogram};
+use crate::population::percentile;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Writes the plots; returns the files written.
+pub fn write_run_plots(out_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let folder = out_dir.join("plots");
+    std::fs::create_dir_all(&folder).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", folder.display()))?;
+    let mut written = Vec::new();
+    let variants = read_parquet(&out_dir.join("variants.parquet"))?;
+    let metrics = read_parquet(&out_dir.join("metrics.parquet"))?;
+    let spectra = read_parquet(&out_dir.join("spectra.parquet"))?;
+    if spectra.height() > 0 {
+        let excitation_of: BTreeMap<u64, u64> =
+            column_u64(&variants, "variant_id")?.into_iter().zip(column_u64(&variants, "excitation_id")?).collect();
+        let labels = column_str(&variants, "excitation")?;
+        let label_of: BTreeMap<u64, String> = column_u64(&variants, "excitation_id")?.into_iter().zip(labels).collect();
+        let sp = super::batch_tables::SpectraColumns::from_frame(&spectra)?;
+        // excitation → method → frequency (mHz) → gains over the variants.
+        let mut curves: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
+        let mut axis_of: BTreeMap<u64, String> = BTreeMap::new();
+        for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i)) {
+            let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
+            let e = excitation_of.get(&sp.variant_id[i]).copied().unwrap_or(0);
+            axis_of.insert(e, sp.input_axis[i].clone());
+            curves
+                .entry(e)
+                .or_default()
+                .entry(sp.method[i].clone())
+                .or_default()
+                .entry((f * 1000.0).round() as i64)
+                .or_default()
+                .push(g);
+        }
+        for (e, by_method) in &curves {
+            let axis = &axis_of[e];
+            let mut chart = Chart::new(
+                &format!("Head transmissibility, {axis} to {axis} ({})", label_of.get(e).map_or("", |s| s.as_str())),
+                "frequency (Hz)",
+                &format!("head accel {axis} / seat accel {axis}"),
+            );
+            chart.x_log = true;
+            for (k, (m, by_f)) in by_method.iter().enumerate() {
+                let x: Vec<f64> = by_f.keys().map(|f| *f as f64 / 1000.0).collect();
+                let p = |q: f64| by_f.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
+                let colour = PALETTE[k % PALETTE.len()].to_string();
+                let n = by_f.values().next().map_or(0, |g| g.len());
+                if n > 1 {
+                    chart.layers.push(Layer::Band {
+                        x: x.clone(),
+                        lower: p(5.0),
+                        upper: p(95.0),
+                        colour: colour.clone(),
+                        label: format!("{m} P5–P95"),
+                    });
+                }
+                chart.layers.push(Layer::Line {
+                    points: x.iter().copied().zip(p(50.0)).collect(),
+                    colour,
+                    label: format!("{m} P50 (n = {n})"),
+                    dashed: m == "linearised",
+                });
+            }
+            let path = folder.join(format!("transmissibility_head_{axis}_excitation_{e}.svg"));
+            chart.write(&path)?;
+            written.push(path);
+        }
+    }
+    let sexes = column_str(&variants, "sex")?;
+    for name in super::summary::MAIN_METRICS {
+        let Ok(values) = column_f64(&metrics, name) else { continue };
+        let mut chart = Chart::new(&format!("Distribution of {name} over the variants"), name, "variants");
+        for (k, sex) in ["female", "male"].iter().enumerate() {
+            let v: Vec<f64> = values.iter().zip(&sexes).filter(|(_, s)| *s == sex).filter_map(|(v, _)| *v).collect();
+            if !v.is_empty() {
+                chart.layers.push(Layer::Bars {
+                    bins: histogram(&v, 20),
+                    colour: PALETTE[k].into(),
+                    label: format!("{sex} (n = {})", v.len()),
+                });
+            }
+        }
+        if chart.layers.is_empty() {
+            continue;
+        }
+        let path = folder.join(format!("distribution_{name}.svg"));
+        chart.write(&path)?;
+        written.push(path);
+    }
+    if let Some(path) = design_space_map(&folder, &variants, &metrics)? {
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// The population median of the first main metric the run has, at each design point, over the first
+/// two seat design variables.
+fn design_space_map(
+    folder: &Path,
+    variants: &polars::prelude::DataFrame,
+    metrics: &polars::prelude::DataFrame,
+) -> anyhow::Result<Option<PathBuf>> {
+    let seat_columns: Vec<String> =
+        variants.get_column_names().iter().map(|s| s.to_string()).filter(|s| s.starts_with("seat_")).collect();
+    if seat_columns.len() < 2 {
+        return Ok(None);
+    }
+    let Some(metric) = super::summary::MAIN_METRICS.iter().find(|m| column_f64(metrics, m).is_ok()) else {
+        return Ok(None);
+    };
+    let point = column_u64(variants, "design_point")?;
+    let (a, b) = (column_f64(variants, &seat_columns[0])?, column_f64(variants, &seat_columns[1])?);
+    let values = column_f64(metrics, metric)?;
+    let mut by_point: BTreeMap<u64, ((f64, f64), Vec<f64>)> = BTreeMap::new();
+    for i in 0..point.len() {
+        let entry = by_point.entry(point[i]).or_insert(((a[i].unwrap_or(f64::NAN), b[i].unwrap_or(f64::NAN)), vec![]));
+        if let Some(v) = values[i] {
+            entry.1.push(v);
+        }
+    }
+    let (points, medians): (Vec<(f64, f64)>, Vec<f64>) =
+        by_point.values().filter(|(_, v)| !v.is_empty()).map(|(xy, v)| (*xy, percentile(v, 50.0))).unzip();
+    let name = |c: &str| c.trim_start_matches("seat_").to_string();
+    let mut chart = Chart::new(
+        &format!("Design space: population P50 of {metric}"),
+        &name(&seat_columns[0]),
+        &name(&seat_columns[1]),
+    );
+    chart.layers.push(Layer::Scatter { points, values: Some(medians), colour: PALETTE[0].into(), label: "P50".into() });
+    let path = folder.join("design_space.svg");
+    chart.write(&path)?;
+    Ok(Some(path))
+}
