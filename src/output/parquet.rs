@@ -62,3 +62,28 @@ pub fn column_str(df: &DataFrame, name: &str) -> anyhow::Result<Vec<String>> {
     let ca = c.str().map_err(|e| anyhow::anyhow!("column {name}: {e}"))?;
     Ok((0..ca.len()).map(|i| ca.get(i).unwrap_or_default().to_string()).collect())
 }
+
+/// Rows per slice of [`for_each_slice`].
+pub const SLICE_ROWS: usize = 1 << 20;
+
+/// Calls `f` on successive slices (at most [`SLICE_ROWS`] rows, only `columns`) of a Parquet file,
+/// so that a table larger than memory (a big run's spectra) can be reduced.
+pub fn for_each_slice(
+    path: &Path,
+    columns: &[&str],
+    f: &mut dyn FnMut(&DataFrame) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let open = || std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()));
+    let rows = ParquetReader::new(open()?).num_rows().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let mut offset = 0;
+    while offset < rows {
+        let df = ParquetReader::new(open()?)
+            .with_columns(Some(columns.iter().map(|c| c.to_string()).collect()))
+            .with_slice(Some((offset, SLICE_ROWS)))
+            .finish()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        f(&df)?;
+        offset += SLICE_ROWS;
+    }
+    Ok(())
+}

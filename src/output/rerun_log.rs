@@ -52,7 +52,7 @@ pub fn record(
         })?,
     };
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    let spectra = crate::output::parquet::read_parquet(&out_dir.join("spectra.parquet")).ok();
+    let spectra = out_dir.join("spectra.parquet");
     for (slot, &id) in chosen.iter().enumerate() {
         let Some(&key) = keys.get(id as usize) else {
             anyhow::bail!("--rerun-variants: {id} is not a variant of this sweep (it has {})", keys.len());
@@ -163,8 +163,8 @@ pub fn record(
                 step as f64 * plan.time_step_s
             ));
         }
-        if let Some(df) = &spectra {
-            log_transmissibility(&rec, &root, id, df)?;
+        if spectra.exists() {
+            log_transmissibility(&rec, &root, id, &spectra)?;
         }
     }
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("rerun: {e}"))?;
@@ -175,25 +175,21 @@ pub fn record(
 }
 
 /// The Welch H1 gains of variant `id` from `spectra.parquet`, one series per sensor, quantity and axis.
-fn log_transmissibility(
-    rec: &rerun::RecordingStream,
-    root: &str,
-    id: u64,
-    df: &polars::prelude::DataFrame,
-) -> anyhow::Result<()> {
-    let sp = crate::sweep::batch_tables::SpectraColumns::from_frame(df)?;
-    for i in 0..sp.len() {
-        if sp.variant_id[i] != id || sp.method[i] != "welch_h1" {
-            continue;
+fn log_transmissibility(rec: &rerun::RecordingStream, root: &str, id: u64, spectra: &Path) -> anyhow::Result<()> {
+    crate::sweep::batch_tables::SpectraColumns::scan(spectra, &mut |sp| {
+        for i in 0..sp.len() {
+            if sp.variant_id[i] != id || sp.method[i] != "welch_h1" {
+                continue;
+            }
+            let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
+            rec.set_time_sequence("frequency_mhz", (f * 1000.0).round() as i64);
+            rec.log(
+                format!("{root}/transmissibility/{}/{}_{}", sp.sensor[i], sp.quantity[i], sp.output_axis[i]),
+                &rerun::Scalars::single(g),
+            )?;
         }
-        let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
-        rec.set_time_sequence("frequency_mhz", (f * 1000.0).round() as i64);
-        rec.log(
-            format!("{root}/transmissibility/{}/{}_{}", sp.sensor[i], sp.quantity[i], sp.output_axis[i]),
-            &rerun::Scalars::single(g),
-        )?;
-    }
-    Ok(())
+        Ok(())
+    })
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! A finished run's tables, read back for a study: `variants.parquet` and `metrics.parquet` (row for
-//! row the same variants), `manifest.json`, and `spectra.parquet` on demand.
+//! row the same variants) and `manifest.json`; `spectra.parquet` is scanned in slices where needed
+//! (`sweep::batch_tables::SpectraColumns::scan`).
 
 use crate::output::parquet::{column_f64, column_str, column_u64, read_parquet};
 use polars::prelude::DataFrame;
@@ -37,10 +38,6 @@ impl RunTables {
             );
         }
         Ok(RunTables { dir: dir.to_path_buf(), variants, metrics, manifest, ids })
-    }
-
-    pub fn spectra(&self) -> anyhow::Result<DataFrame> {
-        read_parquet(&self.dir.join("spectra.parquet"))
     }
 
     /// A metric column (by name), or an error listing the metrics the run has.

@@ -120,24 +120,26 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
     for m in &names {
         outputs.push((m.clone(), "all".into(), mean_at(&run.metric(m)?)));
     }
-    let spectra = run.spectra()?;
-    if spectra.height() > 0 {
-        let sp = crate::sweep::batch_tables::SpectraColumns::from_frame(&spectra)?;
+    {
         let row_of: BTreeMap<u64, usize> = run.ids.iter().enumerate().map(|(i, id)| (*id, i)).collect();
-        for (lo, hi) in OCTAVE_BANDS_HZ {
-            // Band mean of the head's gain per variant.
-            let mut sums = vec![(0.0, 0usize); run.ids.len()];
+        // Band means of the head's gain per variant, in one pass over the spectra.
+        let mut sums = vec![vec![(0.0, 0usize); run.ids.len()]; OCTAVE_BANDS_HZ.len()];
+        crate::sweep::batch_tables::SpectraColumns::scan(&run.dir.join("spectra.parquet"), &mut |sp| {
             for i in 0..sp.len() {
-                let in_band = sp.freq_hz[i].is_some_and(|f| f >= lo && f < hi);
-                if in_band
-                    && sp.is_head_transmissibility(i)
-                    && sp.method[i] == "welch_h1"
-                    && let (Some(&r), Some(g)) = (row_of.get(&sp.variant_id[i]), sp.gain[i])
-                {
-                    sums[r].0 += g;
-                    sums[r].1 += 1;
+                if !(sp.is_head_transmissibility(i) && sp.method[i] == "welch_h1") {
+                    continue;
+                }
+                let (Some(f), Some(g), Some(&r)) = (sp.freq_hz[i], sp.gain[i], row_of.get(&sp.variant_id[i])) else {
+                    continue;
+                };
+                if let Some(b) = OCTAVE_BANDS_HZ.iter().position(|(lo, hi)| f >= *lo && f < *hi) {
+                    sums[b][r].0 += g;
+                    sums[b][r].1 += 1;
                 }
             }
+            Ok(())
+        })?;
+        for ((lo, hi), sums) in OCTAVE_BANDS_HZ.iter().zip(&sums) {
             if sums.iter().all(|s| s.1 == 0) {
                 continue;
             }

@@ -267,6 +267,15 @@ pub struct SpectraColumns {
 }
 
 impl SpectraColumns {
+    /// The columns `from_frame` reads.
+    pub const NAMES: [&'static str; 8] =
+        ["variant_id", "input_axis", "sensor", "quantity", "output_axis", "method", "freq_hz", "gain"];
+
+    /// Calls `f` on the rows of `path` (a spectra.parquet) slice by slice, keeping memory bounded.
+    pub fn scan(path: &Path, f: &mut dyn FnMut(&SpectraColumns) -> anyhow::Result<()>) -> anyhow::Result<()> {
+        crate::output::parquet::for_each_slice(path, &Self::NAMES, &mut |df| f(&SpectraColumns::from_frame(df)?))
+    }
+
     pub fn from_frame(df: &polars::prelude::DataFrame) -> anyhow::Result<SpectraColumns> {
         use crate::output::parquet::{column_f64, column_str, column_u64};
         Ok(SpectraColumns {

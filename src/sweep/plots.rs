@@ -16,29 +16,30 @@ pub fn write_run_plots(out_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     let variants = read_parquet(&out_dir.join("variants.parquet"))?;
     let metrics = read_parquet(&out_dir.join("metrics.parquet"))?;
-    let spectra = read_parquet(&out_dir.join("spectra.parquet"))?;
-    if spectra.height() > 0 {
+    {
         let excitation_of: BTreeMap<u64, u64> =
             column_u64(&variants, "variant_id")?.into_iter().zip(column_u64(&variants, "excitation_id")?).collect();
         let labels = column_str(&variants, "excitation")?;
         let label_of: BTreeMap<u64, String> = column_u64(&variants, "excitation_id")?.into_iter().zip(labels).collect();
-        let sp = super::batch_tables::SpectraColumns::from_frame(&spectra)?;
         // excitation → method → frequency (mHz) → gains over the variants.
         let mut curves: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
         let mut axis_of: BTreeMap<u64, String> = BTreeMap::new();
-        for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i)) {
-            let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
-            let e = excitation_of.get(&sp.variant_id[i]).copied().unwrap_or(0);
-            axis_of.insert(e, sp.input_axis[i].clone());
-            curves
-                .entry(e)
-                .or_default()
-                .entry(sp.method[i].clone())
-                .or_default()
-                .entry((f * 1000.0).round() as i64)
-                .or_default()
-                .push(g);
-        }
+        super::batch_tables::SpectraColumns::scan(&out_dir.join("spectra.parquet"), &mut |sp| {
+            for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i)) {
+                let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
+                let e = excitation_of.get(&sp.variant_id[i]).copied().unwrap_or(0);
+                axis_of.insert(e, sp.input_axis[i].clone());
+                curves
+                    .entry(e)
+                    .or_default()
+                    .entry(sp.method[i].clone())
+                    .or_default()
+                    .entry((f * 1000.0).round() as i64)
+                    .or_default()
+                    .push(g);
+            }
+            Ok(())
+        })?;
         for (e, by_method) in &curves {
             let axis = &axis_of[e];
             let mut chart = Chart::new(
