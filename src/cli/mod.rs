@@ -74,8 +74,16 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Parse and validate a sweep file with the real parser; prints every problem.
+    /// Parse and validate a sweep (or calibration) file with the real parser; prints every problem.
     Validate { sweep: PathBuf },
+    /// Calibrate model parameters against measured data (CMA-ES or a genetic algorithm, a generation
+    /// per batch); writes calibrated.toml (a parameter set sweeps load), calibration.json, fit.parquet,
+    /// report.md and fit.svg into OUT.
+    Calibrate {
+        file: PathBuf,
+        #[arg(long, default_value = "out/calibration")]
+        out: PathBuf,
+    },
     /// Studies over a finished run's tables, written into OUT/study_<name>/ (Parquet and SVG).
     Study {
         #[command(subcommand)]
@@ -203,6 +211,23 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Calibrate { file, out } => {
+            let text =
+                std::fs::read_to_string(&file).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", file.display()))?;
+            let plan = crate::calibrate::spec::parse_calibration(&file.display().to_string(), &text)?;
+            let report = crate::calibrate::calibrate(&plan, &out, &mut |line| eprintln!("ridesweep: {line}"))?;
+            for c in &report.conditions {
+                println!("condition {}: objective {:.4} ({})", c.condition_id, c.objective, c.stage);
+            }
+            println!(
+                "{} model evaluations in {} generations, {:.1} s; wrote {}",
+                report.evaluations,
+                report.generations,
+                report.wall_s,
+                out.display()
+            );
+            Ok(())
+        }
         Command::Study { command } => {
             use crate::study::RunTables;
             let written = match command {
@@ -222,6 +247,19 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Validate { sweep } => {
+            let text = std::fs::read_to_string(&sweep)
+                .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", sweep.display()))?;
+            if toml::from_str::<toml::Table>(&text).is_ok_and(|t| t.contains_key("measured")) {
+                let plan = crate::calibrate::spec::parse_calibration(&sweep.display().to_string(), &text)?;
+                println!(
+                    "{}: valid calibration; {} condition(s), {} parameter(s), {} measured point(s)",
+                    sweep.display(),
+                    plan.conditions.len(),
+                    plan.parameters.len(),
+                    plan.measured.points.len()
+                );
+                return Ok(());
+            }
             let (_, plan) = load_sweep(&sweep)?;
             println!(
                 "{}: valid; {} excitation(s) × {} subject(s) × {} seat(s){} × {} posture(s) × {} feature set(s) = {} variant(s)",

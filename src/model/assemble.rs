@@ -66,6 +66,11 @@ pub struct EhmParameters {
     /// Height of the upper backrest pads above their reference point at the inferior angle of the
     /// scapula, m along the trunk (table z); valid −0.15–0.15 m, 0 for seed 001's seat.
     pub back_high_pad_offset_m: f64,
+    /// Left–right asymmetry of the buttock contacts: the left pad's stiffness × (1 + a), the right's
+    /// × (1 − a); valid −0.5–0.5, 0 for a symmetric occupant. People do not sit symmetrically: seed 000's
+    /// subjects show lateral head motion under fore-aft and vertical excitation (Table 4), which a
+    /// symmetric model cannot produce.
+    pub buttock_stiffness_asymmetry: f64,
     /// Switchable model features (DESIGN §4.2); the default is the reference occupant.
     pub features: Features,
 }
@@ -121,6 +126,7 @@ impl Default for EhmParameters {
             gain_overrides: vec![],
             gravity_mps2: 9.81,
             back_high_pad_offset_m: 0.0,
+            buttock_stiffness_asymmetry: 0.0,
             features: Features::default(),
         }
     }
@@ -607,12 +613,16 @@ fn place_contacts(
         if name.starts_with("back_high") && model.posture.back_support == BackSupport::Low {
             continue;
         }
-        let cp = match (surface, name.starts_with("buttock")) {
+        let mut cp = match (surface, name.starts_with("buttock")) {
             (Surface::SeatPan, true) => params.buttock,
             (Surface::SeatPan, false) => params.thigh,
             (Surface::Backrest, _) => params.backrest,
             (Surface::Floor, _) => params.foot,
         };
+        if name.starts_with("buttock") {
+            let side = if name.ends_with("_left") { 1.0 } else { -1.0 };
+            cp.stiffness_n_per_m *= 1.0 + side * params.buttock_stiffness_asymmetry;
+        }
         let p = if name.starts_with("back_high") { [p[0], p[1], p[2] + params.back_high_pad_offset_m] } else { p };
         let (link, point_m) = place(&model.topology, &format!("contact.{name}"), body, move_point(body, p))?;
         let (normal, tangents) = surface_frame(surface, &model.posture);
@@ -676,6 +686,13 @@ fn validate_parameters(params: &EhmParameters) -> Result<(), ModelError> {
     }
     check("integral_rate_per_s".into(), params.integral_rate_per_s, false)?;
     check("gravity_mps2".into(), params.gravity_mps2, false)?;
+    if params.buttock_stiffness_asymmetry.is_nan() || params.buttock_stiffness_asymmetry.abs() > 0.5 {
+        return Err(ModelError::InvalidParameter {
+            key: "buttock_stiffness_asymmetry".into(),
+            value: params.buttock_stiffness_asymmetry,
+            valid: "−0.5–0.5".into(),
+        });
+    }
     if params.back_high_pad_offset_m.is_nan() || params.back_high_pad_offset_m.abs() > 0.15 {
         return Err(ModelError::InvalidParameter {
             key: "back_high_pad_offset_m".into(),

@@ -28,7 +28,7 @@ pub struct SeatVariable {
 
 /// Every seat design variable. Ranges: foam pads of a few kN/m to stiff pads of 200 kN/m (seed 004's
 /// 37 kN/m and 11 kN/m inside); backrest and seat-pan angles as `Posture` documents them.
-pub const SEAT_VARIABLES: [SeatVariable; 14] = [
+pub const SEAT_VARIABLES: [SeatVariable; 15] = [
     SeatVariable {
         name: "buttock_stiffness_n_per_m",
         range: (1e3, 2e5),
@@ -121,6 +121,12 @@ pub const SEAT_VARIABLES: [SeatVariable; 14] = [
         range: (-0.15, 0.15),
         doc: "height of the upper backrest pads above the inferior angle of the scapula (0 m)",
         apply: |p, _, v| p.back_high_pad_offset_m = v,
+    },
+    SeatVariable {
+        name: "buttock_stiffness_asymmetry",
+        range: (-0.5, 0.5),
+        doc: "left–right asymmetry of the buttock pads: left × (1 + a), right × (1 − a) (0: symmetric)",
+        apply: |p, _, v| p.buttock_stiffness_asymmetry = v,
     },
 ];
 

@@ -131,8 +131,13 @@ pub fn build_variant(plan: &SweepPlan, id: u64, key: VariantKey) -> anyhow::Resu
     let features = plan.feature_sets[key.features]
         .with_names(&subject.features)
         .map_err(|e| anyhow::anyhow!("subject {}: {e}", subject.label))?;
-    let mut params = EhmParameters { features: features.clone(), ..Default::default() };
+    let mut params = EhmParameters { features, ..Default::default() };
+    if let Some((set, condition)) = &plan.parameter_set {
+        set.apply(condition.as_deref(), &mut params, &mut posture)
+            .map_err(|e| anyhow::anyhow!("variant {id}: model.parameters: {e}"))?;
+    }
     seat.apply(&mut params, &mut posture);
+    let features = params.features.clone();
     let model = assemble_ehm(subject.clone(), posture, &params)
         .map_err(|e| anyhow::anyhow!("variant {id} (subject {}, seat point {}): {e}", subject.label, seat.index))?;
     let eq = solve_equilibrium(&model)

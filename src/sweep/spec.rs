@@ -48,6 +48,12 @@ pub struct ModelSpec {
     /// feature on where it is off.
     #[serde(default)]
     pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
+    /// A parameter set file (`calibrate::params::ParameterSet`, such as a calibration's
+    /// `calibrated.toml`), relative to the sweep file: its shared parameters apply to every variant
+    /// (before the seat design's values, which override it).
+    pub parameters: Option<String>,
+    /// Also apply this condition's (extrinsic) values from the parameter set.
+    pub parameters_condition: Option<String>,
 }
 
 /// `features` with the parameter tables of `given` (its features that are on) applied: everywhere when
@@ -69,7 +75,7 @@ fn with_parameter_tables(
 
 /// `features` with `value` set at `path` (`feature.parameter`), the feature turned on at its defaults
 /// first if it is off.
-fn set_feature_parameter(
+pub fn set_feature_parameter(
     features: &crate::model::Features,
     path: &str,
     value: f64,
@@ -221,6 +227,8 @@ pub struct SweepPlan {
     /// Which variants' time histories to write: none, all, or the listed ids.
     pub timeseries: TimeseriesSelection,
     pub batch_variants: Option<usize>,
+    /// A parameter set applied to every variant, and the condition whose values it adds.
+    pub parameter_set: Option<(crate::calibrate::params::ParameterSet, Option<String>)>,
 }
 
 /// Which variants' time histories are written.
@@ -450,6 +458,35 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
             subjects.len()
         ));
     }
+    let parameter_set = match &spec.model.parameters {
+        None => {
+            if spec.model.parameters_condition.is_some() {
+                problems.push("model.parameters_condition: give model.parameters (the parameter set file) too".into());
+            }
+            None
+        }
+        Some(name) => {
+            let path = folder.join(name);
+            match crate::calibrate::params::ParameterSet::load(&path) {
+                Ok(set) => {
+                    if let Some(c) = &spec.model.parameters_condition
+                        && !set.conditions.contains_key(c)
+                    {
+                        problems.push(format!(
+                            "model.parameters_condition = \"{c}\": {} has no such condition; it has {:?}",
+                            path.display(),
+                            set.conditions.keys().collect::<Vec<_>>()
+                        ));
+                    }
+                    Some((set, spec.model.parameters_condition.clone()))
+                }
+                Err(e) => {
+                    problems.push(format!("model.parameters: {e}"));
+                    None
+                }
+            }
+        }
+    };
     if spec.solver.batch_variants == Some(0) {
         problems.push("solver.batch_variants = 0 is not valid: give at least 1 (or leave it out)".into());
     }
@@ -491,6 +528,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
             (None, false) => TimeseriesSelection::None,
         },
         batch_variants: spec.solver.batch_variants,
+        parameter_set,
     };
     Ok((spec, plan))
 }
@@ -499,11 +537,18 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
 mod tests {
     use super::*;
 
-    const GOOD: &str = include_str!("../../sweeps/quickstart.toml");
+    const QUICKSTART: &str = include_str!("../../sweeps/quickstart.toml");
+
+    /// The quickstart without its `[model]` table (the tests add their own).
+    fn good() -> String {
+        let start = QUICKSTART.find("[model]").expect("the quickstart has a [model] table");
+        let end = QUICKSTART.find("[excitation]").expect("and an [excitation]");
+        format!("{}{}", &QUICKSTART[..start], &QUICKSTART[end..])
+    }
 
     #[test]
     fn the_quickstart_file_parses() {
-        let (_, plan) = parse_sweep("quickstart.toml", GOOD).unwrap();
+        let (_, plan) = parse_sweep("quickstart.toml", QUICKSTART).unwrap();
         assert_eq!(plan.decimation, 5);
         assert_eq!(plan.excitations[0].1.sample(1e-3).dominant_axis(), 2);
     }
@@ -511,7 +556,7 @@ mod tests {
     #[test]
     fn feature_parameters_are_swept_and_bad_ones_refused() {
         let with = |table: &str| {
-            GOOD.replace(
+            good().replace(
                 "[excitation]",
                 &format!(
                     "[model]\nfeature_sets = [[], [\"no_head_in_space\"]]\n\n[model.sweep]\n{table}\n\n[excitation]"
@@ -538,7 +583,7 @@ mod tests {
     /// where its feature is on in `feature_sets`.
     #[test]
     fn parameter_tables_set_their_features() {
-        let with = |model: &str| GOOD.replace("[excitation]", &format!("[model]\n{model}\n\n[excitation]"));
+        let with = |model: &str| good().replace("[excitation]", &format!("[model]\n{model}\n\n[excitation]"));
         let (_, plan) = parse_sweep("q.toml", &with("[model.foam_nonlinearity]\nhysteresis = 0.3")).unwrap();
         assert_eq!(plan.feature_sets[0].foam_nonlinearity.unwrap().hysteresis, 0.3);
         let sets = with("feature_sets = [[], [\"foam_nonlinearity\"]]\n[model.foam_nonlinearity]\nhysteresis = 0.3");
@@ -549,18 +594,19 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_refused_with_the_key_named() {
-        let bad = GOOD.replace("timeseries = true", "timeseries = true\ncolour = \"red\"");
+        let bad = good().replace("timeseries = true", "timeseries = true\ncolour = \"red\"");
         let err = parse_sweep("q.toml", &bad).unwrap_err().to_string();
         assert!(err.starts_with("q.toml:") && err.contains("unknown field `colour`"), "{err}");
     }
 
     #[test]
     fn every_semantic_problem_is_reported_at_once() {
-        let bad = GOOD.replace("\"erect_high\"", "\"lounging\"").replace("precision = \"f64\"", "precision = \"f16\"");
+        let bad =
+            good().replace("\"erect_high\"", "\"lounging\"").replace("precision = \"f64\"", "precision = \"f16\"");
         let err = parse_sweep("q.toml", &bad).unwrap_err().to_string();
         assert!(err.contains("2 problem(s)"), "{err}");
         assert!(err.contains("seat.postures: \"lounging\" is not a known posture; valid: erect_high"), "{err}");
         assert!(err.contains("solver.precision = \"f16\" is not valid; valid: f32, f64"), "{err}");
-        assert!(err.contains("line 12: seat.postures") && err.contains("line 26: solver.precision"), "{err}");
+        assert!(err.contains("line 12: seat.postures") && err.contains("line 29: solver.precision"), "{err}");
     }
 }

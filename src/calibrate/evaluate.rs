@@ -1,0 +1,211 @@
+//! Evaluating candidates: a parameter assignment for a condition gives simulated values at the
+//! condition's measured points, on the linearised model (|H(f)|·A at a dwell's frequency, or |H(f)| at a
+//! transfer function's bins) or on the nonlinear solver (a generation's candidates as one batch per
+//! condition, read as seed 000's first FFT peak), and from them the objective.
+//!
+//! Seed 000 measured the head at the forehead: the `head_forehead` sensor. Its yaw term takes the head's
+//! yaw relative to the seat (degrees) for the head–neck (C0–C1) yaw angle the paper names.
+
+use super::measured::{MeasuredKind, Point};
+use super::spec::{CalibrationPlan, Condition};
+use crate::metrics::fit::{SEED001_FIT_BANDS_HZ, seed000_objective, seed001_criterion};
+use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
+use crate::model::{EhmParameters, Model, assemble_ehm};
+use crate::solver::backend::Runner;
+use crate::solver::state::Quantity;
+use crate::solver::{OutputLayout, State, linearise, solve_equilibrium};
+use rayon::prelude::*;
+
+/// The sensor seed 000's head accelerations are compared with.
+pub const HEAD_SENSOR: &str = "head_forehead";
+
+/// What a condition's excitation contributes, computed once.
+#[derive(Clone, Debug)]
+pub struct ConditionInput {
+    /// The dominant input axis (0–5).
+    pub axis: usize,
+    /// The input's acceleration amplitude over the analysis window (m/s² or rad/s²).
+    pub amplitude: f64,
+}
+
+impl ConditionInput {
+    pub fn of(condition: &Condition, time_step_s: f64) -> ConditionInput {
+        let motion = condition.excitation.sample(time_step_s);
+        let axis = motion.dominant_axis();
+        let amplitude = motion.axis(axis).map_or(0.0, |m| {
+            m.acceleration[motion.analysis_start..motion.analysis_end].iter().fold(0.0, |a: f64, v| a.max(v.abs()))
+        });
+        ConditionInput { axis, amplitude }
+    }
+}
+
+/// Simulated values at the points, and the head's peak yaw (degrees).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Simulated {
+    pub values: Vec<f64>,
+    pub head_yaw_deg: f64,
+}
+
+/// Builds condition `c`'s occupant with the assignment `values` (parameter name, value).
+pub fn build(plan: &CalibrationPlan, c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f64>), String> {
+    let mut params = EhmParameters { features: c.features.clone(), ..Default::default() };
+    let mut posture = c.posture.clone();
+    for (name, v) in values {
+        super::params::apply(name, *v, &mut params, &mut posture, &plan.dofs)?;
+    }
+    let model = assemble_ehm(c.subject.clone(), posture, &params).map_err(|e| e.to_string())?;
+    let eq = solve_equilibrium(&model).map_err(|e| e.to_string())?;
+    Ok((model, eq.state))
+}
+
+fn channel(layout: &OutputLayout, p: &Point, input_axis: usize) -> Option<usize> {
+    let k = ["x", "y", "z"].iter().position(|a| *a == p.axis)?;
+    let sensor = if p.sensor == "head" { HEAD_SENSOR } else { p.sensor.as_str() };
+    match p.quantity.as_str() {
+        "accel" | "peak_accel" => layout.find(sensor, Quantity::Accel, k),
+        "apparent_mass" => layout.find("seat_pan", Quantity::SurfaceForce, input_axis.min(2)),
+        _ => None,
+    }
+}
+
+/// The linearised model's values at `points` (gains, or |H|·A for dwell peaks).
+pub fn simulate_linear(
+    plan: &CalibrationPlan,
+    c: &Condition,
+    input: &ConditionInput,
+    values: &[(String, f64)],
+    points: &[&Point],
+) -> Result<Simulated, String> {
+    let (model, state) = build(plan, c, values)?;
+    let linear = linearise(&model, &state);
+    let layout = OutputLayout::new(&model);
+    let yaw = layout.find(HEAD_SENSOR, Quantity::Orientation, 2);
+    let mut outputs: Vec<usize> = Vec::new();
+    for p in points {
+        outputs.push(channel(&layout, p, input.axis).ok_or_else(|| {
+            format!("condition {}: no model channel for sensor {} {} {}", c.id, p.sensor, p.quantity, p.axis)
+        })?);
+    }
+    outputs.extend(yaw);
+    let freqs: Vec<f64> = points.iter().map(|p| p.freq_hz).collect();
+    let h = linear.frequency_response(&freqs, input.axis, &outputs);
+    let dwell = plan.measured.kind == MeasuredKind::DwellPeaks;
+    let scale = if dwell { input.amplitude } else { 1.0 };
+    let values = (0..points.len()).map(|i| h[i][i].norm() * scale).collect();
+    let head_yaw_deg = if yaw.is_some() && dwell {
+        h.iter().map(|row| row[points.len()].norm() * scale).fold(0.0, f64::max).to_degrees()
+    } else {
+        0.0
+    };
+    Ok(Simulated { values, head_yaw_deg })
+}
+
+/// The nonlinear solver's first FFT peaks (seed 000) at the points, for many assignments of one
+/// condition at once (one batch).
+pub fn simulate_nonlinear(
+    plan: &CalibrationPlan,
+    runner: &Runner,
+    c: &Condition,
+    assignments: &[Vec<(String, f64)>],
+    points: &[&Point],
+) -> Vec<Result<Simulated, String>> {
+    let built: Vec<Result<(Model, State<f64>), String>> = assignments.par_iter().map(|a| build(plan, c, a)).collect();
+    let ok: Vec<(Model, State<f64>)> = built.iter().filter_map(|b| b.as_ref().ok().cloned()).collect();
+    let decimation = 2;
+    let motion = c.excitation.sample(plan.time_step_s);
+    let g = ok.first().map_or(9.81, |(m, _)| m.gravity_mps2);
+    let recordings = match runner.run(
+        &ok,
+        &motion.base_motion(g),
+        plan.time_step_s,
+        decimation,
+        crate::solver::batch::Precision::F64,
+    ) {
+        Ok(r) => r,
+        Err(e) => return assignments.iter().map(|_| Err(e.to_string())).collect(),
+    };
+    let fs = 1.0 / (plan.time_step_s * decimation as f64);
+    let (start, end) = (motion.analysis_start / decimation, motion.analysis_end / decimation);
+    let mut next = recordings.into_iter().zip(ok.iter());
+    built
+        .iter()
+        .map(|b| {
+            let (_, _) = b.as_ref().map_err(|e| e.clone())?;
+            let (r, (model, _)) = next.next().expect("one recording per built model");
+            if r.status != crate::solver::VariantStatus::Ok {
+                return Err(format!("condition {}: unstable ({})", c.id, r.status.label()));
+            }
+            let layout = OutputLayout::new(model);
+            let end = end.min(r.frames.len());
+            let series = |ch: usize| -> Vec<f64> { r.frames[start..end].iter().map(|f| f[ch]).collect() };
+            let mut values = Vec::new();
+            for p in points {
+                let ch = channel(&layout, p, 0).ok_or_else(|| format!("no channel for {} {}", p.sensor, p.axis))?;
+                values.push(first_fft_peak(&series(ch), fs, &FftPeakConfig::default()).map_or(0.0, |(_, a)| a));
+            }
+            let head_yaw_deg = layout.find(HEAD_SENSOR, Quantity::Orientation, 2).map_or(0.0, |ch| {
+                let s = series(ch);
+                let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
+                s.iter().fold(0.0, |a: f64, v| a.max((v - mean).abs())).to_degrees()
+            });
+            Ok(Simulated { values, head_yaw_deg })
+        })
+        .collect()
+}
+
+/// The objective of one condition (without priors); large where the simulation failed.
+pub fn objective(plan: &CalibrationPlan, c: &Condition, points: &[&Point], sim: &Result<Simulated, String>) -> f64 {
+    const FAILED: f64 = 1e6;
+    let Ok(sim) = sim else { return FAILED };
+    match plan.objective.as_str() {
+        "seed000" => {
+            let pick = |axis: &str| points.iter().position(|p| p.axis == axis);
+            match (pick("x"), pick("y"), pick("z")) {
+                (Some(x), Some(y), Some(z)) => seed000_objective(
+                    &[sim.values[x], sim.values[y], sim.values[z]],
+                    &[points[x].value, points[y].value, points[z].value],
+                    sim.head_yaw_deg,
+                ),
+                _ => FAILED,
+            }
+        }
+        "seed001" => {
+            let input = ConditionInput::of(c, plan.time_step_s).axis.min(2);
+            let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
+            for (i, p) in points.iter().enumerate() {
+                let key = format!("{} {} {}", p.sensor, p.quantity, p.axis);
+                match groups.iter_mut().find(|g| g.0 == key) {
+                    Some(g) => g.1.push(i),
+                    None => groups.push((key, vec![i])),
+                }
+            }
+            groups
+                .iter()
+                .map(|(_, rows)| {
+                    let f: Vec<f64> = rows.iter().map(|&i| points[i].freq_hz).collect();
+                    let m: Vec<f64> = rows.iter().map(|&i| points[i].value).collect();
+                    let s: Vec<f64> = rows.iter().map(|&i| sim.values[i]).collect();
+                    seed001_criterion(&f, &m, &s, SEED001_FIT_BANDS_HZ[input]).unwrap_or(FAILED)
+                })
+                .sum()
+        }
+        _ => {
+            // Weighted log-gain error: mean of ((ln s − ln m) / (spread/m))².
+            let n = points.len().max(1) as f64;
+            points
+                .iter()
+                .zip(&sim.values)
+                .map(|(p, s)| ((s.max(1e-12).ln() - p.value.ln()) / (p.spread / p.value)).powi(2))
+                .sum::<f64>()
+                / n
+        }
+    }
+}
+
+/// χ² = Σ ((simulated − measured)/spread)²: the likelihood the parameter uncertainty is taken from.
+pub fn chi_squared(points: &[&Point], sim: &Result<Simulated, String>) -> f64 {
+    match sim {
+        Ok(s) => points.iter().zip(&s.values).map(|(p, v)| ((v - p.value) / p.spread).powi(2)).sum(),
+        Err(_) => 1e12,
+    }
+}

@@ -1,0 +1,178 @@
+//! Measured data for calibration (DESIGN §6), CSV with `#` comment lines:
+//!
+//! - `dwell_peaks`: seed 000 Table 4's form — `case, excitation_axis, frequency_hz, amplitude_g,
+//!   muscle, head_axis, head_peak_acc_mps2, rel_sd` (the first FFT peak of head acceleration and its
+//!   between-subject relative standard deviation);
+//! - `transfer_function`: `condition_id, sensor, quantity, output_axis, freq_hz, gain, spread` (spread:
+//!   the between-subject standard deviation of the gain, same unit).
+//!
+//! Every value must come with its spread; a file without one is refused (the fit and the parameter
+//! uncertainty weigh each point by it).
+
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeasuredKind {
+    DwellPeaks,
+    TransferFunction,
+}
+
+/// One measured value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    pub condition_id: String,
+    pub sensor: String,
+    pub quantity: String,
+    /// The response axis (x, y, z).
+    pub axis: String,
+    /// The frequency of the point (Hz): a transfer function's bin, or the dwell's frequency.
+    pub freq_hz: f64,
+    /// The measured value: a gain, or a peak acceleration (m/s²).
+    pub value: f64,
+    /// Its spread (same unit).
+    pub spread: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Measured {
+    pub kind: MeasuredKind,
+    pub source: String,
+    pub points: Vec<Point>,
+}
+
+impl Measured {
+    pub fn load(path: &Path, kind: MeasuredKind) -> Result<Measured, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        Self::parse(&path.display().to_string(), &text, kind)
+    }
+
+    /// Parses the CSV; problems name the line and column.
+    pub fn parse(file: &str, text: &str, kind: MeasuredKind) -> Result<Measured, String> {
+        let mut lines =
+            text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let (_, header) = lines.next().ok_or_else(|| format!("{file}: no header line"))?;
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        let wanted: &[&str] = match kind {
+            MeasuredKind::DwellPeaks => &[
+                "case",
+                "excitation_axis",
+                "frequency_hz",
+                "amplitude_g",
+                "muscle",
+                "head_axis",
+                "head_peak_acc_mps2",
+                "rel_sd",
+            ],
+            MeasuredKind::TransferFunction => {
+                &["condition_id", "sensor", "quantity", "output_axis", "freq_hz", "gain", "spread"]
+            }
+        };
+        let missing: Vec<&&str> = wanted.iter().filter(|w| !names.contains(w)).collect();
+        if !missing.is_empty() {
+            return Err(format!(
+                "{file}: the header lacks {missing:?}; a {} file has the columns {}",
+                if kind == MeasuredKind::DwellPeaks { "dwell_peaks" } else { "transfer_function" },
+                wanted.join(", ")
+            ));
+        }
+        let col = |n: &str| names.iter().position(|c| *c == n).expect("checked");
+        let mut points = Vec::new();
+        let mut problems = Vec::new();
+        for (i, line) in lines {
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let text_of = |n: &str| fields.get(col(n)).copied().unwrap_or("");
+            let number = |n: &str, problems: &mut Vec<String>| -> f64 {
+                match text_of(n).parse::<f64>() {
+                    Ok(v) if v.is_finite() => v,
+                    _ => {
+                        problems.push(format!(
+                            "{file}: line {}, column {n}: \"{}\" is not a finite number",
+                            i + 1,
+                            text_of(n)
+                        ));
+                        f64::NAN
+                    }
+                }
+            };
+            let point = match kind {
+                MeasuredKind::DwellPeaks => {
+                    let value = number("head_peak_acc_mps2", &mut problems);
+                    let rel = number("rel_sd", &mut problems);
+                    Point {
+                        condition_id: text_of("case").to_string(),
+                        sensor: "head".into(),
+                        quantity: "peak_accel".into(),
+                        axis: text_of("head_axis").to_string(),
+                        freq_hz: number("frequency_hz", &mut problems),
+                        value,
+                        spread: rel * value,
+                    }
+                }
+                MeasuredKind::TransferFunction => Point {
+                    condition_id: text_of("condition_id").to_string(),
+                    sensor: text_of("sensor").to_string(),
+                    quantity: text_of("quantity").to_string(),
+                    axis: text_of("output_axis").to_string(),
+                    freq_hz: number("freq_hz", &mut problems),
+                    value: number("gain", &mut problems),
+                    spread: number(
+                        if kind == MeasuredKind::TransferFunction { "spread" } else { "rel_sd" },
+                        &mut problems,
+                    ),
+                },
+            };
+            if point.spread.is_finite() && point.spread <= 0.0 {
+                problems.push(format!(
+                    "{file}: line {}: the spread is {} — measured data need a spread > 0 (the between-subject standard deviation)",
+                    i + 1,
+                    point.spread
+                ));
+            }
+            if !["x", "y", "z"].contains(&point.axis.as_str()) {
+                problems.push(format!("{file}: line {}: axis \"{}\" is not valid; valid: x, y, z", i + 1, point.axis));
+            }
+            points.push(point);
+        }
+        if points.is_empty() {
+            problems.push(format!("{file}: no data rows"));
+        }
+        if problems.is_empty() {
+            Ok(Measured { kind, source: file.to_string(), points })
+        } else {
+            Err(problems.join("; "))
+        }
+    }
+
+    /// The condition ids in order of first appearance.
+    pub fn condition_ids(&self) -> Vec<String> {
+        let mut ids: Vec<String> = Vec::new();
+        for p in &self.points {
+            if !ids.contains(&p.condition_id) {
+                ids.push(p.condition_id.clone());
+            }
+        }
+        ids
+    }
+
+    /// The points of one condition.
+    pub fn of(&self, condition: &str) -> Vec<&Point> {
+        self.points.iter().filter(|p| p.condition_id == condition).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dwell_peaks_read_and_a_missing_spread_is_refused() {
+        let good = "# c\ncase,excitation_axis,frequency_hz,amplitude_g,muscle,head_axis,head_peak_acc_mps2,rel_sd\n1,x,5,0.2,R,x,0.985,0.24\n";
+        let m = Measured::parse("t.csv", good, MeasuredKind::DwellPeaks).unwrap();
+        assert_eq!(m.points[0].spread, 0.985 * 0.24);
+        let bad = good.replace("0.985,0.24", "0.985,0");
+        let err = Measured::parse("t.csv", &bad, MeasuredKind::DwellPeaks).unwrap_err();
+        assert!(err.contains("line 3") && err.contains("need a spread > 0"), "{err}");
+        let err = Measured::parse("t.csv", "condition_id,gain\n", MeasuredKind::TransferFunction).unwrap_err();
+        assert!(err.contains("the header lacks"), "{err}");
+    }
+}

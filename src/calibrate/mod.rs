@@ -1,0 +1,555 @@
+//! Calibration against measured human data (`ridesweep calibrate CALIB.toml`): every generation of an
+//! optimiser's candidates is evaluated as one batch (all candidates × conditions in parallel on the
+//! linearised model, or one solver batch per condition on the nonlinear model), under the `joint`
+//! protocol (all parameters at once) or seed 000's `two_stage` protocol (each condition fitted alone;
+//! then the intrinsic values of the best-fitting condition fixed for all, the extrinsic ones refitted
+//! per condition). The result: a parameter set a sweep can load, `calibration.json`, `fit.parquet`,
+//! a report with the fit per condition and channel, parameter uncertainty (Laplace approximation: the
+//! inverse Hessian of χ²/2 plus the priors, at the optimum), parameters at a bound, and the number of
+//! model evaluations and the time taken.
+
+pub mod evaluate;
+pub mod measured;
+pub mod optim;
+pub mod params;
+pub mod spec;
+
+use evaluate::{ConditionInput, Simulated, chi_squared, objective, simulate_linear, simulate_nonlinear};
+use measured::Point;
+use spec::CalibrationPlan;
+use std::path::Path;
+use std::time::Instant;
+
+/// A free parameter of a stage: the plan's parameter `index`, for one condition (extrinsic) or all.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Slot {
+    index: usize,
+    condition: Option<usize>,
+}
+
+/// One optimisation problem: which conditions count, which parameters are free, which are fixed.
+struct Problem {
+    conditions: Vec<usize>,
+    slots: Vec<Slot>,
+    fixed: Vec<(String, f64)>,
+}
+
+impl Problem {
+    fn assignment(&self, plan: &CalibrationPlan, u: &[f64], c: usize) -> Vec<(String, f64)> {
+        let mut out = self.fixed.clone();
+        for (slot, x) in self.slots.iter().zip(u) {
+            if slot.condition.is_none_or(|k| k == c) {
+                let p = &plan.parameters[slot.index];
+                out.push((p.name.clone(), p.value(*x)));
+            }
+        }
+        out
+    }
+
+    fn prior(&self, plan: &CalibrationPlan, u: &[f64]) -> f64 {
+        self.slots
+            .iter()
+            .zip(u)
+            .filter_map(|(s, x)| {
+                let p = &plan.parameters[s.index];
+                p.prior.map(|[m, sd]| ((p.value(*x) - m) / sd).powi(2))
+            })
+            .sum()
+    }
+}
+
+/// A per-condition score of a simulation: the objective, or χ².
+type Score = fn(&CalibrationPlan, &spec::Condition, &[&Point], &Result<Simulated, String>) -> f64;
+
+struct Context<'a> {
+    plan: &'a CalibrationPlan,
+    inputs: Vec<ConditionInput>,
+    points: Vec<Vec<Point>>,
+    runner: crate::solver::backend::Runner,
+    evaluations: usize,
+}
+
+impl Context<'_> {
+    /// Simulations of every candidate for every condition of `problem` (candidate-major).
+    fn simulate(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<Vec<Result<Simulated, String>>> {
+        use rayon::prelude::*;
+        let plan = self.plan;
+        self.evaluations += us.len() * problem.conditions.len();
+        let mut out: Vec<Vec<Result<Simulated, String>>> = vec![Vec::new(); us.len()];
+        if plan.nonlinear {
+            for &c in &problem.conditions {
+                let cond = &plan.conditions[c];
+                let assignments: Vec<Vec<(String, f64)>> = us.iter().map(|u| problem.assignment(plan, u, c)).collect();
+                let pts: Vec<&Point> = self.points[c].iter().collect();
+                for (k, r) in simulate_nonlinear(plan, &self.runner, cond, &assignments, &pts).into_iter().enumerate() {
+                    out[k].push(r);
+                }
+            }
+        } else {
+            let jobs: Vec<(usize, usize)> =
+                (0..us.len()).flat_map(|k| problem.conditions.iter().map(move |&c| (k, c))).collect();
+            let results: Vec<Result<Simulated, String>> = jobs
+                .par_iter()
+                .map(|&(k, c)| {
+                    let pts: Vec<&Point> = self.points[c].iter().collect();
+                    simulate_linear(
+                        plan,
+                        &plan.conditions[c],
+                        &self.inputs[c],
+                        &problem.assignment(plan, &us[k], c),
+                        &pts,
+                    )
+                })
+                .collect();
+            for ((k, _), r) in jobs.into_iter().zip(results) {
+                out[k].push(r);
+            }
+        }
+        out
+    }
+
+    /// Per candidate: `score` summed over the problem's conditions, plus the priors.
+    fn scores(&mut self, problem: &Problem, us: &[Vec<f64>], score: Score) -> Vec<f64> {
+        let sims = self.simulate(problem, us);
+        sims.iter()
+            .zip(us)
+            .map(|(per_condition, u)| {
+                problem
+                    .conditions
+                    .iter()
+                    .zip(per_condition)
+                    .map(|(&c, sim)| {
+                        let pts: Vec<&Point> = self.points[c].iter().collect();
+                        score(self.plan, &self.plan.conditions[c], &pts, sim)
+                    })
+                    .sum::<f64>()
+                    + problem.prior(self.plan, u)
+            })
+            .collect()
+    }
+
+    /// The objective per candidate (plus the priors).
+    fn objectives(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<f64> {
+        self.scores(problem, us, objective)
+    }
+
+    /// χ² + priors per candidate (the negative log posterior × 2).
+    fn log_posterior2(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<f64> {
+        self.scores(problem, us, |_, _, pts, sim| chi_squared(pts, sim))
+    }
+
+    /// Minimises `problem` with the plan's optimiser and multistart.
+    fn minimise(&mut self, problem: &Problem, seed: u64) -> optim::OptimResult {
+        use rand::{RngExt, SeedableRng};
+        let o = &self.plan.optimiser;
+        let d = problem.slots.len();
+        let mut best: Option<optim::OptimResult> = None;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xca1);
+        let mut evaluations = 0;
+        for start in 0..o.starts.max(1) {
+            let x0: Vec<f64> = if start == 0 { vec![0.5; d] } else { (0..d).map(|_| rng.random::<f64>()).collect() };
+            let settings = optim::Settings {
+                population: o.population,
+                max_generations: o.max_generations,
+                target: o.target,
+                stall: o.stall_generations,
+                seed: seed.wrapping_add(start as u64),
+            };
+            let mut f = |us: &[Vec<f64>]| self.objectives(problem, us);
+            let r = if o.kind == "genetic" {
+                optim::genetic(d, &x0, &settings, &mut f)
+            } else {
+                optim::cmaes(d, &x0, 0.25, &settings, &mut f)
+            };
+            evaluations += r.evaluations;
+            if best.as_ref().is_none_or(|b| r.best_f < b.best_f) {
+                best = Some(r);
+            }
+        }
+        let mut best = best.expect("at least one start");
+        best.evaluations = evaluations;
+        best
+    }
+
+    /// Standard deviations in u of the free parameters (Laplace: covariance = 2·H⁻¹ of χ² + priors).
+    /// Parameters at a bound are held there (NaN); directions in which the posterior is flat or not
+    /// convex (eigenvalues of H ≤ 1e-9 of the largest) are unidentified and give infinity.
+    fn uncertainty(&mut self, problem: &Problem, u: &[f64]) -> Vec<f64> {
+        let interior: Vec<usize> = (0..u.len()).filter(|&i| u[i] > 0.005 && u[i] < 0.995).collect();
+        let d = interior.len();
+        let h = 1e-3;
+        let at = |moves: &[(usize, f64)]| {
+            let mut v = u.to_vec();
+            for &(k, s) in moves {
+                v[interior[k]] += s;
+            }
+            v
+        };
+        let mut pts = vec![u.to_vec()];
+        for i in 0..d {
+            pts.push(at(&[(i, h)]));
+            pts.push(at(&[(i, -h)]));
+            for j in i + 1..d {
+                for (a, b) in [(h, h), (h, -h), (-h, h), (-h, -h)] {
+                    pts.push(at(&[(i, a), (j, b)]));
+                }
+            }
+        }
+        let f = self.log_posterior2(problem, &pts);
+        let mut hess = nalgebra::DMatrix::<f64>::zeros(d, d);
+        let mut k = 1;
+        for i in 0..d {
+            hess[(i, i)] = (f[k] - 2.0 * f[0] + f[k + 1]) / (h * h);
+            k += 2;
+            for j in i + 1..d {
+                let (pp, pm, mp, mm) = (f[k], f[k + 1], f[k + 2], f[k + 3]);
+                k += 4;
+                hess[(i, j)] = (pp - pm - mp + mm) / (4.0 * h * h);
+                hess[(j, i)] = hess[(i, j)];
+            }
+        }
+        let mut sd = vec![f64::NAN; u.len()];
+        if d == 0 {
+            return sd;
+        }
+        let eig = nalgebra::SymmetricEigen::new(hess);
+        let largest = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+        for (a, &i) in interior.iter().enumerate() {
+            let mut var = 0.0;
+            for (m, lambda) in eig.eigenvalues.iter().enumerate() {
+                let v = eig.eigenvectors[(a, m)];
+                if v.abs() < 1e-12 {
+                    continue;
+                }
+                var += if *lambda > 1e-9 * largest && largest > 0.0 { 2.0 * v * v / lambda } else { f64::INFINITY };
+            }
+            sd[i] = var.sqrt();
+        }
+        sd
+    }
+}
+
+/// A fitted value, for the outputs.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FittedValue {
+    pub name: String,
+    pub group: &'static str,
+    /// The condition of an extrinsic value.
+    pub condition_id: Option<String>,
+    pub value: f64,
+    /// Laplace standard deviation (same unit), NaN if the Hessian was not positive definite.
+    pub sd: f64,
+    pub min: f64,
+    pub max: f64,
+    pub at_bound: bool,
+    pub stage: &'static str,
+}
+
+/// The fit of one condition.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ConditionFit {
+    pub condition_id: String,
+    pub stage: &'static str,
+    pub objective: f64,
+    pub chi_squared: f64,
+    #[serde(skip)]
+    pub simulated: Vec<f64>,
+    pub head_yaw_deg: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CalibrationReport {
+    pub name: String,
+    pub objective: String,
+    pub protocol: &'static str,
+    pub evaluation: &'static str,
+    pub optimiser: String,
+    pub evaluations: usize,
+    pub generations: usize,
+    pub wall_s: f64,
+    pub conditions: Vec<ConditionFit>,
+    pub parameters: Vec<FittedValue>,
+    /// Preliminary-stage fits of a two-stage protocol.
+    pub preliminary: Vec<ConditionFit>,
+    /// The condition whose intrinsic values were fixed (two-stage).
+    pub intrinsic_from: Option<String>,
+}
+
+/// Runs the calibration and writes its outputs into `out_dir`.
+pub fn calibrate(
+    plan: &CalibrationPlan,
+    out_dir: &Path,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<CalibrationReport> {
+    let started = Instant::now();
+    std::fs::create_dir_all(out_dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", out_dir.display()))?;
+    let runner = crate::solver::backend::Runner::new(crate::solver::backend::Backend::Cpu, log)?;
+    let mut ctx = Context {
+        plan,
+        inputs: plan.conditions.iter().map(|c| ConditionInput::of(c, plan.time_step_s)).collect(),
+        points: plan.conditions.iter().map(|c| plan.measured.of(&c.id).into_iter().cloned().collect()).collect(),
+        runner,
+        evaluations: 0,
+    };
+    let intrinsic: Vec<usize> = (0..plan.parameters.len()).filter(|&i| !plan.parameters[i].extrinsic).collect();
+    let extrinsic: Vec<usize> = (0..plan.parameters.len()).filter(|&i| plan.parameters[i].extrinsic).collect();
+    let seed = plan.optimiser.seed;
+    let mut generations = 0;
+    let mut fitted: Vec<FittedValue> = Vec::new();
+    let mut fits: Vec<ConditionFit> = Vec::new();
+    let mut preliminary: Vec<ConditionFit> = Vec::new();
+    let mut intrinsic_from = None;
+    let record = |ctx: &mut Context,
+                  problem: &Problem,
+                  u: &[f64],
+                  stage: &'static str,
+                  fitted: &mut Vec<FittedValue>,
+                  out: &mut Vec<ConditionFit>| {
+        let sd = ctx.uncertainty(problem, u);
+        for ((slot, x), s) in problem.slots.iter().zip(u).zip(&sd) {
+            let p = &plan.parameters[slot.index];
+            fitted.push(FittedValue {
+                name: p.name.clone(),
+                group: if p.extrinsic { "extrinsic" } else { "intrinsic" },
+                condition_id: slot.condition.map(|c| plan.conditions[c].id.clone()),
+                value: p.value(*x),
+                sd: s * p.slope(*x),
+                min: p.min,
+                max: p.max,
+                at_bound: *x < 0.005 || *x > 0.995,
+                stage,
+            });
+        }
+        let sims = ctx.simulate(problem, &[u.to_vec()]);
+        for (&c, sim) in problem.conditions.iter().zip(&sims[0]) {
+            let pts: Vec<&Point> = ctx.points[c].iter().collect();
+            out.push(ConditionFit {
+                condition_id: plan.conditions[c].id.clone(),
+                stage,
+                objective: objective(plan, &plan.conditions[c], &pts, sim),
+                chi_squared: chi_squared(&pts, sim),
+                simulated: sim.as_ref().map(|s| s.values.clone()).unwrap_or_default(),
+                head_yaw_deg: sim.as_ref().map_or(f64::NAN, |s| s.head_yaw_deg),
+            });
+        }
+    };
+    if plan.two_stage {
+        // Preliminary: each condition alone, intrinsic and extrinsic together.
+        let mut stage1: Vec<(f64, Vec<(String, f64)>)> = Vec::new();
+        let mut prelim_values = Vec::new();
+        for c in 0..plan.conditions.len() {
+            let slots: Vec<Slot> = intrinsic
+                .iter()
+                .map(|&i| Slot { index: i, condition: None })
+                .chain(extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }))
+                .collect();
+            let problem = Problem { conditions: vec![c], slots, fixed: vec![] };
+            let r = ctx.minimise(&problem, seed.wrapping_add(c as u64 * 1000));
+            generations += r.generations;
+            log(&format!(
+                "preliminary, condition {}: objective {:.4} after {} generations",
+                plan.conditions[c].id, r.best_f, r.generations
+            ));
+            let values: Vec<(String, f64)> = problem
+                .slots
+                .iter()
+                .zip(&r.best_u)
+                .filter(|(s, _)| s.condition.is_none())
+                .map(|(s, x)| (plan.parameters[s.index].name.clone(), plan.parameters[s.index].value(*x)))
+                .collect();
+            record(&mut ctx, &problem, &r.best_u, "preliminary", &mut prelim_values, &mut preliminary);
+            stage1.push((r.best_f, values));
+        }
+        let best = (0..stage1.len()).min_by(|&a, &b| stage1[a].0.total_cmp(&stage1[b].0)).expect("a condition");
+        intrinsic_from = Some(plan.conditions[best].id.clone());
+        log(&format!("decisive: intrinsic parameters fixed from condition {}", plan.conditions[best].id));
+        let fixed = stage1[best].1.clone();
+        for (name, value) in &fixed {
+            let p = plan.parameters.iter().find(|p| &p.name == name).expect("a parameter");
+            fitted.push(FittedValue {
+                name: name.clone(),
+                group: "intrinsic",
+                condition_id: None,
+                value: *value,
+                sd: prelim_values
+                    .iter()
+                    .find(|v| &v.name == name && v.condition_id.is_none() && v.value == *value)
+                    .map_or(f64::NAN, |v| v.sd),
+                min: p.min,
+                max: p.max,
+                at_bound: (*value - p.min).abs() < 0.005 * (p.max - p.min)
+                    || (p.max - value).abs() < 0.005 * (p.max - p.min),
+                stage: "preliminary",
+            });
+        }
+        for c in 0..plan.conditions.len() {
+            let slots: Vec<Slot> = extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }).collect();
+            let problem = Problem { conditions: vec![c], slots, fixed: fixed.clone() };
+            if problem.slots.is_empty() {
+                record(&mut ctx, &problem, &[], "decisive", &mut fitted, &mut fits);
+                continue;
+            }
+            let r = ctx.minimise(&problem, seed.wrapping_add(c as u64 * 1000 + 7));
+            generations += r.generations;
+            log(&format!(
+                "decisive, condition {}: objective {:.4} after {} generations",
+                plan.conditions[c].id, r.best_f, r.generations
+            ));
+            record(&mut ctx, &problem, &r.best_u, "decisive", &mut fitted, &mut fits);
+        }
+    } else {
+        let slots: Vec<Slot> = intrinsic
+            .iter()
+            .map(|&i| Slot { index: i, condition: None })
+            .chain(
+                (0..plan.conditions.len())
+                    .flat_map(|c| extrinsic.iter().map(move |&i| Slot { index: i, condition: Some(c) })),
+            )
+            .collect();
+        let problem = Problem { conditions: (0..plan.conditions.len()).collect(), slots, fixed: vec![] };
+        let r = ctx.minimise(&problem, seed);
+        generations += r.generations;
+        log(&format!("joint: objective {:.4} after {} generations", r.best_f, r.generations));
+        record(&mut ctx, &problem, &r.best_u, "joint", &mut fitted, &mut fits);
+    }
+    let report = CalibrationReport {
+        name: plan.name.clone(),
+        objective: plan.objective.clone(),
+        protocol: if plan.two_stage { "two_stage" } else { "joint" },
+        evaluation: if plan.nonlinear { "nonlinear" } else { "linearised" },
+        optimiser: plan.optimiser.kind.clone(),
+        evaluations: ctx.evaluations,
+        generations,
+        wall_s: started.elapsed().as_secs_f64(),
+        conditions: fits,
+        parameters: fitted,
+        preliminary,
+        intrinsic_from,
+    };
+    write_outputs(plan, &ctx.points, &report, out_dir)?;
+    Ok(report)
+}
+
+fn write_outputs(
+    plan: &CalibrationPlan,
+    points: &[Vec<Point>],
+    report: &CalibrationReport,
+    out_dir: &Path,
+) -> anyhow::Result<()> {
+    use crate::output::parquet::{ColumnData, write_parquet};
+    use crate::sweep::parts::write_atomically;
+    write_atomically(&out_dir.join("calibration.json"), serde_json::to_string_pretty(report)?.as_bytes())?;
+    let mut set = params::ParameterSet { source: format!("ridesweep calibrate: {}", plan.name), ..Default::default() };
+    for v in report.parameters.iter().filter(|v| v.stage != "preliminary" || report.intrinsic_from.is_some()) {
+        if v.stage == "preliminary" && v.condition_id.is_some() {
+            continue;
+        }
+        match &v.condition_id {
+            None => {
+                set.parameters.insert(v.name.clone(), v.value);
+            }
+            Some(c) => {
+                set.conditions.entry(c.clone()).or_default().insert(v.name.clone(), v.value);
+            }
+        }
+    }
+    write_atomically(&out_dir.join("calibrated.toml"), toml::to_string_pretty(&set)?.as_bytes())?;
+    let (mut cid, mut sensor, mut quantity, mut axis, mut freq, mut measured, mut spread, mut simulated) =
+        (vec![], vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+    let final_fits = report.conditions.iter();
+    for fit in final_fits {
+        let c = plan.conditions.iter().position(|c| c.id == fit.condition_id).expect("a condition");
+        for (p, s) in points[c].iter().zip(fit.simulated.iter().copied().chain(std::iter::repeat(f64::NAN))) {
+            cid.push(p.condition_id.clone());
+            sensor.push(p.sensor.clone());
+            quantity.push(p.quantity.clone());
+            axis.push(p.axis.clone());
+            freq.push(p.freq_hz);
+            measured.push(p.value);
+            spread.push(p.spread);
+            simulated.push(s);
+        }
+    }
+    write_parquet(
+        &out_dir.join("fit.parquet"),
+        vec![
+            ("condition_id", ColumnData::Str(cid.clone())),
+            ("sensor", ColumnData::Str(sensor)),
+            ("quantity", ColumnData::Str(quantity)),
+            ("axis", ColumnData::Str(axis.clone())),
+            ("freq_hz", ColumnData::F64(freq.clone())),
+            ("measured", ColumnData::F64(measured.clone())),
+            ("spread", ColumnData::F64(spread.clone())),
+            ("simulated", ColumnData::F64(simulated.clone())),
+        ],
+    )?;
+    // The fit per condition: measured with its spread against simulated.
+    use crate::plot::{Chart, Layer, PALETTE};
+    let mut chart = Chart::new(
+        &format!("Calibration {}: measured (band: ± spread) and simulated", plan.name),
+        "point (condition, axis, frequency in fit.parquet order)",
+        "value",
+    );
+    let x: Vec<f64> = (0..measured.len()).map(|i| i as f64).collect();
+    chart.layers.push(Layer::Band {
+        x: x.clone(),
+        lower: measured.iter().zip(&spread).map(|(m, s)| m - s).collect(),
+        upper: measured.iter().zip(&spread).map(|(m, s)| m + s).collect(),
+        colour: PALETTE[0].into(),
+        label: "measured ± spread".into(),
+    });
+    chart.layers.push(Layer::Scatter {
+        points: x.iter().copied().zip(measured.iter().copied()).collect(),
+        values: None,
+        colour: PALETTE[0].into(),
+        label: "measured".into(),
+    });
+    chart.layers.push(Layer::Scatter {
+        points: x.iter().copied().zip(simulated.iter().copied()).collect(),
+        values: None,
+        colour: PALETTE[1].into(),
+        label: "simulated".into(),
+    });
+    chart.write(&out_dir.join("fit.svg"))?;
+    let mut md = format!(
+        "# Calibration `{}`\n\nObjective `{}`, protocol `{}`, {} evaluation, optimiser `{}`: {} model evaluations in {} generations, {:.1} s.\n\n",
+        plan.name,
+        report.objective,
+        report.protocol,
+        report.evaluation,
+        report.optimiser,
+        report.evaluations,
+        report.generations,
+        report.wall_s
+    );
+    if let Some(c) = &report.intrinsic_from {
+        md.push_str(&format!("Intrinsic parameters fixed from condition {c} (the best preliminary fit).\n\n"));
+    }
+    md.push_str("| condition | stage | objective | χ² |\n|---|---|---|---|\n");
+    for f in report.preliminary.iter().chain(&report.conditions) {
+        md.push_str(&format!("| {} | {} | {:.4} | {:.3} |\n", f.condition_id, f.stage, f.objective, f.chi_squared));
+    }
+    md.push_str(
+        "\n| condition | sensor | axis | f (Hz) | measured | spread | simulated |\n|---|---|---|---|---|---|---|\n",
+    );
+    for i in 0..cid.len() {
+        md.push_str(&format!(
+            "| {} | head | {} | {} | {:.4} | {:.4} | {:.4} |\n",
+            cid[i], axis[i], freq[i], measured[i], spread[i], simulated[i]
+        ));
+    }
+    md.push_str("\n| parameter | group | condition | value | sd (Laplace) | at a bound |\n|---|---|---|---|---|---|\n");
+    for v in report.parameters.iter().filter(|v| v.stage != "preliminary" || v.condition_id.is_none()) {
+        md.push_str(&format!(
+            "| {} | {} | {} | {:.6} | {:.3e} | {} |\n",
+            v.name,
+            v.group,
+            v.condition_id.as_deref().unwrap_or("all"),
+            v.value,
+            v.sd,
+            if v.at_bound { "yes" } else { "" }
+        ));
+    }
+    write_atomically(&out_dir.join("report.md"), md.as_bytes())?;
+    Ok(())
+}

@@ -1,0 +1,193 @@
+//! Model parameters by name, for calibration and for parameter sets a sweep loads:
+//!
+//! - `seat.<variable>`: a seat design variable (`sweep::design::SEAT_VARIABLES`);
+//! - `gain.<joint>.<primitive>.kp` or `.kd`: a joint controller's proportional or derivative gain of
+//!   seed 001's M50 (N·m/rad, N·m·s/rad; N/m, N·s/m for `t12.axial`), scaled with each occupant; a
+//!   paired joint without its side (`gain.hip.pitch.kp`) sets both sides;
+//! - `his.pitch`, `his.roll`, `his.yaw`: head-in-space velocity gains (N·m·s/rad);
+//! - `integral_rate_per_s`: the controllers' integral rate;
+//! - `feature.<feature>.<parameter>`: a feature's parameter (the feature turned on).
+
+use crate::model::assemble::{JointGains, default_gains};
+use crate::model::{EhmParameters, Posture};
+
+/// The controlled DOFs of the reference occupant (`t12.pitch`, `hip_left.pitch` …).
+pub fn controlled_dofs() -> Vec<String> {
+    let model =
+        crate::model::assemble_ehm(crate::model::Subject::ehm_m50(), Posture::erect_high(), &EhmParameters::default())
+            .expect("the reference occupant assembles");
+    let names = model.dof_names();
+    model.controllers.iter().map(|c| names[c.dof].to_string()).collect()
+}
+
+/// Checks that `name` addresses a model parameter; the message lists what would be valid.
+pub fn check_name(name: &str, dofs: &[String]) -> Result<(), String> {
+    let mut probe = EhmParameters::default();
+    let mut posture = Posture::erect_high();
+    apply(name, 1.0, &mut probe, &mut posture, dofs).map(|_| ())
+}
+
+/// Sets parameter `name` to `value` in `params` and `posture`.
+pub fn apply(
+    name: &str,
+    value: f64,
+    params: &mut EhmParameters,
+    posture: &mut Posture,
+    dofs: &[String],
+) -> Result<(), String> {
+    let invalid = || {
+        format!(
+            "\"{name}\" is not a model parameter; valid: seat.<seat variable>, gain.<dof>.kp|kd (dof one of {}; hip.pitch for both sides), his.pitch|roll|yaw, integral_rate_per_s, feature.<feature>.<parameter>",
+            dofs.join(", ")
+        )
+    };
+    if let Some(rest) = name.strip_prefix("seat.") {
+        let variable = crate::sweep::design::seat_variable(rest)?;
+        let point =
+            crate::sweep::design::SeatDesignPoint { index: 0, values: vec![(variable.name.to_string(), value)] };
+        point.apply(params, posture);
+        return Ok(());
+    }
+    if let Some(rest) = name.strip_prefix("gain.") {
+        let (dof, which) = rest.rsplit_once('.').ok_or_else(invalid)?;
+        let targets: Vec<String> = if dofs.iter().any(|d| d == dof) {
+            vec![dof.to_string()]
+        } else {
+            let (joint, primitive) = dof.split_once('.').ok_or_else(invalid)?;
+            let both = [format!("{joint}_left.{primitive}"), format!("{joint}_right.{primitive}")];
+            if both.iter().all(|b| dofs.contains(b)) { both.to_vec() } else { return Err(invalid()) }
+        };
+        for dof in targets {
+            let (joint, primitive) = dof.split_once('.').expect("joint.primitive");
+            let current = params
+                .gain_overrides
+                .iter()
+                .find(|(n, _)| *n == dof)
+                .map_or_else(|| default_gains(joint, primitive), |g| g.1);
+            let gains = match which {
+                "kp" => JointGains { kp: value, ..current },
+                "kd" => JointGains { kd: value, ..current },
+                _ => return Err(invalid()),
+            };
+            params.gain_overrides.retain(|(n, _)| *n != dof);
+            params.gain_overrides.push((dof, gains));
+        }
+        return Ok(());
+    }
+    match name {
+        "his.pitch" => params.his_pitch_nms_per_rad = value,
+        "his.roll" => params.his_roll_nms_per_rad = value,
+        "his.yaw" => params.his_yaw_nms_per_rad = value,
+        "integral_rate_per_s" => params.integral_rate_per_s = value,
+        _ => {
+            let path = name.strip_prefix("feature.").ok_or_else(invalid)?;
+            params.features = crate::sweep::spec::set_feature_parameter(&params.features, path, value)?;
+        }
+    }
+    Ok(())
+}
+
+/// The seed 000 calibration shipped with the project (`ridesweep calibrate sweeps/calibrate_seed000.toml`).
+const BUILTIN_SEED000: &str = include_str!("../../sweeps/data/calibrated_seed000.toml");
+
+/// A named parameter set (a calibration's result, or a hand-written one): `[parameters]` applies to
+/// every variant; `[conditions.<id>]` tables hold per-condition (extrinsic) values.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSet {
+    /// Where the set came from (free text).
+    #[serde(default)]
+    pub source: String,
+    #[serde(default)]
+    pub parameters: std::collections::BTreeMap<String, f64>,
+    #[serde(default)]
+    pub conditions: std::collections::BTreeMap<String, std::collections::BTreeMap<String, f64>>,
+}
+
+impl ParameterSet {
+    /// Reads a parameter set file, or a built-in set (`builtin:calibrated_seed000`, the seed 000
+    /// calibration shipped as `sweeps/data/calibrated_seed000.toml`); every bad name is reported with
+    /// its key.
+    pub fn load(path: &std::path::Path) -> anyhow::Result<ParameterSet> {
+        let name = path.to_string_lossy();
+        if let Some(builtin) = name.rsplit_once("builtin:").map(|(_, b)| b) {
+            return match builtin {
+                "calibrated_seed000" => Self::parse("builtin:calibrated_seed000", BUILTIN_SEED000),
+                other => {
+                    anyhow::bail!("builtin:{other} is not a built-in parameter set; valid: builtin:calibrated_seed000")
+                }
+            };
+        }
+        let text =
+            std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", path.display()))?;
+        Self::parse(&path.display().to_string(), &text)
+    }
+
+    /// Parses a parameter set; `file` names it in messages.
+    pub fn parse(file: &str, text: &str) -> anyhow::Result<ParameterSet> {
+        let set: ParameterSet = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let dofs = controlled_dofs();
+        let problems: Vec<String> = set
+            .parameters
+            .keys()
+            .map(|k| (format!("parameters.\"{k}\""), k))
+            .chain(
+                set.conditions.iter().flat_map(|(c, t)| t.keys().map(move |k| (format!("conditions.{c}.\"{k}\""), k))),
+            )
+            .filter_map(|(key, name)| check_name(name, &dofs).err().map(|e| format!("{key}: {e}")))
+            .collect();
+        if !problems.is_empty() {
+            anyhow::bail!("{}", crate::input::report(file, text, &problems));
+        }
+        Ok(set)
+    }
+
+    /// Applies the shared parameters, then those of `condition` if given.
+    pub fn apply(
+        &self,
+        condition: Option<&str>,
+        params: &mut EhmParameters,
+        posture: &mut Posture,
+    ) -> Result<(), String> {
+        let dofs = controlled_dofs();
+        for (k, v) in &self.parameters {
+            apply(k, *v, params, posture, &dofs)?;
+        }
+        if let Some(c) = condition {
+            let table = self.conditions.get(c).ok_or_else(|| {
+                format!(
+                    "the parameter set has no condition \"{c}\"; it has {:?}",
+                    self.conditions.keys().collect::<Vec<_>>()
+                )
+            })?;
+            for (k, v) in table {
+                apply(k, *v, params, posture, &dofs)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_reach_the_model_and_bad_names_list_the_valid_ones() {
+        let dofs = controlled_dofs();
+        let (mut p, mut posture) = (EhmParameters::default(), Posture::erect_high());
+        apply("gain.t12.pitch.kp", 555.0, &mut p, &mut posture, &dofs).unwrap();
+        apply("gain.hip.pitch.kd", 33.0, &mut p, &mut posture, &dofs).unwrap();
+        apply("seat.backrest_angle_deg", 20.0, &mut p, &mut posture, &dofs).unwrap();
+        apply("feature.muscle_tension.stiffness_factor", 1.5, &mut p, &mut posture, &dofs).unwrap();
+        let g = |n: &str| p.gain_overrides.iter().find(|(k, _)| k == n).unwrap().1;
+        assert_eq!(g("t12.pitch"), JointGains { kp: 555.0, kd: 180.0 });
+        assert_eq!(g("hip_left.pitch").kd, 33.0);
+        assert_eq!(g("hip_right.pitch").kp, 260.0);
+        assert_eq!(posture.backrest_angle_deg, 20.0);
+        assert_eq!(p.features.muscle_tension.unwrap().stiffness_factor, 1.5);
+        let err = check_name("gain.spleen.pitch.kp", &dofs).unwrap_err();
+        assert!(err.contains("not a model parameter") && err.contains("t12.pitch"), "{err}");
+        assert!(check_name("seat.colour", &dofs).unwrap_err().contains("not a seat design variable"));
+    }
+}

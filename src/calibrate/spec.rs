@@ -1,0 +1,334 @@
+//! The calibration file (`ridesweep calibrate CALIB.toml`): measured data, the conditions that produced
+//! them, the parameters to fit (intrinsic: shared by every condition; extrinsic: one value per
+//! condition) with bounds and optional priors, the objective, the optimiser and the protocol. Parsed
+//! into raw types that refuse unknown keys, then validated with every problem listed together.
+
+use super::measured::{Measured, MeasuredKind};
+use crate::excitation::Excitation;
+use crate::model::{Posture, Subject};
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSpec {
+    pub schema_version: u32,
+    pub name: String,
+    pub measured: MeasuredSpec,
+    pub conditions: Vec<ConditionSpec>,
+    pub parameters: Vec<ParameterSpec>,
+    pub objective: String,
+    pub optimiser: OptimiserSpec,
+    /// `joint` (every parameter fitted at once over all conditions) or `two_stage` (seed 000: each
+    /// condition fitted alone, then the intrinsic values of the best-fitting condition fixed for all and
+    /// only the extrinsic ones fitted per condition).
+    #[serde(default = "default_protocol")]
+    pub protocol: String,
+    /// `linearised` (|H(f)| of the linearised model: fast; transfer functions and steady dwells) or
+    /// `nonlinear` (the time-domain solver, a generation's candidates as one batch per condition).
+    #[serde(default = "default_evaluation")]
+    pub evaluation: String,
+    #[serde(default = "default_time_step")]
+    pub time_step_s: f64,
+}
+
+fn default_protocol() -> String {
+    "joint".into()
+}
+fn default_evaluation() -> String {
+    "linearised".into()
+}
+fn default_time_step() -> f64 {
+    0.001
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuredSpec {
+    /// CSV, relative to the calibration file's folder.
+    pub file: String,
+    /// `dwell_peaks` (seed 000 Table 4 form) or `transfer_function` (DESIGN §6 long form).
+    pub kind: String,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConditionSpec {
+    /// The condition's id in the measured data (seed 000: the case number).
+    pub id: String,
+    pub excitation: Option<Excitation>,
+    #[serde(default = "default_posture")]
+    pub posture: String,
+    /// A subject name (`M50`, `ansur_M50` …).
+    #[serde(default = "default_subject")]
+    pub subject: String,
+    /// Features on (or off with `no_`) for this condition (`muscle_tension` for tensed).
+    #[serde(default)]
+    pub features: Vec<String>,
+}
+
+fn default_posture() -> String {
+    "erect_high".into()
+}
+fn default_subject() -> String {
+    "M50".into()
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// A model parameter name (`calibrate::params`).
+    pub name: String,
+    /// `intrinsic` or `extrinsic`.
+    pub group: String,
+    pub min: f64,
+    pub max: f64,
+    /// `linear` (default) or `log`.
+    #[serde(default)]
+    pub scale: Option<String>,
+    /// A Gaussian prior (mean, standard deviation), in the parameter's unit: adds ((x − mean)/sd)².
+    pub prior: Option<[f64; 2]>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimiserSpec {
+    /// `cmaes` or `genetic`.
+    pub kind: String,
+    /// Candidates per generation (default: CMA-ES 4 + ⌊3 ln d⌋; genetic 50, seed 000's).
+    pub population: Option<usize>,
+    #[serde(default = "default_generations")]
+    pub max_generations: usize,
+    /// Stop when the objective falls below this (seed 000: 0.1).
+    #[serde(default)]
+    pub target: f64,
+    /// Stop after this many generations without improvement (seed 000: 5).
+    #[serde(default = "default_stall")]
+    pub stall_generations: usize,
+    #[serde(default = "default_starts")]
+    pub starts: usize,
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_generations() -> usize {
+    60
+}
+fn default_stall() -> usize {
+    5
+}
+fn default_starts() -> usize {
+    1
+}
+
+/// One fitted parameter, validated.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FitParameter {
+    pub name: String,
+    pub extrinsic: bool,
+    pub min: f64,
+    pub max: f64,
+    pub log: bool,
+    pub prior: Option<[f64; 2]>,
+}
+
+impl FitParameter {
+    /// The value at `u` ∈ [0, 1].
+    pub fn value(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        if self.log {
+            (self.min.ln() + u * (self.max / self.min).ln()).exp()
+        } else {
+            self.min + u * (self.max - self.min)
+        }
+    }
+
+    /// d value / d u at `u`.
+    pub fn slope(&self, u: f64) -> f64 {
+        if self.log { self.value(u) * (self.max / self.min).ln() } else { self.max - self.min }
+    }
+}
+
+/// One validated condition.
+#[derive(Clone, Debug)]
+pub struct Condition {
+    pub id: String,
+    pub excitation: Excitation,
+    pub posture: Posture,
+    pub subject: Subject,
+    pub features: crate::model::Features,
+}
+
+pub const OBJECTIVES: [&str; 3] = ["seed000", "seed001", "log_gain"];
+
+/// A validated calibration.
+#[derive(Clone, Debug)]
+pub struct CalibrationPlan {
+    pub name: String,
+    pub measured: Measured,
+    pub conditions: Vec<Condition>,
+    pub parameters: Vec<FitParameter>,
+    pub objective: String,
+    pub optimiser: OptimiserSpec,
+    pub two_stage: bool,
+    pub nonlinear: bool,
+    pub time_step_s: f64,
+    pub dofs: Vec<String>,
+}
+
+/// Parses and validates a calibration file; `file` names it in messages and locates relative paths.
+pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPlan> {
+    let spec: CalibrationSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let mut problems = Vec::new();
+    if spec.schema_version != 1 {
+        problems.push(format!("schema_version = {} is not supported; valid: 1", spec.schema_version));
+    }
+    let folder = Path::new(file).parent().unwrap_or(Path::new(""));
+    let kind = match spec.measured.kind.as_str() {
+        "dwell_peaks" => Some(MeasuredKind::DwellPeaks),
+        "transfer_function" => Some(MeasuredKind::TransferFunction),
+        other => {
+            problems.push(format!("measured.kind = \"{other}\" is not valid; valid: dwell_peaks, transfer_function"));
+            None
+        }
+    };
+    let measured = kind.and_then(|k| match Measured::load(&folder.join(&spec.measured.file), k) {
+        Ok(m) => Some(m),
+        Err(e) => {
+            problems.push(format!("measured.file: {e}"));
+            None
+        }
+    });
+    let ansur = crate::population::AnsurDerived::built_in();
+    let mut conditions = Vec::new();
+    for (i, c) in spec.conditions.iter().enumerate() {
+        let key = format!("conditions[{i}] (id {})", c.id);
+        let subject = crate::sweep::spec::named_subject(&ansur, &c.subject);
+        if subject.is_none() {
+            problems.push(format!(
+                "{key}.subject: \"{}\" is not a known subject; valid: M50, ansur_F05 … ansur_M95",
+                c.subject
+            ));
+        }
+        let posture = Posture::by_name(&c.posture);
+        if posture.is_none() {
+            problems.push(format!(
+                "{key}.posture: \"{}\" is not valid; valid: {}",
+                c.posture,
+                Posture::BUILT_IN.join(", ")
+            ));
+        }
+        let features = crate::model::Features::from_names(&c.features)
+            .map_err(|e| problems.push(format!("{key}.features: {e}")))
+            .ok();
+        let excitation = match &c.excitation {
+            Some(e) => match e.validate(spec.time_step_s) {
+                Ok(()) => Some(e.clone()),
+                Err(err) => {
+                    problems.push(format!("{key}.excitation.{err}"));
+                    None
+                }
+            },
+            None => {
+                problems.push(format!("{key}: the condition names no excitation; give excitation = {{ kind = … }}"));
+                None
+            }
+        };
+        if let Some(m) = &measured
+            && !m.condition_ids().contains(&c.id)
+        {
+            problems.push(format!(
+                "{key}: the measured data have no condition \"{}\"; they have {:?}",
+                c.id,
+                m.condition_ids()
+            ));
+        }
+        if let (Some(excitation), Some(posture), Some(subject), Some(features)) =
+            (excitation, posture, subject, features)
+        {
+            conditions.push(Condition { id: c.id.clone(), excitation, posture, subject, features });
+        }
+    }
+    if spec.conditions.is_empty() {
+        problems.push("conditions is empty: give at least one [[conditions]]".into());
+    }
+    let dofs = super::params::controlled_dofs();
+    let mut parameters = Vec::new();
+    for (i, p) in spec.parameters.iter().enumerate() {
+        let key = format!("parameters[{i}] ({})", p.name);
+        if let Err(e) = super::params::check_name(&p.name, &dofs) {
+            problems.push(format!("{key}.name: {e}"));
+        }
+        let extrinsic = match p.group.as_str() {
+            "intrinsic" => false,
+            "extrinsic" => true,
+            other => {
+                problems.push(format!("{key}.group = \"{other}\" is not valid; valid: intrinsic, extrinsic"));
+                false
+            }
+        };
+        if !(p.min.is_finite() && p.max.is_finite() && p.min < p.max) {
+            problems.push(format!(
+                "{key}: bounds reversed or not finite (min = {}, max = {}); need min < max",
+                p.min, p.max
+            ));
+        }
+        let log = match p.scale.as_deref() {
+            None | Some("linear") => false,
+            Some("log") if p.min > 0.0 => true,
+            Some("log") => {
+                problems.push(format!("{key}.scale = \"log\" needs min > 0 (min = {})", p.min));
+                true
+            }
+            Some(other) => {
+                problems.push(format!("{key}.scale = \"{other}\" is not valid; valid: linear, log"));
+                false
+            }
+        };
+        if let Some([_, sd]) = p.prior
+            && (sd.is_nan() || sd <= 0.0)
+        {
+            problems.push(format!("{key}.prior: the standard deviation must be > 0 (got {sd})"));
+        }
+        parameters.push(FitParameter { name: p.name.clone(), extrinsic, min: p.min, max: p.max, log, prior: p.prior });
+    }
+    if spec.parameters.is_empty() {
+        problems.push("parameters is empty: give at least one [[parameters]]".into());
+    }
+    if !OBJECTIVES.contains(&spec.objective.as_str()) {
+        problems.push(format!("objective = \"{}\" is not valid; valid: {}", spec.objective, OBJECTIVES.join(", ")));
+    }
+    if let Some(m) = &measured {
+        let wants = if spec.objective == "seed000" { MeasuredKind::DwellPeaks } else { MeasuredKind::TransferFunction };
+        if OBJECTIVES.contains(&spec.objective.as_str()) && m.kind != wants && spec.objective != "log_gain" {
+            problems.push(format!("objective = \"{}\" needs measured.kind = {:?}", spec.objective, wants));
+        }
+    }
+    if !["cmaes", "genetic"].contains(&spec.optimiser.kind.as_str()) {
+        problems.push(format!("optimiser.kind = \"{}\" is not valid; valid: cmaes, genetic", spec.optimiser.kind));
+    }
+    if spec.optimiser.population.is_some_and(|p| p < 4) {
+        problems.push("optimiser.population: give at least 4 candidates per generation".into());
+    }
+    if !["joint", "two_stage"].contains(&spec.protocol.as_str()) {
+        problems.push(format!("protocol = \"{}\" is not valid; valid: joint, two_stage", spec.protocol));
+    }
+    if !["linearised", "nonlinear"].contains(&spec.evaluation.as_str()) {
+        problems.push(format!("evaluation = \"{}\" is not valid; valid: linearised, nonlinear", spec.evaluation));
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+    }
+    Ok(CalibrationPlan {
+        name: spec.name,
+        measured: measured.expect("no problems"),
+        conditions,
+        parameters,
+        objective: spec.objective,
+        optimiser: spec.optimiser,
+        two_stage: spec.protocol == "two_stage",
+        nonlinear: spec.evaluation == "nonlinear",
+        time_step_s: spec.time_step_s,
+        dofs,
+    })
+}

@@ -1,0 +1,178 @@
+//! Calibration: parameters recovered from data the model made itself (within their reported
+//! uncertainty), seed 000's protocol against the paper's own Table 6, and bad input refused with every
+//! problem listed.
+
+use ridesweep::calibrate::calibrate;
+use ridesweep::calibrate::spec::parse_calibration;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The truth of the synthetic test and where each lies in its range.
+const TRUTH: [(&str, f64, f64, f64); 3] = [
+    ("seat.buttock_stiffness_n_per_m", 52_000.0, 20_000.0, 100_000.0),
+    ("gain.t12.pitch.kp", 650.0, 200.0, 2000.0),
+    ("gain.lower_neck.pitch.kp", 900.0, 300.0, 3000.0),
+];
+
+fn synthetic_calibration(dir: &Path, noise: f64) -> String {
+    // The model's own head and pelvis transmissibilities (vertical input) at the truth.
+    let condition = ridesweep::calibrate::spec::Condition {
+        id: "z".into(),
+        excitation: toml::from_str(
+            "kind = \"random_wideband\"\naxis = \"z\"\nband_hz = [0.5, 20.0]\nrms_mps2 = 1.0\nsettling_s = 0.0\nphase_in_s = 1.0\nduration_s = 10.0\nseed = 1",
+        )
+        .unwrap(),
+        posture: ridesweep::model::Posture::erect_high(),
+        subject: ridesweep::model::Subject::ehm_m50(),
+        features: Default::default(),
+    };
+    let truth: Vec<(String, f64)> = TRUTH.iter().map(|(n, v, _, _)| (n.to_string(), *v)).collect();
+    let mut params = ridesweep::model::EhmParameters::default();
+    let mut posture = condition.posture.clone();
+    let dofs = ridesweep::calibrate::params::controlled_dofs();
+    for (n, v) in &truth {
+        ridesweep::calibrate::params::apply(n, *v, &mut params, &mut posture, &dofs).unwrap();
+    }
+    let model = ridesweep::model::assemble_ehm(condition.subject.clone(), posture, &params).unwrap();
+    let eq = ridesweep::solver::solve_equilibrium(&model).unwrap();
+    let linear = ridesweep::solver::linearise(&model, &eq.state);
+    let freqs: Vec<f64> = (0..40).map(|i| 1.0 + 0.25 * i as f64).collect();
+    let layout = ridesweep::solver::OutputLayout::new(&model);
+    let mut csv = String::from("condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\n");
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+    for (sensor, axis, k) in [("head", "z", 2), ("head", "x", 0), ("pelvis", "z", 2)] {
+        let name = if sensor == "head" { "head_forehead" } else { sensor };
+        let ch = layout.find(name, ridesweep::solver::Quantity::Accel, k).unwrap();
+        let h = linear.frequency_response(&freqs, 2, &[ch]);
+        for (f, row) in freqs.iter().zip(&h) {
+            let e: f64 = rand_distr::StandardNormal.sample(&mut rng);
+            let g = row[0].norm() * (1.0 + noise * e);
+            csv.push_str(&format!("z,{sensor},accel,{axis},{f},{g},{}\n", noise.max(1e-3) * g));
+        }
+    }
+    std::fs::write(dir.join("synthetic.csv"), csv).unwrap();
+    let parameters: String = TRUTH
+        .iter()
+        .map(|(n, _, lo, hi)| {
+            format!(
+                "[[parameters]]\nname = \"{n}\"\ngroup = \"intrinsic\"\nmin = {lo}\nmax = {hi}\nscale = \"log\"\n\n"
+            )
+        })
+        .collect();
+    calibration_text("synthetic.csv", "log_gain", &parameters)
+}
+
+fn calibration_text(csv: &str, objective: &str, parameters: &str) -> String {
+    format!(
+        r#"schema_version = 1
+name = "synthetic"
+objective = "{objective}"
+protocol = "joint"
+evaluation = "linearised"
+
+[measured]
+file = "{csv}"
+kind = "transfer_function"
+
+[optimiser]
+kind = "cmaes"
+max_generations = 150
+target = 0.0
+stall_generations = 20
+seed = 5
+
+[[conditions]]
+id = "z"
+excitation = {{ kind = "random_wideband", axis = "z", band_hz = [0.5, 20.0], rms_mps2 = 1.0, settling_s = 0.0, phase_in_s = 1.0, duration_s = 10.0, seed = 1 }}
+
+{parameters}"#
+    )
+}
+
+/// Data made by the model from known parameters with 3 % noise: calibration recovers each within
+/// three of its reported (Laplace) standard deviations, and the standard deviations are small.
+#[test]
+fn calibration_recovers_known_parameters_within_their_uncertainty() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = synthetic_calibration(dir.path(), 0.03);
+    let file = dir.path().join("synthetic.toml");
+    std::fs::write(&file, &text).unwrap();
+    let plan = parse_calibration(file.to_str().unwrap(), &text).unwrap();
+    let out = dir.path().join("out");
+    let report = calibrate(&plan, &out, &mut |_| {}).unwrap();
+    for (name, truth, _, _) in TRUTH {
+        let v = report.parameters.iter().find(|p| p.name == name).unwrap();
+        println!("{name}: {:.1} ± {:.1} (truth {truth})", v.value, v.sd);
+        assert!(v.sd.is_finite() && v.sd < 0.5 * truth, "{name}: sd {}", v.sd);
+        assert!((v.value - truth).abs() < 3.0 * v.sd, "{name}: {} ± {} vs {truth}", v.value, v.sd);
+        assert!(!v.at_bound);
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap()).unwrap();
+    assert_eq!(json["conditions"][0]["condition_id"], "z");
+    assert!(json["conditions"][0]["objective"].as_f64().unwrap() < 2.0, "χ²/n of 3 % noise ≈ 1");
+    assert!(json["evaluations"].as_u64().unwrap() > 100);
+    // The calibrated set loads, and sets what was fitted.
+    let set = ridesweep::calibrate::params::ParameterSet::load(&out.join("calibrated.toml")).unwrap();
+    assert_eq!(set.parameters.len(), 3);
+    let fit = ridesweep::output::parquet::read_parquet(&out.join("fit.parquet")).unwrap();
+    assert_eq!(fit.height(), 120);
+    assert!(out.join("report.md").exists() && out.join("fit.svg").exists());
+}
+
+/// Seed 000's two-stage protocol on its Table 4 data (the shipped `sweeps/calibrate_seed000.toml`):
+/// the decisive stage reaches a lower objective than the paper's own Table 6 on every one of the six
+/// cases (`../shared/reference/seed000_published_fit.csv`).
+#[test]
+fn the_seed000_protocol_beats_the_papers_decisive_fit_on_every_case() {
+    let path = root().join("sweeps/calibrate_seed000.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let plan = parse_calibration(path.to_str().unwrap(), &text).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let report = calibrate(&plan, dir.path(), &mut |_| {}).unwrap();
+    let published = std::fs::read_to_string(root().join("../shared/reference/seed000_published_fit.csv")).unwrap();
+    let mut checked = 0;
+    for line in published.lines().filter(|l| l.starts_with("decisive,")) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (case, paper): (&str, f64) = (f[1], f[5].parse().unwrap());
+        let ours = report.conditions.iter().find(|c| c.condition_id == case).unwrap();
+        println!("case {case}: objective {:.4} (paper {paper})", ours.objective);
+        assert!(ours.objective < paper, "case {case}: {} is not below the paper's {paper}", ours.objective);
+        checked += 1;
+    }
+    assert_eq!(checked, 6);
+    println!("{} model evaluations in {} generations, {:.1} s", report.evaluations, report.generations, report.wall_s);
+}
+
+/// Every problem of a bad calibration file is listed: a parameter not in the model, bounds reversed,
+/// measured data without spread, a condition that names no excitation.
+#[test]
+fn bad_calibration_input_lists_every_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("nospread.csv"),
+        "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz,head,accel,z,2.0,1.1,0\n",
+    )
+    .unwrap();
+    let params = "[[parameters]]\nname = \"gain.spleen.pitch.kp\"\ngroup = \"intrinsic\"\nmin = 1.0\nmax = 2.0\n\n[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 90000.0\nmax = 20000.0\n";
+    let mut text = calibration_text("nospread.csv", "log_gain", params);
+    text = text.replace(
+        "[[conditions]]\nid = \"z\"\nexcitation",
+        "[[conditions]]\nid = \"w\"\n\n[[conditions]]\nid = \"z\"\nexcitation",
+    );
+    let file = dir.path().join("bad.toml");
+    let err = parse_calibration(file.to_str().unwrap(), &text).unwrap_err().to_string();
+    for needle in [
+        "\"gain.spleen.pitch.kp\" is not a model parameter",
+        "bounds reversed",
+        "need a spread > 0",
+        "names no excitation",
+    ] {
+        assert!(err.contains(needle), "missing {needle:?} in\n{err}");
+    }
+}
