@@ -176,3 +176,30 @@ fn bad_calibration_input_lists_every_problem() {
         assert!(err.contains(needle), "missing {needle:?} in\n{err}");
     }
 }
+
+/// The two evaluations agree where the model is linear: seed 000 case 3 (vertical 5 Hz dwell) at
+/// 0.05 g, the reference occupant's forehead peaks from the nonlinear solver's first FFT peak against
+/// |H(5 Hz)|·A of the linearised model, within 1 % of the vertical value.
+#[test]
+fn nonlinear_and_linearised_evaluations_agree_at_small_amplitude() {
+    let path = root().join("sweeps/calibrate_seed000.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        "axis = \"z\", frequency_hz = 5.0, amplitude_g = 0.2,",
+        "axis = \"z\", frequency_hz = 5.0, amplitude_g = 0.05,",
+    );
+    let plan = parse_calibration(path.to_str().unwrap(), &text).unwrap();
+    let c = plan.conditions.iter().find(|c| c.id == "3").unwrap();
+    let points: Vec<&ridesweep::calibrate::measured::Point> = plan.measured.of("3");
+    let input = ridesweep::calibrate::evaluate::ConditionInput::of(c, plan.time_step_s);
+    let linear = ridesweep::calibrate::evaluate::simulate_linear(&plan, c, &input, &[], &points).unwrap();
+    let runner = ridesweep::solver::backend::Runner::Cpu;
+    let nonlinear = ridesweep::calibrate::evaluate::simulate_nonlinear(&plan, &runner, c, &[vec![]], &points)
+        .pop()
+        .unwrap()
+        .unwrap();
+    let z = points.iter().position(|p| p.axis == "z").unwrap();
+    println!("linearised {:?}, nonlinear {:?}", linear.values, nonlinear.values);
+    for ((p, lin), non) in points.iter().zip(&linear.values).zip(&nonlinear.values) {
+        assert!((lin - non).abs() < 0.01 * linear.values[z], "{}: linearised {lin} vs nonlinear {non}", p.axis);
+    }
+}

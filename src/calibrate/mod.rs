@@ -522,6 +522,13 @@ fn write_outputs(
         report.generations,
         report.wall_s
     );
+    if plan.objective == "seed000" {
+        md.push_str(&format!(
+            "Seed 000 (§4) ran its genetic algorithm for up to 15 generations of 30–90 candidates per stage and case (at most {} model runs for the two stages of six cases); this calibration made {} model evaluations.\n\n",
+            15 * 90 * 2 * plan.conditions.len(),
+            report.evaluations
+        ));
+    }
     if let Some(c) = &report.intrinsic_from {
         md.push_str(&format!("Intrinsic parameters fixed from condition {c} (the best preliminary fit).\n\n"));
     }
