@@ -188,7 +188,7 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
             ("share_female".to_string(), sexes.iter().map(|s| Some(if s == "female" { 1.0 } else { 0.0 })).collect()),
         ];
         for v in run.seat_variables() {
-            a.push((format!("seat_{v}"), run.variant_f64(&format!("seat_{v}"))?));
+            a.push((crate::sweep::design::seat_column(&v), run.variant_f64(&crate::sweep::design::seat_column(&v))?));
         }
         a
     };

@@ -44,8 +44,10 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     }
     let point = run.variant_u64("design_point")?;
     let columns: Vec<Vec<Option<f64>>> = metrics.iter().map(|m| run.metric(m)).collect::<anyhow::Result<_>>()?;
-    let seat_values: Vec<Vec<Option<f64>>> =
-        variables.iter().map(|v| run.variant_f64(&format!("seat_{v}"))).collect::<anyhow::Result<_>>()?;
+    let seat_values: Vec<Vec<Option<f64>>> = variables
+        .iter()
+        .map(|v| run.variant_f64(&crate::sweep::design::seat_column(v)))
+        .collect::<anyhow::Result<_>>()?;
     let sexes = run.variant_str("sex")?;
     let statures = run.variant_f64("stature_m")?;
     let bands: Vec<String> = sexes
@@ -67,7 +69,7 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     let mut table: Vec<(String, ColumnData)> = vec![("design_point".into(), ColumnData::U64(points.clone()))];
     for (k, v) in variables.iter().enumerate() {
         table.push((
-            format!("seat_{v}"),
+            crate::sweep::design::seat_column(v),
             ColumnData::OptF64(points.iter().map(|p| seat_values[k][rows_of[p][0]]).collect()),
         ));
     }
@@ -151,7 +153,10 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     ];
     for (k, v) in variables.iter().enumerate() {
         let index: BTreeMap<u64, Option<f64>> = points.iter().map(|p| (*p, seat_values[k][rows_of[p][0]])).collect();
-        table.push((format!("seat_{v}"), ColumnData::OptF64(b_point.iter().map(|p| index[p]).collect())));
+        table.push((
+            crate::sweep::design::seat_column(v),
+            ColumnData::OptF64(b_point.iter().map(|p| index[p]).collect()),
+        ));
     }
     let path = dir.join("best_by_band.parquet");
     write_parquet(&path, table)?;

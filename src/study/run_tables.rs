@@ -72,7 +72,11 @@ impl RunTables {
 
     /// The seat design variables of the run (`seat_*` columns of variants.parquet), without the prefix.
     pub fn seat_variables(&self) -> Vec<String> {
-        self.variants.get_column_names().iter().filter_map(|s| s.strip_prefix("seat_").map(str::to_string)).collect()
+        self.variants
+            .get_column_names()
+            .iter()
+            .filter_map(|s| s.strip_prefix(crate::sweep::design::SEAT_COLUMN_PREFIX).map(str::to_string))
+            .collect()
     }
 
     /// The first metric of `candidates` the run has.

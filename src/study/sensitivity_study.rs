@@ -83,17 +83,14 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
         );
     }
     for (k, v) in variables.iter().enumerate() {
-        let column = run.variant_f64(&format!("seat_{v}"))?;
+        let column = run.variant_f64(&crate::sweep::design::seat_column(v))?;
         for (p, rows) in &rows_of {
             let u = unit[*p as usize][k];
             let (lo, hi, log) = ranges[k];
             let expected = if log { (lo.ln() + u * (hi / lo).ln()).exp() } else { lo + u * (hi - lo) };
             let found = column[rows[0]].unwrap_or(f64::NAN);
             if (found - expected).abs() > 1e-9 * expected.abs().max(1.0) {
-                anyhow::bail!(
-                    "{}: design point {p} has seat_{v} = {found}, the design says {expected}",
-                    run.dir.display()
-                );
+                anyhow::bail!("{}: design point {p} has {v} = {found}, the design says {expected}", run.dir.display());
             }
         }
     }

@@ -14,7 +14,7 @@ use std::path::Path;
 pub const SPECTRUM_SENSORS: [&str; 6] = ["head", "head_forehead", "chest", "pelvis", "thigh_left", "thigh_right"];
 
 /// `variants.parquet` rows of a batch; `seat_variables` are the design and fixed seat variables of
-/// the sweep (a column each, `seat_<name>`).
+/// the sweep (a column each, `seat_design_<name>`).
 pub fn write_variants(
     path: &Path,
     variants: &[Variant],
@@ -68,7 +68,8 @@ pub fn write_variants(
     ];
     for name in seat_variables {
         let value = |v: &Variant| v.seat.values.iter().find(|(k, _)| k == name).map(|(_, x)| *x);
-        columns.push((format!("seat_{name}"), ColumnData::OptF64(variants.iter().map(value).collect())));
+        columns
+            .push((crate::sweep::design::seat_column(name), ColumnData::OptF64(variants.iter().map(value).collect())));
     }
     write_parquet(path, columns)
 }

@@ -130,6 +130,14 @@ pub const SEAT_VARIABLES: [SeatVariable; 15] = [
     },
 ];
 
+/// Prefix of the seat design variables' columns in variants.parquet (`seat_design_backrest_angle_deg`).
+pub const SEAT_COLUMN_PREFIX: &str = "seat_design_";
+
+/// The variants.parquet column of seat design variable `name`.
+pub fn seat_column(name: &str) -> String {
+    format!("{SEAT_COLUMN_PREFIX}{name}")
+}
+
 /// The variable called `name`, or the list of valid names.
 pub fn seat_variable(name: &str) -> Result<&'static SeatVariable, String> {
     SEAT_VARIABLES.iter().find(|v| v.name == name).ok_or_else(|| {
