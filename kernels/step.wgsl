@@ -339,7 +339,8 @@ fn derivative(b: Base, s: u32, project: bool) {
     }
     for (var k = 0u; k < header.n_controllers; k++) {
         let dof = topology[header.topo_controllers + k];
-        k_z[s][k] = g_q[dof] - param(header.param_controllers + k * CONTROLLER_FLOATS);
+        let pc = header.param_controllers + k * CONTROLLER_FLOATS;
+        k_z[s][k] = g_q[dof] - param(pc) - param(pc + 4u) * g_z[k];
     }
 }
 
@@ -382,11 +383,11 @@ fn write_frame(sample: u32, b: Base) {
         for (var j = 0u; j < 3u; j++) { put(sample, ch + j, total[j]); }
         ch += 3u;
     }
-    for (var k = 0u; k < header.n_controllers; k++) {
+    for (var k = 0u; k < header.n_channel_controllers; k++) {
         put(sample, ch + k, w_tau[topology[header.topo_controllers + k]]);
     }
-    ch += header.n_controllers;
-    for (var k = 0u; k < header.n_controllers; k++) {
+    ch += header.n_channel_controllers;
+    for (var k = 0u; k < header.n_channel_controllers; k++) {
         put(sample, ch + k, g_qd[topology[header.topo_controllers + k]]);
     }
 }

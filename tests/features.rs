@@ -2,7 +2,7 @@
 //! on changes the response the way its source says.
 
 mod common;
-use ridesweep::model::features::{Features, MuscleTension, SensorMounting, WobblingViscera};
+use ridesweep::model::features::{Features, MuscleTension, ReflexDelay, SensorMounting, WobblingViscera};
 use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
 use ridesweep::solver::{LinearModel, OutputLayout, Quantity, linearise, solve_equilibrium};
 
@@ -91,6 +91,10 @@ fn at_their_null_values_features_reproduce_the_reference_exactly() {
                 }),
                 ..Default::default()
             },
+        ),
+        (
+            "reflex_delay with no reflexive share",
+            Features { reflex_delay: Some(ReflexDelay { reflex_fraction: 0.0, delay_s: 0.04 }), ..Default::default() },
         ),
         (
             "sensor_mounting of no mass",
@@ -373,4 +377,36 @@ fn foam_nonlinearity_makes_transmissibility_depend_on_amplitude() {
     println!("thigh z transmissibility at 4 Hz, 0.02 g → 0.3 g: linear {ls:.3} → {ll:.3}; foam {fs:.3} → {fl:.3}");
     assert!(linear_change < 0.02, "linear contact changed by {linear_change}");
     assert!(foam_change > 0.1 && foam_change > 4.0 * linear_change, "foam changed by only {foam_change}");
+}
+
+/// `reflex_delay` (DESIGN §4.2, physiology): half of each controller's action through a first-order lag.
+/// In steady state the lagged and the instantaneous parts sum to the original gains, so the equilibrium
+/// is the reference's (within 1e-9 rad or m). Closed form for one DOF: the lagged rate feedback
+/// kd·jω·λ/(jω + λ) damps with kd·λ²/(λ² + ω²) only — less than kd, and less the longer the delay — so
+/// any delay raises the head's vertical resonance peak. Near the 5 Hz resonance the phase loss is
+/// largest at ωT ≈ 1 (T ≈ 32 ms); at 80 ms the lag filters the reflex out (|λ/(jω + λ)| = 0.37) and the
+/// peak falls back towards the intrinsic half of the gains alone.
+#[test]
+fn reflex_delay_keeps_the_posture_and_weakens_the_damping() {
+    let reference = model_with(Features::default());
+    let eq0 = solve_equilibrium(&reference).unwrap();
+    let f = grid();
+    let head_peak = |m: &Model| peak(&f, &gains(m, &linear(m), ("head", Quantity::Accel, 2), 2, &f)).1;
+    let base = head_peak(&reference);
+    let mut peaks = Vec::new();
+    for delay_s in [0.02, 0.04, 0.08] {
+        let m = model_with(Features {
+            reflex_delay: Some(ReflexDelay { reflex_fraction: 0.5, delay_s }),
+            ..Default::default()
+        });
+        assert_eq!(m.controllers.len(), 2 * reference.controllers.len(), "one lagged controller per controller");
+        assert_eq!(OutputLayout::new(&m).len(), OutputLayout::new(&reference).len(), "no new channels");
+        let eq = solve_equilibrium(&m).unwrap();
+        let moved = eq.state.q.iter().zip(&eq0.state.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(moved < 1e-9, "delay {delay_s} s: the equilibrium moved by {moved}");
+        peaks.push(head_peak(&m));
+    }
+    println!("head z peak: no delay {base:.3}, 20/40/80 ms {peaks:.3?}");
+    assert!(peaks.iter().all(|p| *p > 1.1 * base), "every delay weakens the damping: {base} {peaks:?}");
+    assert!(peaks[1] > peaks[0] && peaks[1] > peaks[2], "largest near ωT ≈ 1: {peaks:?}");
 }

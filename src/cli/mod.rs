@@ -327,7 +327,15 @@ fn print_model(model: &crate::model::Model) {
     }
     println!("\ncontrollers (PID on each joint DOF):");
     for c in &model.controllers {
-        println!("  {:<20} kp {:>9.1}  ki {:>9.1}  kd {:>7.1}", model.topology.links[c.dof].name, c.kp, c.ki, c.kd);
+        let lag = if c.leak_per_s > 0.0 {
+            format!("  lagged reflex, T = {:.0} ms (ki acts on the lag state)", 1e3 / c.leak_per_s)
+        } else {
+            String::new()
+        };
+        println!(
+            "  {:<20} kp {:>9.1}  ki {:>9.1}  kd {:>7.1}{lag}",
+            model.topology.links[c.dof].name, c.kp, c.ki, c.kd
+        );
     }
     println!("head-in-space loops:");
     for h in &model.head_in_space {

@@ -413,6 +413,40 @@ pub fn assemble_ehm(subject: Subject, posture: Posture, params: &EhmParameters) 
     assemble_with(subject, posture, &scaled, &bodies, &joints, Some(&scaling))
 }
 
+/// The `reflex_delay` feature: the reflexive share r of every joint controller (not the hung masses'
+/// passive springs) acts through a first-order lag of time constant T (λ = 1/T), the Padé (0, 1)
+/// approximation of the loop's transport delay e^(−sT): the controller keeps (1 − r) of its
+/// proportional and derivative gains, and a second, leaky controller on the same DOF gives
+/// −λ/(s + λ)·r·(kp + kd·s)·e, realised as −r·kd·λ·e − r·(kp·λ − kd·λ²)·z with ż = e − λz. In steady
+/// state the two sum to the original gains, so the equilibrium does not move.
+fn add_reflex_delay(
+    controllers: &mut Vec<JointController>,
+    hung: &[HungMass],
+    topology: &Topology,
+    r: super::features::ReflexDelay,
+) {
+    let lambda = 1.0 / r.delay_s;
+    let share = r.reflex_fraction;
+    let mut delayed = Vec::new();
+    for c in controllers.iter_mut() {
+        let joint = topology.links[c.dof].name.split_once('.').map_or("", |(j, _)| j);
+        if hung.iter().any(|h| h.0 == joint) {
+            continue;
+        }
+        delayed.push(JointController {
+            dof: c.dof,
+            reference: c.reference,
+            kp: share * c.kd * lambda,
+            ki: share * (c.kp * lambda - c.kd * lambda * lambda),
+            kd: 0.0,
+            leak_per_s: lambda,
+        });
+        c.kp *= 1.0 - share;
+        c.kd *= 1.0 - share;
+    }
+    controllers.extend(delayed);
+}
+
 /// The springs of the features' hung masses: (joint, mass kg, natural frequency Hz, damping ratio).
 type HungMass = (String, f64, f64, f64);
 
@@ -525,7 +559,14 @@ fn assemble_with(
         if let Some((_, m, f_hz, zeta)) = hung.iter().find(|h| h.0 == joint) {
             // A hung mass's spring-damper: no integral action, so it sags under gravity.
             let w = std::f64::consts::TAU * f_hz;
-            controllers.push(JointController { dof, reference: 0.0, kp: m * w * w, ki: 0.0, kd: 2.0 * zeta * m * w });
+            controllers.push(JointController {
+                dof,
+                reference: 0.0,
+                kp: m * w * w,
+                ki: 0.0,
+                kd: 2.0 * zeta * m * w,
+                leak_per_s: 0.0,
+            });
             continue;
         }
         let mut gains = params
@@ -545,7 +586,11 @@ fn assemble_with(
             kp: gains.kp * factor * tension_k,
             ki: gains.kp * factor * tension_k * params.integral_rate_per_s,
             kd: gains.kd * factor * tension_c,
+            leak_per_s: 0.0,
         });
+    }
+    if let Some(r) = params.features.reflex_delay.filter(|r| r.reflex_fraction > 0.0) {
+        add_reflex_delay(&mut controllers, &hung, &topology, r);
     }
     let dof = |name: &str| topology.link_index(name);
     let head_in_space = [

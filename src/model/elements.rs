@@ -83,6 +83,11 @@ pub struct JointController {
     pub ki: f64,
     /// Velocity gain: N·m·s/rad (N·s/m for prismatic).
     pub kd: f64,
+    /// Leak of the controller's state, 1/s: 0 makes the state the integral of the error (integral
+    /// action, `ż = e`); λ > 0 makes it a first-order lag (`ż = e − λz`), the delayed reflex of the
+    /// `reflex_delay` feature. Controllers with a leak come after all others and have no channels of
+    /// their own (their torque is in their DOF's total).
+    pub leak_per_s: f64,
 }
 
 /// Head-in-space velocity feedback (seed 001 §2.3.1): torque `−gain · ω_head · axis` on a neck DOF,

@@ -25,7 +25,7 @@ pub const FEATURE_NAMES: [&str; 10] = [
 ];
 
 /// Features not built yet: named so that a request for one says so instead of being ignored.
-pub const NOT_BUILT: [&str; 2] = ["separate_arms", "reflex_delay"];
+pub const NOT_BUILT: [&str; 1] = ["separate_arms"];
 
 /// Stiffening and hysteretic seat and backrest cushions (seed 001 §4.4, seed 004 Fig. 6), in the law
 /// of [`super::FoamLaw`]. Null value: stiffening 0 and hysteresis 0 (the linear contact).
@@ -76,6 +76,27 @@ pub struct MuscleTension {
 impl Default for MuscleTension {
     fn default() -> Self {
         MuscleTension { stiffness_factor: 2.0, damping_factor: 1.3 }
+    }
+}
+
+/// Transport delay in the reflexive share of the postural feedback (DESIGN §4.2: physiology, not in
+/// the seeds): that share of every joint controller's proportional and derivative action acts through a
+/// first-order lag of time constant `delay_s` (the Padé (0, 1) approximation of e^(−sT)); the rest stays
+/// instantaneous (intrinsic muscle stiffness and damping). Null: `reflex_fraction` 0 (the feature adds
+/// nothing).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReflexDelay {
+    /// The reflexive share of each controller's gains (0–1); chosen 0.5.
+    pub reflex_fraction: f64,
+    /// The loop's delay (s); chosen 0.04, within the 20–100 ms latencies of the vestibulocollic and
+    /// long-latency stretch reflexes. Valid 0.005–0.2 s.
+    pub delay_s: f64,
+}
+
+impl Default for ReflexDelay {
+    fn default() -> Self {
+        ReflexDelay { reflex_fraction: 0.5, delay_s: 0.04 }
     }
 }
 
@@ -169,6 +190,8 @@ pub struct Features {
     pub wobbling_viscera: Option<WobblingViscera>,
     pub sensor_mounting: Option<SensorMounting>,
     pub foam_nonlinearity: Option<FoamNonlinearity>,
+    #[serde(default)]
+    pub reflex_delay: Option<ReflexDelay>,
 }
 
 impl Default for Features {
@@ -183,6 +206,7 @@ impl Default for Features {
             wobbling_viscera: None,
             sensor_mounting: None,
             foam_nonlinearity: None,
+            reflex_delay: None,
         }
     }
 }
@@ -220,6 +244,7 @@ impl Features {
             "wobbling_viscera" => self.wobbling_viscera = on.then(WobblingViscera::default),
             "sensor_mounting" => self.sensor_mounting = on.then(SensorMounting::default),
             "foam_nonlinearity" => self.foam_nonlinearity = on.then(FoamNonlinearity::default),
+            "reflex_delay" => self.reflex_delay = on.then(ReflexDelay::default),
             f if NOT_BUILT.contains(&f) => {
                 if on {
                     return Err(format!("feature \"{f}\" is not built yet; built: {}", Self::built().join(", ")));
@@ -252,7 +277,7 @@ impl Features {
             self.foam_nonlinearity.is_some(),
             self.sensor_mounting.is_some(),
             self.pelvis_mobility.is_some(),
-            false,
+            self.reflex_delay.is_some(),
         ];
         FEATURE_NAMES.iter().zip(on).filter(|(_, on)| *on).map(|(n, _)| *n).collect()
     }
@@ -285,6 +310,10 @@ impl Features {
             }
             check("foam_nonlinearity.hysteresis", f.hysteresis, 0.0, 0.8);
             check("foam_nonlinearity.hysteresis_velocity_mps", f.hysteresis_velocity_mps, 1e-4, 1.0);
+        }
+        if let Some(r) = &self.reflex_delay {
+            check("reflex_delay.reflex_fraction", r.reflex_fraction, 0.0, 1.0);
+            check("reflex_delay.delay_s", r.delay_s, 0.005, 0.2);
         }
         if let Some(s) = &self.sensor_mounting {
             check("sensor_mounting.mass_kg", s.mass_kg, 0.0, 0.5);
@@ -367,7 +396,7 @@ mod tests {
         assert_eq!(f.enabled(), vec!["head_in_space", "seat_shear", "muscle_tension"]);
         let e = Features::from_names(&["wobbly"]).unwrap_err();
         assert!(e.contains("\"wobbly\" is not a feature; valid: spine_compression, head_in_space"), "{e}");
-        let e = Features::from_names(&["reflex_delay"]).unwrap_err();
+        let e = Features::from_names(&["separate_arms"]).unwrap_err();
         assert!(e.contains("not built yet"), "{e}");
         let bad = Features {
             muscle_tension: Some(MuscleTension { stiffness_factor: 0.5, damping_factor: 1.3 }),

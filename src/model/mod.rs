@@ -86,6 +86,12 @@ pub struct Model {
 }
 
 impl Model {
+    /// The controllers with channels of their own: all but the lagged reflexes (`reflex_delay`), which
+    /// come last.
+    pub fn channel_controllers(&self) -> usize {
+        self.controllers.iter().take_while(|c| c.leak_per_s == 0.0).count()
+    }
+
     pub fn dof_count(&self) -> usize {
         self.topology.dof_count()
     }

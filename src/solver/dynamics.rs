@@ -97,6 +97,8 @@ pub struct ControllerConst<T> {
     pub kp: T,
     pub ki: T,
     pub kd: T,
+    /// The state's leak (1/s): 0 for integral action, λ for a lagged (delayed) reflex.
+    pub leak: T,
 }
 
 /// The model in the stepper's scalar type: every table the dynamics function reads.
@@ -104,6 +106,8 @@ pub struct ControllerConst<T> {
 pub struct Dynamics<T> {
     pub links: Vec<LinkConst<T>>,
     pub controllers: Vec<ControllerConst<T>>,
+    /// The leading controllers with torque and rate channels (`Model::channel_controllers`).
+    pub channel_controllers: usize,
     /// `(dof, gain)` of the head-in-space loops.
     pub head_in_space: Vec<(usize, T)>,
     pub head_link: usize,
@@ -284,6 +288,7 @@ impl<T: Real> Dynamics<T> {
             })
             .collect();
         Ok(Dynamics {
+            channel_controllers: m0.channel_controllers(),
             links,
             controllers: (0..m0.controllers.len())
                 .map(|k| ControllerConst {
@@ -292,6 +297,7 @@ impl<T: Real> Dynamics<T> {
                     kp: f(&|m| m.controllers[k].kp),
                     ki: f(&|m| m.controllers[k].ki),
                     kd: f(&|m| m.controllers[k].kd),
+                    leak: f(&|m| m.controllers[k].leak_per_s),
                 })
                 .collect(),
             head_in_space: (0..m0.head_in_space.len())
@@ -538,7 +544,7 @@ impl<T: Real> Dynamics<T> {
         self.forces(ws, q, qd, z, anchors, base.ang_vel_radps, project_anchors);
         self.accelerations(ws, base);
         for (k, c) in self.controllers.iter().enumerate() {
-            zd[k] = q[c.dof] - c.reference;
+            zd[k] = q[c.dof] - c.reference - c.leak * z[k];
         }
     }
 

@@ -121,18 +121,19 @@ impl OutputLayout {
                 push(name, Quantity::SurfaceForce, k, format!("{name}.force_{a}_n"));
             }
         }
-        for c in &model.controllers {
+        let channelled = model.channel_controllers();
+        for c in &model.controllers[..channelled] {
             let dof = &model.topology.links[c.dof].name;
             let unit = if model.topology.links[c.dof].kind == crate::model::JointKind::Prismatic { "n" } else { "nm" };
             push(dof, Quantity::Torque, 0, format!("torque.{dof}_{unit}"));
         }
-        for c in &model.controllers {
+        for c in &model.controllers[..channelled] {
             let dof = &model.topology.links[c.dof].name;
             let unit =
                 if model.topology.links[c.dof].kind == crate::model::JointKind::Prismatic { "mps" } else { "radps" };
             push(dof, Quantity::JointRate, 0, format!("rate.{dof}_{unit}"));
         }
-        debug_assert_eq!(channels.len(), Self::channel_count(model.sensors.len(), model.controllers.len()));
+        debug_assert_eq!(channels.len(), Self::channel_count(model.sensors.len(), channelled));
         OutputLayout { channels }
     }
 
@@ -193,10 +194,10 @@ impl<T: Real> Dynamics<T> {
                     frame[base_index + axis] += v;
                 }
             }
-            for c in &self.controllers {
+            for c in &self.controllers[..self.channel_controllers] {
                 frame.push(ws.tau[c.dof].lane(lane));
             }
-            for c in &self.controllers {
+            for c in &self.controllers[..self.channel_controllers] {
                 frame.push(qd[c.dof].lane(lane));
             }
         }

@@ -235,7 +235,7 @@ impl GpuContext {
     /// The most variants that fit the device's largest storage binding and dispatch size.
     fn variants_per_chunk(&self, variants: &[(Model, State<f64>)], decimation: usize) -> usize {
         let Some((m, _)) = variants.first() else { return 1 };
-        let channels = crate::solver::OutputLayout::channel_count(m.sensors.len(), m.controllers.len());
+        let channels = crate::solver::OutputLayout::channel_count(m.sensors.len(), m.channel_controllers());
         let samples = self.steps_per_dispatch / decimation.max(1) + 1;
         let params = m.dof_count() * (layout::LINK_FLOATS + 1)
             + m.contacts.len() * layout::CONTACT_FLOATS

@@ -59,7 +59,7 @@ pub const LINK_FLOATS: usize = 33;
 /// the foam law's stiffening, hysteresis and inverse hysteresis velocity.
 pub const CONTACT_FLOATS: usize = 23;
 /// Floats per controller: reference, kp, ki, kd.
-pub const CONTROLLER_FLOATS: usize = 4;
+pub const CONTROLLER_FLOATS: usize = 5;
 /// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
 pub const BASE_FLOATS: usize = 12;
 /// Invocations per workgroup (one variant each).
@@ -112,7 +112,7 @@ header! {
     time_step_s: f32,
     max_translation_m: f32,
     max_rotation_rad: f32,
-    pad0: u32,
+    n_channel_controllers: u32,
     pad1: u32,
 }
 
@@ -233,7 +233,7 @@ pub fn pack(
             p.extend([c.stiffening, c.hysteresis, c.inv_hysteresis_velocity]);
         }
         for c in &d.controllers {
-            p.extend([c.reference, c.kp, c.ki, c.kd]);
+            p.extend([c.reference, c.kp, c.ki, c.kd, c.leak]);
         }
         p.extend(d.head_in_space.iter().map(|(_, g)| *g));
         for (_, point) in &d.sensors {
@@ -277,7 +277,8 @@ pub fn pack(
         n_his: nh as u32,
         n_sensors: ns as u32,
         head_link: d0.head_link as u32,
-        n_channels: crate::solver::OutputLayout::channel_count(ns, nc) as u32,
+        n_channels: crate::solver::OutputLayout::channel_count(ns, d0.channel_controllers) as u32,
+        n_channel_controllers: d0.channel_controllers as u32,
         topo_links: 0,
         topo_contacts: topo_contacts as u32,
         topo_controllers: topo_controllers as u32,
