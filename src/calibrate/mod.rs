@@ -275,15 +275,26 @@ pub struct CalibrationReport {
     pub intrinsic_from: Option<String>,
 }
 
-/// Runs the calibration and writes its outputs into `out_dir`.
+/// Runs the calibration on the CPU and writes its outputs into `out_dir`.
 pub fn calibrate(
     plan: &CalibrationPlan,
     out_dir: &Path,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<CalibrationReport> {
+    calibrate_on(plan, out_dir, crate::solver::backend::Backend::Cpu, log)
+}
+
+/// Runs the calibration with `backend` for nonlinear evaluations (a generation's candidates are one
+/// batch per condition there; linearised evaluations run on the CPU threads).
+pub fn calibrate_on(
+    plan: &CalibrationPlan,
+    out_dir: &Path,
+    backend: crate::solver::backend::Backend,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<CalibrationReport> {
     let started = Instant::now();
     std::fs::create_dir_all(out_dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", out_dir.display()))?;
-    let runner = crate::solver::backend::Runner::new(crate::solver::backend::Backend::Cpu, log)?;
+    let runner = crate::solver::backend::Runner::new(backend, log)?;
     let mut ctx = Context {
         plan,
         inputs: plan.conditions.iter().map(|c| ConditionInput::of(c, plan.time_step_s)).collect(),

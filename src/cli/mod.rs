@@ -83,6 +83,9 @@ pub enum Command {
         file: PathBuf,
         #[arg(long, default_value = "out/calibration")]
         out: PathBuf,
+        /// Where nonlinear evaluations run (auto, gpu, cpu, software-gpu); linearised ones use the CPU.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
     },
     /// Studies over a finished run's tables, written into OUT/study_<name>/ (Parquet and SVG).
     Study {
@@ -211,11 +214,12 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Calibrate { file, out } => {
+        Command::Calibrate { file, out, backend } => {
             let text =
                 std::fs::read_to_string(&file).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", file.display()))?;
             let plan = crate::calibrate::spec::parse_calibration(&file.display().to_string(), &text)?;
-            let report = crate::calibrate::calibrate(&plan, &out, &mut |line| eprintln!("ridesweep: {line}"))?;
+            let report =
+                crate::calibrate::calibrate_on(&plan, &out, backend, &mut |line| eprintln!("ridesweep: {line}"))?;
             for c in &report.conditions {
                 println!("condition {}: objective {:.4} ({})", c.condition_id, c.objective, c.stage);
             }
