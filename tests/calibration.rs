@@ -32,9 +32,8 @@ fn synthetic_calibration(dir: &Path, noise: f64) -> String {
     let truth: Vec<(String, f64)> = TRUTH.iter().map(|(n, v, _, _)| (n.to_string(), *v)).collect();
     let mut params = ridesweep::model::EhmParameters::default();
     let mut posture = condition.posture.clone();
-    let dofs = ridesweep::calibrate::params::controlled_dofs();
     for (n, v) in &truth {
-        ridesweep::calibrate::params::apply(n, *v, &mut params, &mut posture, &dofs).unwrap();
+        ridesweep::calibrate::params::apply(n, *v, &mut params, &mut posture).unwrap();
     }
     let model = ridesweep::model::assemble_ehm(condition.subject.clone(), posture, &params).unwrap();
     let eq = ridesweep::solver::solve_equilibrium(&model).unwrap();

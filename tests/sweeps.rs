@@ -1,7 +1,6 @@
 //! Sweeps as a product: runs killed and resumed, seat design variables and designs, excitation sweeps,
 //! the rerun recording, the plots and the three studies.
 
-use polars::prelude::*;
 use ridesweep::output::parquet::{column_f64, column_str, column_u64, read_parquet};
 use ridesweep::sweep::spec::parse_sweep;
 use std::path::{Path, PathBuf};
@@ -228,7 +227,7 @@ fn sensitivity_study_ranks_an_inert_seat_variable_last() {
     assert!(get("buttock_stiffness_n_per_m") > 1e-3, "{}", get("buttock_stiffness_n_per_m"));
     // Band rows exist for the transmissibility.
     assert!(column_str(&s, "frequency_band").unwrap().iter().any(|b| b == "4–8 Hz"));
-    // A grid run is refused by the sensitivity study with the reason.
+    // The design study runs on the same run (a Morris design is a set of seats like any other).
     let design = ridesweep::study::design_space::design_study(&run, &[]).unwrap();
     assert!(design.iter().any(|p| p.ends_with("pareto.svg")));
 }
@@ -286,6 +285,5 @@ fn a_run_writes_plots_and_a_rerun_recording() {
     );
     let v = read_parquet(&out.join("variants.parquet")).unwrap();
     assert_eq!(column_u64(&v, "variant_id").unwrap(), vec![0, 1]);
-    let _ = v.column("excitation").unwrap();
-    let _: &DataFrame = &v;
+    assert_eq!(column_str(&v, "excitation").unwrap(), vec!["random_wideband"; 2]);
 }

@@ -47,11 +47,11 @@ pub struct Simulated {
 }
 
 /// Builds condition `c`'s occupant with the assignment `values` (parameter name, value).
-pub fn build(plan: &CalibrationPlan, c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f64>), String> {
+pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f64>), String> {
     let mut params = EhmParameters { features: c.features.clone(), ..Default::default() };
     let mut posture = c.posture.clone();
     for (name, v) in values {
-        super::params::apply(name, *v, &mut params, &mut posture, &plan.dofs)?;
+        super::params::apply(name, *v, &mut params, &mut posture)?;
     }
     let model = assemble_ehm(c.subject.clone(), posture, &params).map_err(|e| e.to_string())?;
     let eq = solve_equilibrium(&model).map_err(|e| e.to_string())?;
@@ -76,7 +76,7 @@ pub fn simulate_linear(
     values: &[(String, f64)],
     points: &[&Point],
 ) -> Result<Simulated, String> {
-    let (model, state) = build(plan, c, values)?;
+    let (model, state) = build(c, values)?;
     let linear = linearise(&model, &state);
     let layout = OutputLayout::new(&model);
     let yaw = layout.find(HEAD_SENSOR, Quantity::Orientation, 2);
@@ -109,8 +109,18 @@ pub fn simulate_nonlinear(
     assignments: &[Vec<(String, f64)>],
     points: &[&Point],
 ) -> Vec<Result<Simulated, String>> {
-    let built: Vec<Result<(Model, State<f64>), String>> = assignments.par_iter().map(|a| build(plan, c, a)).collect();
-    let ok: Vec<(Model, State<f64>)> = built.iter().filter_map(|b| b.as_ref().ok().cloned()).collect();
+    let built: Vec<Result<(Model, State<f64>), String>> = assignments.par_iter().map(|a| build(c, a)).collect();
+    let mut failed: Vec<Option<String>> = Vec::with_capacity(built.len());
+    let mut ok: Vec<(Model, State<f64>)> = Vec::with_capacity(built.len());
+    for b in built {
+        match b {
+            Ok(m) => {
+                ok.push(m);
+                failed.push(None);
+            }
+            Err(e) => failed.push(Some(e)),
+        }
+    }
     let decimation = 2;
     let motion = c.excitation.sample(plan.time_step_s);
     let g = ok.first().map_or(9.81, |(m, _)| m.gravity_mps2);
@@ -127,10 +137,12 @@ pub fn simulate_nonlinear(
     let fs = 1.0 / (plan.time_step_s * decimation as f64);
     let (start, end) = (motion.analysis_start / decimation, motion.analysis_end / decimation);
     let mut next = recordings.into_iter().zip(ok.iter());
-    built
-        .iter()
-        .map(|b| {
-            let (_, _) = b.as_ref().map_err(|e| e.clone())?;
+    failed
+        .into_iter()
+        .map(|failure| {
+            if let Some(e) = failure {
+                return Err(e);
+            }
             let (r, (model, _)) = next.next().expect("one recording per built model");
             if r.status != crate::solver::VariantStatus::Ok {
                 return Err(format!("condition {}: unstable ({})", c.id, r.status.label()));
@@ -140,7 +152,8 @@ pub fn simulate_nonlinear(
             let series = |ch: usize| -> Vec<f64> { r.frames[start..end].iter().map(|f| f[ch]).collect() };
             let mut values = Vec::new();
             for p in points {
-                let ch = channel(&layout, p, 0).ok_or_else(|| format!("no channel for {} {}", p.sensor, p.axis))?;
+                let ch = channel(&layout, p, motion.dominant_axis())
+                    .ok_or_else(|| format!("no channel for {} {}", p.sensor, p.axis))?;
                 values.push(first_fft_peak(&series(ch), fs, &FftPeakConfig::default()).map_or(0.0, |(_, a)| a));
             }
             let head_yaw_deg = layout.find(HEAD_SENSOR, Quantity::Orientation, 2).map_or(0.0, |ch| {
@@ -154,7 +167,12 @@ pub fn simulate_nonlinear(
 }
 
 /// The objective of one condition (without priors); large where the simulation failed.
-pub fn objective(plan: &CalibrationPlan, c: &Condition, points: &[&Point], sim: &Result<Simulated, String>) -> f64 {
+pub fn objective(
+    plan: &CalibrationPlan,
+    input: &ConditionInput,
+    points: &[&Point],
+    sim: &Result<Simulated, String>,
+) -> f64 {
     const FAILED: f64 = 1e6;
     let Ok(sim) = sim else { return FAILED };
     match plan.objective.as_str() {
@@ -170,7 +188,7 @@ pub fn objective(plan: &CalibrationPlan, c: &Condition, points: &[&Point], sim: 
             }
         }
         "seed001" => {
-            let input = ConditionInput::of(c, plan.time_step_s).axis.min(2);
+            let input = input.axis.min(2);
             let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
             for (i, p) in points.iter().enumerate() {
                 let key = format!("{} {} {}", p.sensor, p.quantity, p.axis);

@@ -115,10 +115,7 @@ impl Measured {
                     axis: text_of("output_axis").to_string(),
                     freq_hz: number("freq_hz", &mut problems),
                     value: number("gain", &mut problems),
-                    spread: number(
-                        if kind == MeasuredKind::TransferFunction { "spread" } else { "rel_sd" },
-                        &mut problems,
-                    ),
+                    spread: number("spread", &mut problems),
                 },
             };
             if point.spread.is_finite() && point.spread <= 0.0 {

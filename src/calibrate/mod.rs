@@ -59,7 +59,7 @@ impl Problem {
 }
 
 /// A per-condition score of a simulation: the objective, or χ².
-type Score = fn(&CalibrationPlan, &spec::Condition, &[&Point], &Result<Simulated, String>) -> f64;
+type Score = fn(&CalibrationPlan, &ConditionInput, &[&Point], &Result<Simulated, String>) -> f64;
 
 struct Context<'a> {
     plan: &'a CalibrationPlan,
@@ -120,7 +120,7 @@ impl Context<'_> {
                     .zip(per_condition)
                     .map(|(&c, sim)| {
                         let pts: Vec<&Point> = self.points[c].iter().collect();
-                        score(self.plan, &self.plan.conditions[c], &pts, sim)
+                        score(self.plan, &self.inputs[c], &pts, sim)
                     })
                     .sum::<f64>()
                     + problem.prior(self.plan, u)
@@ -325,8 +325,8 @@ pub fn calibrate_on(
                 condition_id: slot.condition.map(|c| plan.conditions[c].id.clone()),
                 value: p.value(*x),
                 sd: s * p.slope(*x),
-                min: p.min,
-                max: p.max,
+                min: p.range.min,
+                max: p.range.max,
                 at_bound: *x < 0.005 || *x > 0.995,
                 stage,
             });
@@ -337,7 +337,7 @@ pub fn calibrate_on(
             out.push(ConditionFit {
                 condition_id: plan.conditions[c].id.clone(),
                 stage,
-                objective: objective(plan, &plan.conditions[c], &pts, sim),
+                objective: objective(plan, &ctx.inputs[c], &pts, sim),
                 chi_squared: chi_squared(&pts, sim),
                 simulated: sim.as_ref().map(|s| s.values.clone()).unwrap_or_default(),
                 head_yaw_deg: sim.as_ref().map_or(f64::NAN, |s| s.head_yaw_deg),
@@ -346,8 +346,7 @@ pub fn calibrate_on(
     };
     if plan.two_stage {
         // Preliminary: each condition alone, intrinsic and extrinsic together.
-        let mut stage1: Vec<(f64, Vec<(String, f64)>)> = Vec::new();
-        let mut prelim_values = Vec::new();
+        let mut stage1: Vec<(f64, Vec<FittedValue>)> = Vec::new();
         for c in 0..plan.conditions.len() {
             let slots: Vec<Slot> = intrinsic
                 .iter()
@@ -361,38 +360,17 @@ pub fn calibrate_on(
                 "preliminary, condition {}: objective {:.4} after {} generations",
                 plan.conditions[c].id, r.best_f, r.generations
             ));
-            let values: Vec<(String, f64)> = problem
-                .slots
-                .iter()
-                .zip(&r.best_u)
-                .filter(|(s, _)| s.condition.is_none())
-                .map(|(s, x)| (plan.parameters[s.index].name.clone(), plan.parameters[s.index].value(*x)))
-                .collect();
-            record(&mut ctx, &problem, &r.best_u, "preliminary", &mut prelim_values, &mut preliminary);
+            let mut values = Vec::new();
+            record(&mut ctx, &problem, &r.best_u, "preliminary", &mut values, &mut preliminary);
             stage1.push((r.best_f, values));
         }
         let best = (0..stage1.len()).min_by(|&a, &b| stage1[a].0.total_cmp(&stage1[b].0)).expect("a condition");
         intrinsic_from = Some(plan.conditions[best].id.clone());
         log(&format!("decisive: intrinsic parameters fixed from condition {}", plan.conditions[best].id));
-        let fixed = stage1[best].1.clone();
-        for (name, value) in &fixed {
-            let p = plan.parameters.iter().find(|p| &p.name == name).expect("a parameter");
-            fitted.push(FittedValue {
-                name: name.clone(),
-                group: "intrinsic",
-                condition_id: None,
-                value: *value,
-                sd: prelim_values
-                    .iter()
-                    .find(|v| &v.name == name && v.condition_id.is_none() && v.value == *value)
-                    .map_or(f64::NAN, |v| v.sd),
-                min: p.min,
-                max: p.max,
-                at_bound: (*value - p.min).abs() < 0.005 * (p.max - p.min)
-                    || (p.max - value).abs() < 0.005 * (p.max - p.min),
-                stage: "preliminary",
-            });
-        }
+        let shared: Vec<FittedValue> =
+            stage1.swap_remove(best).1.into_iter().filter(|v| v.condition_id.is_none()).collect();
+        let fixed: Vec<(String, f64)> = shared.iter().map(|v| (v.name.clone(), v.value)).collect();
+        fitted.extend(shared);
         for c in 0..plan.conditions.len() {
             let slots: Vec<Slot> = extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }).collect();
             let problem = Problem { conditions: vec![c], slots, fixed: fixed.clone() };
@@ -451,10 +429,9 @@ fn write_outputs(
     use crate::sweep::parts::write_atomically;
     write_atomically(&out_dir.join("calibration.json"), serde_json::to_string_pretty(report)?.as_bytes())?;
     let mut set = params::ParameterSet { source: format!("ridesweep calibrate: {}", plan.name), ..Default::default() };
-    for v in report.parameters.iter().filter(|v| v.stage != "preliminary" || report.intrinsic_from.is_some()) {
-        if v.stage == "preliminary" && v.condition_id.is_some() {
-            continue;
-        }
+    // The report's parameters are the final ones: shared values (fixed from the preliminary stage in a
+    // two-stage protocol) and per-condition values.
+    for v in &report.parameters {
         match &v.condition_id {
             None => {
                 set.parameters.insert(v.name.clone(), v.value);
@@ -557,7 +534,7 @@ fn write_outputs(
         ));
     }
     md.push_str("\n| parameter | group | condition | value | sd (Laplace) | at a bound |\n|---|---|---|---|---|---|\n");
-    for v in report.parameters.iter().filter(|v| v.stage != "preliminary" || v.condition_id.is_none()) {
+    for v in &report.parameters {
         md.push_str(&format!(
             "| {} | {} | {} | {:.6} | {:.3e} | {} |\n",
             v.name,

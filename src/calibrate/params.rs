@@ -21,20 +21,13 @@ pub fn controlled_dofs() -> Vec<String> {
 }
 
 /// Checks that `name` addresses a model parameter; the message lists what would be valid.
-pub fn check_name(name: &str, dofs: &[String]) -> Result<(), String> {
-    let mut probe = EhmParameters::default();
-    let mut posture = Posture::erect_high();
-    apply(name, 1.0, &mut probe, &mut posture, dofs).map(|_| ())
+pub fn check_name(name: &str) -> Result<(), String> {
+    apply(name, 1.0, &mut EhmParameters::default(), &mut Posture::erect_high())
 }
 
 /// Sets parameter `name` to `value` in `params` and `posture`.
-pub fn apply(
-    name: &str,
-    value: f64,
-    params: &mut EhmParameters,
-    posture: &mut Posture,
-    dofs: &[String],
-) -> Result<(), String> {
+pub fn apply(name: &str, value: f64, params: &mut EhmParameters, posture: &mut Posture) -> Result<(), String> {
+    let dofs = controlled_dofs();
     let invalid = || {
         format!(
             "\"{name}\" is not a model parameter; valid: seat.<seat variable>, gain.<dof>.kp|kd (dof one of {}; hip.pitch for both sides), his.pitch|roll|yaw, integral_rate_per_s, feature.<feature>.<parameter>",
@@ -126,7 +119,6 @@ impl ParameterSet {
     /// Parses a parameter set; `file` names it in messages.
     pub fn parse(file: &str, text: &str) -> anyhow::Result<ParameterSet> {
         let set: ParameterSet = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-        let dofs = controlled_dofs();
         let problems: Vec<String> = set
             .parameters
             .keys()
@@ -134,7 +126,7 @@ impl ParameterSet {
             .chain(
                 set.conditions.iter().flat_map(|(c, t)| t.keys().map(move |k| (format!("conditions.{c}.\"{k}\""), k))),
             )
-            .filter_map(|(key, name)| check_name(name, &dofs).err().map(|e| format!("{key}: {e}")))
+            .filter_map(|(key, name)| check_name(name).err().map(|e| format!("{key}: {e}")))
             .collect();
         if !problems.is_empty() {
             anyhow::bail!("{}", crate::input::report(file, text, &problems));
@@ -149,9 +141,8 @@ impl ParameterSet {
         params: &mut EhmParameters,
         posture: &mut Posture,
     ) -> Result<(), String> {
-        let dofs = controlled_dofs();
         for (k, v) in &self.parameters {
-            apply(k, *v, params, posture, &dofs)?;
+            apply(k, *v, params, posture)?;
         }
         if let Some(c) = condition {
             let table = self.conditions.get(c).ok_or_else(|| {
@@ -161,7 +152,7 @@ impl ParameterSet {
                 )
             })?;
             for (k, v) in table {
-                apply(k, *v, params, posture, &dofs)?;
+                apply(k, *v, params, posture)?;
             }
         }
         Ok(())
@@ -174,20 +165,19 @@ mod tests {
 
     #[test]
     fn parameters_reach_the_model_and_bad_names_list_the_valid_ones() {
-        let dofs = controlled_dofs();
         let (mut p, mut posture) = (EhmParameters::default(), Posture::erect_high());
-        apply("gain.t12.pitch.kp", 555.0, &mut p, &mut posture, &dofs).unwrap();
-        apply("gain.hip.pitch.kd", 33.0, &mut p, &mut posture, &dofs).unwrap();
-        apply("seat.backrest_angle_deg", 20.0, &mut p, &mut posture, &dofs).unwrap();
-        apply("feature.muscle_tension.stiffness_factor", 1.5, &mut p, &mut posture, &dofs).unwrap();
+        apply("gain.t12.pitch.kp", 555.0, &mut p, &mut posture).unwrap();
+        apply("gain.hip.pitch.kd", 33.0, &mut p, &mut posture).unwrap();
+        apply("seat.backrest_angle_deg", 20.0, &mut p, &mut posture).unwrap();
+        apply("feature.muscle_tension.stiffness_factor", 1.5, &mut p, &mut posture).unwrap();
         let g = |n: &str| p.gain_overrides.iter().find(|(k, _)| k == n).unwrap().1;
         assert_eq!(g("t12.pitch"), JointGains { kp: 555.0, kd: 180.0 });
         assert_eq!(g("hip_left.pitch").kd, 33.0);
         assert_eq!(g("hip_right.pitch").kp, 260.0);
         assert_eq!(posture.backrest_angle_deg, 20.0);
         assert_eq!(p.features.muscle_tension.unwrap().stiffness_factor, 1.5);
-        let err = check_name("gain.spleen.pitch.kp", &dofs).unwrap_err();
+        let err = check_name("gain.spleen.pitch.kp").unwrap_err();
         assert!(err.contains("not a model parameter") && err.contains("t12.pitch"), "{err}");
-        assert!(check_name("seat.colour", &dofs).unwrap_err().contains("not a seat design variable"));
+        assert!(check_name("seat.colour").unwrap_err().contains("not a seat design variable"));
     }
 }

@@ -6,6 +6,7 @@
 use super::measured::{Measured, MeasuredKind};
 use crate::excitation::Excitation;
 use crate::model::{Posture, Subject};
+use crate::sweep::design::UnitRange;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -126,26 +127,20 @@ fn default_starts() -> usize {
 pub struct FitParameter {
     pub name: String,
     pub extrinsic: bool,
-    pub min: f64,
-    pub max: f64,
-    pub log: bool,
+    /// Its bounds and scale.
+    pub range: UnitRange,
     pub prior: Option<[f64; 2]>,
 }
 
 impl FitParameter {
-    /// The value at `u` ∈ [0, 1].
+    /// The value at `u` ∈ [0, 1] (clamped).
     pub fn value(&self, u: f64) -> f64 {
-        let u = u.clamp(0.0, 1.0);
-        if self.log {
-            (self.min.ln() + u * (self.max / self.min).ln()).exp()
-        } else {
-            self.min + u * (self.max - self.min)
-        }
+        self.range.value(u.clamp(0.0, 1.0))
     }
 
     /// d value / d u at `u`.
     pub fn slope(&self, u: f64) -> f64 {
-        if self.log { self.value(u) * (self.max / self.min).ln() } else { self.max - self.min }
+        self.range.slope(u.clamp(0.0, 1.0))
     }
 }
 
@@ -173,7 +168,6 @@ pub struct CalibrationPlan {
     pub two_stage: bool,
     pub nonlinear: bool,
     pub time_step_s: f64,
-    pub dofs: Vec<String>,
 }
 
 /// Parses and validates a calibration file; `file` names it in messages and locates relative paths.
@@ -252,11 +246,10 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     if spec.conditions.is_empty() {
         problems.push("conditions is empty: give at least one [[conditions]]".into());
     }
-    let dofs = super::params::controlled_dofs();
     let mut parameters = Vec::new();
     for (i, p) in spec.parameters.iter().enumerate() {
         let key = format!("parameters[{i}] ({})", p.name);
-        if let Err(e) = super::params::check_name(&p.name, &dofs) {
+        if let Err(e) = super::params::check_name(&p.name) {
             problems.push(format!("{key}.name: {e}"));
         }
         let extrinsic = match p.group.as_str() {
@@ -290,7 +283,12 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         {
             problems.push(format!("{key}.prior: the standard deviation must be > 0 (got {sd})"));
         }
-        parameters.push(FitParameter { name: p.name.clone(), extrinsic, min: p.min, max: p.max, log, prior: p.prior });
+        parameters.push(FitParameter {
+            name: p.name.clone(),
+            extrinsic,
+            range: UnitRange { min: p.min, max: p.max, log },
+            prior: p.prior,
+        });
     }
     if spec.parameters.is_empty() {
         problems.push("parameters is empty: give at least one [[parameters]]".into());
@@ -298,11 +296,16 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     if !OBJECTIVES.contains(&spec.objective.as_str()) {
         problems.push(format!("objective = \"{}\" is not valid; valid: {}", spec.objective, OBJECTIVES.join(", ")));
     }
-    if let Some(m) = &measured {
-        let wants = if spec.objective == "seed000" { MeasuredKind::DwellPeaks } else { MeasuredKind::TransferFunction };
-        if OBJECTIVES.contains(&spec.objective.as_str()) && m.kind != wants && spec.objective != "log_gain" {
-            problems.push(format!("objective = \"{}\" needs measured.kind = {:?}", spec.objective, wants));
-        }
+    // log_gain takes either kind of data; seed 000's objective dwell peaks, seed 001's transfer functions.
+    let needs = match spec.objective.as_str() {
+        "seed000" => Some((MeasuredKind::DwellPeaks, "dwell_peaks")),
+        "seed001" => Some((MeasuredKind::TransferFunction, "transfer_function")),
+        _ => None,
+    };
+    if let (Some(m), Some((kind, name))) = (&measured, needs)
+        && m.kind != kind
+    {
+        problems.push(format!("objective = \"{}\" needs measured.kind = \"{name}\"", spec.objective));
     }
     if !["cmaes", "genetic"].contains(&spec.optimiser.kind.as_str()) {
         problems.push(format!("optimiser.kind = \"{}\" is not valid; valid: cmaes, genetic", spec.optimiser.kind));
@@ -329,6 +332,5 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         two_stage: spec.protocol == "two_stage",
         nonlinear: spec.evaluation == "nonlinear",
         time_step_s: spec.time_step_s,
-        dofs,
     })
 }

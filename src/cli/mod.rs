@@ -264,7 +264,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
                 );
                 return Ok(());
             }
-            let (_, plan) = load_sweep(&sweep)?;
+            let (_, plan) = parse_sweep(&sweep.display().to_string(), &text)?;
             println!(
                 "{}: valid; {} excitation(s) × {} subject(s) × {} seat(s){} × {} posture(s) × {} feature set(s) = {} variant(s)",
                 sweep.display(),

@@ -2,6 +2,7 @@
 //! flop-counting f64), 3-vectors and 3×3 matrices, and the spatial (6-D) algebra of rigid-body dynamics.
 
 pub mod real;
+pub mod sampling;
 pub mod spatial;
 pub mod vec3;
 

@@ -109,12 +109,16 @@ pub fn record(
             .filter_map(|(s, k)| layout.find(s, Quantity::Accel, k).map(|ch| (ch, layout.channels[ch].name.clone())))
             .collect();
         let every = ((1.0 / POSE_RATE_HZ) / plan.time_step_s).round().max(1.0) as usize;
-        let dynamics = crate::solver::Dynamics::<f64>::new(&variant.model);
-        let surfaces = dynamics.contact_surfaces();
         let mut frame = vec![Vec::new()];
+        let mut surfaces: Option<Vec<usize>> = None;
         let mut failure: Option<anyhow::Error> = None;
-        let unstable =
-            run_observed(&variant.model, &variant.initial, &base, plan.time_step_s, every, &mut |n, ws, state| {
+        let unstable = run_observed(
+            &variant.model,
+            &variant.initial,
+            &base,
+            plan.time_step_s,
+            every,
+            &mut |n, dynamics, ws, state| {
                 if failure.is_some() {
                     return;
                 }
@@ -138,7 +142,8 @@ pub fn record(
                             &rerun::Transform3D::from_translation_mat3x3([p[0] as f32, p[1] as f32, p[2] as f32], m),
                         )?;
                     }
-                    dynamics.write_frames(ws, &state.qd, &base[n], &surfaces, &mut frame);
+                    let surfaces = surfaces.get_or_insert_with(|| dynamics.contact_surfaces());
+                    dynamics.write_frames(ws, &state.qd, &base[n], surfaces, &mut frame);
                     for (ch, name) in &traces {
                         rec.log(format!("{root}/sensors/{name}"), &rerun::Scalars::single(frame[0][*ch]))?;
                     }
@@ -153,7 +158,8 @@ pub fn record(
                 if let Err(e) = go() {
                     failure = Some(e);
                 }
-            });
+            },
+        );
         if let Some(e) = failure {
             return Err(e);
         }

@@ -350,21 +350,10 @@ fn design_scores(
 ) -> Vec<[f64; 3]> {
     let normal = |rng: &mut ChaCha8Rng| normal_quantile(rng.random::<f64>().clamp(1e-12, 1.0 - 1e-12));
     match design {
-        "latin_hypercube" => {
-            let strata: [Vec<usize>; 3] = std::array::from_fn(|_| {
-                let mut v: Vec<usize> = (0..n).collect();
-                for i in (1..n).rev() {
-                    let j = rng.random_range(0..=i);
-                    v.swap(i, j);
-                }
-                v
-            });
-            (0..n)
-                .map(|i| {
-                    std::array::from_fn(|k| normal_quantile((strata[k][i] as f64 + rng.random::<f64>()) / n as f64))
-                })
-                .collect()
-        }
+        "latin_hypercube" => crate::math::sampling::latin_hypercube(n, 3, rng)
+            .iter()
+            .map(|u| std::array::from_fn(|k| normal_quantile(u[k])))
+            .collect(),
         "sobol" => (0..n).map(|_| sobol.next_point()).map(|u| std::array::from_fn(|k| normal_quantile(u[k]))).collect(),
         "stratified" => (0..n)
             .map(|i| {

@@ -315,8 +315,8 @@ pub fn run_lanes<T: Real>(
         .collect()
 }
 
-/// A callback of [`run_observed`]: step index, workspace, state.
-pub type Observer<'a> = dyn FnMut(usize, &Workspace<f64>, &State<f64>) + 'a;
+/// A callback of [`run_observed`]: step index, the model's dynamics (to write frames), workspace, state.
+pub type Observer<'a> = dyn FnMut(usize, &Dynamics<f64>, &Workspace<f64>, &State<f64>) + 'a;
 
 /// Runs one variant in f64 through `base` like [`run_lanes`], calling `observe(step, workspace, state)`
 /// every `every`-th step after the derivative evaluation (the workspace then holds that state's link
@@ -338,7 +338,7 @@ pub fn run_observed(
         let b_mid = base[n].lerp(&base[n + 1], 0.5);
         stepper.evaluate(&mut state, &base[n]);
         if n % every.max(1) == 0 {
-            observe(n, &stepper.ws, &state);
+            observe(n, &stepper.dynamics, &stepper.ws, &state);
         }
         stepper.finish_step(&mut state, &b_mid, &base[n + 1], time_step_s);
         if stepper.implausible(&state, 0, &model.nominal_q, &range).is_some() {

@@ -25,13 +25,18 @@ pub const DEFAULT_METRICS: [&str; 3] =
 
 /// The band label of a percentile, `P5–P25`.
 pub fn band_label(p: f64) -> String {
-    let (lo, hi) = BANDS.iter().copied().find(|(lo, hi)| p >= *lo && p < *hi).unwrap_or(BANDS[5]);
+    band_name(BANDS.iter().copied().find(|(lo, hi)| p >= *lo && p < *hi).unwrap_or(BANDS[5]))
+}
+
+/// The name of a band, `P5–P25`.
+fn band_name((lo, hi): (f64, f64)) -> String {
     format!("P{lo:.0}–P{hi:.0}")
 }
 
 /// The stature percentile (0–100) of a subject of `sex` in ANSUR II.
 pub fn stature_percentile(sex: &str, stature_m: f64) -> f64 {
-    let ansur = crate::population::AnsurDerived::built_in();
+    static ANSUR: std::sync::OnceLock<crate::population::AnsurDerived> = std::sync::OnceLock::new();
+    let ansur = ANSUR.get_or_init(crate::population::AnsurDerived::built_in);
     let stats = if sex == "female" { &ansur.female } else { &ansur.male };
     100.0 * normal_cdf((stature_m - stats.mean[0]) / stats.covariance[0][0].sqrt())
 }
@@ -58,7 +63,7 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
     for sex in ["female", "male"] {
         groups.push((sex.into(), "all".into()));
         for (lo, hi) in BANDS {
-            groups.push((sex.into(), format!("P{lo:.0}–P{hi:.0}")));
+            groups.push((sex.into(), band_name((lo, hi))));
         }
     }
     for (sex, band) in &groups {
@@ -102,10 +107,7 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
     );
     for (k, sex) in ["female", "male"].iter().enumerate() {
         let rows: Vec<usize> = chart_rows.iter().copied().filter(|&i| g_sex[i] == *sex).collect();
-        let x = |i: usize| {
-            BANDS.iter().position(|(lo, hi)| g_band[i] == format!("P{lo:.0}–P{hi:.0}")).unwrap_or(0) as f64
-                + 0.1 * k as f64
-        };
+        let x = |i: usize| BANDS.iter().position(|b| g_band[i] == band_name(*b)).unwrap_or(0) as f64 + 0.1 * k as f64;
         if rows.is_empty() {
             continue;
         }

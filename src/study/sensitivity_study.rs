@@ -50,7 +50,7 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
         design["variables"].as_array().into_iter().flatten().filter_map(|v| v.as_str().map(str::to_string)).collect();
     let d = variables.len();
     let seed = design["seed"].as_u64().unwrap_or(0);
-    let ranges: Vec<(f64, f64, bool)> = serde_json::from_value(design["ranges"].clone())?;
+    let ranges: Vec<crate::sweep::design::UnitRange> = serde_json::from_value(design["ranges"].clone())?;
     let (unit, morris, saltelli) = match kind {
         "morris" => {
             let m = MorrisDesign::new(
@@ -86,8 +86,7 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
         let column = run.variant_f64(&crate::sweep::design::seat_column(v))?;
         for (p, rows) in &rows_of {
             let u = unit[*p as usize][k];
-            let (lo, hi, log) = ranges[k];
-            let expected = if log { (lo.ln() + u * (hi / lo).ln()).exp() } else { lo + u * (hi - lo) };
+            let expected = ranges[k].value(u);
             let found = column[rows[0]].unwrap_or(f64::NAN);
             if (found - expected).abs() > 1e-9 * expected.abs().max(1.0) {
                 anyhow::bail!("{}: design point {p} has {v} = {found}, the design says {expected}", run.dir.display());

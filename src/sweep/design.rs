@@ -12,7 +12,7 @@
 
 use crate::model::{EhmParameters, Posture};
 use crate::study::sensitivity::{MorrisDesign, SaltelliDesign};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -138,6 +138,13 @@ pub fn seat_column(name: &str) -> String {
     format!("{SEAT_COLUMN_PREFIX}{name}")
 }
 
+impl SeatVariable {
+    /// Sets this variable to `value` in the occupant's parameters and posture.
+    pub fn set(&self, params: &mut EhmParameters, posture: &mut Posture, value: f64) {
+        (self.apply)(params, posture, value);
+    }
+}
+
 /// The variable called `name`, or the list of valid names.
 pub fn seat_variable(name: &str) -> Result<&'static SeatVariable, String> {
     SEAT_VARIABLES.iter().find(|v| v.name == name).ok_or_else(|| {
@@ -158,8 +165,7 @@ impl SeatDesignPoint {
     /// Applies the values to the occupant's parameters and posture.
     pub fn apply(&self, params: &mut EhmParameters, posture: &mut Posture) {
         for (name, value) in &self.values {
-            let variable = seat_variable(name).expect("validated when the sweep was read");
-            (variable.apply)(params, posture, *value);
+            seat_variable(name).expect("validated when the sweep was read").set(params, posture, *value);
         }
     }
 }
@@ -218,8 +224,8 @@ pub struct SeatDesign {
     pub pairing: Pairing,
     pub seed: u64,
     pub variables: Vec<String>,
-    /// Each variable's range (min, max) and scale, as mapped.
-    pub ranges: Vec<(f64, f64, bool)>,
+    /// Each variable's range and scale, as mapped.
+    pub ranges: Vec<UnitRange>,
     /// Points of a latin_hypercube or sobol design.
     pub sample_points: Option<usize>,
     pub levels: Option<usize>,
@@ -229,8 +235,28 @@ pub struct SeatDesign {
     pub points: Vec<SeatDesignPoint>,
 }
 
-fn lerp((lo, hi, log): (f64, f64, bool), u: f64) -> f64 {
-    if log { (lo.ln() + u * (hi / lo).ln()).exp() } else { lo + u * (hi - lo) }
+/// A range mapped from the unit interval, linearly or logarithmically (designs, calibration bounds).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UnitRange {
+    pub min: f64,
+    pub max: f64,
+    pub log: bool,
+}
+
+impl UnitRange {
+    /// The value at `u` ∈ [0, 1].
+    pub fn value(&self, u: f64) -> f64 {
+        if self.log {
+            (self.min.ln() + u * (self.max / self.min).ln()).exp()
+        } else {
+            self.min + u * (self.max - self.min)
+        }
+    }
+
+    /// d value / d u at `u`.
+    pub fn slope(&self, u: f64) -> f64 {
+        if self.log { self.value(u) * (self.max / self.min).ln() } else { self.max - self.min }
+    }
 }
 
 impl SeatDesign {
@@ -238,22 +264,11 @@ impl SeatDesign {
     pub fn unit_points(&self) -> Result<Vec<Vec<f64>>, String> {
         let d = self.variables.len();
         match self.kind.as_str() {
-            "latin_hypercube" => {
-                let n = self.sample_points.unwrap_or(0).max(1);
-                let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-                let strata: Vec<Vec<usize>> = (0..d)
-                    .map(|_| {
-                        let mut v: Vec<usize> = (0..n).collect();
-                        for i in (1..n).rev() {
-                            v.swap(i, rng.random_range(0..=i));
-                        }
-                        v
-                    })
-                    .collect();
-                Ok((0..n)
-                    .map(|i| (0..d).map(|k| (strata[k][i] as f64 + rng.random::<f64>()) / n as f64).collect())
-                    .collect())
-            }
+            "latin_hypercube" => Ok(crate::math::sampling::latin_hypercube(
+                self.sample_points.unwrap_or(0).max(1),
+                d,
+                &mut ChaCha8Rng::seed_from_u64(self.seed),
+            )),
             "sobol" => {
                 let mut sobol = crate::population::sobol::Sobol::new(d, Some(self.seed));
                 Ok((0..self.sample_points.unwrap_or(0)).map(|_| sobol.next_point()).collect())
@@ -309,11 +324,11 @@ pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
                 problems.push(format!("{}.values: {x} is outside the plausible range {lo}–{hi}", key(name)));
             }
             grid_levels.push(values.clone());
-            ranges.push((
-                values.iter().copied().fold(f64::INFINITY, f64::min),
-                values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ranges.push(UnitRange {
+                min: values.iter().copied().fold(f64::INFINITY, f64::min),
+                max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
                 log,
-            ));
+            });
             continue;
         }
         match (v.min, v.max) {
@@ -329,14 +344,14 @@ pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
                 if log && a <= 0.0 {
                     problems.push(format!("{}: a log scale needs min > 0", key(name)));
                 }
+                let range = UnitRange { min: a, max: b, log };
                 let levels = spec.levels.unwrap_or(3).max(2);
-                grid_levels.push((0..levels).map(|i| lerp((a, b, log), i as f64 / (levels - 1) as f64)).collect());
-                ranges.push((a, b, log));
+                grid_levels.push((0..levels).map(|i| range.value(i as f64 / (levels - 1) as f64)).collect());
+                ranges.push(range);
             }
             _ => problems.push(format!("{}: give min and max (or values, for a grid)", key(name))),
         }
     }
-    let d = spec.variables.len();
     let mut design = SeatDesign {
         kind: spec.kind.clone(),
         pairing: spec.pairing,
@@ -369,7 +384,7 @@ pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
         })
     } else {
         match design.unit_points() {
-            Ok(unit) => unit.iter().map(|u| u.iter().zip(&ranges).map(|(u, r)| lerp(*r, *u)).collect()).collect(),
+            Ok(unit) => unit.iter().map(|u| u.iter().zip(&ranges).map(|(u, r)| r.value(*u)).collect()).collect(),
             Err(e) => return Err(vec![format!("seat.design: {e}")]),
         }
     };
@@ -378,7 +393,6 @@ pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
         .enumerate()
         .map(|(index, row)| SeatDesignPoint { index, values: design.variables.iter().cloned().zip(row).collect() })
         .collect();
-    debug_assert!(design.points.iter().all(|p| p.values.len() == d));
     Ok(design)
 }
 

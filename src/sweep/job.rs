@@ -6,6 +6,7 @@ use super::parts::{PartStore, RunIdentity, TABLES, write_atomically};
 use super::progress::Progress;
 use super::spec::SweepPlan;
 use crate::model::{EhmParameters, Model, assemble_ehm};
+use crate::output::parquet::{column_str, column_u64, read_parquet};
 use crate::solver::backend::{Backend, Runner};
 use crate::solver::{LinearModel, OutputLayout, Recording, State, linearise, solve_equilibrium};
 use rayon::prelude::*;
@@ -320,7 +321,11 @@ pub fn run_job(
             std::fs::rename(p, folder.join(p.file_name().expect("part name")))?;
         }
     }
-    let (ids, sexes, statuses) = variant_columns(&out_dir.join("variants.parquet"))?;
+    let variant_table = read_parquet(&out_dir.join("variants.parquet"))?;
+    let metric_table = read_parquet(&out_dir.join("metrics.parquet"))?;
+    let ids = column_u64(&variant_table, "variant_id")?;
+    let sexes = column_str(&variant_table, "sex")?;
+    let statuses = column_str(&variant_table, "status")?;
     let ok = statuses.iter().filter(|s| *s == "ok").count();
     let summary = JobSummary {
         variants: ids.len(),
@@ -330,8 +335,7 @@ pub fn run_job(
         wall_s: started.elapsed().as_secs_f64(),
     };
     let sex_refs: Vec<&str> = sexes.iter().map(String::as_str).collect();
-    let metric_values = super::summary::read_main_metrics(&out_dir.join("metrics.parquet"))?;
-    let population = super::summary::summarize(&ids, &sex_refs, &metric_values);
+    let population = super::summary::summarize(&ids, &sex_refs, &super::summary::main_metrics(&metric_table));
     write_atomically(&out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?.as_bytes())?;
     let first = &plan.excitations[0].1;
     let manifest = serde_json::json!({
@@ -365,7 +369,7 @@ pub fn run_job(
     });
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     parts.remove()?;
-    let plots = super::plots::write_run_plots(out_dir)?;
+    let plots = super::plots::write_run_plots(out_dir, &variant_table, &metric_table)?;
     log(&format!("{} plot(s) in {}", plots.len(), out_dir.join("plots").display()));
     if !population.is_empty() {
         log("the main metrics over the variants (summary.json):");
@@ -417,18 +421,6 @@ fn write_batch(
         write_timeseries(&parts.part("timeseries", b), &v, &r)?;
     }
     Ok(())
-}
-
-/// Ids, sexes and statuses from a `variants.parquet`.
-fn variant_columns(path: &Path) -> anyhow::Result<(Vec<u64>, Vec<String>, Vec<String>)> {
-    use crate::output::parquet::{column_str, column_u64, read_parquet};
-    let df = read_parquet(path)?;
-    let named = |e: anyhow::Error| anyhow::anyhow!("{}: {e}", path.display());
-    Ok((
-        column_u64(&df, "variant_id").map_err(named)?,
-        column_str(&df, "sex").map_err(named)?,
-        column_str(&df, "status").map_err(named)?,
-    ))
 }
 
 /// The process's peak resident set size (bytes), from `VmHWM` in /proc/self/status (Linux; None

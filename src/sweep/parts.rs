@@ -98,9 +98,12 @@ impl PartStore {
 /// Streams Parquet files into one (`out`, via a temporary name), one row group per input file.
 pub fn merge_parquet(parts: &[PathBuf], out: &Path) -> anyhow::Result<usize> {
     let read = |p: &Path| crate::output::parquet::read_parquet(p);
+    // The union schema from the files' footers (no data read).
     let mut schema = Schema::default();
     for p in parts {
-        for (name, dtype) in read(p)?.schema().iter() {
+        let file = std::fs::File::open(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        let arrow = ParquetReader::new(file).schema().map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        for (name, dtype) in Schema::from_arrow_schema(&arrow).iter() {
             if schema.get(name).is_none() {
                 schema.with_column(name.clone(), dtype.clone());
             }

@@ -3,24 +3,27 @@
 //! spectrum), the distribution of each main metric, and, for a seat design over two or more variables,
 //! a design-space map of the population median of the first main metric.
 
-use crate::output::parquet::{column_f64, column_str, column_u64, read_parquet};
+use crate::output::parquet::{column_f64, column_str, column_u64};
 use crate::plot::{Chart, Layer, PALETTE, histogram};
 use crate::population::percentile;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Writes the plots; returns the files written.
-pub fn write_run_plots(out_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+/// Writes the plots from the run's variants and metrics tables (and its spectra, scanned in slices);
+/// returns the files written.
+pub fn write_run_plots(
+    out_dir: &Path,
+    variants: &polars::prelude::DataFrame,
+    metrics: &polars::prelude::DataFrame,
+) -> anyhow::Result<Vec<PathBuf>> {
     let folder = out_dir.join("plots");
     std::fs::create_dir_all(&folder).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", folder.display()))?;
     let mut written = Vec::new();
-    let variants = read_parquet(&out_dir.join("variants.parquet"))?;
-    let metrics = read_parquet(&out_dir.join("metrics.parquet"))?;
     {
         let excitation_of: BTreeMap<u64, u64> =
-            column_u64(&variants, "variant_id")?.into_iter().zip(column_u64(&variants, "excitation_id")?).collect();
-        let labels = column_str(&variants, "excitation")?;
-        let label_of: BTreeMap<u64, String> = column_u64(&variants, "excitation_id")?.into_iter().zip(labels).collect();
+            column_u64(variants, "variant_id")?.into_iter().zip(column_u64(variants, "excitation_id")?).collect();
+        let labels = column_str(variants, "excitation")?;
+        let label_of: BTreeMap<u64, String> = column_u64(variants, "excitation_id")?.into_iter().zip(labels).collect();
         // excitation → method → frequency (mHz) → gains over the variants.
         let mut curves: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
         let mut axis_of: BTreeMap<u64, String> = BTreeMap::new();
@@ -74,9 +77,9 @@ pub fn write_run_plots(out_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
             written.push(path);
         }
     }
-    let sexes = column_str(&variants, "sex")?;
+    let sexes = column_str(variants, "sex")?;
     for name in super::summary::MAIN_METRICS {
-        let Ok(values) = column_f64(&metrics, name) else { continue };
+        let Ok(values) = column_f64(metrics, name) else { continue };
         let mut chart = Chart::new(&format!("Distribution of {name} over the variants"), name, "variants");
         for (k, sex) in ["female", "male"].iter().enumerate() {
             let v: Vec<f64> = values.iter().zip(&sexes).filter(|(_, s)| *s == sex).filter_map(|(v, _)| *v).collect();
@@ -95,7 +98,7 @@ pub fn write_run_plots(out_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         chart.write(&path)?;
         written.push(path);
     }
-    if let Some(path) = design_space_map(&folder, &variants, &metrics)? {
+    if let Some(path) = design_space_map(&folder, variants, metrics)? {
         written.push(path);
     }
     Ok(written)

@@ -490,7 +490,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     if spec.solver.batch_variants == Some(0) {
         problems.push("solver.batch_variants = 0 is not valid: give at least 1 (or leave it out)".into());
     }
-    let max_duration = excitations.iter().map(|(_, e)| e.total_duration_s()).fold(f64::INFINITY, f64::min);
+    let shortest_s = excitations.iter().map(|(_, e)| e.total_duration_s()).fold(f64::INFINITY, f64::min);
     let rate = spec.output.sample_rate_hz;
     let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };
     if decimation == 0 || ((decimation as f64) * h * rate - 1.0).abs() > 1e-9 {
@@ -501,10 +501,10 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         ));
     }
     let welch_segment_len = (spec.output.welch_segment_s * rate).round() as usize;
-    if welch_segment_len < 16 || spec.output.welch_segment_s > max_duration {
+    if welch_segment_len < 16 || spec.output.welch_segment_s > shortest_s {
         problems.push(format!(
             "output.welch_segment_s = {} is not valid: need at least 16 samples and at most the excitation's {} s",
-            spec.output.welch_segment_s, max_duration
+            spec.output.welch_segment_s, shortest_s
         ));
     }
     if !problems.is_empty() {

@@ -68,18 +68,12 @@ pub fn summarize(ids: &[u64], sexes: &[&str], values: &BTreeMap<String, Vec<Opti
     out
 }
 
-/// The main metrics' columns of a `metrics.parquet` (those it has), one entry per row.
-pub fn read_main_metrics(path: &std::path::Path) -> anyhow::Result<BTreeMap<String, Vec<Option<f64>>>> {
-    let df = crate::output::parquet::read_parquet(path)?;
-    let mut out = BTreeMap::new();
-    for name in MAIN_METRICS {
-        if let Ok(c) = df.column(name)
-            && let Ok(ca) = c.f64()
-        {
-            out.insert(name.to_string(), (0..ca.len()).map(|i| ca.get(i)).collect());
-        }
-    }
-    Ok(out)
+/// The main metrics' columns of a metrics table (those it has), one entry per row.
+pub fn main_metrics(metrics: &polars::prelude::DataFrame) -> BTreeMap<String, Vec<Option<f64>>> {
+    MAIN_METRICS
+        .iter()
+        .filter_map(|name| crate::output::parquet::column_f64(metrics, name).ok().map(|c| (name.to_string(), c)))
+        .collect()
 }
 
 /// The summary as table lines.
