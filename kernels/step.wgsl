@@ -206,21 +206,41 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         }
     }
     for (var k = 0u; k < header.n_contacts; k++) {
-        let link = topology[header.topo_contacts + 3u * k];
-        let law = topology[header.topo_contacts + 3u * k + 2u];
+        let t = header.topo_contacts + TOPO_CONTACT_WORDS * k;
+        let link = topology[t];
+        let law = topology[t + 2u];
+        let surface_link = topology[t + 3u];
         let o = header.param_contacts + k * CONTACT_FLOATS;
         let point = param3(o);
-        let normal = param3(o + 3u);
-        let t1 = param3(o + 6u);
-        let t2 = param3(o + 9u);
-        let surface = param3(o + 12u);
         let stiffness = param(o + 15u);
         let damping = param(o + 16u);
         let rot = w_rot[link];
         let p = w_pos[link] + rot * point;
         let v = w_v[link];
         let v_abs = rot * (v.lin + cross(v.ang, point));
-        let v_rel = v_abs - cross(seat_ang_vel, p);
+        var v_rel = v_abs - cross(seat_ang_vel, p);
+        // The surface in the seat frame (dynamics.rs `surface_at`): fixed for a seat surface, moving with
+        // its link for a body–body contact, whose velocity at the contact point is subtracted.
+        var normal = param3(o + 3u);
+        var t1 = param3(o + 6u);
+        var t2 = param3(o + 9u);
+        var surface = param3(o + 12u);
+        var anchor = g_anchor[k];
+        var s_rot = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
+        var s_pos = vec3<f32>(0.0);
+        let on_body = surface_link != NO_PARENT;
+        if on_body {
+            s_rot = w_rot[surface_link];
+            s_pos = w_pos[surface_link];
+            normal = s_rot * normal;
+            t1 = s_rot * t1;
+            t2 = s_rot * t2;
+            surface = s_pos + s_rot * surface;
+            anchor = s_pos + s_rot * anchor;
+            let local = transpose(s_rot) * (p - s_pos);
+            let vs = w_v[surface_link];
+            v_rel -= s_rot * (vs.lin + cross(vs.ang, local)) - cross(seat_ang_vel, p);
+        }
         let depth = dot(surface - p, normal);
         // Foam law (dynamics.rs): exactly k·δ when linear.
         let rate = -dot(v_rel, normal);
@@ -235,14 +255,15 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
             let cs = param(o + 18u);
             let limit = param(o + 19u) * normal_force;
             if project {
-                let d = p - g_anchor[k];
+                let d = p - anchor;
                 let d1 = dot(d, t1);
                 let d2 = dot(d, t2);
                 let elastic = ks * sqrt(d1 * d1 + d2 * d2);
                 let slide = select(0.0, 1.0 - limit / max(elastic, tiny), elastic > limit);
-                g_anchor[k] += t1 * (d1 * slide) + t2 * (d2 * slide);
+                anchor += t1 * (d1 * slide) + t2 * (d2 * slide);
+                g_anchor[k] = select(anchor, transpose(s_rot) * (anchor - s_pos), on_body);
             }
-            let d = p - g_anchor[k];
+            let d = p - anchor;
             let f1 = -(ks * dot(d, t1) + cs * dot(v_rel, t1));
             let f2 = -(ks * dot(d, t2) + cs * dot(v_rel, t2));
             let magnitude = sqrt(f1 * f1 + f2 * f2);
@@ -261,6 +282,12 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         w_cforce[k] = force;
         let f_link = transpose(rot) * force;
         w_fext[link] = Force(w_fext[link].ang + cross(point, f_link), w_fext[link].lin + f_link);
+        if on_body {
+            // The reaction on the surface's body, at the material point under the contact point.
+            let f_surface = transpose(s_rot) * (-force);
+            let at = transpose(s_rot) * (p - s_pos);
+            w_fext[surface_link] = Force(w_fext[surface_link].ang + cross(at, f_surface), w_fext[surface_link].lin + f_surface);
+        }
     }
 }
 
@@ -376,7 +403,7 @@ fn write_frame(sample: u32, b: Base) {
     for (var s = 0u; s < 3u; s++) {
         var total = vec3<f32>(0.0);
         for (var k = 0u; k < header.n_contacts; k++) {
-            if topology[header.topo_contacts + 3u * k + 1u] == s {
+            if topology[header.topo_contacts + TOPO_CONTACT_WORDS * k + 1u] == s {
                 total += w_cforce[k];
             }
         }

@@ -2,7 +2,7 @@
 //! on changes the response the way its source says.
 
 mod common;
-use ridesweep::model::features::{Features, MuscleTension, ReflexDelay, SensorMounting, WobblingViscera};
+use ridesweep::model::features::{Features, MuscleTension, ReflexDelay, SensorMounting, SeparateArms, WobblingViscera};
 use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
 use ridesweep::solver::{LinearModel, OutputLayout, Quantity, linearise, solve_equilibrium};
 
@@ -89,6 +89,13 @@ fn at_their_null_values_features_reproduce_the_reference_exactly() {
                     abdominal_mass_kg: 0.0,
                     ..Default::default()
                 }),
+                ..Default::default()
+            },
+        ),
+        (
+            "separate_arms of no mass",
+            Features {
+                separate_arms: Some(SeparateArms { mass_fraction: 0.0, ..Default::default() }),
                 ..Default::default()
             },
         ),
@@ -292,6 +299,8 @@ fn feature_sets() -> Vec<Vec<String>> {
         ["muscle_tension", "pelvis_mobility"],
         ["no_spine_compression", "wobbling_viscera"],
         ["no_seat_shear", "no_head_in_space"],
+        ["separate_arms", "wobbling_viscera"],
+        ["separate_arms", "no_seat_shear"],
     ] {
         sets.push(pair.iter().map(|s| s.to_string()).collect());
     }
@@ -409,4 +418,119 @@ fn reflex_delay_keeps_the_posture_and_weakens_the_damping() {
     println!("head z peak: no delay {base:.3}, 20/40/80 ms {peaks:.3?}");
     assert!(peaks.iter().all(|p| *p > 1.1 * base), "every delay weakens the damping: {base} {peaks:?}");
     assert!(peaks[1] > peaks[0] && peaks[1] > peaks[2], "largest near ωT ≈ 1: {peaks:?}");
+}
+
+/// de Leva's male mass percentage of `segment` (`../shared/reference/deleva1996_segments.csv`).
+fn deleva_male_percent(segment: &str) -> f64 {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/deleva1996_segments.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|f| f[0] == segment && f[2] == "M")
+        .map(|f| f[4].parse().unwrap())
+        .unwrap_or_else(|| panic!("{segment} not in {}", path.display()))
+}
+
+/// DESIGN §4.2 and seed 001 §7 (the arm mass lumped into the trunk "notably affects vertical vibration
+/// transmission"): with the arms separated the total mass is unchanged, the upper torso keeps de Leva's
+/// trunk share of its mass and inertia (the lumped body's × the share), the hands rest on the thighs and carry
+/// load, the seat, backrest and floor still carry exactly the weight (the hand force is internal), and
+/// the vertical transmission to the chest changes.
+#[test]
+fn separate_arms_keep_the_mass_lighten_the_torso_and_rest_the_hands_on_the_thighs() {
+    let f = grid();
+    let lumped = model_with(Features::default());
+    let arms = model_with(Features::from_names(&["separate_arms"]).unwrap());
+    assert_eq!(arms.dof_count(), lumped.dof_count() + 8);
+    assert!((arms.total_mass_kg() - lumped.total_mass_kg()).abs() < 1e-9);
+    let arm = deleva_male_percent("upper_arm") + deleva_male_percent("forearm") + deleva_male_percent("hand");
+    let share = 1.0 - 2.0 * arm / (deleva_male_percent("upper_trunk") + 2.0 * arm);
+    let torso = |m: &Model| {
+        let link = m.topology.body("upper_torso_with_arms").unwrap().link;
+        m.topology.links[link].mass
+    };
+    let (t0, t1) = (torso(&lumped), torso(&arms));
+    println!("upper torso {:.3} kg → {:.3} kg (share {share:.4})", t0.mass_kg, t1.mass_kg);
+    assert!((t1.mass_kg - share * t0.mass_kg).abs() < 1e-9);
+    for k in 0..3 {
+        let (a, b) = (t1.inertia_com_kgm2[k][k], share * t0.inertia_com_kgm2[k][k]);
+        assert!((a - b).abs() < 1e-9, "inertia {k}: {a} vs {b}");
+    }
+    let eq = solve_equilibrium(&arms).unwrap();
+    let dynamics = ridesweep::solver::Dynamics::<f64>::new(&arms);
+    let mut ws = ridesweep::solver::dynamics::Workspace::new(&dynamics);
+    let mut anchors = eq.state.anchors.clone();
+    dynamics.kinematics(&mut ws, &eq.state.q, &eq.state.qd, ridesweep::math::Vec3::zero());
+    dynamics.forces(
+        &mut ws,
+        &eq.state.q,
+        &eq.state.qd,
+        &eq.state.z,
+        &mut anchors,
+        ridesweep::math::Vec3::zero(),
+        false,
+    );
+    let weight = arms.total_mass_kg() * arms.gravity_mps2;
+    let mut seat_z = 0.0;
+    for (c, force) in arms.contacts.iter().zip(&ws.contact_force) {
+        if c.surface_link.is_none() {
+            seat_z += force.0[2];
+        }
+    }
+    let forearm_weight = 2.0
+        * arms.topology.links[arms.topology.body("forearm_hand_left").unwrap().link].mass.mass_kg
+        * arms.gravity_mps2
+        / 2.0;
+    for (c, n) in arms.contacts.iter().zip(&ws.contact_normal_force) {
+        if c.name.starts_with("hand") {
+            println!("{}: {n:.2} N (forearm and hand weigh {forearm_weight:.2} N)", c.name);
+            assert!(*n > 0.2 * forearm_weight && *n < 2.0 * forearm_weight, "{}: {n} N", c.name);
+        }
+    }
+    println!("seat, backrest and floor carry {seat_z:.4} N of {weight:.4} N");
+    assert!((seat_z - weight).abs() < 1e-6 * weight);
+    // Lighter upper torso, the forearms partly carried by the thighs: the vertical resonance of the
+    // apparent mass and of the head rises, and the apparent mass's peak changes notably.
+    for ch in [("seat_pan", Quantity::SurfaceForce, 2), ("head", Quantity::Accel, 2)] {
+        let (c0, c1) = (gains(&lumped, &linear(&lumped), ch, 2, &f), gains(&arms, &linear(&arms), ch, 2, &f));
+        let ((f0, p0), (f1, p1)) = (peak(&f, &c0), peak(&f, &c1));
+        println!(
+            "{} {:?} z per seat z: peak {p0:.3} at {f0:.1} Hz lumped, {p1:.3} at {f1:.1} Hz with arms",
+            ch.0, ch.1
+        );
+        assert!(f1 > f0, "{}: resonance {f0} → {f1} Hz", ch.0);
+        assert!((p1 - p0).abs() > 0.03 * p0, "{}: peak {p0} → {p1}", ch.0);
+    }
+}
+
+/// The arms fit every body of the population: for ANSUR II's 5th-percentile woman and 95th-percentile
+/// man the relaxed forearms settle onto the thighs with the hands carrying load, the mass is kept, and
+/// the model runs at the default step.
+#[test]
+fn separate_arms_fit_small_and_large_occupants() {
+    let ansur = ridesweep::population::AnsurDerived::built_in();
+    for name in ["ansur_F05", "ansur_M95"] {
+        let subject = ridesweep::sweep::spec::named_subject(&ansur, name).unwrap();
+        let mass = subject.mass_kg;
+        let params =
+            EhmParameters { features: Features::from_names(&["separate_arms"]).unwrap(), ..Default::default() };
+        let m = assemble_ehm(subject, Posture::erect_high(), &params).unwrap();
+        assert!((m.total_mass_kg() - mass).abs() < 1e-6 * mass, "{name}: {} kg", m.total_mass_kg());
+        let eq = solve_equilibrium(&m).unwrap();
+        let dynamics = ridesweep::solver::Dynamics::<f64>::new(&m);
+        let mut ws = ridesweep::solver::dynamics::Workspace::new(&dynamics);
+        let mut anchors = eq.state.anchors.clone();
+        let zero = ridesweep::math::Vec3::zero();
+        dynamics.kinematics(&mut ws, &eq.state.q, &eq.state.qd, zero);
+        dynamics.forces(&mut ws, &eq.state.q, &eq.state.qd, &eq.state.z, &mut anchors, zero, false);
+        for (c, n) in m.contacts.iter().zip(&ws.contact_normal_force) {
+            if c.name.starts_with("hand") {
+                println!("{name} {}: {n:.2} N", c.name);
+                assert!(*n > 1.0, "{name} {}: {n} N", c.name);
+            }
+        }
+        let frames = run(&m);
+        assert!(frames.iter().all(|f| f.iter().all(|v| v.is_finite())), "{name}");
+    }
 }

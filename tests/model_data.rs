@@ -77,3 +77,26 @@ fn a_time_step_above_the_stability_limit_is_refused() {
         1.25 * limit
     );
 }
+
+/// de Leva's arm segments as built in (`tables::DELEVA_ARM`, used by `separate_arms`) against the
+/// reference CSV, field by field.
+#[test]
+fn built_in_de_leva_arm_segments_equal_the_reference_table() {
+    use ridesweep::model::Sex;
+    use ridesweep::model::tables::DELEVA_ARM;
+    let text = reference("deleva1996_segments.csv");
+    let mut checked = 0;
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let sex = if f[2] == "F" { Sex::Female } else { Sex::Male };
+        let Some((_, _, s)) = DELEVA_ARM.iter().find(|(n, x, _)| *n == f[0] && *x == sex) else { continue };
+        let n: Vec<f64> = f[3..].iter().map(|v| v.parse().unwrap()).collect();
+        let built =
+            [s.length_m * 1000.0, s.mass_pct, s.com_pct, s.r_sagittal_pct, s.r_transverse_pct, s.r_longitudinal_pct];
+        for (a, b) in built.iter().zip(&n) {
+            assert!((a - b).abs() < 1e-9, "{line}: {a} vs {b}");
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, DELEVA_ARM.len());
+}

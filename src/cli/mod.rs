@@ -305,7 +305,7 @@ fn print_model(model: &crate::model::Model) {
     println!("EHM (seed 001), subject {}, posture {}", model.subject.label, model.posture.name);
     let springs = model.controllers.iter().filter(|c| c.ki == 0.0).count();
     println!(
-        "{} links, {} controllers ({springs} of them passive spring-dampers of hung masses), {} head-in-space loops, {} contacts ({:?}), {} sensors",
+        "{} links, {} controllers ({springs} of them passive spring-dampers: hung masses, relaxed arms), {} head-in-space loops, {} contacts ({:?}), {} sensors",
         model.topology.links.len(),
         model.controllers.len(),
         model.head_in_space.len(),
@@ -347,9 +347,13 @@ fn print_model(model: &crate::model::Model) {
     }
     println!("contacts:");
     for c in &model.contacts {
+        let surface = match c.surface_link {
+            Some(l) => model.topology.links[l].body.clone().unwrap_or_default(),
+            None => format!("{:?}", c.surface),
+        };
         println!(
-            "  {:<16} {:?} k {:>7.0} N/m  c {:>5.0} N·s/m  shear {:?}",
-            c.name, c.surface, c.stiffness_n_per_m, c.damping_n_s_per_m, c.shear
+            "  {:<16} {:<12} k {:>7.0} N/m  c {:>5.0} N·s/m  shear {:?}",
+            c.name, surface, c.stiffness_n_per_m, c.damping_n_s_per_m, c.shear
         );
     }
     println!(

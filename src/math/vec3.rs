@@ -62,6 +62,11 @@ impl<T: Real> Vec3<T> {
     pub fn norm(self) -> T {
         self.dot(self).sqrt()
     }
+    /// This vector over its length.
+    #[inline]
+    pub fn normalized(self) -> Self {
+        self.scale(T::one() / self.norm())
+    }
 }
 
 impl<T: Real> Add for Vec3<T> {

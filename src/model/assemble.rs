@@ -1,6 +1,7 @@
 //! Assembly of the EHM occupant (seed 001) from its tables, a posture and parameters: the tree of joint
 //! primitives, the controllers, the seat contacts and the sensors.
 
+use super::arms::{HandContact, add_arms, is_arm_joint};
 use super::elements::{ContactElement, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
 use super::features::Features;
 use super::posture::{BackSupport, Posture};
@@ -399,6 +400,7 @@ fn surface_frame(surface: Surface, posture: &Posture) -> ([f64; 3], [[f64; 3]; 2
             let (s, c) = posture.backrest_angle_deg.to_radians().sin_cos();
             ([c, 0.0, s], [Y, [-s, 0.0, c]])
         }
+        Surface::Body => unreachable!("body surfaces move with their link (place_contacts)"),
     }
 }
 
@@ -450,16 +452,25 @@ fn add_reflex_delay(
 /// The springs of the features' hung masses: (joint, mass kg, natural frequency Hz, damping ratio).
 type HungMass = (String, f64, f64, f64);
 
-/// Applies the features to the tables and parameters: joints locked or freed, masses hung on springs
-/// (visceral masses scaled with body mass), the tangential law, the head-in-space gains. Returns the
-/// edited tables and the hung masses.
+/// The tables and parameters after the features (see [`apply_features`]).
+struct Featured {
+    params: EhmParameters,
+    bodies: Vec<BodyRow>,
+    joints: Vec<JointRow>,
+    hung: Vec<HungMass>,
+    hands: Vec<HandContact>,
+}
+
+/// Applies the features to the tables and parameters: arms separated, joints locked or freed, masses
+/// hung on springs (visceral masses scaled with body mass), the tangential law, the head-in-space gains.
 fn apply_features(
     params: &EhmParameters,
+    subject: &Subject,
     bodies: &[BodyRow],
     joints: &[JointRow],
     mass_ratio: f64,
     move_point: &dyn Fn(&str, [f64; 3]) -> [f64; 3],
-) -> (EhmParameters, Vec<BodyRow>, Vec<JointRow>, Vec<HungMass>) {
+) -> Featured {
     let f = &params.features;
     let mut p = params.clone();
     if !f.seat_shear && p.shear_mode == ShearMode::Restraint {
@@ -471,6 +482,10 @@ fn apply_features(
     }
     let mut bodies = bodies.to_vec();
     let mut joints = joints.to_vec();
+    let hands = match &f.separate_arms {
+        Some(a) => add_arms(a, subject.sex, subject.stature_m, &mut bodies, &mut joints, move_point),
+        None => vec![],
+    };
     let mut scaled = f.clone();
     if let Some(v) = &mut scaled.wobbling_viscera {
         v.thoracic_mass_kg *= mass_ratio;
@@ -499,7 +514,7 @@ fn apply_features(
             }
         }
     }
-    (p, bodies, joints, hung)
+    Featured { params: p, bodies, joints, hung, hands }
 }
 
 /// Assembles a model from body and joint tables as given (for example read with
@@ -537,7 +552,8 @@ fn assemble_with(
         None => p,
     };
     let mass_ratio = scaling.map_or(1.0, |s| s.mass_ratio);
-    let (params, bodies, joints, hung) = apply_features(params, bodies, joints, mass_ratio, &move_point);
+    let Featured { params, bodies, joints, hung, hands } =
+        apply_features(params, &subject, bodies, joints, mass_ratio, &move_point);
     let params = &params;
     let topology = build_topology(&bodies, &joints, &posture)?;
     // A joint freed by a feature starts where the posture locked it.
@@ -577,6 +593,20 @@ fn assemble_with(
         if let (Some(p), "sacroiliac") = (&params.features.pelvis_mobility, joint) {
             gains = JointGains { kp: p.stiffness_nm_per_rad, kd: p.damping_nms_per_rad };
         }
+        // Relaxed arms (separate_arms): passive spring-dampers without integral action, so the forearms
+        // settle onto the thighs under their weight.
+        let relaxed_arm = match (&params.features.separate_arms, is_arm_joint(joint)) {
+            (Some(a), true) => {
+                gains = if joint.starts_with("shoulder") {
+                    JointGains { kp: a.shoulder_stiffness_nm_per_rad, kd: a.shoulder_damping_nms_per_rad }
+                } else {
+                    JointGains { kp: a.elbow_stiffness_nm_per_rad, kd: a.elbow_damping_nms_per_rad }
+                };
+                true
+            }
+            _ => false,
+        };
+        let integral_rate = if relaxed_arm { 0.0 } else { params.integral_rate_per_s };
         let factor = scaling.map_or(1.0, |s| s.gain_factor(joint, primitive));
         let (tension_k, tension_c) =
             params.features.muscle_tension.map_or((1.0, 1.0), |t| (t.stiffness_factor, t.damping_factor));
@@ -584,7 +614,7 @@ fn assemble_with(
             dof,
             reference: nominal_q[dof],
             kp: gains.kp * factor * tension_k,
-            ki: gains.kp * factor * tension_k * params.integral_rate_per_s,
+            ki: gains.kp * factor * tension_k * integral_rate,
             kd: gains.kd * factor * tension_c,
             leak_per_s: 0.0,
         });
@@ -630,7 +660,7 @@ fn assemble_with(
         gravity_mps2: params.gravity_mps2,
         nominal_q,
     };
-    model.contacts = place_contacts(&model, params, &move_point)?;
+    model.contacts = place_contacts(&model, params, &move_point, &hands)?;
     Ok(model)
 }
 
@@ -644,10 +674,25 @@ fn place(topology: &Topology, key: &str, body: &str, p: [f64; 3]) -> Result<(usi
     Ok((b.link, b.link_point(p)))
 }
 
+/// The tangential law of a contact with coefficients `cp` under the shear mode in force.
+fn shear_law(mode: ShearMode, cp: &ContactParameters) -> ShearLaw {
+    match mode {
+        ShearMode::Restraint => ShearLaw::Restraint {
+            stiffness_n_per_m: cp.shear_stiffness_n_per_m,
+            damping_n_s_per_m: cp.shear_damping_n_s_per_m,
+            slip_coefficient: cp.friction_coefficient,
+        },
+        ShearMode::Friction { ramp_velocity_mps } => {
+            ShearLaw::Friction { coefficient: cp.friction_coefficient, ramp_velocity_mps }
+        }
+    }
+}
+
 fn place_contacts(
     model: &Model,
     params: &EhmParameters,
     move_point: &dyn Fn(&str, [f64; 3]) -> [f64; 3],
+    hands: &[HandContact],
 ) -> Result<Vec<ContactElement>, ModelError> {
     let dynamics = Dynamics::<f64>::new(model);
     let mut ws = Workspace::new(&dynamics);
@@ -662,7 +707,7 @@ fn place_contacts(
             (Surface::SeatPan, true) => params.buttock,
             (Surface::SeatPan, false) => params.thigh,
             (Surface::Backrest, _) => params.backrest,
-            (Surface::Floor, _) => params.foot,
+            (Surface::Floor | Surface::Body, _) => params.foot,
         };
         if name.starts_with("buttock") {
             let side = if name.ends_with("_left") { 1.0 } else { -1.0 };
@@ -673,20 +718,12 @@ fn place_contacts(
         let (normal, tangents) = surface_frame(surface, &model.posture);
         let (nominal, _) = dynamics.point_state(&ws, link, Vec3(point_m), Vec3::zero());
         let precompression = cp.preload_n / cp.stiffness_n_per_m;
-        let shear = match params.shear_mode {
-            ShearMode::Restraint => ShearLaw::Restraint {
-                stiffness_n_per_m: cp.shear_stiffness_n_per_m,
-                damping_n_s_per_m: cp.shear_damping_n_s_per_m,
-                slip_coefficient: cp.friction_coefficient,
-            },
-            ShearMode::Friction { ramp_velocity_mps } => {
-                ShearLaw::Friction { coefficient: cp.friction_coefficient, ramp_velocity_mps }
-            }
-        };
+        let shear = shear_law(params.shear_mode, &cp);
         contacts.push(ContactElement {
             name: name.into(),
             surface,
             link,
+            surface_link: None,
             point_m,
             normal,
             tangents,
@@ -700,6 +737,40 @@ fn place_contacts(
                 _ => Default::default(),
             },
         });
+    }
+    if let Some(arms) = &params.features.separate_arms {
+        let cp = ContactParameters {
+            stiffness_n_per_m: arms.hand_stiffness_n_per_m,
+            damping_n_s_per_m: arms.hand_damping_n_s_per_m,
+            shear_stiffness_n_per_m: arms.hand_shear_stiffness_n_per_m,
+            shear_damping_n_s_per_m: arms.hand_shear_damping_n_s_per_m,
+            friction_coefficient: arms.hand_friction_coefficient,
+            preload_n: 0.0,
+        };
+        for h in hands {
+            // The thigh's surface, in the thigh's link frame, under the hand where the nominal posture
+            // puts it (the relaxed arm then settles onto it at equilibrium).
+            let (link, point_m) = place(&model.topology, &format!("contact.{}", h.name), &h.hand_body, h.point_m)?;
+            let thigh = model.topology.body(&h.thigh_body).expect("thigh");
+            let (nominal, _) = dynamics.point_state(&ws, link, Vec3(point_m), Vec3::zero());
+            let local = ws.rot[thigh.link].tr_mul_vec(nominal - ws.pos[thigh.link]).0;
+            let direction = |d: [f64; 3]| mat_vec(&thigh.rotation, d);
+            contacts.push(ContactElement {
+                name: h.name.clone(),
+                surface: Surface::Body,
+                link,
+                surface_link: Some(thigh.link),
+                point_m,
+                normal: direction(h.normal),
+                tangents: h.tangents.map(direction),
+                surface_point_m: local,
+                anchor_m: local,
+                stiffness_n_per_m: cp.stiffness_n_per_m,
+                damping_n_s_per_m: cp.damping_n_s_per_m,
+                shear: shear_law(params.shear_mode, &cp),
+                foam: Default::default(),
+            });
+        }
     }
     Ok(contacts)
 }

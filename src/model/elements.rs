@@ -8,6 +8,9 @@ pub enum Surface {
     SeatPan,
     Backrest,
     Floor,
+    /// A surface of the occupant's own body (the `separate_arms` feature's hands on the thighs): the
+    /// force is internal, so it is in no seat total.
+    Body,
 }
 
 /// The tangential law of a contact, in the plane of the surface.
@@ -33,13 +36,17 @@ pub struct ContactElement {
     /// The link carrying the body point, and the point in that link's frame (m).
     pub link: usize,
     pub point_m: [f64; 3],
-    /// Unit normal of the surface in the seat frame, pointing out of the seat into the body.
+    /// The link that carries the surface (a body–body contact, `Surface::Body`), or `None` for the seat,
+    /// whose surfaces are fixed in the seat frame. The normal, tangents, surface point and anchor below
+    /// are in this link's frame (the seat frame for `None`); the surface link takes the reaction.
+    pub surface_link: Option<usize>,
+    /// Unit normal of the surface, pointing out of the surface into the body.
     pub normal: [f64; 3],
-    /// Two unit vectors spanning the surface plane (seat frame).
+    /// Two unit vectors spanning the surface plane.
     pub tangents: [[f64; 3]; 2],
-    /// A point on the undeformed surface (seat frame, m): the penetration is `(surface − p)·normal`.
+    /// A point on the undeformed surface (m): the penetration is `(surface − p)·normal`.
     pub surface_point_m: [f64; 3],
-    /// The shear anchor at the start of a run (seat frame, m): the body point in the nominal posture.
+    /// The shear anchor at the start of a run (m): the body point in the nominal posture.
     pub anchor_m: [f64; 3],
     /// Normal stiffness (N/m, > 0) and damping (N·s/m, ≥ 0).
     pub stiffness_n_per_m: f64,

@@ -24,8 +24,56 @@ pub const FEATURE_NAMES: [&str; 10] = [
     "reflex_delay",
 ];
 
-/// Features not built yet: named so that a request for one says so instead of being ignored.
-pub const NOT_BUILT: [&str; 1] = ["separate_arms"];
+/// The arms as bodies of their own (seed 000 §2.1 models arms and forearms; seed 001's conclusion names
+/// the lumped arms among its limitations; seed 004's DAViD rests the hands on the thighs): each upper arm
+/// and forearm (with its hand) taken out of the upper torso by de Leva's (1996) mass fractions, on a
+/// spherical shoulder and a revolute elbow, the hand resting on the thigh through seed 004's hand–thigh
+/// spring-damper (built in `model::arms`). The arm joints are relaxed: PD without integral action, so the
+/// forearms settle onto the thighs and the hands carry part of the arms' weight. Null value:
+/// `mass_fraction` 0 (nothing taken out, no joints, no contacts).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeparateArms {
+    /// Share of de Leva's arm masses taken out of the upper torso (0–1); 1 by default.
+    pub mass_fraction: f64,
+    /// Shoulder stiffness about each axis (N·m/rad); chosen 30 (relaxed: passive tissue and low muscle
+    /// tone, the order of the passive shoulder moments in the literature). Valid 1–1,000.
+    pub shoulder_stiffness_nm_per_rad: f64,
+    /// Shoulder damping (N·m·s/rad); chosen 3. Valid 0–100.
+    pub shoulder_damping_nms_per_rad: f64,
+    /// Elbow stiffness (N·m/rad); chosen 15. Valid 1–1,000.
+    pub elbow_stiffness_nm_per_rad: f64,
+    /// Elbow damping (N·m·s/rad); chosen 1.5. Valid 0–100.
+    pub elbow_damping_nms_per_rad: f64,
+    /// Hand–thigh normal stiffness (N/m) and damping (N·s/m): seed 004 Table 1, 100,000 and 50. Valid
+    /// 1,000–1,000,000 and 0–5,000.
+    pub hand_stiffness_n_per_m: f64,
+    pub hand_damping_n_s_per_m: f64,
+    /// Hand–thigh tangential stiffness (N/m) and damping (N·s/m): seed 004 Table 1, 25,000 and 50.
+    /// Valid 0–1,000,000 and 0–5,000.
+    pub hand_shear_stiffness_n_per_m: f64,
+    pub hand_shear_damping_n_s_per_m: f64,
+    /// Friction coefficient of the palm on the thigh (the shear's force limit); chosen 0.8 (skin on
+    /// clothing, 0.4–1). Valid 0–5.
+    pub hand_friction_coefficient: f64,
+}
+
+impl Default for SeparateArms {
+    fn default() -> Self {
+        SeparateArms {
+            mass_fraction: 1.0,
+            shoulder_stiffness_nm_per_rad: 30.0,
+            shoulder_damping_nms_per_rad: 3.0,
+            elbow_stiffness_nm_per_rad: 15.0,
+            elbow_damping_nms_per_rad: 1.5,
+            hand_stiffness_n_per_m: 100_000.0,
+            hand_damping_n_s_per_m: 50.0,
+            hand_shear_stiffness_n_per_m: 25_000.0,
+            hand_shear_damping_n_s_per_m: 50.0,
+            hand_friction_coefficient: 0.8,
+        }
+    }
+}
 
 /// Stiffening and hysteretic seat and backrest cushions (seed 001 §4.4, seed 004 Fig. 6), in the law
 /// of [`super::FoamLaw`]. Null value: stiffening 0 and hysteresis 0 (the linear contact).
@@ -188,6 +236,7 @@ pub struct Features {
     pub muscle_tension: Option<MuscleTension>,
     pub pelvis_mobility: Option<PelvisMobility>,
     pub wobbling_viscera: Option<WobblingViscera>,
+    pub separate_arms: Option<SeparateArms>,
     pub sensor_mounting: Option<SensorMounting>,
     pub foam_nonlinearity: Option<FoamNonlinearity>,
     #[serde(default)]
@@ -204,6 +253,7 @@ impl Default for Features {
             muscle_tension: None,
             pelvis_mobility: None,
             wobbling_viscera: None,
+            separate_arms: None,
             sensor_mounting: None,
             foam_nonlinearity: None,
             reflex_delay: None,
@@ -242,14 +292,10 @@ impl Features {
             "muscle_tension" => self.muscle_tension = on.then(MuscleTension::default),
             "pelvis_mobility" => self.pelvis_mobility = on.then(PelvisMobility::default),
             "wobbling_viscera" => self.wobbling_viscera = on.then(WobblingViscera::default),
+            "separate_arms" => self.separate_arms = on.then(SeparateArms::default),
             "sensor_mounting" => self.sensor_mounting = on.then(SensorMounting::default),
             "foam_nonlinearity" => self.foam_nonlinearity = on.then(FoamNonlinearity::default),
             "reflex_delay" => self.reflex_delay = on.then(ReflexDelay::default),
-            f if NOT_BUILT.contains(&f) => {
-                if on {
-                    return Err(format!("feature \"{f}\" is not built yet; built: {}", Self::built().join(", ")));
-                }
-            }
             f => {
                 return Err(format!(
                     "\"{f}\" is not a feature; valid: {} (prefix no_ to turn one off)",
@@ -260,9 +306,9 @@ impl Features {
         Ok(())
     }
 
-    /// The features that can be switched on.
+    /// The features that can be switched on (every feature of DESIGN §4.2).
     pub fn built() -> Vec<&'static str> {
-        FEATURE_NAMES.iter().copied().filter(|f| !NOT_BUILT.contains(f)).collect()
+        FEATURE_NAMES.to_vec()
     }
 
     /// The names of the features that are on.
@@ -272,7 +318,7 @@ impl Features {
             self.head_in_space,
             self.seat_shear,
             self.wobbling_viscera.is_some(),
-            false,
+            self.separate_arms.is_some(),
             self.muscle_tension.is_some(),
             self.foam_nonlinearity.is_some(),
             self.sensor_mounting.is_some(),
@@ -303,6 +349,18 @@ impl Features {
             check("wobbling_viscera.abdominal_mass_kg", v.abdominal_mass_kg, 0.0, 15.0);
             check("wobbling_viscera.natural_frequency_hz", v.natural_frequency_hz, 1.0, 20.0);
             check("wobbling_viscera.damping_ratio", v.damping_ratio, 0.0, 2.0);
+        }
+        if let Some(a) = &self.separate_arms {
+            check("separate_arms.mass_fraction", a.mass_fraction, 0.0, 1.0);
+            check("separate_arms.shoulder_stiffness_nm_per_rad", a.shoulder_stiffness_nm_per_rad, 1.0, 1_000.0);
+            check("separate_arms.shoulder_damping_nms_per_rad", a.shoulder_damping_nms_per_rad, 0.0, 100.0);
+            check("separate_arms.elbow_stiffness_nm_per_rad", a.elbow_stiffness_nm_per_rad, 1.0, 1_000.0);
+            check("separate_arms.elbow_damping_nms_per_rad", a.elbow_damping_nms_per_rad, 0.0, 100.0);
+            check("separate_arms.hand_stiffness_n_per_m", a.hand_stiffness_n_per_m, 1e3, 1e6);
+            check("separate_arms.hand_damping_n_s_per_m", a.hand_damping_n_s_per_m, 0.0, 5_000.0);
+            check("separate_arms.hand_shear_stiffness_n_per_m", a.hand_shear_stiffness_n_per_m, 0.0, 1e6);
+            check("separate_arms.hand_shear_damping_n_s_per_m", a.hand_shear_damping_n_s_per_m, 0.0, 5_000.0);
+            check("separate_arms.hand_friction_coefficient", a.hand_friction_coefficient, 0.0, 5.0);
         }
         if let Some(f) = &self.foam_nonlinearity {
             if f.doubling_depth_m != f64::INFINITY {
@@ -370,12 +428,19 @@ pub(crate) fn take_mass(
         }
         let keep = (b.mass_kg - share) / b.mass_kg;
         b.inertia_kgm2 = b.inertia_kgm2.map(|i| i * keep);
+        b.products_kgm2 = b.products_kgm2.map(|i| i * keep);
         b.mass_kg -= share;
     }
     let centre = at.unwrap_or(centre);
     let radius_m: f64 = 0.08;
     let i = 0.4 * mass * radius_m * radius_m;
-    bodies.push(BodyRow { name: name.into(), mass_kg: mass, inertia_kgm2: [i; 3], cg_printed_m: centre });
+    bodies.push(BodyRow {
+        name: name.into(),
+        mass_kg: mass,
+        inertia_kgm2: [i; 3],
+        products_kgm2: [0.0; 3],
+        cg_printed_m: centre,
+    });
     JointRow {
         name: name.into(),
         parent: from[0].into(),
@@ -396,8 +461,7 @@ mod tests {
         assert_eq!(f.enabled(), vec!["head_in_space", "seat_shear", "muscle_tension"]);
         let e = Features::from_names(&["wobbly"]).unwrap_err();
         assert!(e.contains("\"wobbly\" is not a feature; valid: spine_compression, head_in_space"), "{e}");
-        let e = Features::from_names(&["separate_arms"]).unwrap_err();
-        assert!(e.contains("not built yet"), "{e}");
+        assert!(Features::from_names(&["separate_arms"]).unwrap().separate_arms.is_some());
         let bad = Features {
             muscle_tension: Some(MuscleTension { stiffness_factor: 0.5, damping_factor: 1.3 }),
             ..Default::default()

@@ -2,6 +2,7 @@
 //! the tables of seed 001 and the contact coefficients of seed 004, for a posture. The stepper in
 //! `solver` reads nothing but these tables.
 
+pub mod arms;
 pub mod assemble;
 mod elements;
 mod error;

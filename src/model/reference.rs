@@ -54,6 +54,7 @@ fn seat_pad(
         name: name.into(),
         surface: Surface::SeatPan,
         link,
+        surface_link: None,
         point_m: [0.0; 3],
         normal: [0.0, 0.0, 1.0],
         tangents: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
@@ -86,6 +87,32 @@ pub fn sdof_on_contact(mass_kg: f64, stiffness_n_per_m: f64, damping_n_s_per_m: 
     });
     let contact = seat_pad("spring", 0, stiffness_n_per_m, damping_n_s_per_m, ShearLaw::None);
     passive_model("sdof", mass_kg, topology, vec![contact], ("body", [0.0; 3]))
+}
+
+/// Two bodies stacked on vertical prismatic joints: `lower` (mass kg, contact stiffness N/m, damping
+/// N·s/m) on the seat pan, `upper` resting on the lower body through a body–body contact whose surface
+/// moves with the lower body; sensor on the upper body. Base-excitation transmissibility of the upper
+/// body: the two-degree-of-freedom closed form (`tests/reference_problems.rs`).
+pub fn two_body_stack(lower: (f64, f64, f64), upper: (f64, f64, f64)) -> Model {
+    let mut topology = Topology::default();
+    for (name, m) in [("lower", lower.0), ("upper", upper.0)] {
+        topology.push(Link {
+            name: format!("{name}.z"),
+            parent: None,
+            kind: JointKind::Prismatic,
+            axis: [0.0, 0.0, 1.0],
+            origin_in_parent_m: [0.0; 3],
+            mass: body(m, [0.0; 3], 0.1),
+            body: Some(name.into()),
+        });
+    }
+    let seat = seat_pad("seat", 0, lower.1, lower.2, ShearLaw::None);
+    let stack = ContactElement {
+        surface: Surface::Body,
+        surface_link: Some(0),
+        ..seat_pad("stack", 1, upper.1, upper.2, ShearLaw::None)
+    };
+    passive_model("stack", lower.0 + upper.0, topology, vec![seat, stack], ("upper", [0.0; 3]))
 }
 
 /// A compound pendulum: a body of `mass_kg` whose centre of mass hangs `length_m` below a revolute

@@ -32,6 +32,12 @@ fn deleva_group(body: &str) -> &'static str {
     }
 }
 
+/// de Leva's mass percentage (of body mass) of the segment group that makes up EHM body `body`.
+pub(crate) fn deleva_group_percent(body: &str, sex: Sex) -> f64 {
+    let (_, f, m) = DELEVA_GROUPS.iter().find(|(g, _, _)| *g == deleva_group(body)).expect("group");
+    if sex == Sex::Female { *f } else { *m }
+}
+
 /// The leg side of a body of the leg chain (thighs, legs, feet), whose geometry scales with leg length.
 fn leg_side(body: &str) -> Option<&'static str> {
     let leg = body.starts_with("thigh") || body.starts_with("leg") || body.starts_with("foot");
@@ -166,9 +172,15 @@ impl BodyScaling {
             .map(|(b, w)| {
                 let mass_kg = self.mass_kg * w / total;
                 let length = if leg_side(&b.name).is_some() { self.leg } else { self.trunk };
-                let inertia = b.inertia_kgm2.map(|i| i * (mass_kg / b.mass_kg) * length * length);
+                let factor = (mass_kg / b.mass_kg) * length * length;
                 let cg = mirror_y(self.point(&b.name, mirror_y(b.cg_printed_m), &hips));
-                BodyRow { name: b.name.clone(), mass_kg, inertia_kgm2: inertia, cg_printed_m: cg }
+                BodyRow {
+                    name: b.name.clone(),
+                    mass_kg,
+                    inertia_kgm2: b.inertia_kgm2.map(|i| i * factor),
+                    products_kgm2: b.products_kgm2.map(|i| i * factor),
+                    cg_printed_m: cg,
+                }
             })
             .collect();
         let scaled_joints = joints
@@ -197,6 +209,12 @@ impl BodyScaling {
             cp.damping_n_s_per_m *= c;
             cp.shear_damping_n_s_per_m *= c;
             cp.preload_n *= self.mass_ratio;
+        }
+        if let Some(a) = &mut p.features.separate_arms {
+            a.hand_stiffness_n_per_m *= k;
+            a.hand_shear_stiffness_n_per_m *= k;
+            a.hand_damping_n_s_per_m *= c;
+            a.hand_shear_damping_n_s_per_m *= c;
         }
         let his = match self.rules.controller_gains {
             GainRule::Unscaled => 1.0,

@@ -6,8 +6,8 @@
 //! can also be read from a CSV file of the same columns (`../shared/reference/seed001_ehm_*.csv`), and
 //! every bad row is refused with its file, line, key and the valid range.
 
-use super::ModelError;
 use super::topology::MassProperties;
+use super::{ModelError, Sex};
 
 /// One row of seed 001 Table 1: mass (kg), principal inertia about the CG (kg·m²), CG relative to the
 /// pelvis (m, as printed: right side at +y).
@@ -15,8 +15,58 @@ use super::topology::MassProperties;
 pub struct BodyRow {
     pub name: String,
     pub mass_kg: f64,
+    /// Moments of inertia about the centre of gravity along the table axes (kg·m²): xx, yy, zz.
     pub inertia_kgm2: [f64; 3],
+    /// Products of inertia (the tensor's off-diagonal elements, kg·m²) in the printed axes: xy, xz, yz;
+    /// zero for seed 001's bodies, set for bodies built inclined (the `separate_arms` segments).
+    pub products_kgm2: [f64; 3],
     pub cg_printed_m: [f64; 3],
+}
+
+/// One segment of de Leva (1996) Table 4 (`../shared/reference/deleva1996_segments.csv`), for one sex.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DeLevaSegment {
+    /// Segment length between its endpoints (m) in de Leva's reference subject.
+    pub length_m: f64,
+    /// Mass as a percentage of body mass.
+    pub mass_pct: f64,
+    /// Centre of mass from the first endpoint, percent of the length.
+    pub com_pct: f64,
+    /// Radii of gyration (percent of the length) about the antero-posterior ("sagittal"), medio-lateral
+    /// ("transverse") and long axes.
+    pub r_sagittal_pct: f64,
+    pub r_transverse_pct: f64,
+    pub r_longitudinal_pct: f64,
+}
+
+/// de Leva's reference statures (m): female 1.735, male 1.741.
+pub const DELEVA_STATURE_M: [(Sex, f64); 2] = [(Sex::Female, 1.735), (Sex::Male, 1.741)];
+
+/// de Leva (1996) upper arm (shoulder to elbow joint centre), forearm (elbow to wrist) and hand (wrist to
+/// the third metacarpale), female then male.
+pub const DELEVA_ARM: [(&str, Sex, DeLevaSegment); 6] = [
+    ("upper_arm", Sex::Female, segment(275.1, 2.55, 57.54, 27.8, 26.0, 14.8)),
+    ("upper_arm", Sex::Male, segment(281.7, 2.71, 57.72, 28.5, 26.9, 15.8)),
+    ("forearm", Sex::Female, segment(264.3, 1.38, 45.59, 26.1, 25.7, 9.4)),
+    ("forearm", Sex::Male, segment(268.9, 1.62, 45.74, 27.6, 26.5, 12.1)),
+    ("hand", Sex::Female, segment(78.0, 0.56, 74.74, 53.1, 45.4, 33.5)),
+    ("hand", Sex::Male, segment(86.2, 0.61, 79.00, 62.8, 51.3, 40.1)),
+];
+
+const fn segment(length_mm: f64, mass_pct: f64, com_pct: f64, r_sag: f64, r_trans: f64, r_long: f64) -> DeLevaSegment {
+    DeLevaSegment {
+        length_m: length_mm / 1000.0,
+        mass_pct,
+        com_pct,
+        r_sagittal_pct: r_sag,
+        r_transverse_pct: r_trans,
+        r_longitudinal_pct: r_long,
+    }
+}
+
+/// The de Leva arm segment `name` of `sex`.
+pub fn deleva_arm(name: &str, sex: Sex) -> DeLevaSegment {
+    DELEVA_ARM.iter().find(|(n, s, _)| *n == name && *s == sex).map(|r| r.2).expect("de Leva arm segment")
 }
 
 /// The joint types of seed 001 Table 2.
@@ -69,7 +119,7 @@ pub fn mirror_y(p: [f64; 3]) -> [f64; 3] {
 }
 
 fn body(name: &str, mass_kg: f64, inertia_kgm2: [f64; 3], cg_printed_m: [f64; 3]) -> BodyRow {
-    BodyRow { name: name.into(), mass_kg, inertia_kgm2, cg_printed_m }
+    BodyRow { name: name.into(), mass_kg, inertia_kgm2, products_kgm2: [0.0; 3], cg_printed_m }
 }
 
 /// Seed 001 Table 1.
@@ -116,10 +166,25 @@ impl BodyRow {
     /// The body's mass properties in table coordinates of this project's frame (y mirrored).
     pub fn mass_properties(&self) -> MassProperties {
         let [ixx, iyy, izz] = self.inertia_kgm2;
+        // Mirroring y flips the sign of the products that involve y.
+        let [ixy, ixz, iyz] = self.products_kgm2;
+        let (ixy, iyz) = (-ixy, -iyz);
         MassProperties {
             mass_kg: self.mass_kg,
             com_m: mirror_y(self.cg_printed_m),
-            inertia_com_kgm2: [[ixx, 0.0, 0.0], [0.0, iyy, 0.0], [0.0, 0.0, izz]],
+            inertia_com_kgm2: [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]],
+        }
+    }
+
+    /// The row of a body whose mass properties are given in this project's frame (y mirrored back).
+    pub fn from_mass_properties(name: &str, mp: &MassProperties) -> BodyRow {
+        let i = &mp.inertia_com_kgm2;
+        BodyRow {
+            name: name.into(),
+            mass_kg: mp.mass_kg,
+            inertia_kgm2: [i[0][0], i[1][1], i[2][2]],
+            products_kgm2: [-i[0][1], i[0][2], -i[1][2]],
+            cg_printed_m: mirror_y(mp.com_m),
         }
     }
 }

@@ -110,7 +110,7 @@ pub fn record(
             .collect();
         let every = ((1.0 / POSE_RATE_HZ) / plan.time_step_s).round().max(1.0) as usize;
         let mut frame = vec![Vec::new()];
-        let mut surfaces: Option<Vec<usize>> = None;
+        let mut surfaces: Option<Vec<Option<usize>>> = None;
         let mut failure: Option<anyhow::Error> = None;
         let unstable = run_observed(
             &variant.model,

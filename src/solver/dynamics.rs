@@ -69,6 +69,9 @@ pub struct LinkConst<T> {
 #[derive(Clone, Debug)]
 pub struct ContactConst<T> {
     pub link: usize,
+    /// The link carrying the surface (body–body contact), or `None` for a seat surface; `normal`,
+    /// `tangents`, `surface_point` and the contact's anchor are in that link's frame.
+    pub surface_link: Option<usize>,
     pub point: Vec3<T>,
     pub normal: Vec3<T>,
     pub tangents: [Vec3<T>; 2],
@@ -81,6 +84,18 @@ pub struct ContactConst<T> {
     pub stiffening: T,
     pub hysteresis: T,
     pub inv_hysteresis_velocity: T,
+}
+
+/// A contact's surface in the seat frame at one instant (see [`Dynamics::surface_at`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceState<T> {
+    pub normal: Vec3<T>,
+    pub tangents: [Vec3<T>; 2],
+    /// A point of the undeformed surface and the shear anchor (seat frame, m).
+    pub point: Vec3<T>,
+    pub anchor: Vec3<T>,
+    /// The surface's velocity relative to the seat at the contact point (m/s; zero for a seat surface).
+    pub velocity: Vec3<T>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -193,7 +208,7 @@ pub fn structure_of(m: &Model) -> [Vec<(usize, usize, usize)>; 5] {
                 ShearLaw::Restraint { .. } => 1,
                 ShearLaw::Friction { .. } => 2,
             };
-            (c.link, c.surface as usize, law)
+            (c.link, c.surface as usize + 8 * law, c.surface_link.unwrap_or(usize::MAX))
         })
         .collect();
     let controllers = m.controllers.iter().map(|c| (c.dof, 0, 0)).collect();
@@ -263,6 +278,7 @@ impl<T: Real> Dynamics<T> {
                 };
                 ContactConst {
                     link: c.link,
+                    surface_link: c.surface_link,
                     point: v(&|m| m.contacts[k].point_m),
                     normal: v(&|m| m.contacts[k].normal),
                     tangents: [v(&|m| m.contacts[k].tangents[0]), v(&|m| m.contacts[k].tangents[1])],
@@ -369,6 +385,48 @@ impl<T: Real> Dynamics<T> {
         (p, v_abs - seat_ang_vel.cross(p))
     }
 
+    /// A contact's surface in the seat frame for the current kinematics, with the anchor `anchor` (in
+    /// the surface's frame) and the surface's velocity at the seat-frame point `p`.
+    #[inline]
+    pub fn surface_at(
+        &self,
+        ws: &Workspace<T>,
+        c: &ContactConst<T>,
+        anchor: Vec3<T>,
+        p: Vec3<T>,
+        seat_ang_vel: Vec3<T>,
+    ) -> SurfaceState<T> {
+        match c.surface_link {
+            None => SurfaceState {
+                normal: c.normal,
+                tangents: c.tangents,
+                point: c.surface_point,
+                anchor,
+                velocity: Vec3::zero(),
+            },
+            Some(s) => {
+                let (rot, pos) = (&ws.rot[s], ws.pos[s]);
+                let local = rot.tr_mul_vec(p - pos);
+                SurfaceState {
+                    normal: rot.mul_vec(c.normal),
+                    tangents: [rot.mul_vec(c.tangents[0]), rot.mul_vec(c.tangents[1])],
+                    point: pos + rot.mul_vec(c.surface_point),
+                    anchor: pos + rot.mul_vec(anchor),
+                    velocity: self.point_state(ws, s, local, seat_ang_vel).1,
+                }
+            }
+        }
+    }
+
+    /// A seat-frame point in the frame of contact `c`'s surface (the seat frame itself for a seat surface).
+    #[inline]
+    pub fn to_surface(&self, ws: &Workspace<T>, c: &ContactConst<T>, p: Vec3<T>) -> Vec3<T> {
+        match c.surface_link {
+            None => p,
+            Some(s) => ws.rot[s].tr_mul_vec(p - ws.pos[s]),
+        }
+    }
+
     /// Actuator torques (PID, head-in-space) and contact forces for the current kinematics.
     /// With `anchors_to_project`, shear anchors that the limited force has been exceeded at are moved
     /// first (the contact slips); this is done once per time step, at its first stage.
@@ -400,14 +458,16 @@ impl<T: Real> Dynamics<T> {
             }
         }
         for (k, c) in self.contacts.iter().enumerate() {
-            let (p, v_rel) = self.point_state(ws, c.link, c.point, seat_ang_vel);
+            let (p, v_body) = self.point_state(ws, c.link, c.point, seat_ang_vel);
+            let s = self.surface_at(ws, c, anchors[k], p, seat_ang_vel);
+            let v_rel = v_body - s.velocity;
             let (zero, one) = (T::zero(), T::one());
             // Below 1e-12 a magnitude is treated as zero (guards the divisions of the limit laws).
             let tiny = T::from_f64(1e-12);
-            let depth = (c.surface_point - p).dot(c.normal);
+            let depth = (s.point - p).dot(s.normal);
             // Foam law (exactly k·δ when linear: both factors are then 1), then compression only, and no
             // adhesion: the damper cannot pull the body onto the seat.
-            let rate = -v_rel.dot(c.normal);
+            let rate = -v_rel.dot(s.normal);
             let r = rate * c.inv_hysteresis_velocity;
             let elastic = c.stiffness
                 * depth
@@ -415,38 +475,47 @@ impl<T: Real> Dynamics<T> {
                 * (one + c.hysteresis * r / (one + r * r).sqrt());
             let pushing = (elastic + c.damping * rate).max(zero);
             let normal_force = depth.select_gt(zero, pushing, zero);
-            let mut force = c.normal.scale(normal_force);
+            let mut force = s.normal.scale(normal_force);
+            let t = s.tangents;
             match c.shear {
                 ShearConst::None => {}
                 ShearConst::Restraint { stiffness, damping, slip_coefficient } => {
                     let limit = slip_coefficient * normal_force;
+                    let mut anchor = s.anchor;
                     if project_anchors {
-                        let d = p - anchors[k];
-                        let (d1, d2) = (d.dot(c.tangents[0]), d.dot(c.tangents[1]));
+                        let d = p - anchor;
+                        let (d1, d2) = (d.dot(t[0]), d.dot(t[1]));
                         let elastic = stiffness * (d1 * d1 + d2 * d2).sqrt();
                         // Beyond the limit the anchor slides until the elastic force equals the limit.
                         let slide = elastic.select_gt(limit, one - limit / elastic.max(tiny), zero);
-                        anchors[k] += c.tangents[0].scale(d1 * slide) + c.tangents[1].scale(d2 * slide);
+                        anchor += t[0].scale(d1 * slide) + t[1].scale(d2 * slide);
+                        anchors[k] = self.to_surface(ws, c, anchor);
                     }
-                    let d = p - anchors[k];
-                    let f1 = -(stiffness * d.dot(c.tangents[0]) + damping * v_rel.dot(c.tangents[0]));
-                    let f2 = -(stiffness * d.dot(c.tangents[1]) + damping * v_rel.dot(c.tangents[1]));
+                    let d = p - anchor;
+                    let f1 = -(stiffness * d.dot(t[0]) + damping * v_rel.dot(t[0]));
+                    let f2 = -(stiffness * d.dot(t[1]) + damping * v_rel.dot(t[1]));
                     let magnitude = (f1 * f1 + f2 * f2).sqrt();
                     let scale = magnitude.select_gt(limit, limit / magnitude.max(tiny), one);
-                    force += (c.tangents[0].scale(f1) + c.tangents[1].scale(f2)).scale(scale);
+                    force += (t[0].scale(f1) + t[1].scale(f2)).scale(scale);
                 }
                 ShearConst::Friction { coefficient, ramp_velocity } => {
-                    let (v1, v2) = (v_rel.dot(c.tangents[0]), v_rel.dot(c.tangents[1]));
+                    let (v1, v2) = (v_rel.dot(t[0]), v_rel.dot(t[1]));
                     let speed = (v1 * v1 + v2 * v2).sqrt();
                     let magnitude = coefficient * normal_force * (speed / ramp_velocity).min(one);
                     let s = -magnitude / speed.max(tiny);
-                    force += c.tangents[0].scale(v1 * s) + c.tangents[1].scale(v2 * s);
+                    force += t[0].scale(v1 * s) + t[1].scale(v2 * s);
                 }
             }
             ws.contact_force[k] = force;
             ws.contact_normal_force[k] = normal_force;
             let f_link = ws.rot[c.link].tr_mul_vec(force);
             ws.fext[c.link] = ws.fext[c.link].plus(Force6::from_point_force(c.point, f_link));
+            if let Some(sl) = c.surface_link {
+                // The reaction on the surface's body, at the material point under the contact point.
+                let f_surface = ws.rot[sl].tr_mul_vec(-force);
+                let at = self.to_surface(ws, c, p);
+                ws.fext[sl] = ws.fext[sl].plus(Force6::from_point_force(at, f_surface));
+            }
         }
     }
 
@@ -563,11 +632,12 @@ impl<T: Real> Dynamics<T> {
         }
         for (k, c) in self.contacts.iter().enumerate() {
             let p = ws.pos[c.link] + ws.rot[c.link].mul_vec(c.point);
-            let depth = (c.surface_point - p).dot(c.normal);
+            let s = self.surface_at(ws, c, anchors[k], p, Vec3::zero());
+            let depth = (s.point - p).dot(s.normal);
             e += depth.select_gt(T::zero(), half * c.stiffness * depth * depth, T::zero());
             if let ShearConst::Restraint { stiffness, .. } = c.shear {
-                let d = p - anchors[k];
-                let (d1, d2) = (d.dot(c.tangents[0]), d.dot(c.tangents[1]));
+                let d = p - s.anchor;
+                let (d1, d2) = (d.dot(s.tangents[0]), d.dot(s.tangents[1]));
                 e += half * stiffness * (d1 * d1 + d2 * d2);
             }
         }

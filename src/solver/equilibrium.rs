@@ -160,7 +160,8 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
         let s = problem.state_of(&x);
         problem.dynamics.kinematics(&mut problem.ws, &s.q, &s.qd, Vec3::zero());
         for (k, c) in problem.dynamics.contacts.iter().enumerate() {
-            problem.template.anchors[k] = problem.dynamics.point_state(&problem.ws, c.link, c.point, Vec3::zero()).0;
+            let p = problem.dynamics.point_state(&problem.ws, c.link, c.point, Vec3::zero()).0;
+            problem.template.anchors[k] = problem.dynamics.to_surface(&problem.ws, c, p);
         }
         let (_, it2) = newton(&mut problem, &mut x, tolerance);
         iterations += it2;

@@ -29,7 +29,7 @@ pub struct LinearModel {
 struct Evaluator {
     dynamics: Dynamics<f64>,
     ws: Workspace<f64>,
-    surfaces: Vec<usize>,
+    surfaces: Vec<Option<usize>>,
     anchors: Vec<Vec3<f64>>,
     n: usize,
     nc: usize,

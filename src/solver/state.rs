@@ -169,7 +169,7 @@ impl<T: Real> Dynamics<T> {
         ws: &Workspace<T>,
         qd: &[T],
         base: &BaseMotion<T>,
-        surfaces: &[usize],
+        surfaces: &[Option<usize>],
         frames: &mut [Vec<f64>],
     ) {
         let mut sensor_values = Vec::with_capacity(self.sensors.len());
@@ -189,9 +189,10 @@ impl<T: Real> Dynamics<T> {
             let start = frame.len();
             frame.extend([0.0; 9]);
             for (k, f) in ws.contact_force.iter().enumerate() {
-                let base_index = start + 3 * surfaces[k];
+                // A body–body contact (no seat surface) is internal: in no seat total.
+                let Some(surface) = surfaces[k] else { continue };
                 for (axis, v) in f.lane(lane).iter().enumerate() {
-                    frame[base_index + axis] += v;
+                    frame[start + 3 * surface + axis] += v;
                 }
             }
             for c in &self.controllers[..self.channel_controllers] {
@@ -204,8 +205,8 @@ impl<T: Real> Dynamics<T> {
         // Head-in-space torques are added to `tau` too, so the torque channels hold every actuator's total.
     }
 
-    /// The surface index (into [`SURFACES`]) of each contact.
-    pub fn contact_surfaces(&self) -> Vec<usize> {
-        self.contacts.iter().map(|c| SURFACES.iter().position(|(s, _)| *s == c.surface).expect("surface")).collect()
+    /// The seat surface index (into [`SURFACES`]) of each contact; `None` for a body–body contact.
+    pub fn contact_surfaces(&self) -> Vec<Option<usize>> {
+        self.contacts.iter().map(|c| SURFACES.iter().position(|(s, _)| *s == c.surface)).collect()
     }
 }

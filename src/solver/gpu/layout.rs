@@ -58,7 +58,11 @@ pub const LINK_FLOATS: usize = 33;
 /// three shear-law values (restraint: stiffness, damping, slip coefficient; friction: μ, ramp velocity),
 /// the foam law's stiffening, hysteresis and inverse hysteresis velocity.
 pub const CONTACT_FLOATS: usize = 23;
-/// Floats per controller: reference, kp, ki, kd.
+/// Words per contact in the topology: link, seat surface (its index in `SURFACES`, or past them for a
+/// body–body contact), shear law (0 none, 1 restraint, 2 friction), surface link (`NO_PARENT` for a seat
+/// surface).
+pub const TOPO_CONTACT_WORDS: usize = 4;
+/// Floats per controller: reference, kp, ki, kd, leak.
 pub const CONTROLLER_FLOATS: usize = 5;
 /// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
 pub const BASE_FLOATS: usize = 12;
@@ -135,6 +139,7 @@ pub fn kernel_source_sized(sizes: KernelSizes) -> String {
         ("MAX_CONTROLLERS", sizes.controllers as u32),
         ("LINK_FLOATS", LINK_FLOATS as u32),
         ("CONTACT_FLOATS", CONTACT_FLOATS as u32),
+        ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS as u32),
         ("CONTROLLER_FLOATS", CONTROLLER_FLOATS as u32),
         ("BASE_FLOATS", BASE_FLOATS as u32),
         ("WORKGROUP_SIZE", WORKGROUP_SIZE),
@@ -186,13 +191,16 @@ pub fn pack(
             t.push(u32::from(l.prismatic));
         }
         for c in &d.contacts {
-            let surface = crate::solver::state::SURFACES.iter().position(|(s, _)| *s == c.surface).expect("surface");
+            // A body–body contact has no seat surface: its index is past the seat surfaces'.
+            let surfaces = &crate::solver::state::SURFACES;
+            let surface = surfaces.iter().position(|(s, _)| *s == c.surface).unwrap_or(surfaces.len());
             let law = match c.shear {
                 ShearConst::None => 0,
                 ShearConst::Restraint { .. } => 1,
                 ShearConst::Friction { .. } => 2,
             };
-            t.extend([c.link as u32, surface as u32, law]);
+            let surface_link = c.surface_link.map_or(NO_PARENT, |l| l as u32);
+            t.extend([c.link as u32, surface as u32, law, surface_link]);
         }
         t.extend(d.controllers.iter().map(|c| c.dof as u32));
         t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
@@ -261,7 +269,7 @@ pub fn pack(
         }
     }
     let topo_contacts = 2 * n;
-    let topo_controllers = topo_contacts + 3 * nk;
+    let topo_controllers = topo_contacts + TOPO_CONTACT_WORDS * nk;
     let topo_his = topo_controllers + nc;
     let topo_sensors = topo_his + nh;
     let param_contacts = n * LINK_FLOATS;
