@@ -147,27 +147,35 @@ fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_var
 }
 
 /// Every feature runs on the GPU as on the CPU (f32): time histories within 5 % of each channel's
-/// r.m.s. (for stick-slip friction, the channels that carry signal). Sensor mounting runs with two
-/// mounted sensors (32 links, the reference kernel's size): its default three need the 48-link kernel,
-/// which lavapipe's LLVM takes many minutes to compile (a real GPU's driver does not; the sized kernels
-/// are validated by naga in the unit tests).
+/// r.m.s. (for stick-slip friction, the channels that carry signal), every feature alone, the reference's
+/// three off, and a sample of pairs. `separate_arms` and `sensor_mounting` need the 48-link kernel, which
+/// lavapipe's LLVM takes many minutes to compile once (Mesa caches it; a real GPU's driver compiles in
+/// seconds).
 #[test]
 fn gpu_runs_every_feature_like_the_cpu() {
     let Some(gpu) = software_gpu() else { return };
-    let base = base(5.0);
     let mut sets: Vec<Vec<String>> = ridesweep::model::Features::built().iter().map(|f| vec![f.to_string()]).collect();
     sets.extend(["spine_compression", "head_in_space", "seat_shear"].iter().map(|f| vec![format!("no_{f}")]));
+    for pair in [
+        ["separate_arms", "no_seat_shear"],
+        ["no_spine_compression", "wobbling_viscera"],
+        ["foam_nonlinearity", "reflex_delay"],
+    ] {
+        sets.push(pair.iter().map(|s| s.to_string()).collect());
+    }
     for set in sets {
-        let mut features = ridesweep::model::Features::from_names(&set).unwrap();
-        if let Some(s) = &mut features.sensor_mounting {
-            s.sensors = vec!["head".into(), "pelvis".into()];
-        }
+        let features = ridesweep::model::Features::from_names(&set).unwrap();
         let params = EhmParameters { features, ..Default::default() };
         let m = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &params).unwrap();
         let eq = ridesweep::solver::solve_equilibrium(&m).unwrap().state;
         let vs = vec![(m.clone(), eq)];
-        let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap_or_else(|e| panic!("{set:?}: {e}"));
-        let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
+        // Every single feature runs at the default step; a pair at most at 0.9 of its RK4 limit.
+        let limit = ridesweep::solver::linearise(&m, &vs[0].1).stability_limit_s().0;
+        assert!(set.len() > 1 || limit > DEFAULT_TIME_STEP_S, "{set:?}: limit {limit} s");
+        let h = DEFAULT_TIME_STEP_S.min(0.9 * limit);
+        let base = vertical_random(1.0, 5.0, 4).sample(h).base_motion(9.81);
+        let out = gpu.run(&vs, &base, h, 5).unwrap_or_else(|e| panic!("{set:?}: {e}"));
+        let cpu = run_batch(&vs, &base, h, 5, Precision::F32);
         let layout = OutputLayout::new(&m);
         assert_eq!(out[0].status, VariantStatus::Ok, "{set:?}");
         let ((rel, ch), (rel_s, ch_s)) = relative_difference(&layout, &out[0], &cpu[0]);

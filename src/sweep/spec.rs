@@ -43,9 +43,12 @@ pub struct ModelSpec {
     pub wobbling_viscera: Option<crate::model::features::WobblingViscera>,
     pub sensor_mounting: Option<crate::model::features::SensorMounting>,
     pub foam_nonlinearity: Option<crate::model::features::FoamNonlinearity>,
-    /// Feature parameters to sweep: `"muscle_tension.stiffness_factor" = [1.0, 1.5, 2.0]` runs every
+    pub separate_arms: Option<crate::model::features::SeparateArms>,
+    pub reflex_delay: Option<crate::model::features::ReflexDelay>,
+    /// Feature parameters to sweep: `"muscle_tension.stiffness_factor" = [1.0, 1.5, 2.0]` runs the
     /// feature set once per value (every combination, when several parameters are given), turning the
-    /// feature on where it is off.
+    /// feature on with `features`; with `feature_sets`, the sets that have the feature on run once per
+    /// value and the others once.
     #[serde(default)]
     pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
     /// A parameter set file (`calibrate::params::ParameterSet`, such as a calibration's
@@ -118,6 +121,8 @@ impl ModelSpec {
             wobbling_viscera: self.wobbling_viscera,
             sensor_mounting: self.sensor_mounting.clone(),
             foam_nonlinearity: self.foam_nonlinearity,
+            separate_arms: self.separate_arms,
+            reflex_delay: self.reflex_delay,
             ..Default::default()
         };
         let mut out = Vec::new();
@@ -139,8 +144,18 @@ impl ModelSpec {
                 problems.push(format!("model.sweep.\"{path}\": give at least one value"));
                 continue;
             }
+            let feature = path.split_once('.').map_or(path.as_str(), |(f, _)| f);
+            let sets_mode = self.feature_sets.is_some();
+            if sets_mode && !out.iter().any(|f| f.enabled().contains(&feature)) {
+                problems.push(format!("model.sweep.\"{path}\": no feature set has {feature} on"));
+                continue;
+            }
             let mut expanded = Vec::new();
             for f in &out {
+                if sets_mode && !f.enabled().contains(&feature) {
+                    expanded.push(f.clone());
+                    continue;
+                }
                 for v in values {
                     match set_feature_parameter(f, path, *v) {
                         Ok(g) => {
@@ -559,15 +574,22 @@ mod tests {
             good().replace(
                 "[excitation]",
                 &format!(
-                    "[model]\nfeature_sets = [[], [\"no_head_in_space\"]]\n\n[model.sweep]\n{table}\n\n[excitation]"
+                    "[model]\nfeature_sets = [[\"muscle_tension\"], [\"muscle_tension\", \"no_head_in_space\"], []]\n\n[model.sweep]\n{table}\n\n[excitation]"
                 ),
             )
         };
         let (_, plan) = parse_sweep("q.toml", &with("\"muscle_tension.stiffness_factor\" = [1.0, 1.5, 2.0]")).unwrap();
-        assert_eq!(plan.feature_sets.len(), 6);
-        let factors: Vec<f64> = plan.feature_sets.iter().map(|f| f.muscle_tension.unwrap().stiffness_factor).collect();
+        // The sets with muscle tension on run once per value, the relaxed set once.
+        assert_eq!(plan.feature_sets.len(), 7);
+        let factors: Vec<f64> =
+            plan.feature_sets[..6].iter().map(|f| f.muscle_tension.unwrap().stiffness_factor).collect();
         assert_eq!(factors, vec![1.0, 1.5, 2.0, 1.0, 1.5, 2.0]);
         assert!(!plan.feature_sets[3].head_in_space);
+        assert!(plan.feature_sets[6].muscle_tension.is_none());
+        let err = parse_sweep("q.toml", &with("\"separate_arms.shoulder_stiffness_nm_per_rad\" = [10.0]"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no feature set has separate_arms on"), "{err}");
         let err = parse_sweep("q.toml", &with("\"muscle_tension.stiffnes\" = [1.0]")).unwrap_err().to_string();
         assert!(
             err.contains("\"stiffnes\" is not a parameter of muscle_tension; valid:")
