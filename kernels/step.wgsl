@@ -241,43 +241,47 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
             let vs = w_v[surface_link];
             v_rel -= s_rot * (vs.lin + cross(vs.ang, local)) - cross(seat_ang_vel, p);
         }
-        let depth = dot(surface - p, normal);
-        // Foam law (dynamics.rs): exactly k·δ when linear.
-        let rate = -dot(v_rel, normal);
-        let r = rate * param(o + 22u);
-        let elastic = stiffness * depth * (1.0 + param(o + 20u) * depth * depth) * (1.0 + param(o + 21u) * r / sqrt(1.0 + r * r));
-        let pushing = max(elastic + damping * rate, 0.0);
-        let normal_force = select(0.0, pushing, depth > 0.0);
-        var force = normal * normal_force;
-        let tiny = 1e-12;
-        if law == 1u {
-            let ks = param(o + 17u);
-            let cs = param(o + 18u);
-            let limit = param(o + 19u) * normal_force;
-            if project {
+        // Bonded (law 3, dynamics.rs): a linear 3-D spring-damper to the surface point, in tension too.
+        var force = -(stiffness * (p - surface) + damping * v_rel);
+        if law != 3u {
+            let depth = dot(surface - p, normal);
+            // Foam law (dynamics.rs): exactly k·δ when linear.
+            let rate = -dot(v_rel, normal);
+            let r = rate * param(o + 22u);
+            let elastic = stiffness * depth * (1.0 + param(o + 20u) * depth * depth) * (1.0 + param(o + 21u) * r / sqrt(1.0 + r * r));
+            let pushing = max(elastic + damping * rate, 0.0);
+            let normal_force = select(0.0, pushing, depth > 0.0);
+            force = normal * normal_force;
+            let tiny = 1e-12;
+            if law == 1u {
+                let ks = param(o + 17u);
+                let cs = param(o + 18u);
+                let limit = param(o + 19u) * normal_force;
+                if project {
+                    let d = p - anchor;
+                    let d1 = dot(d, t1);
+                    let d2 = dot(d, t2);
+                    let elastic = ks * sqrt(d1 * d1 + d2 * d2);
+                    let slide = select(0.0, 1.0 - limit / max(elastic, tiny), elastic > limit);
+                    anchor += t1 * (d1 * slide) + t2 * (d2 * slide);
+                    g_anchor[k] = select(anchor, transpose(s_rot) * (anchor - s_pos), on_body);
+                }
                 let d = p - anchor;
-                let d1 = dot(d, t1);
-                let d2 = dot(d, t2);
-                let elastic = ks * sqrt(d1 * d1 + d2 * d2);
-                let slide = select(0.0, 1.0 - limit / max(elastic, tiny), elastic > limit);
-                anchor += t1 * (d1 * slide) + t2 * (d2 * slide);
-                g_anchor[k] = select(anchor, transpose(s_rot) * (anchor - s_pos), on_body);
+                let f1 = -(ks * dot(d, t1) + cs * dot(v_rel, t1));
+                let f2 = -(ks * dot(d, t2) + cs * dot(v_rel, t2));
+                let magnitude = sqrt(f1 * f1 + f2 * f2);
+                let scale = select(1.0, limit / max(magnitude, tiny), magnitude > limit);
+                force += (t1 * f1 + t2 * f2) * scale;
+            } else if law == 2u {
+                let mu = param(o + 17u);
+                let ramp = param(o + 18u);
+                let v1 = dot(v_rel, t1);
+                let v2 = dot(v_rel, t2);
+                let speed = sqrt(v1 * v1 + v2 * v2);
+                let magnitude = mu * normal_force * min(speed / ramp, 1.0);
+                let s = -magnitude / max(speed, tiny);
+                force += t1 * (v1 * s) + t2 * (v2 * s);
             }
-            let d = p - anchor;
-            let f1 = -(ks * dot(d, t1) + cs * dot(v_rel, t1));
-            let f2 = -(ks * dot(d, t2) + cs * dot(v_rel, t2));
-            let magnitude = sqrt(f1 * f1 + f2 * f2);
-            let scale = select(1.0, limit / max(magnitude, tiny), magnitude > limit);
-            force += (t1 * f1 + t2 * f2) * scale;
-        } else if law == 2u {
-            let mu = param(o + 17u);
-            let ramp = param(o + 18u);
-            let v1 = dot(v_rel, t1);
-            let v2 = dot(v_rel, t2);
-            let speed = sqrt(v1 * v1 + v2 * v2);
-            let magnitude = mu * normal_force * min(speed / ramp, 1.0);
-            let s = -magnitude / max(speed, tiny);
-            force += t1 * (v1 * s) + t2 * (v2 * s);
         }
         w_cforce[k] = force;
         let f_link = transpose(rot) * force;

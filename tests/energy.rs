@@ -11,7 +11,7 @@ use ridesweep::solver::{BaseMotion, DEFAULT_TIME_STEP_S, Dynamics, Stepper};
 
 #[test]
 fn conservative_occupant_conserves_energy_over_twenty_seconds() {
-    let (total, put_in, drift) = energy_drift(DEFAULT_TIME_STEP_S);
+    let (total, put_in, drift) = energy_drift(m50("erect_high"), DEFAULT_TIME_STEP_S);
     assert!(put_in > 1e-3);
     assert!(
         drift < 1e-4 * total.abs(),
@@ -19,7 +19,7 @@ fn conservative_occupant_conserves_energy_over_twenty_seconds() {
         drift / total.abs()
     );
     assert!(drift < 1e-2 * put_in, "energy drift {drift:.3e} J is {:.2e} of the {put_in:.4} J put in", drift / put_in);
-    let (_, _, drift_half) = energy_drift(DEFAULT_TIME_STEP_S / 2.0);
+    let (_, _, drift_half) = energy_drift(m50("erect_high"), DEFAULT_TIME_STEP_S / 2.0);
     assert!(
         drift_half < 1e-4 * put_in,
         "at half the step the drift is {:.2e} of the energy put in",
@@ -28,9 +28,20 @@ fn conservative_occupant_conserves_energy_over_twenty_seconds() {
     assert!(drift_half < drift / 16.0, "halving the step cut the drift only from {drift:.3e} to {drift_half:.3e} J");
 }
 
+/// Elements between two bodies of the occupant — the hands' contacts with the thighs (`separate_arms`)
+/// and the bonded spring between the visceral masses (`wobbling_viscera`) — apply equal and opposite
+/// forces at one material point, so they conserve energy like the seat's contacts.
+#[test]
+fn body_to_body_elements_conserve_energy() {
+    let features = ridesweep::model::Features::from_names(&["separate_arms", "wobbling_viscera"]).unwrap();
+    let model = m50_with(&ridesweep::model::EhmParameters { features, ..Default::default() });
+    assert!(model.contacts.iter().filter(|c| c.surface_link.is_some()).count() == 3);
+    let (total, put_in, drift) = energy_drift(model, DEFAULT_TIME_STEP_S / 2.0);
+    assert!(drift < 1e-4 * total.abs() && drift < 1e-2 * put_in, "drift {drift:.3e} J of {put_in:.4} J put in");
+}
+
 /// Total energy, energy put in, and the largest drift (J) over 20 s at step `h`.
-fn energy_drift(h: f64) -> (f64, f64, f64) {
-    let model = m50("erect_high");
+fn energy_drift(model: ridesweep::model::Model, h: f64) -> (f64, f64, f64) {
     let eq = equilibrium(&model);
     // Controllers become passive preloaded springs that hold the equilibrium posture.
     let model = conservative(model, Some(&eq));

@@ -255,6 +255,19 @@ fn wobbling_viscera_keep_the_mass_and_change_the_chest_response() {
     let (c0, c1) = (chest(&reference), chest(&viscera));
     println!("chest z per seat z at 4.5 Hz: reference {c0:.3}, with viscera {c1:.3}");
     assert!((c1 - c0).abs() > 0.1 * c0);
+    // The spring between the two masses (seed 000 §2.2): bonded, half the thoracic mass's own spring;
+    // absent at coupling 0, and it changes the chest's response.
+    let coupling = viscera.contacts.iter().find(|c| c.name == "viscera_coupling").unwrap();
+    let w = std::f64::consts::TAU * 4.5;
+    assert!(coupling.bonded && (coupling.stiffness_n_per_m - 0.5 * 5.0 * w * w).abs() < 1e-6);
+    let uncoupled = model_with(Features {
+        wobbling_viscera: Some(WobblingViscera { coupling_ratio: 0.0, ..Default::default() }),
+        ..Default::default()
+    });
+    assert!(uncoupled.contacts.iter().all(|c| c.name != "viscera_coupling"));
+    let c2 = chest(&uncoupled);
+    println!("chest z per seat z at 4.5 Hz without the coupling spring: {c2:.3}");
+    assert!((c2 - c1).abs() > 0.01 * c1);
 }
 
 /// Seed 001 §3.1 (IMUs strapped on): a skin-mounted sensor reads the body below 5 Hz but resonates on

@@ -85,37 +85,31 @@ fn sdof_time_domain_h1_matches_closed_form_within_half_a_percent() {
     assert!(checked > 200, "checked {checked} frequencies");
 }
 
-/// A body–body contact (the surface moves with the lower body, and the lower body takes the reaction):
-/// the stack's transmissibility to the upper body and its apparent mass at the seat against the
-/// two-degree-of-freedom closed form. With Z = k + jωc: X₂ = Z₂X₁/(Z₂ − m₂ω²) and
-/// (Z₁ + Z₂ − m₁ω² − Z₂²/(Z₂ − m₂ω²))·X₁ = Z₁X₀; the seat force is m₁ẍ₁ + m₂ẍ₂ (the internal contact
-/// force is in no seat total). Both linearised and in the time domain (H1 of 400 s of random input).
-#[test]
-fn two_body_stack_matches_the_two_degree_of_freedom_closed_form() {
-    let (lower, upper) = ((30.0, 60_000.0, 400.0), (20.0, 40_000.0, 350.0));
-    let model = two_body_stack(lower, upper);
-    let closed = |f_hz: f64| {
-        let w = std::f64::consts::TAU * f_hz;
-        let z1 = Complex::new(lower.1, w * lower.2);
-        let z2 = Complex::new(upper.1, w * upper.2);
-        let (m1w2, m2w2) = (lower.0 * w * w, upper.0 * w * w);
-        let x1 = z1 / (z1 + z2 - m1w2 - z2 * z2 / (z2 - m2w2));
-        let x2 = z2 * x1 / (z2 - m2w2);
-        (x2, x1 * lower.0 + x2 * upper.0)
-    };
+const STACK_LOWER: (f64, f64, f64) = (30.0, 60_000.0, 400.0);
+const STACK_UPPER: (f64, f64, f64) = (20.0, 40_000.0, 350.0);
+
+/// The two-degree-of-freedom closed form of the stack: (upper body's transmissibility, apparent mass).
+/// With Z = k + jωc: X₂ = Z₂X₁/(Z₂ − m₂ω²) and (Z₁ + Z₂ − m₁ω² − Z₂²/(Z₂ − m₂ω²))·X₁ = Z₁X₀; the seat
+/// force is m₁ẍ₁ + m₂ẍ₂ (the internal force is in no seat total).
+fn stack_closed_form(f_hz: f64) -> (Complex<f64>, Complex<f64>) {
+    let (lower, upper) = (STACK_LOWER, STACK_UPPER);
+    let w = std::f64::consts::TAU * f_hz;
+    let z1 = Complex::new(lower.1, w * lower.2);
+    let z2 = Complex::new(upper.1, w * upper.2);
+    let (m1w2, m2w2) = (lower.0 * w * w, upper.0 * w * w);
+    let x1 = z1 / (z1 + z2 - m1w2 - z2 * z2 / (z2 - m2w2));
+    let x2 = z2 * x1 / (z2 - m2w2);
+    (x2, x1 * lower.0 + x2 * upper.0)
+}
+
+/// Largest relative error of the upper body's |T| (H1 of `duration_s` of random vertical input at
+/// `rms` m/s²) against the closed form over 1–15 Hz, and where.
+fn stack_time_domain_error(bonded: bool, rms: f64, duration_s: f64) -> (f64, f64) {
+    let model = two_body_stack(STACK_LOWER, STACK_UPPER, bonded);
     let eq = solve_equilibrium(&model).unwrap();
-    let lin = linearise(&model, &eq.state);
-    let layout = OutputLayout::new(&model);
-    let accel = layout.find("upper", Quantity::Accel, 2).unwrap();
-    let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
-    let freqs: Vec<f64> = (1..=60).map(|i| 0.25 * i as f64).collect();
-    for (f, row) in freqs.iter().zip(lin.frequency_response(&freqs, 2, &[accel, force])) {
-        let (t, m) = closed(*f);
-        assert!((row[0] - t).norm() < 0.005 * t.norm(), "transmissibility at {f} Hz: {} vs {t}", row[0]);
-        assert!((row[1] - m).norm() < 0.005 * m.norm(), "apparent mass at {f} Hz: {} vs {m}", row[1]);
-    }
+    let accel = OutputLayout::new(&model).find("upper", Quantity::Accel, 2).unwrap();
     let h = 1e-3;
-    let motion = RandomWideband::vertical(0.2, 2.0, 400.0, 4).sample(h);
+    let motion = RandomWideband::vertical(rms, 2.0, duration_s, 4).sample(h);
     let base = motion.base_motion(model.gravity_mps2);
     let rec = run_variant(Dynamics::<f64>::new(&model), &eq.state, &model.nominal_q, &base, h, 5);
     let start = motion.analysis_start / 5;
@@ -124,14 +118,49 @@ fn two_body_stack_matches_the_two_degree_of_freedom_closed_form() {
     let est = transfer_estimate(&input, &y, 200.0, 8000);
     let (mut worst, mut at): (f64, f64) = (0.0, 0.0);
     for (i, f) in est.freqs_hz.iter().enumerate().filter(|(_, f)| (1.0..=15.0).contains(*f)) {
-        let t = closed(*f).0.norm();
+        let t = stack_closed_form(*f).0.norm();
         let e = (est.h1[i].norm() - t).abs() / t;
         if e > worst {
             (worst, at) = (e, *f);
         }
     }
-    println!("two-body stack, time domain: largest |T| error 1–15 Hz {:.3} % at {at:.2} Hz", 100.0 * worst);
-    assert!(worst < 0.01, "{worst}");
+    (worst, at)
+}
+
+/// A body–body element (the surface moves with the lower body, and the lower body takes the reaction),
+/// as a contact and bonded: the linearised transmissibility to the upper body and the apparent mass at
+/// the seat against the two-degree-of-freedom closed form, and the nonlinear model in the time domain
+/// (H1 of 400 s of random input). At 0.2 m/s² the contacts stay in compression; at 4 m/s² they lift
+/// off (the dynamic displacements exceed the 4.9 and 8.2 mm static deflections) and leave the linear
+/// closed form, while bonded elements carry the tension and stay on it.
+#[test]
+fn two_body_stack_matches_the_two_degree_of_freedom_closed_form() {
+    for bonded in [false, true] {
+        let model = two_body_stack(STACK_LOWER, STACK_UPPER, bonded);
+        let eq = solve_equilibrium(&model).unwrap();
+        let lin = linearise(&model, &eq.state);
+        let layout = OutputLayout::new(&model);
+        let accel = layout.find("upper", Quantity::Accel, 2).unwrap();
+        let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
+        let freqs: Vec<f64> = (1..=60).map(|i| 0.25 * i as f64).collect();
+        for (f, row) in freqs.iter().zip(lin.frequency_response(&freqs, 2, &[accel, force])) {
+            let (t, m) = stack_closed_form(*f);
+            assert!((row[0] - t).norm() < 0.005 * t.norm(), "transmissibility at {f} Hz: {} vs {t}", row[0]);
+            assert!((row[1] - m).norm() < 0.005 * m.norm(), "apparent mass at {f} Hz: {} vs {m}", row[1]);
+        }
+    }
+    let (small, at) = stack_time_domain_error(false, 0.2, 400.0);
+    println!("contact at 0.2 m/s²: largest |T| error 1–15 Hz {:.3} % at {at:.2} Hz", 100.0 * small);
+    assert!(small < 0.01, "{small}");
+    let (lifted, at) = stack_time_domain_error(false, 4.0, 400.0);
+    let (bonded, at_b) = stack_time_domain_error(true, 4.0, 400.0);
+    println!(
+        "at 4 m/s²: contact {:.2} % at {at:.2} Hz (lifts off), bonded {:.3} % at {at_b:.2} Hz",
+        100.0 * lifted,
+        100.0 * bonded
+    );
+    assert!(lifted > 0.05, "{lifted}");
+    assert!(bonded < 0.01, "{bonded}");
 }
 
 #[test]

@@ -351,9 +351,14 @@ fn print_model(model: &crate::model::Model) {
             Some(l) => model.topology.links[l].body.clone().unwrap_or_default(),
             None => format!("{:?}", c.surface),
         };
+        let law = if c.bonded {
+            "bonded (3-D spring-damper, tension too)".to_string()
+        } else {
+            format!("shear {:?}", c.shear)
+        };
         println!(
-            "  {:<16} {:<12} k {:>7.0} N/m  c {:>5.0} N·s/m  shear {:?}",
-            c.name, surface, c.stiffness_n_per_m, c.damping_n_s_per_m, c.shear
+            "  {:<16} {:<12} k {:>7.0} N/m  c {:>5.0} N·s/m  {law}",
+            c.name, surface, c.stiffness_n_per_m, c.damping_n_s_per_m
         );
     }
     println!(

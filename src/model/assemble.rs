@@ -736,6 +736,7 @@ fn place_contacts(
                 (Some(f), Surface::SeatPan | Surface::Backrest) => f.law(),
                 _ => Default::default(),
             },
+            bonded: false,
         });
     }
     if let Some(arms) = &params.features.separate_arms {
@@ -769,10 +770,60 @@ fn place_contacts(
                 damping_n_s_per_m: cp.damping_n_s_per_m,
                 shear: shear_law(params.shear_mode, &cp),
                 foam: Default::default(),
+                bonded: false,
             });
         }
     }
+    if let Some(v) = &params.features.wobbling_viscera {
+        contacts.extend(viscera_coupling(model, &dynamics, &ws, v));
+    }
     Ok(contacts)
+}
+
+/// The bonded spring-damper between the thoracic and the abdominal wobbling masses
+/// (`WobblingViscera::coupling_ratio`), at the midpoint of their centres in the nominal posture; none
+/// when either mass or the ratio is zero.
+fn viscera_coupling(
+    model: &Model,
+    dynamics: &Dynamics<f64>,
+    ws: &Workspace<f64>,
+    v: &super::features::WobblingViscera,
+) -> Option<ContactElement> {
+    let (thorax, abdomen) = (model.topology.body("thoracic_viscera")?, model.topology.body("abdominal_viscera")?);
+    if v.coupling_ratio <= 0.0 {
+        return None;
+    }
+    let mass = |b: &BodyPlacement| model.topology.links[b.link].mass;
+    let (mt, ma) = (mass(thorax), mass(abdomen));
+    let centre =
+        |b: &BodyPlacement, m: &MassProperties| dynamics.point_state(ws, b.link, Vec3(m.com_m), Vec3::zero()).0;
+    let (ct, ca) = (centre(thorax, &mt), centre(abdomen, &ma));
+    let midpoint = (ct + ca).scale(0.5);
+    let w = std::f64::consts::TAU * v.natural_frequency_hz;
+    let stiffness = v.coupling_ratio * mt.mass_kg * w * w;
+    let reduced = mt.mass_kg * ma.mass_kg / (mt.mass_kg + ma.mass_kg);
+    let local = |b: &BodyPlacement, p: Vec3<f64>| ws.rot[b.link].tr_mul_vec(p - ws.pos[b.link]);
+    // The normal from the abdominal towards the thoracic mass, in the abdominal link's axes.
+    let normal = ws.rot[abdomen.link].tr_mul_vec((ct - ca).normalized());
+    let across = if normal.0[1].abs() < 0.9 { Vec3(Y) } else { Vec3(X) };
+    let t1 = across.cross(normal).normalized();
+    let surface_point = local(abdomen, midpoint).0;
+    Some(ContactElement {
+        name: "viscera_coupling".into(),
+        surface: Surface::Body,
+        link: thorax.link,
+        surface_link: Some(abdomen.link),
+        point_m: local(thorax, midpoint).0,
+        normal: normal.0,
+        tangents: [t1.0, normal.cross(t1).0],
+        surface_point_m: surface_point,
+        anchor_m: surface_point,
+        stiffness_n_per_m: stiffness,
+        damping_n_s_per_m: 2.0 * v.damping_ratio * (stiffness * reduced).sqrt(),
+        shear: ShearLaw::None,
+        foam: Default::default(),
+        bonded: true,
+    })
 }
 
 fn validate_parameters(params: &EhmParameters) -> Result<(), ModelError> {

@@ -54,6 +54,10 @@ pub struct ContactElement {
     pub shear: ShearLaw,
     /// The cushion's nonlinearity (linear unless the `foam_nonlinearity` feature is on).
     pub foam: FoamLaw,
+    /// Bonded instead of in contact: the point is tied to the surface point by a linear 3-D
+    /// spring-damper of the normal stiffness and damping, in tension as in compression (seed 000 §2.2:
+    /// the springs between the two wobbling masses); the normal, shear and foam laws are then unused.
+    pub bonded: bool,
 }
 
 /// A cushion's stiffening and hysteresis (seed 001 §4.4: foam loading and unloading functions; seed

@@ -181,6 +181,12 @@ pub struct WobblingViscera {
     pub natural_frequency_hz: f64,
     /// Damping ratio of each mass on its spring; chosen 0.3; valid 0–2.
     pub damping_ratio: f64,
+    /// The spring-damper between the two masses (seed 000 §2.2: "elastic spring elements between two
+    /// wobbling masses connecting the bottom side of thoracic mass and the top side of abdominal/pelvic
+    /// mass"), a bonded 3-D element at the midpoint of their centres: its stiffness as a fraction of the
+    /// thoracic mass's own spring (seed 000 gives no value; chosen 0.5), its damping at `damping_ratio` on
+    /// the pair's reduced mass. 0: no coupling. Valid 0–5.
+    pub coupling_ratio: f64,
 }
 
 impl Default for WobblingViscera {
@@ -190,6 +196,7 @@ impl Default for WobblingViscera {
             abdominal_mass_kg: 10.0,
             natural_frequency_hz: 4.5,
             damping_ratio: 0.3,
+            coupling_ratio: 0.5,
         }
     }
 }
@@ -349,6 +356,7 @@ impl Features {
             check("wobbling_viscera.abdominal_mass_kg", v.abdominal_mass_kg, 0.0, 15.0);
             check("wobbling_viscera.natural_frequency_hz", v.natural_frequency_hz, 1.0, 20.0);
             check("wobbling_viscera.damping_ratio", v.damping_ratio, 0.0, 2.0);
+            check("wobbling_viscera.coupling_ratio", v.coupling_ratio, 0.0, 5.0);
         }
         if let Some(a) = &self.separate_arms {
             check("separate_arms.mass_fraction", a.mass_fraction, 0.0, 1.0);

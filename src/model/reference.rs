@@ -64,6 +64,7 @@ fn seat_pad(
         damping_n_s_per_m,
         shear,
         foam: Default::default(),
+        bonded: false,
     }
 }
 
@@ -91,9 +92,10 @@ pub fn sdof_on_contact(mass_kg: f64, stiffness_n_per_m: f64, damping_n_s_per_m: 
 
 /// Two bodies stacked on vertical prismatic joints: `lower` (mass kg, contact stiffness N/m, damping
 /// N·s/m) on the seat pan, `upper` resting on the lower body through a body–body contact whose surface
-/// moves with the lower body; sensor on the upper body. Base-excitation transmissibility of the upper
-/// body: the two-degree-of-freedom closed form (`tests/reference_problems.rs`).
-pub fn two_body_stack(lower: (f64, f64, f64), upper: (f64, f64, f64)) -> Model {
+/// moves with the lower body; `bonded` ties both elements in tension as in compression; sensor on the
+/// upper body. Base-excitation transmissibility of the upper body: the two-degree-of-freedom closed form
+/// (`tests/reference_problems.rs`).
+pub fn two_body_stack(lower: (f64, f64, f64), upper: (f64, f64, f64), bonded: bool) -> Model {
     let mut topology = Topology::default();
     for (name, m) in [("lower", lower.0), ("upper", upper.0)] {
         topology.push(Link {
@@ -106,10 +108,11 @@ pub fn two_body_stack(lower: (f64, f64, f64), upper: (f64, f64, f64)) -> Model {
             body: Some(name.into()),
         });
     }
-    let seat = seat_pad("seat", 0, lower.1, lower.2, ShearLaw::None);
+    let seat = ContactElement { bonded, ..seat_pad("seat", 0, lower.1, lower.2, ShearLaw::None) };
     let stack = ContactElement {
         surface: Surface::Body,
         surface_link: Some(0),
+        bonded,
         ..seat_pad("stack", 1, upper.1, upper.2, ShearLaw::None)
     };
     passive_model("stack", lower.0 + upper.0, topology, vec![seat, stack], ("upper", [0.0; 3]))

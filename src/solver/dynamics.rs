@@ -80,6 +80,8 @@ pub struct ContactConst<T> {
     pub damping: T,
     pub shear: ShearConst<T>,
     pub surface: Surface,
+    /// Tied to the surface point in all three directions (`ContactElement::bonded`).
+    pub bonded: bool,
     /// Foam law (model::FoamLaw): stiffening s (1/m²), hysteresis h, 1/v_h (s/m).
     pub stiffening: T,
     pub hysteresis: T,
@@ -208,6 +210,7 @@ pub fn structure_of(m: &Model) -> [Vec<(usize, usize, usize)>; 5] {
                 ShearLaw::Restraint { .. } => 1,
                 ShearLaw::Friction { .. } => 2,
             };
+            let law = if c.bonded { 3 } else { law };
             (c.link, c.surface as usize + 8 * law, c.surface_link.unwrap_or(usize::MAX))
         })
         .collect();
@@ -300,6 +303,7 @@ impl<T: Real> Dynamics<T> {
                         }
                     },
                     surface: c.surface,
+                    bonded: c.bonded,
                 }
             })
             .collect();
@@ -427,6 +431,69 @@ impl<T: Real> Dynamics<T> {
         }
     }
 
+    /// The force of contact `c` on its body point `p` (seat axes) and the normal force: compression-only
+    /// normal law (foam) and the shear law, with the anchor `anchor_state` (surface frame) slid when the
+    /// restraint's limit is exceeded and `project_anchors` is set.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn contact_law(
+        &self,
+        ws: &Workspace<T>,
+        c: &ContactConst<T>,
+        p: Vec3<T>,
+        v_rel: Vec3<T>,
+        s: &SurfaceState<T>,
+        anchor_state: &mut Vec3<T>,
+        project_anchors: bool,
+    ) -> (Vec3<T>, T) {
+        let (zero, one) = (T::zero(), T::one());
+        // Below 1e-12 a magnitude is treated as zero (guards the divisions of the limit laws).
+        let tiny = T::from_f64(1e-12);
+        let depth = (s.point - p).dot(s.normal);
+        // Foam law (exactly k·δ when linear: both factors are then 1), then compression only, and no
+        // adhesion: the damper cannot pull the body onto the seat.
+        let rate = -v_rel.dot(s.normal);
+        let r = rate * c.inv_hysteresis_velocity;
+        let elastic = c.stiffness
+            * depth
+            * (one + c.stiffening * depth * depth)
+            * (one + c.hysteresis * r / (one + r * r).sqrt());
+        let pushing = (elastic + c.damping * rate).max(zero);
+        let normal_force = depth.select_gt(zero, pushing, zero);
+        let mut force = s.normal.scale(normal_force);
+        let t = s.tangents;
+        match c.shear {
+            ShearConst::None => {}
+            ShearConst::Restraint { stiffness, damping, slip_coefficient } => {
+                let limit = slip_coefficient * normal_force;
+                let mut anchor = s.anchor;
+                if project_anchors {
+                    let d = p - anchor;
+                    let (d1, d2) = (d.dot(t[0]), d.dot(t[1]));
+                    let elastic = stiffness * (d1 * d1 + d2 * d2).sqrt();
+                    // Beyond the limit the anchor slides until the elastic force equals the limit.
+                    let slide = elastic.select_gt(limit, one - limit / elastic.max(tiny), zero);
+                    anchor += t[0].scale(d1 * slide) + t[1].scale(d2 * slide);
+                    *anchor_state = self.to_surface(ws, c, anchor);
+                }
+                let d = p - anchor;
+                let f1 = -(stiffness * d.dot(t[0]) + damping * v_rel.dot(t[0]));
+                let f2 = -(stiffness * d.dot(t[1]) + damping * v_rel.dot(t[1]));
+                let magnitude = (f1 * f1 + f2 * f2).sqrt();
+                let scale = magnitude.select_gt(limit, limit / magnitude.max(tiny), one);
+                force += (t[0].scale(f1) + t[1].scale(f2)).scale(scale);
+            }
+            ShearConst::Friction { coefficient, ramp_velocity } => {
+                let (v1, v2) = (v_rel.dot(t[0]), v_rel.dot(t[1]));
+                let speed = (v1 * v1 + v2 * v2).sqrt();
+                let magnitude = coefficient * normal_force * (speed / ramp_velocity).min(one);
+                let s = -magnitude / speed.max(tiny);
+                force += t[0].scale(v1 * s) + t[1].scale(v2 * s);
+            }
+        }
+        (force, normal_force)
+    }
+
     /// Actuator torques (PID, head-in-space) and contact forces for the current kinematics.
     /// With `anchors_to_project`, shear anchors that the limited force has been exceeded at are moved
     /// first (the contact slips); this is done once per time step, at its first stage.
@@ -461,51 +528,12 @@ impl<T: Real> Dynamics<T> {
             let (p, v_body) = self.point_state(ws, c.link, c.point, seat_ang_vel);
             let s = self.surface_at(ws, c, anchors[k], p, seat_ang_vel);
             let v_rel = v_body - s.velocity;
-            let (zero, one) = (T::zero(), T::one());
-            // Below 1e-12 a magnitude is treated as zero (guards the divisions of the limit laws).
-            let tiny = T::from_f64(1e-12);
-            let depth = (s.point - p).dot(s.normal);
-            // Foam law (exactly k·δ when linear: both factors are then 1), then compression only, and no
-            // adhesion: the damper cannot pull the body onto the seat.
-            let rate = -v_rel.dot(s.normal);
-            let r = rate * c.inv_hysteresis_velocity;
-            let elastic = c.stiffness
-                * depth
-                * (one + c.stiffening * depth * depth)
-                * (one + c.hysteresis * r / (one + r * r).sqrt());
-            let pushing = (elastic + c.damping * rate).max(zero);
-            let normal_force = depth.select_gt(zero, pushing, zero);
-            let mut force = s.normal.scale(normal_force);
-            let t = s.tangents;
-            match c.shear {
-                ShearConst::None => {}
-                ShearConst::Restraint { stiffness, damping, slip_coefficient } => {
-                    let limit = slip_coefficient * normal_force;
-                    let mut anchor = s.anchor;
-                    if project_anchors {
-                        let d = p - anchor;
-                        let (d1, d2) = (d.dot(t[0]), d.dot(t[1]));
-                        let elastic = stiffness * (d1 * d1 + d2 * d2).sqrt();
-                        // Beyond the limit the anchor slides until the elastic force equals the limit.
-                        let slide = elastic.select_gt(limit, one - limit / elastic.max(tiny), zero);
-                        anchor += t[0].scale(d1 * slide) + t[1].scale(d2 * slide);
-                        anchors[k] = self.to_surface(ws, c, anchor);
-                    }
-                    let d = p - anchor;
-                    let f1 = -(stiffness * d.dot(t[0]) + damping * v_rel.dot(t[0]));
-                    let f2 = -(stiffness * d.dot(t[1]) + damping * v_rel.dot(t[1]));
-                    let magnitude = (f1 * f1 + f2 * f2).sqrt();
-                    let scale = magnitude.select_gt(limit, limit / magnitude.max(tiny), one);
-                    force += (t[0].scale(f1) + t[1].scale(f2)).scale(scale);
-                }
-                ShearConst::Friction { coefficient, ramp_velocity } => {
-                    let (v1, v2) = (v_rel.dot(t[0]), v_rel.dot(t[1]));
-                    let speed = (v1 * v1 + v2 * v2).sqrt();
-                    let magnitude = coefficient * normal_force * (speed / ramp_velocity).min(one);
-                    let s = -magnitude / speed.max(tiny);
-                    force += t[0].scale(v1 * s) + t[1].scale(v2 * s);
-                }
-            }
+            let (force, normal_force) = if c.bonded {
+                let force = -((p - s.point).scale(c.stiffness) + v_rel.scale(c.damping));
+                (force, force.dot(s.normal))
+            } else {
+                self.contact_law(ws, c, p, v_rel, &s, &mut anchors[k], project_anchors)
+            };
             ws.contact_force[k] = force;
             ws.contact_normal_force[k] = normal_force;
             let f_link = ws.rot[c.link].tr_mul_vec(force);
@@ -633,6 +661,11 @@ impl<T: Real> Dynamics<T> {
         for (k, c) in self.contacts.iter().enumerate() {
             let p = ws.pos[c.link] + ws.rot[c.link].mul_vec(c.point);
             let s = self.surface_at(ws, c, anchors[k], p, Vec3::zero());
+            if c.bonded {
+                let d = p - s.point;
+                e += half * c.stiffness * d.dot(d);
+                continue;
+            }
             let depth = (s.point - p).dot(s.normal);
             e += depth.select_gt(T::zero(), half * c.stiffness * depth * depth, T::zero());
             if let ShearConst::Restraint { stiffness, .. } = c.shear {

@@ -61,8 +61,10 @@ pub fn h1(
 /// preloaded springs that hold that equilibrium; without, they keep their references.
 pub fn conservative(mut model: Model, eq: Option<&State<f64>>) -> Model {
     for (k, c) in model.controllers.iter_mut().enumerate() {
-        if let Some(eq) = eq {
-            c.reference = eq.q[c.dof] - c.ki * eq.z[k] / c.kp;
+        // The integral term's torque at equilibrium moves into the reference (a spring without
+        // integral action already holds its equilibrium).
+        if let (Some(eq), true) = (eq, c.ki != 0.0) {
+            c.reference -= c.ki * eq.z[k] / c.kp;
         }
         c.ki = 0.0;
         c.kd = 0.0;

@@ -59,7 +59,7 @@ pub const LINK_FLOATS: usize = 33;
 /// the foam law's stiffening, hysteresis and inverse hysteresis velocity.
 pub const CONTACT_FLOATS: usize = 23;
 /// Words per contact in the topology: link, seat surface (its index in `SURFACES`, or past them for a
-/// body–body contact), shear law (0 none, 1 restraint, 2 friction), surface link (`NO_PARENT` for a seat
+/// body–body contact), law (0 none, 1 restraint, 2 friction shear; 3 bonded), surface link (`NO_PARENT` for a seat
 /// surface).
 pub const TOPO_CONTACT_WORDS: usize = 4;
 /// Floats per controller: reference, kp, ki, kd, leak.
@@ -199,6 +199,7 @@ pub fn pack(
                 ShearConst::Restraint { .. } => 1,
                 ShearConst::Friction { .. } => 2,
             };
+            let law = if c.bonded { 3 } else { law };
             let surface_link = c.surface_link.map_or(NO_PARENT, |l| l as u32);
             t.extend([c.link as u32, surface as u32, law, surface_link]);
         }
