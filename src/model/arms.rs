@@ -160,3 +160,37 @@ pub fn add_arms(
     torso.products_kgm2 = torso.products_kgm2.map(|i| i * keep);
     contacts
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tables::{ehm_bodies, ehm_joints};
+
+    /// For seed 001's male: the segments meet at the elbow with de Leva's lengths scaled by stature
+    /// (1.76/1.741), each arm takes de Leva's share of the upper torso, and the upper arm's moment of
+    /// inertia about its own long axis is m·(r·L)².
+    #[test]
+    fn arms_have_de_leva_lengths_masses_and_inertias() {
+        let (mut bodies, mut joints) = (ehm_bodies(), ehm_joints());
+        let torso = bodies.iter().find(|b| b.name == UPPER_TORSO).unwrap().mass_kg;
+        let hands = add_arms(&SeparateArms::default(), Sex::Male, 1.76, &mut bodies, &mut joints, &|_, p| p);
+        assert_eq!(hands.len(), 2);
+        let at = |name: &str| v(mirror_y(joints.iter().find(|j| j.name == name).unwrap().position_printed_m));
+        let scale = 1.76 / 1.741;
+        let (s, e) = (at("shoulder_left"), at("elbow_left"));
+        assert!(((e - s).norm() - 0.2817 * scale).abs() < 1e-12);
+        let hand = v(hands[0].point_m);
+        assert!(((hand - e).norm() - (0.2689 + 0.0862 * 0.79) * scale).abs() < 1e-12);
+        let upper = bodies.iter().find(|b| b.name == "upper_arm_left").unwrap();
+        let share = 2.71 / (15.96 + 2.0 * (2.71 + 1.62 + 0.61));
+        assert!((upper.mass_kg - torso * share).abs() < 1e-12);
+        let i = upper.mass_properties().inertia_com_kgm2;
+        let axis = (e - s).normalized().0;
+        let about_axis: f64 =
+            (0..3).flat_map(|a| (0..3).map(move |b| (a, b))).map(|(a, b)| axis[a] * i[a][b] * axis[b]).sum();
+        let expected = upper.mass_kg * (0.158 * 0.2817 * scale).powi(2);
+        assert!((about_axis - expected).abs() < 1e-12, "{about_axis} vs {expected}");
+        let total = |bs: &[BodyRow]| bs.iter().map(|b| b.mass_kg).sum::<f64>();
+        assert!((total(&bodies) - total(&ehm_bodies())).abs() < 1e-9, "mass kept");
+    }
+}
