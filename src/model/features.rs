@@ -470,6 +470,14 @@ mod tests {
         let e = Features::from_names(&["wobbly"]).unwrap_err();
         assert!(e.contains("\"wobbly\" is not a feature; valid: spine_compression, head_in_space"), "{e}");
         assert!(Features::from_names(&["separate_arms"]).unwrap().separate_arms.is_some());
+        let arms = Features {
+            separate_arms: Some(SeparateArms { hand_friction_coefficient: 7.0, ..Default::default() }),
+            ..Default::default()
+        };
+        assert_eq!(
+            arms.problems(),
+            vec!["features.separate_arms.hand_friction_coefficient = 7 is not valid; valid: 0–5".to_string()]
+        );
         let bad = Features {
             muscle_tension: Some(MuscleTension { stiffness_factor: 0.5, damping_factor: 1.3 }),
             ..Default::default()
