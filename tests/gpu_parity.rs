@@ -58,7 +58,14 @@ fn relative_difference(layout: &OutputLayout, gpu: &Recording, cpu: &Recording) 
     for ch in 0..nch {
         let floor = scale(layout.channels[ch].quantity);
         let reference = rms[ch].max(floor).max(1e-12);
-        let diff = gpu.frames.iter().zip(&cpu.frames).map(|(g, c)| (g[ch] - c[ch]).abs()).fold(0.0, f64::max);
+        // A NaN (a sample the kernel did not write: outputs are pre-filled with NaN) is an infinite difference.
+        let diff = gpu
+            .frames
+            .iter()
+            .zip(&cpu.frames)
+            .map(|(g, c)| (g[ch] - c[ch]).abs())
+            .map(|d| if d.is_nan() { f64::INFINITY } else { d })
+            .fold(0.0, f64::max);
         if diff / reference > worst.0 {
             worst = (diff / reference, ch);
         }
@@ -146,11 +153,20 @@ fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_var
     }
 }
 
+/// Models beyond the 32-link kernel (`separate_arms`: 34 links; `sensor_mounting` with its three default
+/// sensors: 35) need the 48-link kernel, which lavapipe's LLVM takes over half an hour to compile on two
+/// cores (a real GPU's driver compiles it in seconds; naga validates every size in the unit tests). They
+/// run on a real GPU (RIDESWEEP_GPU_ADAPTER=gpu) or with RIDESWEEP_GPU_LARGE_KERNELS=1, else the test
+/// says which sets it skipped.
+fn large_kernels() -> bool {
+    matches!(gpu_choice(), ridesweep::solver::gpu::AdapterChoice::Gpu)
+        || std::env::var("RIDESWEEP_GPU_LARGE_KERNELS").as_deref() == Ok("1")
+}
+
 /// Every feature runs on the GPU as on the CPU (f32): time histories within 5 % of each channel's
 /// r.m.s. (for stick-slip friction, the channels that carry signal), every feature alone, the reference's
-/// three off, and a sample of pairs. `separate_arms` and `sensor_mounting` need the 48-link kernel, which
-/// lavapipe's LLVM takes many minutes to compile once (Mesa caches it; a real GPU's driver compiles in
-/// seconds).
+/// three off, and a sample of pairs (see [`large_kernels`] for the sets that need the 48-link kernel; on
+/// lavapipe sensor mounting runs with two mounted sensors, which keeps it in the 32-link kernel).
 #[test]
 fn gpu_runs_every_feature_like_the_cpu() {
     let Some(gpu) = software_gpu() else { return };
@@ -163,10 +179,18 @@ fn gpu_runs_every_feature_like_the_cpu() {
     ] {
         sets.push(pair.iter().map(|s| s.to_string()).collect());
     }
+    let mut skipped = Vec::new();
     for set in sets {
-        let features = ridesweep::model::Features::from_names(&set).unwrap();
+        let mut features = ridesweep::model::Features::from_names(&set).unwrap();
+        if let (Some(s), false) = (&mut features.sensor_mounting, large_kernels()) {
+            s.sensors = vec!["head".into(), "pelvis".into()];
+        }
         let params = EhmParameters { features, ..Default::default() };
         let m = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &params).unwrap();
+        if m.topology.links.len() > ridesweep::solver::gpu::layout::MAX_LINKS && !large_kernels() {
+            skipped.push(set);
+            continue;
+        }
         let eq = ridesweep::solver::solve_equilibrium(&m).unwrap().state;
         let vs = vec![(m.clone(), eq)];
         // Every single feature runs at the default step; a pair at most at 0.9 of its RK4 limit.
@@ -186,5 +210,41 @@ fn gpu_runs_every_feature_like_the_cpu() {
         let friction = matches!(m.contacts[0].shear, ridesweep::model::ShearLaw::Friction { .. });
         let checked = if friction { rel_s } else { rel };
         assert!(checked < 0.05, "{set:?}: differs by {checked:.3e} of the r.m.s.");
+    }
+    if !skipped.is_empty() {
+        eprintln!(
+            "gpu_runs_every_feature_like_the_cpu: skipped {skipped:?} (the 48-link kernel; set RIDESWEEP_GPU_LARGE_KERNELS=1 or use a real GPU)"
+        );
+    }
+}
+
+/// The kernel's elements between two bodies (the surface on a moving link, the reaction on it), in
+/// contact and bonded, on the two-body stack of the closed-form test at 4 m/s² r.m.s., where the
+/// contacts lift off and land again: within 1 % of each channel's r.m.s. of the CPU in f32.
+#[test]
+fn gpu_runs_body_to_body_elements_like_the_cpu() {
+    let Some(gpu) = software_gpu() else { return };
+    for bonded in [false, true] {
+        let m = ridesweep::model::reference::two_body_stack((30.0, 60_000.0, 400.0), (20.0, 40_000.0, 350.0), bonded);
+        let eq = equilibrium(&m);
+        let vs = vec![(m.clone(), eq)];
+        let base = vertical_random(4.0, 5.0, 7).sample(DEFAULT_TIME_STEP_S).base_motion(9.81);
+        let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+        let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
+        let layout = OutputLayout::new(&m);
+        assert_eq!(out[0].status, VariantStatus::Ok);
+        let upper_z = layout.find("upper", Quantity::Accel, 2).unwrap();
+        let rms = |r: &Recording| {
+            (r.frames.iter().map(|f| f[upper_z] * f[upper_z]).sum::<f64>() / r.frames.len() as f64).sqrt()
+        };
+        let ((rel, ch), _) = relative_difference(&layout, &out[0], &cpu[0]);
+        println!(
+            "stack, bonded {bonded}: upper body z r.m.s. {:.4} (GPU) / {:.4} m/s² (CPU); largest difference {rel:.2e} of the r.m.s. ({})",
+            rms(&out[0]),
+            rms(&cpu[0]),
+            layout.channels[ch].name
+        );
+        assert!(rms(&cpu[0]) > 1.0);
+        assert!(rel < 0.01, "bonded {bonded}: {rel:.3e} ({})", layout.channels[ch].name);
     }
 }
