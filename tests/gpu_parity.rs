@@ -164,7 +164,7 @@ fn large_kernels() -> bool {
 }
 
 /// Every feature runs on the GPU as on the CPU (f32): time histories within 5 % of each channel's
-/// r.m.s. (for stick-slip friction, the channels that carry signal), every feature alone, the reference's
+/// r.m.s. (with stick-slip friction or slipping hands, the channels that carry signal), every feature alone, the reference's
 /// three off, and a sample of pairs (see [`large_kernels`] for the sets that need the 48-link kernel; on
 /// lavapipe sensor mounting runs with two mounted sensors, which keeps it in the 32-link kernel).
 #[test]
@@ -207,8 +207,12 @@ fn gpu_runs_every_feature_like_the_cpu() {
             "{set:?}: largest difference {rel:.2e} ({}), among signal channels {rel_s:.2e} ({})",
             layout.channels[ch].name, layout.channels[ch_s].name
         );
+        // Non-smooth contacts — stick-slip friction, or the hands' restraints, which slip at their
+        // limit under this input — turn round-off into differences on the near-zero lateral channels
+        // of a symmetric occupant: there the channels that carry signal are compared.
         let friction = matches!(m.contacts[0].shear, ridesweep::model::ShearLaw::Friction { .. });
-        let checked = if friction { rel_s } else { rel };
+        let slipping_hands = m.contacts.iter().any(|c| c.surface == ridesweep::model::Surface::Body && !c.bonded);
+        let checked = if friction || slipping_hands { rel_s } else { rel };
         assert!(checked < 0.05, "{set:?}: differs by {checked:.3e} of the r.m.s.");
     }
     if !skipped.is_empty() {
