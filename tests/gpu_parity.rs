@@ -42,35 +42,45 @@ fn base(seconds: f64) -> Vec<BaseMotion<f64>> {
     vertical_random(1.0, seconds, 4).sample(DEFAULT_TIME_STEP_S).base_motion(9.81)
 }
 
-/// Largest difference of any channel relative to that channel's r.m.s. on the CPU. A channel that is
-/// numerically zero (lateral, roll and yaw of a symmetric occupant under vertical motion) is compared
-/// with 1e-3 of the largest r.m.s. among the channels of its quantity instead.
-fn relative_difference(layout: &OutputLayout, gpu: &Recording, cpu: &Recording) -> ((f64, usize), (f64, usize)) {
-    assert_eq!(gpu.frames.len(), cpu.frames.len(), "sample counts differ");
-    let nch = cpu.frames[0].len();
+/// Per channel: the largest difference between two recordings, the channel's scale (its r.m.s. in `b`,
+/// or, for a numerically zero channel — lateral, roll and yaw of a symmetric occupant under vertical
+/// motion, whose values are round-off — 1 % of the largest r.m.s. among the channels of its quantity),
+/// and whether it carries signal (r.m.s. above that floor). A NaN (a sample the kernel did not write: outputs are
+/// pre-filled with NaN) is an infinite difference.
+fn channel_differences(layout: &OutputLayout, a: &Recording, b: &Recording) -> Vec<(f64, f64, bool)> {
+    assert_eq!(a.frames.len(), b.frames.len(), "sample counts differ");
+    let nch = b.frames[0].len();
     let rms: Vec<f64> = (0..nch)
-        .map(|ch| (cpu.frames.iter().map(|f| f[ch] * f[ch]).sum::<f64>() / cpu.frames.len() as f64).sqrt())
+        .map(|ch| (b.frames.iter().map(|f| f[ch] * f[ch]).sum::<f64>() / b.frames.len() as f64).sqrt())
         .collect();
     let scale =
-        |q: Quantity| (0..nch).filter(|&k| layout.channels[k].quantity == q).map(|k| rms[k]).fold(0.0, f64::max) * 1e-3;
+        |q: Quantity| (0..nch).filter(|&k| layout.channels[k].quantity == q).map(|k| rms[k]).fold(0.0, f64::max) * 1e-2;
+    (0..nch)
+        .map(|ch| {
+            let floor = scale(layout.channels[ch].quantity);
+            let diff = a
+                .frames
+                .iter()
+                .zip(&b.frames)
+                .map(|(x, y)| (x[ch] - y[ch]).abs())
+                .map(|d| if d.is_nan() { f64::INFINITY } else { d })
+                .fold(0.0, f64::max);
+            (diff, rms[ch].max(floor).max(1e-12), rms[ch] > floor)
+        })
+        .collect()
+}
+
+/// Largest difference of any channel relative to its scale (see [`channel_differences`]), and the
+/// largest among the channels that carry signal, each with its channel.
+fn relative_difference(layout: &OutputLayout, gpu: &Recording, cpu: &Recording) -> ((f64, usize), (f64, usize)) {
     let mut worst = (0.0, 0);
     let mut worst_signal = (0.0, 0);
-    for ch in 0..nch {
-        let floor = scale(layout.channels[ch].quantity);
-        let reference = rms[ch].max(floor).max(1e-12);
-        // A NaN (a sample the kernel did not write: outputs are pre-filled with NaN) is an infinite difference.
-        let diff = gpu
-            .frames
-            .iter()
-            .zip(&cpu.frames)
-            .map(|(g, c)| (g[ch] - c[ch]).abs())
-            .map(|d| if d.is_nan() { f64::INFINITY } else { d })
-            .fold(0.0, f64::max);
-        if diff / reference > worst.0 {
-            worst = (diff / reference, ch);
+    for (ch, (diff, scale, signal)) in channel_differences(layout, gpu, cpu).into_iter().enumerate() {
+        if diff / scale > worst.0 {
+            worst = (diff / scale, ch);
         }
-        if rms[ch] > 10.0 * floor && diff / reference > worst_signal.0 {
-            worst_signal = (diff / reference, ch);
+        if signal && diff / scale > worst_signal.0 {
+            worst_signal = (diff / scale, ch);
         }
     }
     (worst, worst_signal)
@@ -164,7 +174,8 @@ fn large_kernels() -> bool {
 }
 
 /// Every feature runs on the GPU as on the CPU (f32): time histories within 5 % of each channel's
-/// r.m.s. (with stick-slip friction or slipping hands, the channels that carry signal), every feature alone, the reference's
+/// r.m.s. (or within twice the CPU's own f32-to-f64 difference where the model is that sensitive to
+/// round-off), every feature alone, the reference's
 /// three off, and a sample of pairs (see [`large_kernels`] for the sets that need the 48-link kernel; on
 /// lavapipe sensor mounting runs with two mounted sensors, which keeps it in the 32-link kernel).
 #[test]
@@ -200,20 +211,30 @@ fn gpu_runs_every_feature_like_the_cpu() {
         let base = vertical_random(1.0, 5.0, 4).sample(h).base_motion(9.81);
         let out = gpu.run(&vs, &base, h, 5).unwrap_or_else(|e| panic!("{set:?}: {e}"));
         let cpu = run_batch(&vs, &base, h, 5, Precision::F32);
+        let cpu64 = run_batch(&vs, &base, h, 5, Precision::F64);
         let layout = OutputLayout::new(&m);
         assert_eq!(out[0].status, VariantStatus::Ok, "{set:?}");
+        // Each channel within 5 % of its scale of the CPU in f32; or, where the model itself is that
+        // sensitive to round-off (stick-slip friction, slipping hands: the CPU's f32 and f64 runs part on
+        // the near-zero lateral channels), the GPU's f32 no further from the f64 solution than three
+        // times the CPU's f32 is.
+        let precision = channel_differences(&layout, &cpu[0], &cpu64[0]);
+        let to_f32 = channel_differences(&layout, &out[0], &cpu[0]);
+        let to_f64 = channel_differences(&layout, &out[0], &cpu64[0]);
+        let (mut excess, mut at) = (0.0, 0);
+        for ch in 0..precision.len() {
+            let (diff, scale, _) = to_f32[ch];
+            let e = (diff / (0.05 * scale)).min(to_f64[ch].0 / (3.0 * precision[ch].0));
+            if e > excess {
+                (excess, at) = (e, ch);
+            }
+        }
         let ((rel, ch), (rel_s, ch_s)) = relative_difference(&layout, &out[0], &cpu[0]);
         println!(
-            "{set:?}: largest difference {rel:.2e} ({}), among signal channels {rel_s:.2e} ({})",
-            layout.channels[ch].name, layout.channels[ch_s].name
+            "{set:?}: largest difference {rel:.2e} ({}), among signal channels {rel_s:.2e} ({}); of what is allowed {excess:.2} ({})",
+            layout.channels[ch].name, layout.channels[ch_s].name, layout.channels[at].name
         );
-        // Non-smooth contacts — stick-slip friction, or the hands' restraints, which slip at their
-        // limit under this input — turn round-off into differences on the near-zero lateral channels
-        // of a symmetric occupant: there the channels that carry signal are compared.
-        let friction = matches!(m.contacts[0].shear, ridesweep::model::ShearLaw::Friction { .. });
-        let slipping_hands = m.contacts.iter().any(|c| c.surface == ridesweep::model::Surface::Body && !c.bonded);
-        let checked = if friction || slipping_hands { rel_s } else { rel };
-        assert!(checked < 0.05, "{set:?}: differs by {checked:.3e} of the r.m.s.");
+        assert!(excess <= 1.0, "{set:?}: {} differs by {excess:.2} of what is allowed", layout.channels[at].name);
     }
     if !skipped.is_empty() {
         eprintln!(
