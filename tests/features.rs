@@ -433,6 +433,18 @@ fn reflex_delay_keeps_the_posture_and_weakens_the_damping() {
     assert!(peaks[1] > peaks[0] && peaks[1] > peaks[2], "largest near ωT ≈ 1: {peaks:?}");
 }
 
+/// The contact forces (in the workspace) at the model's static equilibrium.
+fn equilibrium_forces(m: &Model) -> ridesweep::solver::Workspace<f64> {
+    let eq = solve_equilibrium(m).unwrap().state;
+    let dynamics = ridesweep::solver::Dynamics::<f64>::new(m);
+    let mut ws = ridesweep::solver::Workspace::new(&dynamics);
+    let mut anchors = eq.anchors.clone();
+    let zero = ridesweep::math::Vec3::zero();
+    dynamics.kinematics(&mut ws, &eq.q, &eq.qd, zero);
+    dynamics.forces(&mut ws, &eq.q, &eq.qd, &eq.z, &mut anchors, zero, false);
+    ws
+}
+
 /// de Leva's male mass percentage of `segment` (`../shared/reference/deleva1996_segments.csv`).
 fn deleva_male_percent(segment: &str) -> f64 {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/deleva1996_segments.csv");
@@ -470,20 +482,7 @@ fn separate_arms_keep_the_mass_lighten_the_torso_and_rest_the_hands_on_the_thigh
         let (a, b) = (t1.inertia_com_kgm2[k][k], share * t0.inertia_com_kgm2[k][k]);
         assert!((a - b).abs() < 1e-9, "inertia {k}: {a} vs {b}");
     }
-    let eq = solve_equilibrium(&arms).unwrap();
-    let dynamics = ridesweep::solver::Dynamics::<f64>::new(&arms);
-    let mut ws = ridesweep::solver::dynamics::Workspace::new(&dynamics);
-    let mut anchors = eq.state.anchors.clone();
-    dynamics.kinematics(&mut ws, &eq.state.q, &eq.state.qd, ridesweep::math::Vec3::zero());
-    dynamics.forces(
-        &mut ws,
-        &eq.state.q,
-        &eq.state.qd,
-        &eq.state.z,
-        &mut anchors,
-        ridesweep::math::Vec3::zero(),
-        false,
-    );
+    let ws = equilibrium_forces(&arms);
     let weight = arms.total_mass_kg() * arms.gravity_mps2;
     let mut seat_z = 0.0;
     for (c, force) in arms.contacts.iter().zip(&ws.contact_force) {
@@ -530,13 +529,7 @@ fn separate_arms_fit_small_and_large_occupants() {
             EhmParameters { features: Features::from_names(&["separate_arms"]).unwrap(), ..Default::default() };
         let m = assemble_ehm(subject, Posture::erect_high(), &params).unwrap();
         assert!((m.total_mass_kg() - mass).abs() < 1e-6 * mass, "{name}: {} kg", m.total_mass_kg());
-        let eq = solve_equilibrium(&m).unwrap();
-        let dynamics = ridesweep::solver::Dynamics::<f64>::new(&m);
-        let mut ws = ridesweep::solver::dynamics::Workspace::new(&dynamics);
-        let mut anchors = eq.state.anchors.clone();
-        let zero = ridesweep::math::Vec3::zero();
-        dynamics.kinematics(&mut ws, &eq.state.q, &eq.state.qd, zero);
-        dynamics.forces(&mut ws, &eq.state.q, &eq.state.qd, &eq.state.z, &mut anchors, zero, false);
+        let ws = equilibrium_forces(&m);
         for (c, n) in m.contacts.iter().zip(&ws.contact_normal_force) {
             if c.name.starts_with("hand") {
                 println!("{name} {}: {n:.2} N", c.name);

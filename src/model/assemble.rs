@@ -707,7 +707,8 @@ fn place_contacts(
             (Surface::SeatPan, true) => params.buttock,
             (Surface::SeatPan, false) => params.thigh,
             (Surface::Backrest, _) => params.backrest,
-            (Surface::Floor | Surface::Body, _) => params.foot,
+            (Surface::Floor, _) => params.foot,
+            (Surface::Body, _) => unreachable!("the seat's contact points are on seat surfaces"),
         };
         if name.starts_with("buttock") {
             let side = if name.ends_with("_left") { 1.0 } else { -1.0 };
