@@ -391,7 +391,7 @@ impl<T: Real> Dynamics<T> {
 
     /// A contact's surface in the seat frame for the current kinematics, with the anchor `anchor` (in
     /// the surface's frame) and the surface's velocity at the seat-frame point `p`.
-    #[inline]
+    #[inline(always)]
     pub fn surface_at(
         &self,
         ws: &Workspace<T>,
@@ -435,7 +435,7 @@ impl<T: Real> Dynamics<T> {
     /// normal law (foam) and the shear law, with the anchor `anchor_state` (surface frame) slid when the
     /// restraint's limit is exceeded and `project_anchors` is set.
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     fn contact_law(
         &self,
         ws: &Workspace<T>,
