@@ -7,5 +7,5 @@ cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
 cargo build --release --tests --benches
 cargo run --release -- info
-RIDESWEEP_REQUIRE_GPU=1 RIDESWEEP_GPU_ADAPTER=gpu cargo test --release --test gpu_parity -- --nocapture
+RIDESWEEP_REQUIRE_GPU=1 RIDESWEEP_GPU_ADAPTER=gpu cargo test --release --test gpu_parity -- --nocapture --include-ignored
 cargo bench --bench throughput | tee "${OUT:-/tmp}/bench.txt"

@@ -163,45 +163,18 @@ fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_var
     }
 }
 
-/// Models beyond the 32-link kernel (`separate_arms`: 34 links; `sensor_mounting` with its three default
-/// sensors: 35) need the 48-link kernel, which lavapipe's LLVM takes over half an hour to compile on two
-/// cores (a real GPU's driver compiles it in seconds; naga validates every size in the unit tests). They
-/// run on a real GPU (RIDESWEEP_GPU_ADAPTER=gpu) or with RIDESWEEP_GPU_LARGE_KERNELS=1, else the test
-/// says which sets it skipped.
-fn large_kernels() -> bool {
-    matches!(gpu_choice(), ridesweep::solver::gpu::AdapterChoice::Gpu)
-        || std::env::var("RIDESWEEP_GPU_LARGE_KERNELS").as_deref() == Ok("1")
-}
-
-/// Every feature runs on the GPU as on the CPU (f32): time histories within 5 % of each channel's
-/// r.m.s. (or within twice the CPU's own f32-to-f64 difference where the model is that sensitive to
-/// round-off), every feature alone, the reference's
-/// three off, and a sample of pairs (see [`large_kernels`] for the sets that need the 48-link kernel; on
-/// lavapipe sensor mounting runs with two mounted sensors, which keeps it in the 32-link kernel).
-#[test]
-fn gpu_runs_every_feature_like_the_cpu() {
-    let Some(gpu) = software_gpu() else { return };
-    let mut sets: Vec<Vec<String>> = ridesweep::model::Features::built().iter().map(|f| vec![f.to_string()]).collect();
-    sets.extend(["spine_compression", "head_in_space", "seat_shear"].iter().map(|f| vec![format!("no_{f}")]));
-    for pair in [
-        ["separate_arms", "no_seat_shear"],
-        ["no_spine_compression", "wobbling_viscera"],
-        ["foam_nonlinearity", "reflex_delay"],
-    ] {
-        sets.push(pair.iter().map(|s| s.to_string()).collect());
-    }
-    let mut skipped = Vec::new();
-    for set in sets {
-        let mut features = ridesweep::model::Features::from_names(&set).unwrap();
-        if let (Some(s), false) = (&mut features.sensor_mounting, large_kernels()) {
-            s.sensors = vec!["head".into(), "pelvis".into()];
+/// Each feature set on the GPU as on the CPU (f32), 5 s of random vertical input: each channel within
+/// 5 % of its scale of the CPU in f32 (see [`channel_differences`]), or, where the model itself is that
+/// sensitive to round-off, no further from the f64 solution than three times the CPU's f32 is. A set
+/// may name the sensors that `sensor_mounting` mounts.
+fn check_feature_sets(gpu: &GpuContext, sets: &[(&[&str], Option<&[&str]>)]) {
+    for (set, mounted) in sets {
+        let mut features = ridesweep::model::Features::from_names(set).unwrap();
+        if let (Some(s), Some(sensors)) = (&mut features.sensor_mounting, mounted) {
+            s.sensors = sensors.iter().map(|n| n.to_string()).collect();
         }
         let params = EhmParameters { features, ..Default::default() };
         let m = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &params).unwrap();
-        if m.topology.links.len() > ridesweep::solver::gpu::layout::MAX_LINKS && !large_kernels() {
-            skipped.push(set);
-            continue;
-        }
         let eq = ridesweep::solver::solve_equilibrium(&m).unwrap().state;
         let vs = vec![(m.clone(), eq)];
         // Every single feature runs at the default step; a pair at most at 0.9 of its RK4 limit.
@@ -236,11 +209,49 @@ fn gpu_runs_every_feature_like_the_cpu() {
         );
         assert!(excess <= 1.0, "{set:?}: {} differs by {excess:.2} of what is allowed", layout.channels[at].name);
     }
-    if !skipped.is_empty() {
-        eprintln!(
-            "gpu_runs_every_feature_like_the_cpu: skipped {skipped:?} (the 48-link kernel; set RIDESWEEP_GPU_LARGE_KERNELS=1 or use a real GPU)"
-        );
+}
+
+/// Every feature alone, the reference's three off, and a sample of pairs, in the 32-link kernel (sensor
+/// mounting with two mounted sensors); the sets that need the 48-link kernel are the next test.
+#[test]
+fn gpu_runs_every_feature_like_the_cpu() {
+    let Some(gpu) = software_gpu() else { return };
+    let sets: Vec<(&[&str], Option<&[&str]>)> = vec![
+        (&["spine_compression"], None),
+        (&["head_in_space"], None),
+        (&["seat_shear"], None),
+        (&["wobbling_viscera"], None),
+        (&["muscle_tension"], None),
+        (&["foam_nonlinearity"], None),
+        (&["sensor_mounting"], Some(&["head", "pelvis"])),
+        (&["pelvis_mobility"], None),
+        (&["reflex_delay"], None),
+        (&["no_spine_compression"], None),
+        (&["no_head_in_space"], None),
+        (&["no_seat_shear"], None),
+        (&["no_spine_compression", "wobbling_viscera"], None),
+        (&["foam_nonlinearity", "reflex_delay"], None),
+    ];
+    let covered: Vec<&str> = sets.iter().flat_map(|(s, _)| s.iter().copied()).collect();
+    for f in ridesweep::model::Features::built() {
+        assert!(f == "separate_arms" || covered.contains(&f), "{f} is in no GPU feature set");
     }
+    check_feature_sets(&gpu, &sets);
+}
+
+/// The sets beyond the 32-link kernel — `separate_arms` (34 links), alone and with stick-slip friction,
+/// and `sensor_mounting` with its three default sensors (35) — need the 48-link kernel, which lavapipe's
+/// LLVM takes about 45 minutes to compile on two cores (a real GPU's driver compiles it in seconds; naga
+/// validates every size in the unit tests). Ignored by default, so the test summary counts it; run it
+/// with `cargo test --release --test gpu_parity -- --include-ignored` (scripts/gpu-check.sh does).
+#[test]
+#[ignore = "the 48-link kernel takes about 45 min to compile on lavapipe; run with --include-ignored"]
+fn gpu_runs_the_features_of_the_48_link_kernel_like_the_cpu() {
+    let Some(gpu) = software_gpu() else { return };
+    check_feature_sets(
+        &gpu,
+        &[(&["separate_arms"], None), (&["separate_arms", "no_seat_shear"], None), (&["sensor_mounting"], None)],
+    );
 }
 
 /// The kernel's elements between two bodies (the surface on a moving link, the reaction on it), in
