@@ -27,6 +27,12 @@ fn gains(
     lin.frequency_response(freqs, input_axis, &[ch]).iter().map(|r| r[0].norm()).collect()
 }
 
+/// A feature that adds `dofs` degrees of freedom and moves mass around without adding any.
+fn assert_adds_dofs_and_keeps_the_mass(without: &Model, with: &Model, dofs: usize) {
+    assert_eq!(with.dof_count(), without.dof_count() + dofs);
+    assert!((with.total_mass_kg() - without.total_mass_kg()).abs() < 1e-9);
+}
+
 fn grid() -> Vec<f64> {
     (1..=120).map(|i| 0.1 * i as f64).collect()
 }
@@ -233,8 +239,7 @@ fn wobbling_viscera_keep_the_mass_and_change_the_chest_response() {
     let f = grid();
     let reference = model_with(Features::default());
     let viscera = model_with(Features::from_names(&["wobbling_viscera"]).unwrap());
-    assert_eq!(viscera.dof_count(), reference.dof_count() + 6);
-    assert!((viscera.total_mass_kg() - reference.total_mass_kg()).abs() < 1e-9);
+    assert_adds_dofs_and_keeps_the_mass(&reference, &viscera, 6);
     let seat_load = |m: &Model| {
         let eq = solve_equilibrium(m).unwrap();
         let layout = OutputLayout::new(m);
@@ -277,8 +282,7 @@ fn sensor_mounting_adds_a_soft_tissue_resonance_to_the_channel() {
     let f = grid();
     let body = model_with(Features::default());
     let mounted = model_with(Features::from_names(&["sensor_mounting"]).unwrap());
-    assert_eq!(mounted.dof_count(), body.dof_count() + 9);
-    assert!((mounted.total_mass_kg() - body.total_mass_kg()).abs() < 1e-9);
+    assert_adds_dofs_and_keeps_the_mass(&body, &mounted, 9);
     let hb = gains(&body, &linear(&body), ("head", Quantity::Accel, 2), 2, &f);
     let hm = gains(&mounted, &linear(&mounted), ("head", Quantity::Accel, 2), 2, &f);
     let ratio: Vec<f64> = hm.iter().zip(&hb).map(|(m, b)| m / b).collect();
@@ -295,8 +299,7 @@ fn pelvis_mobility_frees_the_pelvis_from_the_lower_torso() {
     let f = grid();
     let locked = model_with(Features::default());
     let free = model_with(Features::from_names(&["pelvis_mobility"]).unwrap());
-    assert_eq!(free.dof_count(), locked.dof_count() + 3);
-    assert!((free.total_mass_kg() - locked.total_mass_kg()).abs() < 1e-9);
+    assert_adds_dofs_and_keeps_the_mass(&locked, &free, 3);
     let pitch = |m: &Model| rms(&gains(m, &linear(m), ("pelvis", Quantity::AngVel, 1), 0, &f[5..60]));
     let (a, b) = (pitch(&locked), pitch(&free));
     println!("pelvis pitch rate per fore-aft accel (r.m.s. 0.6–6 Hz): locked {a:.4}, free {b:.4}");
@@ -461,14 +464,13 @@ fn deleva_male_percent(segment: &str) -> f64 {
 /// transmission"): with the arms separated the total mass is unchanged, the upper torso keeps de Leva's
 /// trunk share of its mass and inertia (the lumped body's × the share), the hands rest on the thighs and carry
 /// load, the seat, backrest and floor still carry exactly the weight (the hand force is internal), and
-/// the vertical transmission to the chest changes.
+/// the vertical resonance of the apparent mass and of the head rises.
 #[test]
 fn separate_arms_keep_the_mass_lighten_the_torso_and_rest_the_hands_on_the_thighs() {
     let f = grid();
     let lumped = model_with(Features::default());
     let arms = model_with(Features::from_names(&["separate_arms"]).unwrap());
-    assert_eq!(arms.dof_count(), lumped.dof_count() + 8);
-    assert!((arms.total_mass_kg() - lumped.total_mass_kg()).abs() < 1e-9);
+    assert_adds_dofs_and_keeps_the_mass(&lumped, &arms, 8);
     let arm = deleva_male_percent("upper_arm") + deleva_male_percent("forearm") + deleva_male_percent("hand");
     let share = 1.0 - 2.0 * arm / (deleva_male_percent("upper_trunk") + 2.0 * arm);
     let torso = |m: &Model| {

@@ -60,6 +60,19 @@ pub struct ContactElement {
     pub bonded: bool,
 }
 
+impl ContactElement {
+    /// The element's law as one number, as the kernel's topology carries it: 0 no shear, 1 shear
+    /// restraint, 2 stick-slip friction, 3 bonded.
+    pub fn law_code(&self) -> u32 {
+        match (self.bonded, &self.shear) {
+            (true, _) => 3,
+            (false, ShearLaw::None) => 0,
+            (false, ShearLaw::Restraint { .. }) => 1,
+            (false, ShearLaw::Friction { .. }) => 2,
+        }
+    }
+}
+
 /// A cushion's stiffening and hysteresis (seed 001 §4.4: foam loading and unloading functions; seed
 /// 004 Fig. 6: transmissibility that depends on the input amplitude): the elastic normal force
 /// k·δ·(1 + s·δ²)·(1 + h·r/√(1 + r²)) with r = δ̇/v_h the compression rate over a smoothing velocity, so

@@ -82,6 +82,8 @@ pub struct ContactConst<T> {
     pub surface: Surface,
     /// Tied to the surface point in all three directions (`ContactElement::bonded`).
     pub bonded: bool,
+    /// `ContactElement::law_code`: the law as the kernel's topology carries it.
+    pub law_code: u32,
     /// Foam law (model::FoamLaw): stiffening s (1/m²), hysteresis h, 1/v_h (s/m).
     pub stiffening: T,
     pub hysteresis: T,
@@ -204,15 +206,7 @@ pub fn structure_of(m: &Model) -> [Vec<(usize, usize, usize)>; 5] {
     let contacts = m
         .contacts
         .iter()
-        .map(|c| {
-            let law = match c.shear {
-                ShearLaw::None => 0,
-                ShearLaw::Restraint { .. } => 1,
-                ShearLaw::Friction { .. } => 2,
-            };
-            let law = if c.bonded { 3 } else { law };
-            (c.link, c.surface as usize + 8 * law, c.surface_link.unwrap_or(usize::MAX))
-        })
+        .map(|c| (c.link, c.surface as usize + 8 * c.law_code() as usize, c.surface_link.unwrap_or(usize::MAX)))
         .collect();
     let controllers = m.controllers.iter().map(|c| (c.dof, 0, 0)).collect();
     let loops = m.head_in_space.iter().map(|h| (h.dof, m.head_link, 0)).collect();
@@ -304,6 +298,7 @@ impl<T: Real> Dynamics<T> {
                     },
                     surface: c.surface,
                     bonded: c.bonded,
+                    law_code: c.law_code(),
                 }
             })
             .collect();

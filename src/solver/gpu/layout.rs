@@ -194,14 +194,8 @@ pub fn pack(
             // A body–body contact has no seat surface: its index is past the seat surfaces'.
             let surfaces = &crate::solver::state::SURFACES;
             let surface = surfaces.iter().position(|(s, _)| *s == c.surface).unwrap_or(surfaces.len());
-            let law = match c.shear {
-                ShearConst::None => 0,
-                ShearConst::Restraint { .. } => 1,
-                ShearConst::Friction { .. } => 2,
-            };
-            let law = if c.bonded { 3 } else { law };
             let surface_link = c.surface_link.map_or(NO_PARENT, |l| l as u32);
-            t.extend([c.link as u32, surface as u32, law, surface_link]);
+            t.extend([c.link as u32, surface as u32, c.law_code, surface_link]);
         }
         t.extend(d.controllers.iter().map(|c| c.dof as u32));
         t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
