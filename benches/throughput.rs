@@ -46,7 +46,7 @@ fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
             let t = Instant::now();
             let recs = match ctx {
                 None => run_batch(&variants, &base, h, 5, Precision::F32),
-                Some(ctx) => ctx.run(&variants, &base, h, 5).expect("GPU run"),
+                Some(ctx) => ctx.run(&variants, &base, h, 5, None).expect("GPU run"),
             };
             let wall = t.elapsed().as_secs_f64();
             assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok));

@@ -1,11 +1,10 @@
 // ISO 2631-1 weighting and running statistics, one signal per invocation, streamed in chunks of
-// samples: the GPU form of metrics/weighting.rs (`FilterState::step`) and metrics/iso2631.rs
-// (`VibrationAccumulator::push`). The coefficient and state layouts are generated from
-// metrics/streaming.rs (the preamble above this line); f32 throughout.
+// samples: weighting.wgsl (included above this file) applied to signals the host writes. The coefficient
+// and state layouts are generated from metrics/streaming.rs (the preamble); f32 throughout.
 //
 // Bindings (group 0):
 //   0 params        uniform                  n_signals, n_samples (this chunk's), decay (exp(−dt/τ)), pad
-//   1 coefficients  storage array<f32> read  COEFF_FLOATS per signal: n_sections, MAX_SECTIONS × (g k m_hp m_bp m_lp), 5 FIR taps
+//   1 coefficients  storage array<f32> read  COEFF_FLOATS per signal (metrics/streaming.rs `pack_coefficients`)
 //   2 signals       storage array<f32> read  [sample * n_signals + signal], this chunk's samples
 //   3 state         storage array<f32> rw    [slot * n_signals + signal], ACC_FLOATS slots per signal
 
@@ -21,7 +20,7 @@ struct Params {
 @group(0) @binding(2) var<storage, read> signals: array<f32>;
 @group(0) @binding(3) var<storage, read_write> state: array<f32>;
 
-fn coeff(signal: u32, k: u32) -> f32 {
+fn weighting_coeff(signal: u32, k: u32) -> f32 {
     return coefficients[signal * COEFF_FLOATS + k];
 }
 
@@ -35,52 +34,30 @@ fn accumulate_main(@builtin(global_invocation_id) id: vec3<u32>) {
     if s >= params.n_signals {
         return;
     }
-    let n_sections = u32(coeff(s, 0u));
-    var q: array<f32, 8>;
-    for (var k = 0u; k < 2u * MAX_SECTIONS; k++) { q[k] = state[slot(ACC_SECTIONS + k, s)]; }
-    var fir: array<f32, 4>;
-    for (var k = 0u; k < 4u; k++) { fir[k] = state[slot(ACC_FIR + k, s)]; }
-    var peak = state[slot(ACC_PEAK, s)];
-    var exp_sq = state[slot(ACC_EXP_SQ, s)];
-    var mtvv = state[slot(ACC_MTVV_EXP, s)];
-    // Chunk-local sums, added to the running totals once: less rounding than adding every sample.
-    var sum_sq = 0.0;
-    var sum_4th = 0.0;
+    var q: array<f32, ACC_SECTION_FLOATS>;
+    for (var k = 0u; k < ACC_SECTION_FLOATS; k++) { q[k] = state[slot(ACC_SECTIONS + k, s)]; }
+    var fir: array<f32, FIR_HISTORY>;
+    for (var k = 0u; k < FIR_HISTORY; k++) { fir[k] = state[slot(ACC_FIR + k, s)]; }
+    var acc = Acc(
+        state[slot(ACC_SUM_SQ, s)],
+        state[slot(ACC_SUM_SQ_C, s)],
+        state[slot(ACC_SUM_4TH, s)],
+        state[slot(ACC_SUM_4TH_C, s)],
+        state[slot(ACC_PEAK, s)],
+        state[slot(ACC_EXP_SQ, s)],
+        state[slot(ACC_MTVV_EXP, s)],
+    );
     for (var i = 0u; i < params.n_samples; i++) {
-        var v = signals[i * params.n_signals + s];
-        // State-variable sections with trapezoidal integrators (weighting.rs `Section`).
-        for (var j = 0u; j < n_sections; j++) {
-            let c = 1u + 5u * j;
-            let g = coeff(s, c);
-            let k = coeff(s, c + 1u);
-            let hp = (v - (g + k) * q[2u * j] - q[2u * j + 1u]) / (1.0 + g * (g + k));
-            let v1 = g * hp;
-            let bp = v1 + q[2u * j];
-            q[2u * j] = bp + v1;
-            let v2 = g * bp;
-            let lp = v2 + q[2u * j + 1u];
-            q[2u * j + 1u] = lp + v2;
-            v = coeff(s, c + 2u) * hp + coeff(s, c + 3u) * bp + coeff(s, c + 4u) * lp;
-        }
-        let t = 1u + 5u * MAX_SECTIONS;
-        let a = coeff(s, t) * v + coeff(s, t + 1u) * fir[0] + coeff(s, t + 2u) * fir[1] + coeff(s, t + 3u) * fir[2]
-            + coeff(s, t + 4u) * fir[3];
-        fir[3] = fir[2];
-        fir[2] = fir[1];
-        fir[1] = fir[0];
-        fir[0] = v;
-        let a2 = a * a;
-        sum_sq += a2;
-        sum_4th += a2 * a2;
-        peak = max(peak, abs(a));
-        exp_sq = params.decay * exp_sq + (1.0 - params.decay) * a2;
-        mtvv = max(mtvv, exp_sq);
+        let a = weigh(s, signals[i * params.n_signals + s], &q, &fir);
+        acc = accumulate(acc, a, params.decay);
     }
-    for (var k = 0u; k < 2u * MAX_SECTIONS; k++) { state[slot(ACC_SECTIONS + k, s)] = q[k]; }
-    for (var k = 0u; k < 4u; k++) { state[slot(ACC_FIR + k, s)] = fir[k]; }
-    state[slot(ACC_SUM_SQ, s)] += sum_sq;
-    state[slot(ACC_SUM_4TH, s)] += sum_4th;
-    state[slot(ACC_PEAK, s)] = peak;
-    state[slot(ACC_EXP_SQ, s)] = exp_sq;
-    state[slot(ACC_MTVV_EXP, s)] = mtvv;
+    for (var k = 0u; k < ACC_SECTION_FLOATS; k++) { state[slot(ACC_SECTIONS + k, s)] = q[k]; }
+    for (var k = 0u; k < FIR_HISTORY; k++) { state[slot(ACC_FIR + k, s)] = fir[k]; }
+    state[slot(ACC_SUM_SQ, s)] = acc.sum_sq;
+    state[slot(ACC_SUM_SQ_C, s)] = acc.sum_sq_c;
+    state[slot(ACC_SUM_4TH, s)] = acc.sum_4th;
+    state[slot(ACC_SUM_4TH_C, s)] = acc.sum_4th_c;
+    state[slot(ACC_PEAK, s)] = acc.peak;
+    state[slot(ACC_EXP_SQ, s)] = acc.exp_sq;
+    state[slot(ACC_MTVV_EXP, s)] = acc.mtvv;
 }

@@ -2,8 +2,16 @@
 //
 // CPU twin: src/solver/dynamics.rs (kinematics, forces, articulated-body algorithm) and
 // src/solver/integrate.rs (RK4, shear-anchor slip at the first stage, plausibility check, recording).
-// The host (src/solver/gpu/) prepends the generated preamble: the `Header` struct and the `*_FLOATS` /
-// `MAX_*` constants, all from the Rust definitions in src/solver/gpu/layout.rs.
+// The host (src/solver/gpu/) prepends the generated preamble: the `Header` struct, the `*_FLOATS`
+// constants and the workspace record offsets (`LW_*`, `CW_*`, `KW_*`), all from the Rust definitions in
+// src/solver/gpu/layout.rs, and weighting.wgsl, with which the kernel weights and accumulates the
+// sensor signals of the metrics (ISO 2631-1) as it records them.
+//
+// The kernel has no private arrays: the model is read from `params` where it is used, the state is
+// stepped in place in `state`, and every per-link, per-contact and per-controller intermediate lives in
+// the `work` buffer, structure of arrays like the others. So one compiled kernel serves every model
+// size, and the compile time does not grow with it (lavapipe took about 10 min for private arrays of
+// 32 links and 45 min for 48).
 //
 // Bindings (group 0):
 //   0 header    uniform Header                  counts, offsets, step, decimation, limits
@@ -13,6 +21,8 @@
 //   4 state     storage array<f32>  read_write  q, qd, z, anchors per variant: [slot * nv + v]
 //   5 frames    storage array<f32>  read_write  recorded channels: [(sample * n_channels + ch) * nv + v]
 //   6 status    storage array<f32>  read_write  per variant: [0] 0 ok / 1 unstable, [1] time it failed (s)
+//   7 work      storage array<f32>  read_write  workspace: [slot * nv + v], records per link, contact, controller,
+//                                               then ACC_FLOATS accumulator slots per streamed signal
 
 @group(0) @binding(0) var<uniform> header: Header;
 @group(0) @binding(1) var<storage, read> topology: array<u32>;
@@ -21,57 +31,66 @@
 @group(0) @binding(4) var<storage, read_write> state: array<f32>;
 @group(0) @binding(5) var<storage, read_write> frames: array<f32>;
 @group(0) @binding(6) var<storage, read_write> status: array<f32>;
+@group(0) @binding(7) var<storage, read_write> work: array<f32>;
 
 struct Inertia { a: mat3x3<f32>, b: mat3x3<f32>, c: mat3x3<f32> }
 struct Motion { ang: vec3<f32>, lin: vec3<f32> }
 struct Force { ang: vec3<f32>, lin: vec3<f32> }
 struct Base { accel: vec3<f32>, ang_vel: vec3<f32>, ang_acc: vec3<f32>, gravity: vec3<f32> }
 
-// Per-variant constants, loaded once.
-var<private> l_parent: array<u32, MAX_LINKS>;
-var<private> l_kind: array<u32, MAX_LINKS>;
-var<private> l_axis: array<vec3<f32>, MAX_LINKS>;
-var<private> l_origin: array<vec3<f32>, MAX_LINKS>;
-var<private> l_inertia: array<Inertia, MAX_LINKS>;
-// Workspace of one evaluation.
-var<private> w_e: array<mat3x3<f32>, MAX_LINKS>;
-var<private> w_r: array<vec3<f32>, MAX_LINKS>;
-var<private> w_rot: array<mat3x3<f32>, MAX_LINKS>;
-var<private> w_pos: array<vec3<f32>, MAX_LINKS>;
-var<private> w_v: array<Motion, MAX_LINKS>;
-var<private> w_c: array<Motion, MAX_LINKS>;
-var<private> w_ia: array<Inertia, MAX_LINKS>;
-var<private> w_pa: array<Force, MAX_LINKS>;
-var<private> w_uvec: array<Force, MAX_LINKS>;
-var<private> w_d: array<f32, MAX_LINKS>;
-var<private> w_u: array<f32, MAX_LINKS>;
-var<private> w_a: array<Motion, MAX_LINKS>;
-var<private> w_tau: array<f32, MAX_LINKS>;
-var<private> w_fext: array<Force, MAX_LINKS>;
-var<private> w_qdd: array<f32, MAX_LINKS>;
-var<private> w_cforce: array<vec3<f32>, MAX_CONTACTS>;
-// State and RK4 stages.
-var<private> s_q: array<f32, MAX_LINKS>;
-var<private> s_qd: array<f32, MAX_LINKS>;
-var<private> s_z: array<f32, MAX_CONTROLLERS>;
-var<private> s_anchor: array<vec3<f32>, MAX_CONTACTS>;
-var<private> g_q: array<f32, MAX_LINKS>;
-var<private> g_qd: array<f32, MAX_LINKS>;
-var<private> g_z: array<f32, MAX_CONTROLLERS>;
-var<private> g_anchor: array<vec3<f32>, MAX_CONTACTS>;
-var<private> k_q: array<array<f32, MAX_LINKS>, 4>;
-var<private> k_qd: array<array<f32, MAX_LINKS>, 4>;
-var<private> k_z: array<array<f32, MAX_CONTROLLERS>, 4>;
-var<private> p_q: array<f32, MAX_LINKS>;
-var<private> p_qd: array<f32, MAX_LINKS>;
-var<private> p_z: array<f32, MAX_CONTROLLERS>;
-var<private> p_anchor: array<vec3<f32>, MAX_CONTACTS>;
 var<private> variant: u32;
 
 fn param(slot: u32) -> f32 { return params[slot * header.n_variants + variant]; }
 fn param3(slot: u32) -> vec3<f32> { return vec3<f32>(param(slot), param(slot + 1u), param(slot + 2u)); }
 // Rows of a row-major 3×3 in the parameter vector, as a WGSL (column-major) matrix.
 fn param_mat(slot: u32) -> mat3x3<f32> { return transpose(mat3x3<f32>(param3(slot), param3(slot + 3u), param3(slot + 6u))); }
+
+// The workspace: one f32 per slot and variant.
+fn wk(slot: u32) -> u32 { return slot * header.n_variants + variant; }
+fn w1(slot: u32) -> f32 { return work[wk(slot)]; }
+fn set1(slot: u32, x: f32) { work[wk(slot)] = x; }
+fn w3(slot: u32) -> vec3<f32> { return vec3<f32>(w1(slot), w1(slot + 1u), w1(slot + 2u)); }
+fn set3(slot: u32, x: vec3<f32>) { set1(slot, x.x); set1(slot + 1u, x.y); set1(slot + 2u, x.z); }
+// A matrix by columns.
+fn wmat(slot: u32) -> mat3x3<f32> { return mat3x3<f32>(w3(slot), w3(slot + 3u), w3(slot + 6u)); }
+fn set_mat(slot: u32, m: mat3x3<f32>) { set3(slot, m[0]); set3(slot + 3u, m[1]); set3(slot + 6u, m[2]); }
+fn wmotion(slot: u32) -> Motion { return Motion(w3(slot), w3(slot + 3u)); }
+fn set_motion(slot: u32, m: Motion) { set3(slot, m.ang); set3(slot + 3u, m.lin); }
+fn wforce(slot: u32) -> Force { return Force(w3(slot), w3(slot + 3u)); }
+fn set_force(slot: u32, f: Force) { set3(slot, f.ang); set3(slot + 3u, f.lin); }
+fn winertia(slot: u32) -> Inertia { return Inertia(wmat(slot), wmat(slot + 9u), wmat(slot + 18u)); }
+fn set_inertia(slot: u32, i: Inertia) { set_mat(slot, i.a); set_mat(slot + 9u, i.b); set_mat(slot + 18u, i.c); }
+
+// Workspace record of link i, contact k, controller k: field offsets LW_*, CW_*, KW_*.
+fn lw(i: u32, field: u32) -> u32 { return i * LINK_WORK_FLOATS + field; }
+fn cw(k: u32, field: u32) -> u32 { return header.n_links * LINK_WORK_FLOATS + k * CONTACT_WORK_FLOATS + field; }
+fn kw(k: u32, field: u32) -> u32 {
+    return header.n_links * LINK_WORK_FLOATS + header.n_contacts * CONTACT_WORK_FLOATS + k * CONTROLLER_WORK_FLOATS + field;
+}
+
+// The state, stepped in place.
+fn slot_q(i: u32) -> u32 { return i; }
+fn slot_qd(i: u32) -> u32 { return header.n_links + i; }
+fn slot_z(k: u32) -> u32 { return 2u * header.n_links + k; }
+fn slot_anchor(k: u32) -> u32 { return 2u * header.n_links + header.n_controllers + 3u * k; }
+fn st(slot: u32) -> u32 { return slot * header.n_variants + variant; }
+fn state3(slot: u32) -> vec3<f32> { return vec3<f32>(state[st(slot)], state[st(slot + 1u)], state[st(slot + 2u)]); }
+fn set_state3(slot: u32, x: vec3<f32>) {
+    state[st(slot)] = x.x;
+    state[st(slot + 1u)] = x.y;
+    state[st(slot + 2u)] = x.z;
+}
+
+// The model's links, read where they are used.
+fn link_param(i: u32) -> u32 { return header.param_links + i * LINK_FLOATS; }
+fn link_parent(i: u32) -> u32 { return topology[header.topo_links + 2u * i]; }
+fn link_prismatic(i: u32) -> bool { return (topology[header.topo_links + 2u * i + 1u] & 1u) != 0u; }
+fn link_axis(i: u32) -> vec3<f32> { return param3(link_param(i)); }
+fn link_origin(i: u32) -> vec3<f32> { return param3(link_param(i) + 3u); }
+fn link_inertia(i: u32) -> Inertia {
+    let p = link_param(i);
+    return Inertia(param_mat(p + 6u), param_mat(p + 15u), param_mat(p + 24u));
+}
 
 fn skew(a: vec3<f32>) -> mat3x3<f32> {
     return mat3x3<f32>(vec3<f32>(0.0, a.z, -a.y), vec3<f32>(-a.z, 0.0, a.x), vec3<f32>(a.y, -a.x, 0.0));
@@ -118,18 +137,6 @@ fn inertia_to_parent(i: Inertia, e: mat3x3<f32>, r: vec3<f32>) -> Inertia {
     return Inertia(a1 - b1 * rx + rx * transpose(b1) - rx * c1 * rx, b1 + rx * c1, c1);
 }
 
-fn load_constants() {
-    let n = header.n_links;
-    for (var i = 0u; i < n; i++) {
-        l_parent[i] = topology[header.topo_links + 2u * i];
-        l_kind[i] = topology[header.topo_links + 2u * i + 1u];
-        let p = header.param_links + i * LINK_FLOATS;
-        l_axis[i] = param3(p);
-        l_origin[i] = param3(p + 3u);
-        l_inertia[i] = Inertia(param_mat(p + 6u), param_mat(p + 15u), param_mat(p + 24u));
-    }
-}
-
 fn read_base(k: u32) -> Base {
     let o = k * BASE_FLOATS;
     return Base(
@@ -149,60 +156,72 @@ fn lerp_base(a: Base, b: Base) -> Base {
     );
 }
 
-// Forward kinematics on the stage state g_q, g_qd (dynamics.rs `kinematics`).
+// Forward kinematics on the stage state (LW_GQ, LW_GQD) (dynamics.rs `kinematics`).
 fn kinematics(seat_ang_vel: vec3<f32>) {
     for (var i = 0u; i < header.n_links; i++) {
-        let prismatic = (l_kind[i] & 1u) != 0u;
+        let prismatic = link_prismatic(i);
+        let axis = link_axis(i);
+        let origin = link_origin(i);
+        let q = w1(lw(i, LW_GQ));
+        let qd = w1(lw(i, LW_GQD));
         var e = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
         var pc = e;
-        var r = l_origin[i];
+        var r = origin;
         if prismatic {
-            r = l_origin[i] + l_axis[i] * g_q[i];
+            r = origin + axis * q;
         } else {
-            pc = rotation(l_axis[i], g_q[i]);
+            pc = rotation(axis, q);
             e = transpose(pc);
         }
         var rot_p = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
         var pos_p = vec3<f32>(0.0);
         var v_p = Motion(seat_ang_vel, vec3<f32>(0.0));
-        let p = l_parent[i];
+        let p = link_parent(i);
         if p != NO_PARENT {
-            rot_p = w_rot[p];
-            pos_p = w_pos[p];
-            v_p = w_v[p];
+            rot_p = wmat(lw(p, LW_ROT));
+            pos_p = w3(lw(p, LW_POS));
+            v_p = wmotion(lw(p, LW_V));
         }
-        w_rot[i] = rot_p * pc;
-        w_pos[i] = pos_p + rot_p * r;
-        var vj = Motion(l_axis[i] * g_qd[i], vec3<f32>(0.0));
+        set_mat(lw(i, LW_ROT), rot_p * pc);
+        set3(lw(i, LW_POS), pos_p + rot_p * r);
+        var vj = Motion(axis * qd, vec3<f32>(0.0));
         if prismatic {
-            vj = Motion(vec3<f32>(0.0), l_axis[i] * g_qd[i]);
+            vj = Motion(vec3<f32>(0.0), axis * qd);
         }
         let vc = motion_to_child(v_p, e, r);
         let v = Motion(vc.ang + vj.ang, vc.lin + vj.lin);
-        w_v[i] = v;
-        w_c[i] = cross_motion(v, vj);
-        w_e[i] = e;
-        w_r[i] = r;
+        set_motion(lw(i, LW_V), v);
+        set_motion(lw(i, LW_C), cross_motion(v, vj));
+        set_mat(lw(i, LW_E), e);
+        set3(lw(i, LW_R), r);
     }
+}
+
+// Adds `f` to the external force on link i.
+fn add_fext(i: u32, f: Force) {
+    let old = wforce(lw(i, LW_FEXT));
+    set_force(lw(i, LW_FEXT), Force(old.ang + f.ang, old.lin + f.lin));
 }
 
 // PID and head-in-space torques, contact forces (dynamics.rs `forces`).
 fn forces(seat_ang_vel: vec3<f32>, project: bool) {
     for (var i = 0u; i < header.n_links; i++) {
-        w_tau[i] = 0.0;
-        w_fext[i] = Force(vec3<f32>(0.0), vec3<f32>(0.0));
+        set1(lw(i, LW_TAU), 0.0);
+        set_force(lw(i, LW_FEXT), Force(vec3<f32>(0.0), vec3<f32>(0.0)));
     }
     for (var k = 0u; k < header.n_controllers; k++) {
         let dof = topology[header.topo_controllers + k];
         let p = header.param_controllers + k * CONTROLLER_FLOATS;
-        w_tau[dof] -= param(p + 1u) * (g_q[dof] - param(p)) + param(p + 2u) * g_z[k] + param(p + 3u) * g_qd[dof];
+        let torque = param(p + 1u) * (w1(lw(dof, LW_GQ)) - param(p)) + param(p + 2u) * w1(kw(k, KW_GZ))
+            + param(p + 3u) * w1(lw(dof, LW_GQD));
+        set1(lw(dof, LW_TAU), w1(lw(dof, LW_TAU)) - torque);
     }
     if header.n_his > 0u {
-        let head_omega = w_rot[header.head_link] * w_v[header.head_link].ang;
+        let head_omega = wmat(lw(header.head_link, LW_ROT)) * w3(lw(header.head_link, LW_V));
         for (var k = 0u; k < header.n_his; k++) {
             let dof = topology[header.topo_his + k];
-            let axis_seat = w_rot[dof] * l_axis[dof];
-            w_tau[dof] -= param(header.param_his + k) * dot(head_omega, axis_seat);
+            let axis_seat = wmat(lw(dof, LW_ROT)) * link_axis(dof);
+            set1(lw(dof, LW_TAU), w1(lw(dof, LW_TAU)) - param(header.param_his + k) * dot(head_omega, axis_seat));
         }
     }
     for (var k = 0u; k < header.n_contacts; k++) {
@@ -214,9 +233,9 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         let point = param3(o);
         let stiffness = param(o + 15u);
         let damping = param(o + 16u);
-        let rot = w_rot[link];
-        let p = w_pos[link] + rot * point;
-        let v = w_v[link];
+        let rot = wmat(lw(link, LW_ROT));
+        let p = w3(lw(link, LW_POS)) + rot * point;
+        let v = wmotion(lw(link, LW_V));
         let v_abs = rot * (v.lin + cross(v.ang, point));
         var v_rel = v_abs - cross(seat_ang_vel, p);
         // The surface in the seat frame (dynamics.rs `surface_at`): fixed for a seat surface, moving with
@@ -225,20 +244,20 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         var t1 = param3(o + 6u);
         var t2 = param3(o + 9u);
         var surface = param3(o + 12u);
-        var anchor = g_anchor[k];
+        var anchor = w3(cw(k, CW_ANCHOR));
         var s_rot = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
         var s_pos = vec3<f32>(0.0);
         let on_body = surface_link != NO_PARENT;
         if on_body {
-            s_rot = w_rot[surface_link];
-            s_pos = w_pos[surface_link];
+            s_rot = wmat(lw(surface_link, LW_ROT));
+            s_pos = w3(lw(surface_link, LW_POS));
             normal = s_rot * normal;
             t1 = s_rot * t1;
             t2 = s_rot * t2;
             surface = s_pos + s_rot * surface;
             anchor = s_pos + s_rot * anchor;
             let local = transpose(s_rot) * (p - s_pos);
-            let vs = w_v[surface_link];
+            let vs = wmotion(lw(surface_link, LW_V));
             v_rel -= s_rot * (vs.lin + cross(vs.ang, local)) - cross(seat_ang_vel, p);
         }
         // Bonded (law 3, dynamics.rs): a linear 3-D spring-damper to the surface point, in tension too.
@@ -264,7 +283,7 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
                     let elastic = ks * sqrt(d1 * d1 + d2 * d2);
                     let slide = select(0.0, 1.0 - limit / max(elastic, tiny), elastic > limit);
                     anchor += t1 * (d1 * slide) + t2 * (d2 * slide);
-                    g_anchor[k] = select(anchor, transpose(s_rot) * (anchor - s_pos), on_body);
+                    set3(cw(k, CW_ANCHOR), select(anchor, transpose(s_rot) * (anchor - s_pos), on_body));
                 }
                 let d = p - anchor;
                 let f1 = -(ks * dot(d, t1) + cs * dot(v_rel, t1));
@@ -283,14 +302,14 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
                 force += t1 * (v1 * s) + t2 * (v2 * s);
             }
         }
-        w_cforce[k] = force;
+        set3(cw(k, CW_FORCE), force);
         let f_link = transpose(rot) * force;
-        w_fext[link] = Force(w_fext[link].ang + cross(point, f_link), w_fext[link].lin + f_link);
+        add_fext(link, Force(cross(point, f_link), f_link));
         if on_body {
             // The reaction on the surface's body, at the material point under the contact point.
             let f_surface = transpose(s_rot) * (-force);
             let at = transpose(s_rot) * (p - s_pos);
-            w_fext[surface_link] = Force(w_fext[surface_link].ang + cross(at, f_surface), w_fext[surface_link].lin + f_surface);
+            add_fext(surface_link, Force(cross(at, f_surface), f_surface));
         }
     }
 }
@@ -299,79 +318,88 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
 fn accelerations(b: Base) {
     let n = header.n_links;
     for (var i = 0u; i < n; i++) {
-        let inertia = l_inertia[i];
-        let v = w_v[i];
-        w_ia[i] = inertia;
+        let inertia = link_inertia(i);
+        let v = wmotion(lw(i, LW_V));
+        set_inertia(lw(i, LW_IA), inertia);
         let cf = cross_force(v, inertia_mul(inertia, v));
-        w_pa[i] = Force(cf.ang - w_fext[i].ang, cf.lin - w_fext[i].lin);
+        let fext = wforce(lw(i, LW_FEXT));
+        set_force(lw(i, LW_PA), Force(cf.ang - fext.ang, cf.lin - fext.lin));
     }
     for (var j = 0u; j < n; j++) {
         let i = n - 1u - j;
-        let prismatic = (l_kind[i] & 1u) != 0u;
-        let ia = w_ia[i];
-        let axis = l_axis[i];
+        let prismatic = link_prismatic(i);
+        let ia = winertia(lw(i, LW_IA));
+        let pa = wforce(lw(i, LW_PA));
+        let axis = link_axis(i);
         var u_vec: Force;
         var d: f32;
         var s_dot_pa: f32;
         if prismatic {
             u_vec = Force(ia.b * axis, ia.c * axis);
             d = dot(axis, u_vec.lin);
-            s_dot_pa = dot(axis, w_pa[i].lin);
+            s_dot_pa = dot(axis, pa.lin);
         } else {
             u_vec = Force(ia.a * axis, transpose(ia.b) * axis);
             d = dot(axis, u_vec.ang);
-            s_dot_pa = dot(axis, w_pa[i].ang);
+            s_dot_pa = dot(axis, pa.ang);
         }
-        let u = w_tau[i] - s_dot_pa;
-        w_uvec[i] = u_vec;
-        w_d[i] = d;
-        w_u[i] = u;
-        let p = l_parent[i];
+        let u = w1(lw(i, LW_TAU)) - s_dot_pa;
+        set_force(lw(i, LW_UVEC), u_vec);
+        set1(lw(i, LW_D), d);
+        set1(lw(i, LW_U), u);
+        let p = link_parent(i);
         if p != NO_PARENT {
             let inv_d = 1.0 / d;
             let ua = u_vec.ang * inv_d;
             let ul = u_vec.lin * inv_d;
             let art = Inertia(ia.a - outer(ua, u_vec.ang), ia.b - outer(ua, u_vec.lin), ia.c - outer(ul, u_vec.lin));
-            let ic = inertia_mul(art, w_c[i]);
-            let pa_art = Force(w_pa[i].ang + ic.ang + u_vec.ang * (u * inv_d), w_pa[i].lin + ic.lin + u_vec.lin * (u * inv_d));
-            let ip = inertia_to_parent(art, w_e[i], w_r[i]);
-            let pp = force_to_parent(pa_art, w_e[i], w_r[i]);
-            w_ia[p] = Inertia(w_ia[p].a + ip.a, w_ia[p].b + ip.b, w_ia[p].c + ip.c);
-            w_pa[p] = Force(w_pa[p].ang + pp.ang, w_pa[p].lin + pp.lin);
+            let ic = inertia_mul(art, wmotion(lw(i, LW_C)));
+            let pa_art = Force(pa.ang + ic.ang + u_vec.ang * (u * inv_d), pa.lin + ic.lin + u_vec.lin * (u * inv_d));
+            let e = wmat(lw(i, LW_E));
+            let r = w3(lw(i, LW_R));
+            let ip = inertia_to_parent(art, e, r);
+            let pp = force_to_parent(pa_art, e, r);
+            let iap = winertia(lw(p, LW_IA));
+            set_inertia(lw(p, LW_IA), Inertia(iap.a + ip.a, iap.b + ip.b, iap.c + ip.c));
+            let pap = wforce(lw(p, LW_PA));
+            set_force(lw(p, LW_PA), Force(pap.ang + pp.ang, pap.lin + pp.lin));
         }
     }
     let a_base = Motion(b.ang_acc, b.accel - b.gravity);
     for (var i = 0u; i < n; i++) {
         var a_p = a_base;
-        let p = l_parent[i];
+        let p = link_parent(i);
         if p != NO_PARENT {
-            a_p = w_a[p];
+            a_p = wmotion(lw(p, LW_A));
         }
-        let ac = motion_to_child(a_p, w_e[i], w_r[i]);
-        let a1 = Motion(ac.ang + w_c[i].ang, ac.lin + w_c[i].lin);
-        let qdd = (w_u[i] - (dot(a1.ang, w_uvec[i].ang) + dot(a1.lin, w_uvec[i].lin))) / w_d[i];
-        w_qdd[i] = qdd;
-        if (l_kind[i] & 1u) != 0u {
-            w_a[i] = Motion(a1.ang, a1.lin + l_axis[i] * qdd);
+        let ac = motion_to_child(a_p, wmat(lw(i, LW_E)), w3(lw(i, LW_R)));
+        let c = wmotion(lw(i, LW_C));
+        let a1 = Motion(ac.ang + c.ang, ac.lin + c.lin);
+        let u_vec = wforce(lw(i, LW_UVEC));
+        let qdd = (w1(lw(i, LW_U)) - (dot(a1.ang, u_vec.ang) + dot(a1.lin, u_vec.lin))) / w1(lw(i, LW_D));
+        set1(lw(i, LW_QDD), qdd);
+        let axis = link_axis(i);
+        if link_prismatic(i) {
+            set_motion(lw(i, LW_A), Motion(a1.ang, a1.lin + axis * qdd));
         } else {
-            w_a[i] = Motion(a1.ang + l_axis[i] * qdd, a1.lin);
+            set_motion(lw(i, LW_A), Motion(a1.ang + axis * qdd, a1.lin));
         }
     }
 }
 
-// One derivative evaluation at the stage state into k_*[s].
+// One derivative evaluation at the stage state into the stage-s slopes (LW_KQ + s, LW_KQD + s, KW_KZ + s).
 fn derivative(b: Base, s: u32, project: bool) {
     kinematics(b.ang_vel);
     forces(b.ang_vel, project);
     accelerations(b);
     for (var i = 0u; i < header.n_links; i++) {
-        k_q[s][i] = g_qd[i];
-        k_qd[s][i] = w_qdd[i];
+        set1(lw(i, LW_KQ + s), w1(lw(i, LW_GQD)));
+        set1(lw(i, LW_KQD + s), w1(lw(i, LW_QDD)));
     }
     for (var k = 0u; k < header.n_controllers; k++) {
         let dof = topology[header.topo_controllers + k];
         let pc = header.param_controllers + k * CONTROLLER_FLOATS;
-        k_z[s][k] = g_q[dof] - param(pc) - param(pc + 4u) * g_z[k];
+        set1(kw(k, KW_KZ + s), w1(lw(dof, LW_GQ)) - param(pc) - param(pc + 4u) * w1(kw(k, KW_GZ)));
     }
 }
 
@@ -387,18 +415,26 @@ fn put(sample: u32, ch: u32, value: f32) {
     frames[(sample * header.n_channels + ch) * header.n_variants + variant] = value;
 }
 
+// Acceleration of sensor k's point in the seat frame, gravity included as an accelerometer reads it
+// (state.rs `write_frames`).
+fn sensor_accel(k: u32, b: Base) -> vec3<f32> {
+    let link = topology[header.topo_sensors + k];
+    let point = param3(header.param_sensors + 3u * k);
+    let v = wmotion(lw(link, LW_V));
+    let a = wmotion(lw(link, LW_A));
+    let a_pt = a.lin + cross(v.ang, v.lin) + cross(a.ang, point) + cross(v.ang, cross(v.ang, point));
+    return wmat(lw(link, LW_ROT)) * a_pt + b.gravity;
+}
+
 // One recorded frame from the workspace of a full evaluation (state.rs `write_frames`).
 fn write_frame(sample: u32, b: Base) {
     var ch = 0u;
     for (var k = 0u; k < header.n_sensors; k++) {
         let link = topology[header.topo_sensors + k];
-        let point = param3(header.param_sensors + 3u * k);
-        let v = w_v[link];
-        let a = w_a[link];
-        let a_pt = a.lin + cross(v.ang, v.lin) + cross(a.ang, point) + cross(v.ang, cross(v.ang, point));
-        let accel = w_rot[link] * a_pt + b.gravity;
-        let omega = w_rot[link] * v.ang;
-        let rpy = roll_pitch_yaw(w_rot[link]);
+        let rot = wmat(lw(link, LW_ROT));
+        let accel = sensor_accel(k, b);
+        let omega = rot * wmotion(lw(link, LW_V)).ang;
+        let rpy = roll_pitch_yaw(rot);
         for (var j = 0u; j < 3u; j++) { put(sample, ch + j, accel[j]); }
         for (var j = 0u; j < 3u; j++) { put(sample, ch + 3u + j, omega[j]); }
         for (var j = 0u; j < 3u; j++) { put(sample, ch + 6u + j, rpy[j]); }
@@ -408,37 +444,78 @@ fn write_frame(sample: u32, b: Base) {
         var total = vec3<f32>(0.0);
         for (var k = 0u; k < header.n_contacts; k++) {
             if topology[header.topo_contacts + TOPO_CONTACT_WORDS * k + 1u] == s {
-                total += w_cforce[k];
+                total += w3(cw(k, CW_FORCE));
             }
         }
         for (var j = 0u; j < 3u; j++) { put(sample, ch + j, total[j]); }
         ch += 3u;
     }
     for (var k = 0u; k < header.n_channel_controllers; k++) {
-        put(sample, ch + k, w_tau[topology[header.topo_controllers + k]]);
+        put(sample, ch + k, w1(lw(topology[header.topo_controllers + k], LW_TAU)));
     }
     ch += header.n_channel_controllers;
     for (var k = 0u; k < header.n_channel_controllers; k++) {
-        put(sample, ch + k, g_qd[topology[header.topo_controllers + k]]);
+        put(sample, ch + k, w1(lw(topology[header.topo_controllers + k], LW_GQD)));
     }
 }
 
-fn slot_q(i: u32) -> u32 { return i; }
-fn slot_qd(i: u32) -> u32 { return header.n_links + i; }
-fn slot_z(k: u32) -> u32 { return 2u * header.n_links + k; }
-fn slot_anchor(k: u32) -> u32 { return 2u * header.n_links + header.n_controllers + 3u * k; }
-fn st(slot: u32) -> u32 { return slot * header.n_variants + variant; }
+// The k-th coefficient of streamed signal s's weighting (weighting.wgsl).
+fn weighting_coeff(s: u32, k: u32) -> f32 { return param(header.param_reduced + s * COEFF_FLOATS + k); }
+
+// Accumulator slot k of streamed signal s.
+fn rw(s: u32, k: u32) -> u32 { return kw(header.n_controllers, 0u) + s * ACC_FLOATS + k; }
+
+// Weights and accumulates every streamed signal's sample of this frame; the first sample of the window
+// starts the filters and sums from zero (metrics/streaming.rs `StreamPlan`).
+fn reduce(first: bool, b: Base) {
+    for (var s = 0u; s < header.n_reduced; s++) {
+        if first {
+            for (var k = 0u; k < ACC_FLOATS; k++) { set1(rw(s, k), 0.0); }
+        }
+        let sensor = topology[header.topo_reduced + 2u * s];
+        let axis = topology[header.topo_reduced + 2u * s + 1u];
+        let x = sensor_accel(sensor, b)[axis];
+        var q: array<f32, ACC_SECTION_FLOATS>;
+        for (var k = 0u; k < ACC_SECTION_FLOATS; k++) { q[k] = w1(rw(s, ACC_SECTIONS + k)); }
+        var fir: array<f32, FIR_HISTORY>;
+        for (var k = 0u; k < FIR_HISTORY; k++) { fir[k] = w1(rw(s, ACC_FIR + k)); }
+        let acc = accumulate(
+            Acc(
+                w1(rw(s, ACC_SUM_SQ)),
+                w1(rw(s, ACC_SUM_SQ_C)),
+                w1(rw(s, ACC_SUM_4TH)),
+                w1(rw(s, ACC_SUM_4TH_C)),
+                w1(rw(s, ACC_PEAK)),
+                w1(rw(s, ACC_EXP_SQ)),
+                w1(rw(s, ACC_MTVV_EXP)),
+            ),
+            weigh(s, x, &q, &fir),
+            header.reduce_decay,
+        );
+        for (var k = 0u; k < ACC_SECTION_FLOATS; k++) { set1(rw(s, ACC_SECTIONS + k), q[k]); }
+        for (var k = 0u; k < FIR_HISTORY; k++) { set1(rw(s, ACC_FIR + k), fir[k]); }
+        set1(rw(s, ACC_SUM_SQ), acc.sum_sq);
+        set1(rw(s, ACC_SUM_SQ_C), acc.sum_sq_c);
+        set1(rw(s, ACC_SUM_4TH), acc.sum_4th);
+        set1(rw(s, ACC_SUM_4TH_C), acc.sum_4th_c);
+        set1(rw(s, ACC_PEAK), acc.peak);
+        set1(rw(s, ACC_EXP_SQ), acc.exp_sq);
+        set1(rw(s, ACC_MTVV_EXP), acc.mtvv);
+    }
+}
 
 fn implausible() -> bool {
     var bad = false;
     for (var i = 0u; i < header.n_links; i++) {
         let nominal = param(header.param_nominal + i);
         var limit = header.max_rotation_rad;
-        if (l_kind[i] & 1u) != 0u {
+        if link_prismatic(i) {
             limit = header.max_translation_m;
         }
         // `limit > x` is false for NaN: a non-finite state is flagged too.
-        bad = bad || !(limit > abs(s_q[i] - nominal)) || !(1e6 > abs(s_qd[i]));
+        let q = state[st(slot_q(i))];
+        let qd = state[st(slot_qd(i))];
+        bad = bad || !(limit > abs(q - nominal)) || !(1e6 > abs(qd));
     }
     return bad;
 }
@@ -452,38 +529,43 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if status[2u * variant] != 0.0 {
         return;
     }
-    load_constants();
     let n = header.n_links;
     let nc = header.n_controllers;
-    for (var i = 0u; i < n; i++) {
-        s_q[i] = state[st(slot_q(i))];
-        s_qd[i] = state[st(slot_qd(i))];
-    }
-    for (var k = 0u; k < nc; k++) {
-        s_z[k] = state[st(slot_z(k))];
-    }
-    for (var k = 0u; k < header.n_contacts; k++) {
-        let o = slot_anchor(k);
-        s_anchor[k] = vec3<f32>(state[st(o)], state[st(o + 1u)], state[st(o + 2u)]);
-    }
+    let nk = header.n_contacts;
     let h = header.time_step_s;
     for (var step = 0u; step < header.steps; step++) {
         let b0 = read_base(step);
         let b1 = read_base(step + 1u);
         let bm = lerp_base(b0, b1);
-        // Stage 1 on the state itself (anchors slip here, once per step).
-        for (var i = 0u; i < n; i++) { g_q[i] = s_q[i]; g_qd[i] = s_qd[i]; }
-        for (var k = 0u; k < nc; k++) { g_z[k] = s_z[k]; }
-        for (var k = 0u; k < header.n_contacts; k++) { g_anchor[k] = s_anchor[k]; }
+        // Stage 1 on the state itself (anchors slip here, once per step); the state before the step is
+        // kept (LW_PQ, LW_PQD, KW_PZ, CW_PREV_ANCHOR) for a variant that fails in it.
+        for (var i = 0u; i < n; i++) {
+            let q = state[st(slot_q(i))];
+            let qd = state[st(slot_qd(i))];
+            set1(lw(i, LW_GQ), q);
+            set1(lw(i, LW_GQD), qd);
+            set1(lw(i, LW_PQ), q);
+            set1(lw(i, LW_PQD), qd);
+        }
+        for (var k = 0u; k < nc; k++) {
+            let z = state[st(slot_z(k))];
+            set1(kw(k, KW_GZ), z);
+            set1(kw(k, KW_PZ), z);
+        }
+        for (var k = 0u; k < nk; k++) { set3(cw(k, CW_ANCHOR), state3(slot_anchor(k))); }
         derivative(b0, 0u, true);
-        for (var k = 0u; k < header.n_contacts; k++) { s_anchor[k] = g_anchor[k]; }
+        for (var k = 0u; k < nk; k++) {
+            set3(cw(k, CW_PREV_ANCHOR), state3(slot_anchor(k)));
+            set_state3(slot_anchor(k), w3(cw(k, CW_ANCHOR)));
+        }
         let global_step = header.first_step + step;
         if global_step % header.decimation == 0u {
-            write_frame(global_step / header.decimation - header.first_sample, b0);
+            let sample = global_step / header.decimation;
+            write_frame(sample - header.first_sample, b0);
+            if sample >= header.reduce_first_sample && sample < header.reduce_end_sample {
+                reduce(sample == header.reduce_first_sample, b0);
+            }
         }
-        for (var i = 0u; i < n; i++) { p_q[i] = s_q[i]; p_qd[i] = s_qd[i]; }
-        for (var k = 0u; k < nc; k++) { p_z[k] = s_z[k]; }
-        for (var k = 0u; k < header.n_contacts; k++) { p_anchor[k] = s_anchor[k]; }
         for (var s = 1u; s < 4u; s++) {
             var f = h * 0.5;
             var b = bm;
@@ -492,41 +574,34 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 b = b1;
             }
             for (var i = 0u; i < n; i++) {
-                g_q[i] = s_q[i] + f * k_q[s - 1u][i];
-                g_qd[i] = s_qd[i] + f * k_qd[s - 1u][i];
+                set1(lw(i, LW_GQ), state[st(slot_q(i))] + f * w1(lw(i, LW_KQ + s - 1u)));
+                set1(lw(i, LW_GQD), state[st(slot_qd(i))] + f * w1(lw(i, LW_KQD + s - 1u)));
             }
-            for (var k = 0u; k < nc; k++) { g_z[k] = s_z[k] + f * k_z[s - 1u][k]; }
-            for (var k = 0u; k < header.n_contacts; k++) { g_anchor[k] = s_anchor[k]; }
+            for (var k = 0u; k < nc; k++) { set1(kw(k, KW_GZ), state[st(slot_z(k))] + f * w1(kw(k, KW_KZ + s - 1u))); }
+            for (var k = 0u; k < nk; k++) { set3(cw(k, CW_ANCHOR), state3(slot_anchor(k))); }
             derivative(b, s, false);
         }
         let sixth = 1.0 / 6.0;
         for (var i = 0u; i < n; i++) {
-            s_q[i] += h * sixth * (k_q[0][i] + 2.0 * k_q[1][i] + 2.0 * k_q[2][i] + k_q[3][i]);
-            s_qd[i] += h * sixth * (k_qd[0][i] + 2.0 * k_qd[1][i] + 2.0 * k_qd[2][i] + k_qd[3][i]);
+            let kq = lw(i, LW_KQ);
+            let kqd = lw(i, LW_KQD);
+            state[st(slot_q(i))] += h * sixth * (w1(kq) + 2.0 * w1(kq + 1u) + 2.0 * w1(kq + 2u) + w1(kq + 3u));
+            state[st(slot_qd(i))] += h * sixth * (w1(kqd) + 2.0 * w1(kqd + 1u) + 2.0 * w1(kqd + 2u) + w1(kqd + 3u));
         }
         for (var k = 0u; k < nc; k++) {
-            s_z[k] += h * sixth * (k_z[0][k] + 2.0 * k_z[1][k] + 2.0 * k_z[2][k] + k_z[3][k]);
+            let kz = kw(k, KW_KZ);
+            state[st(slot_z(k))] += h * sixth * (w1(kz) + 2.0 * w1(kz + 1u) + 2.0 * w1(kz + 2u) + w1(kz + 3u));
         }
         if implausible() {
             status[2u * variant] = 1.0;
             status[2u * variant + 1u] = f32(global_step + 1u) * h;
-            for (var i = 0u; i < n; i++) { s_q[i] = p_q[i]; s_qd[i] = p_qd[i]; }
-            for (var k = 0u; k < nc; k++) { s_z[k] = p_z[k]; }
-            for (var k = 0u; k < header.n_contacts; k++) { s_anchor[k] = p_anchor[k]; }
+            for (var i = 0u; i < n; i++) {
+                state[st(slot_q(i))] = w1(lw(i, LW_PQ));
+                state[st(slot_qd(i))] = w1(lw(i, LW_PQD));
+            }
+            for (var k = 0u; k < nc; k++) { state[st(slot_z(k))] = w1(kw(k, KW_PZ)); }
+            for (var k = 0u; k < nk; k++) { set_state3(slot_anchor(k), w3(cw(k, CW_PREV_ANCHOR))); }
             break;
         }
-    }
-    for (var i = 0u; i < n; i++) {
-        state[st(slot_q(i))] = s_q[i];
-        state[st(slot_qd(i))] = s_qd[i];
-    }
-    for (var k = 0u; k < nc; k++) {
-        state[st(slot_z(k))] = s_z[k];
-    }
-    for (var k = 0u; k < header.n_contacts; k++) {
-        let o = slot_anchor(k);
-        state[st(o)] = s_anchor[k].x;
-        state[st(o + 1u)] = s_anchor[k].y;
-        state[st(o + 2u)] = s_anchor[k].z;
     }
 }

@@ -93,7 +93,7 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
     let vs = batch();
     let base = base(30.0);
     let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
-    let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     let layout = OutputLayout::new(&vs[0].0);
     for (i, ((m, _), (g, c))) in vs.iter().zip(out.iter().zip(&cpu)).enumerate() {
         assert_eq!(g.status, VariantStatus::Ok, "variant {i}");
@@ -127,32 +127,142 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
     }
 }
 
+/// The metric signals the kernel weights and accumulates as it steps (head and pelvis, Wd Wd Wk, over a
+/// window that starts after 2 s) against the host's f64 ISO 2631-1 evaluation of the same window of
+/// the recording: of the GPU's own frames (the same samples: only the arithmetic differs), and of the
+/// CPU's f32 run.
+#[test]
+fn gpu_weights_and_accumulates_the_metric_signals_like_the_host() {
+    use ridesweep::metrics::iso2631::{Point, WeightedChannel, comfort_weighting};
+    use ridesweep::metrics::streaming::{StreamPlan, StreamSignal};
+    let Some(gpu) = software_gpu() else { return };
+    let vs: Vec<_> = batch().into_iter().step_by(3).collect();
+    let base = base(20.0);
+    let fs = 1.0 / (5.0 * DEFAULT_TIME_STEP_S);
+    let recorded = (base.len() - 1).div_ceil(5);
+    let samples = 400..recorded;
+    let signals: Vec<StreamSignal> = ["head", "pelvis"]
+        .iter()
+        .flat_map(|s| {
+            (0..3).map(move |axis| StreamSignal {
+                sensor: s.to_string(),
+                axis,
+                weighting: comfort_weighting(Point::Seat, axis).unwrap().0,
+            })
+        })
+        .collect();
+    let plan = StreamPlan { samples: samples.clone(), signals: signals.clone() };
+    let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, Some(&plan)).unwrap();
+    let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
+    let mut worst_own: f64 = 0.0;
+    let mut worst_cpu: f64 = 0.0;
+    for (i, ((m, _), (g, c))) in vs.iter().zip(out.iter().zip(&cpu)).enumerate() {
+        assert_eq!(g.streamed.len(), signals.len(), "variant {i}");
+        let layout = OutputLayout::new(m);
+        // (signal, statistic, kernel, host on the GPU's frames, host on the CPU's frames)
+        let mut rows = Vec::new();
+        for (signal, streamed) in signals.iter().zip(&g.streamed) {
+            assert_eq!((&streamed.sensor, streamed.axis), (&signal.sensor, signal.axis));
+            let ch = layout.find(&signal.sensor, Quantity::Accel, signal.axis).unwrap();
+            let host = |r: &Recording| {
+                let x: Vec<f64> = r.frames[samples.clone()].iter().map(|f| f[ch]).collect();
+                WeightedChannel::evaluate(signal.weighting, fs, &x).unwrap()
+            };
+            let (own, reference) = (host(g), host(c));
+            let s = &streamed.stats;
+            rows.push((signal, "a_w", s.rms, own.rms, reference.rms));
+            rows.push((signal, "VDV", s.vdv, own.vdv, reference.vdv));
+            rows.push((signal, "peak", s.peak, own.peak, reference.peak));
+            rows.push((signal, "MTVV (exp.)", s.mtvv_exponential, own.mtvv_exponential, reference.mtvv_exponential));
+        }
+        // The lateral axes of a symmetric occupant under vertical motion carry only round-off: each
+        // statistic is compared on the scale of 1e-3 of its largest value among the signals.
+        for (signal, name, kernel, own, reference) in &rows {
+            let floor = 1e-3 * rows.iter().filter(|r| r.1 == *name).map(|r| r.4).fold(0.0, f64::max);
+            let (d_own, d_cpu) =
+                ((kernel - own).abs() / own.max(floor), (kernel - reference).abs() / reference.max(floor));
+            let what = format!("variant {i} {} axis {}: {name} {kernel:.6e}", signal.sensor, signal.axis);
+            assert!(d_own < 1e-4, "{what} against {own:.6e} on the GPU's frames");
+            assert!(d_cpu < 0.01, "{what} against {reference:.6e} on the CPU's");
+            worst_own = worst_own.max(d_own);
+            worst_cpu = worst_cpu.max(d_cpu);
+        }
+    }
+    println!(
+        "streamed ISO 2631-1 statistics: largest difference {worst_own:.2e} from the host's f64 evaluation of the GPU's frames, {worst_cpu:.2e} of the CPU f32 run's"
+    );
+}
+
+/// A sweep on the GPU backend reports the metrics of the same sweep on the CPU in f32: its head and
+/// pelvis a_w and VDV, which the kernel accumulates as it runs, within 1 %, and the seat's own metrics
+/// (one evaluation of the shared seat motion) exactly.
+#[test]
+fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
+    use ridesweep::output::parquet::{column_f64, read_parquet};
+    use ridesweep::solver::backend::Backend;
+    if software_gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let text = short_sweep(r#""ansur_F05", "M50", "ansur_M95""#, "", "")
+        .replace(r#"precision = "f64""#, r#"precision = "f32""#);
+    let (_, plan) = ridesweep::sweep::spec::parse_sweep("s.toml", &text).unwrap();
+    let run = |backend: Backend| {
+        let out = dir.path().join(format!("{backend:?}"));
+        let options = ridesweep::sweep::RunOptions { backend, ..ridesweep::sweep::RunOptions::cpu() };
+        ridesweep::sweep::run_job(&plan, &text, &out, &options, &mut |_| {}).unwrap();
+        read_parquet(&out.join("metrics.parquet")).unwrap()
+    };
+    let gpu_backend = match gpu_choice() {
+        ridesweep::solver::gpu::AdapterChoice::Gpu => Backend::Gpu,
+        ridesweep::solver::gpu::AdapterChoice::Software => Backend::SoftwareGpu,
+    };
+    let (gpu, cpu) = (run(gpu_backend), run(Backend::Cpu));
+    let mut worst: f64 = 0.0;
+    for sensor in ["head", "pelvis"] {
+        for name in ["aw_x_mps2", "aw_z_mps2", "vdv_x_mps175", "vdv_z_mps175"] {
+            let column = format!("{sensor}_{name}");
+            let (g, c) = (column_f64(&gpu, &column).unwrap(), column_f64(&cpu, &column).unwrap());
+            for (row, (g, c)) in g.iter().zip(&c).enumerate() {
+                let (g, c) = (g.expect("a GPU value"), c.expect("a CPU value"));
+                let d = (g - c).abs() / c;
+                assert!(d < 0.01, "row {row} {column}: GPU {g} against CPU {c}");
+                worst = worst.max(d);
+            }
+        }
+    }
+    assert_eq!(column_f64(&gpu, "seat_aw_z_mps2").unwrap(), column_f64(&cpu, "seat_aw_z_mps2").unwrap());
+    println!(
+        "sweep metrics, GPU against CPU f32: largest difference {worst:.2e} (head and pelvis a_w, VDV in x and z)"
+    );
+}
+
 #[test]
 fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_variant_is_isolated() {
     let Some(mut gpu) = software_gpu() else { return };
     let mut vs = batch();
     let base = base(3.0);
-    let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
-    let alone = gpu.run(&vs[3..4], &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
+    let alone = gpu.run(&vs[3..4], &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     assert_eq!(all[3].frames, alone[0].frames, "variant 3 changed with the batch size");
     // Chunks of variants and of time steps: the state goes through the device buffers in f32, exactly.
     gpu.max_variants_per_chunk = 4;
     gpu.steps_per_dispatch = 7;
-    let chunked = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let chunked = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     gpu.max_variants_per_chunk = usize::MAX;
     gpu.steps_per_dispatch = 25;
     for i in 0..vs.len() {
         assert_eq!(all[i].frames, chunked[i].frames, "variant {i} changed with the chunking");
     }
     let reversed: Vec<_> = vs.iter().rev().cloned().collect();
-    let back = gpu.run(&reversed, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let back = gpu.run(&reversed, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     for i in 0..vs.len() {
         assert_eq!(all[i].frames, back[vs.len() - 1 - i].frames, "variant {i} changed with the order");
     }
     for c in vs[1].0.contacts.iter_mut().filter(|c| c.name.starts_with("buttock")) {
         c.stiffness_n_per_m *= 1e4;
     }
-    let planted = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+    let planted = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     let VariantStatus::Unstable { time_s, .. } = planted[1].status else {
         panic!("the planted variant was not flagged")
     };
@@ -182,7 +292,7 @@ fn check_feature_sets(gpu: &GpuContext, sets: &[(&[&str], Option<&[&str]>)]) {
         assert!(set.len() > 1 || limit > DEFAULT_TIME_STEP_S, "{set:?}: limit {limit} s");
         let h = DEFAULT_TIME_STEP_S.min(0.9 * limit);
         let base = vertical_random(1.0, 5.0, 4).sample(h).base_motion(9.81);
-        let out = gpu.run(&vs, &base, h, 5).unwrap_or_else(|e| panic!("{set:?}: {e}"));
+        let out = gpu.run(&vs, &base, h, 5, None).unwrap_or_else(|e| panic!("{set:?}: {e}"));
         let cpu = run_batch(&vs, &base, h, 5, Precision::F32);
         let cpu64 = run_batch(&vs, &base, h, 5, Precision::F64);
         let layout = OutputLayout::new(&m);
@@ -211,8 +321,8 @@ fn check_feature_sets(gpu: &GpuContext, sets: &[(&[&str], Option<&[&str]>)]) {
     }
 }
 
-/// Every feature alone, the reference's three off, and a sample of pairs, in the 32-link kernel (sensor
-/// mounting with two mounted sensors); the sets that need the 48-link kernel are the next test.
+/// Every feature alone, the reference's three off, and a sample of pairs (sensor mounting with two
+/// mounted sensors); the sets that add the most links are the next test.
 #[test]
 fn gpu_runs_every_feature_like_the_cpu() {
     let Some(gpu) = software_gpu() else { return };
@@ -239,14 +349,11 @@ fn gpu_runs_every_feature_like_the_cpu() {
     check_feature_sets(&gpu, &sets);
 }
 
-/// The sets beyond the 32-link kernel — `separate_arms` (34 links), alone and with stick-slip friction,
-/// and `sensor_mounting` with its three default sensors (35) — need the 48-link kernel, which lavapipe's
-/// LLVM takes about 45 minutes to compile on two cores (a real GPU's driver compiles it in seconds; naga
-/// validates every size in the unit tests). Ignored by default, so the test summary counts it; run it
-/// with `cargo test --release --test gpu_parity -- --include-ignored` (scripts/gpu-check.sh does).
+/// The largest models: `separate_arms` (34 links), alone and with stick-slip friction, and
+/// `sensor_mounting` with its three default sensors (35 links). The kernel has one workspace layout for
+/// every size, so these run through the same compiled kernel as the reference occupant.
 #[test]
-#[ignore = "the 48-link kernel takes about 45 min to compile on lavapipe; run with --include-ignored"]
-fn gpu_runs_the_features_of_the_48_link_kernel_like_the_cpu() {
+fn gpu_runs_the_features_that_add_the_most_links_like_the_cpu() {
     let Some(gpu) = software_gpu() else { return };
     check_feature_sets(
         &gpu,
@@ -265,7 +372,7 @@ fn gpu_runs_body_to_body_elements_like_the_cpu() {
         let eq = equilibrium(&m);
         let vs = vec![(m.clone(), eq)];
         let base = vertical_random(4.0, 5.0, 7).sample(DEFAULT_TIME_STEP_S).base_motion(9.81);
-        let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5).unwrap();
+        let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
         let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
         let layout = OutputLayout::new(&m);
         assert_eq!(out[0].status, VariantStatus::Ok);

@@ -1,6 +1,8 @@
 //! Sweeps as a product: runs killed and resumed, seat design variables and designs, excitation sweeps,
 //! the rerun recording, the plots and the three studies.
 
+mod common;
+use common::short_sweep;
 use ridesweep::output::parquet::{column_f64, column_str, column_u64, read_parquet};
 use ridesweep::sweep::spec::parse_sweep;
 use std::path::{Path, PathBuf};
@@ -12,42 +14,6 @@ fn root() -> PathBuf {
 
 fn sweep_text(name: &str) -> String {
     std::fs::read_to_string(root().join("sweeps").join(name)).unwrap()
-}
-
-/// A short vertical random run (4 s, 1 s phase-in) of `subjects` with extra `[seat]` and `[solver]` text.
-fn short_sweep(subjects: &str, seat_extra: &str, solver_extra: &str) -> String {
-    format!(
-        r#"schema_version = 1
-name = "short"
-
-[population]
-subjects = [{subjects}]
-
-[seat]
-postures = ["erect_high"]
-{seat_extra}
-
-[excitation]
-kind = "random_wideband"
-axis = "z"
-band_hz = [0.5, 20.0]
-rms_mps2 = 1.0
-settling_s = 0.0
-phase_in_s = 1.0
-duration_s = 4.0
-seed = 11
-
-[solver]
-time_step_s = 0.001
-precision = "f64"
-{solver_extra}
-
-[output]
-sample_rate_hz = 200.0
-welch_segment_s = 2.0
-timeseries = false
-"#
-    )
 }
 
 fn run_bin(args: &[&str]) -> std::process::Output {

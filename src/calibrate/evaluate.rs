@@ -130,6 +130,7 @@ pub fn simulate_nonlinear(
         plan.time_step_s,
         decimation,
         crate::solver::batch::Precision::F64,
+        None,
     ) {
         Ok(r) => r,
         Err(e) => return assignments.iter().map(|_| Err(e.to_string())).collect(),

@@ -1,6 +1,7 @@
 //! The streaming ISO 2631-1 evaluation on a GPU: the flat coefficient and state layouts shared with
-//! `kernels/iso2631.wgsl` (its constants are generated from here), and a runner that weights and
-//! accumulates many signals at once, a chunk of samples per dispatch.
+//! `kernels/weighting.wgsl` (its constants are generated from here), the signals the stepping kernel
+//! weights and accumulates as it runs ([`StreamPlan`]), and a runner that weights and accumulates many
+//! host signals at once, a chunk of samples per dispatch (`kernels/iso2631.wgsl`).
 //!
 //! The kernel implements the recurrences of [`super::weighting::FilterState::step`] and
 //! [`super::iso2631::VibrationAccumulator::push`] in f32, with the exponential running r.m.s. of
@@ -8,7 +9,7 @@
 //! per signal). A parity test holds the two together.
 
 use super::iso2631::RUNNING_RMS_TAU_S;
-use super::weighting::{CORRECTION_TAPS, WeightingFilter};
+use super::weighting::{CORRECTION_TAPS, Weighting, WeightingFilter};
 use crate::solver::gpu::{AdapterChoice, GpuError, open_device, read_buffer};
 use wgpu::util::DeviceExt;
 
@@ -16,12 +17,17 @@ use wgpu::util::DeviceExt;
 pub const MAX_SECTIONS: usize = 4;
 /// Floats of one signal's coefficients: section count, MAX_SECTIONS × (g, k, m_hp, m_bp, m_lp), FIR taps.
 pub const COEFF_FLOATS: usize = 1 + 5 * MAX_SECTIONS + CORRECTION_TAPS;
-/// State slots of one signal (each slot is one f32 per signal).
+/// Filter state of the sections (two integrators each) and history of the FIR correction.
+pub const ACC_SECTION_FLOATS: usize = 2 * MAX_SECTIONS;
+pub const FIR_HISTORY: usize = CORRECTION_TAPS - 1;
+/// State slots of one signal (each slot is one f32 per signal); `_C` are Kahan compensations.
 pub const ACC_SECTIONS: usize = 0;
-pub const ACC_FIR: usize = ACC_SECTIONS + 2 * MAX_SECTIONS;
-pub const ACC_SUM_SQ: usize = ACC_FIR + CORRECTION_TAPS - 1;
-pub const ACC_SUM_4TH: usize = ACC_SUM_SQ + 1;
-pub const ACC_PEAK: usize = ACC_SUM_4TH + 1;
+pub const ACC_FIR: usize = ACC_SECTIONS + ACC_SECTION_FLOATS;
+pub const ACC_SUM_SQ: usize = ACC_FIR + FIR_HISTORY;
+pub const ACC_SUM_SQ_C: usize = ACC_SUM_SQ + 1;
+pub const ACC_SUM_4TH: usize = ACC_SUM_SQ_C + 1;
+pub const ACC_SUM_4TH_C: usize = ACC_SUM_4TH + 1;
+pub const ACC_PEAK: usize = ACC_SUM_4TH_C + 1;
 pub const ACC_EXP_SQ: usize = ACC_PEAK + 1;
 pub const ACC_MTVV_EXP: usize = ACC_EXP_SQ + 1;
 pub const ACC_FLOATS: usize = ACC_MTVV_EXP + 1;
@@ -42,24 +48,61 @@ pub fn pack_coefficients(filter: &WeightingFilter) -> [f32; COEFF_FLOATS] {
     c
 }
 
-/// The kernel source with its generated preamble.
-pub fn kernel_source() -> String {
+/// The constants of `kernels/weighting.wgsl` and the shared weighting code, for every kernel that
+/// weights signals.
+pub fn weighting_source() -> String {
     let mut s = String::from("// Generated from src/metrics/streaming.rs — do not edit here.\n");
     for (name, value) in [
         ("MAX_SECTIONS", MAX_SECTIONS),
         ("COEFF_FLOATS", COEFF_FLOATS),
+        ("ACC_SECTION_FLOATS", ACC_SECTION_FLOATS),
+        ("FIR_HISTORY", FIR_HISTORY),
         ("ACC_SECTIONS", ACC_SECTIONS),
         ("ACC_FIR", ACC_FIR),
         ("ACC_SUM_SQ", ACC_SUM_SQ),
+        ("ACC_SUM_SQ_C", ACC_SUM_SQ_C),
         ("ACC_SUM_4TH", ACC_SUM_4TH),
+        ("ACC_SUM_4TH_C", ACC_SUM_4TH_C),
         ("ACC_PEAK", ACC_PEAK),
         ("ACC_EXP_SQ", ACC_EXP_SQ),
         ("ACC_MTVV_EXP", ACC_MTVV_EXP),
+        ("ACC_FLOATS", ACC_FLOATS),
     ] {
         s.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }
-    s.push_str(include_str!("../../kernels/iso2631.wgsl"));
+    s.push_str(include_str!("../../kernels/weighting.wgsl"));
     s
+}
+
+/// The host-signal kernel with its generated preamble.
+pub fn kernel_source() -> String {
+    weighting_source() + include_str!("../../kernels/iso2631.wgsl")
+}
+
+/// One signal the stepping kernel weights and accumulates: an acceleration axis of a named sensor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StreamSignal {
+    pub sensor: String,
+    /// 0, 1, 2: x, y, z in the seat frame.
+    pub axis: usize,
+    pub weighting: Weighting,
+}
+
+/// What the stepping kernel accumulates per variant while it runs: each signal, weighted at the
+/// recording rate, over the recorded samples `samples` (the filters start at its first sample, as an
+/// evaluation of that slice of the recording does).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StreamPlan {
+    pub samples: std::ops::Range<usize>,
+    pub signals: Vec<StreamSignal>,
+}
+
+/// A signal's statistics as the stepping kernel accumulated them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StreamedStats {
+    pub sensor: String,
+    pub axis: usize,
+    pub stats: StreamStats,
 }
 
 /// What the streaming evaluation reports per signal (units of the input).
@@ -70,6 +113,19 @@ pub struct StreamStats {
     pub peak: f64,
     /// Largest exponential running r.m.s. (τ = 1 s), ISO 2631-1 Eq. (5).
     pub mtvv_exponential: f64,
+}
+
+impl StreamStats {
+    /// The statistics from a signal's accumulator slots (`slot(k)` is slot k) after `samples` samples
+    /// at interval `dt_s`.
+    pub fn from_slots(slot: impl Fn(usize) -> f64, samples: usize, dt_s: f64) -> StreamStats {
+        StreamStats {
+            rms: (slot(ACC_SUM_SQ) / samples.max(1) as f64).sqrt(),
+            vdv: (slot(ACC_SUM_4TH) * dt_s).powf(0.25),
+            peak: slot(ACC_PEAK),
+            mtvv_exponential: slot(ACC_MTVV_EXP).sqrt(),
+        }
+    }
 }
 
 #[repr(C)]
@@ -165,15 +221,7 @@ pub fn evaluate_on_gpu(
     encoder.copy_buffer_to_buffer(&state_buf, 0, &read_buf, 0, (4 * n * ACC_FLOATS) as u64);
     let index = queue.submit([encoder.finish()]);
     let state = read_buffer(&device, &read_buf, index)?;
-    let at = |k: usize, s: usize| state[k * n + s] as f64;
-    Ok((0..n)
-        .map(|s| StreamStats {
-            rms: (at(ACC_SUM_SQ, s) / len as f64).sqrt(),
-            vdv: (at(ACC_SUM_4TH, s) * dt).powf(0.25),
-            peak: at(ACC_PEAK, s),
-            mtvv_exponential: at(ACC_MTVV_EXP, s).sqrt(),
-        })
-        .collect())
+    Ok((0..n).map(|s| StreamStats::from_slots(|k| state[k * n + s] as f64, len, dt)).collect())
 }
 
 #[cfg(test)]

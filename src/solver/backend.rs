@@ -5,6 +5,7 @@ use super::dynamics::BaseMotion;
 use super::gpu::{AdapterChoice, GpuContext, GpuError};
 use super::integrate::Recording;
 use super::state::State;
+use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 
 /// `--backend`: `auto` takes a real GPU adapter when there is one, else the CPU solver; `gpu` insists
@@ -70,7 +71,9 @@ impl Runner {
         }
     }
 
-    /// Runs a batch; the GPU always runs in f32 (DESIGN §5), the CPU in `precision`.
+    /// Runs a batch; the GPU always runs in f32 (DESIGN §5), the CPU in `precision`. A GPU weights and
+    /// accumulates the signals of `stream` in its kernel (`Recording::streamed`); the CPU leaves them to
+    /// be evaluated from the recording.
     pub fn run(
         &self,
         variants: &[(Model, State<f64>)],
@@ -78,10 +81,11 @@ impl Runner {
         time_step_s: f64,
         decimation: usize,
         precision: Precision,
+        stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
         match self {
             Runner::Cpu => Ok(run_batch(variants, base, time_step_s, decimation, precision)),
-            Runner::Gpu(ctx) => ctx.run(variants, base, time_step_s, decimation),
+            Runner::Gpu(ctx) => ctx.run(variants, base, time_step_s, decimation, stream),
         }
     }
 }

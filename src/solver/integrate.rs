@@ -217,6 +217,9 @@ pub struct Recording {
     pub input: Vec<[f64; 6]>,
     pub status: VariantStatus,
     pub final_state: State<f64>,
+    /// The signals a GPU kernel weighted and accumulated as it ran (`metrics::streaming::StreamPlan`);
+    /// empty from the CPU solver and for a variant that failed.
+    pub streamed: Vec<crate::metrics::streaming::StreamedStats>,
 }
 
 /// Runs one variant (every lane of `T` the same) through `base`; see [`run_lanes`].
@@ -311,6 +314,7 @@ pub fn run_lanes<T: Real>(
             frames,
             status,
             final_state: good.unwrap_or_else(|| state.lane(lane)),
+            streamed: Vec::new(),
         })
         .collect()
 }

@@ -291,7 +291,8 @@ pub fn run_job(
         let base = motion.base_motion(g);
         let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
         let t_run = Instant::now();
-        let recordings = runner.run(&batch, &base, plan.time_step_s, plan.decimation, plan.precision)?;
+        let stream = super::metrics_table::stream_plan(plan, &motion);
+        let recordings = runner.run(&batch, &base, plan.time_step_s, plan.decimation, plan.precision, Some(&stream))?;
         run_s += t_run.elapsed().as_secs_f64();
         write_batch(plan, &parts, b, excitation, &motion, &variants, &recordings, &seat_variables)?;
         parts.mark_done(b)?;

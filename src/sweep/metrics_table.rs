@@ -11,6 +11,7 @@ use crate::excitation::{Excitation, SampledMotion};
 use crate::metrics::effort::effort;
 use crate::metrics::iso2631::{AXES, Point, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
+use crate::metrics::streaming::{StreamPlan, StreamSignal};
 use crate::model::Model;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::state::Quantity;
@@ -49,6 +50,31 @@ impl Columns {
     }
 }
 
+/// The recorded samples of the excitation's analysis window.
+fn analysis_samples(plan: &SweepPlan, motion: &SampledMotion) -> std::ops::Range<usize> {
+    motion.analysis_start / plan.decimation..motion.analysis_end.div_ceil(plan.decimation)
+}
+
+/// The sensors whose weighted accelerations the metrics report (head and pelvis, in the seat surface's
+/// weightings Wd, Wd, Wk).
+const WEIGHTED_SENSORS: [&str; 2] = ["head", "pelvis"];
+
+/// What a GPU kernel weights and accumulates while it runs, for [`write_metrics`]: the weighted
+/// sensor accelerations over the analysis window.
+pub fn stream_plan(plan: &SweepPlan, motion: &SampledMotion) -> StreamPlan {
+    let signals = WEIGHTED_SENSORS
+        .iter()
+        .flat_map(|sensor| {
+            (0..3).map(move |axis| StreamSignal {
+                sensor: sensor.to_string(),
+                axis,
+                weighting: comfort_weighting(Point::Seat, axis).expect("seat translations are weighted").0,
+            })
+        })
+        .collect();
+    StreamPlan { samples: analysis_samples(plan, motion), signals }
+}
+
 /// Writes both tables of a batch, over the excitation's analysis window.
 #[allow(clippy::too_many_arguments)]
 pub fn write_metrics(
@@ -62,7 +88,7 @@ pub fn write_metrics(
     recordings: &[Recording],
 ) -> anyhow::Result<()> {
     let decimation = plan.decimation;
-    let (start, end) = (motion.analysis_start / decimation, motion.analysis_end.div_ceil(decimation));
+    let std::ops::Range { start, end } = analysis_samples(plan, motion);
     let fs = 1.0 / (plan.time_step_s * decimation as f64);
     let mut cols = Columns::default();
     let (mut effort_vid, mut effort_dof, mut effort_sq, mut effort_work, mut effort_rms) =
@@ -105,21 +131,29 @@ pub fn write_metrics(
             }
             // Occupant response in the seat's weightings (Wd, Wd, Wk): head and pelvis, and SEAT from
             // the base to the pelvis.
-            for sensor in ["head", "pelvis"] {
+            for sensor in WEIGHTED_SENSORS {
                 // ISO 2631-1 §8.2.3 vibration total value with the comfort factors of the seat
                 // surface's translations (k = 1), on the occupant's side of the seat.
                 let mut total_sq = 0.0;
                 for (k, axis) in AXES[..3].iter().enumerate() {
                     let (w, _) = comfort_weighting(Point::Seat, k).expect("seat translations are weighted");
                     let Some(ch) = layout.find(sensor, Quantity::Accel, k) else { continue };
-                    let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
-                    cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), stats.rms);
-                    total_sq += stats.rms * stats.rms;
-                    cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), stats.vdv);
+                    // A GPU kernel weighted it as it ran (the same recurrences in f32, checked in
+                    // tests/gpu_parity.rs); otherwise it is weighted here from the recording.
+                    let (rms, vdv) = match r.streamed.iter().find(|s| s.sensor == sensor && s.axis == k) {
+                        Some(s) => (s.stats.rms, s.stats.vdv),
+                        None => {
+                            let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
+                            (stats.rms, stats.vdv)
+                        }
+                    };
+                    cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), rms);
+                    total_sq += rms * rms;
+                    cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), vdv);
                     if sensor == "pelvis"
                         && let Some(base) = report.axes.iter().find(|a| a.axis == *axis)
                     {
-                        cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), stats.rms / base.stats.rms);
+                        cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), rms / base.stats.rms);
                     }
                 }
                 cols.set(row, &format!("{sensor}_vibration_total_value_mps2"), total_sq.sqrt());

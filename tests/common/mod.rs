@@ -109,3 +109,39 @@ pub fn or_skip<T>(result: Result<T, ridesweep::solver::gpu::GpuError>) -> Option
         }
     }
 }
+
+/// A short vertical random run (4 s, 1 s phase-in) of `subjects` with extra `[seat]` and `[solver]` text.
+pub fn short_sweep(subjects: &str, seat_extra: &str, solver_extra: &str) -> String {
+    format!(
+        r#"schema_version = 1
+name = "short"
+
+[population]
+subjects = [{subjects}]
+
+[seat]
+postures = ["erect_high"]
+{seat_extra}
+
+[excitation]
+kind = "random_wideband"
+axis = "z"
+band_hz = [0.5, 20.0]
+rms_mps2 = 1.0
+settling_s = 0.0
+phase_in_s = 1.0
+duration_s = 4.0
+seed = 11
+
+[solver]
+time_step_s = 0.001
+precision = "f64"
+{solver_extra}
+
+[output]
+sample_rate_hz = 200.0
+welch_segment_s = 2.0
+timeseries = false
+"#
+    )
+}

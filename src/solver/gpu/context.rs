@@ -1,7 +1,10 @@
 //! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
 //! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
 
-use super::layout::{self, BASE_FLOATS, LayoutError, WORKGROUP_SIZE};
+use super::layout::{self, BASE_FLOATS, LayoutError, ReducedSignal, WORKGROUP_SIZE};
+use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
+use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamStats, StreamedStats, pack_coefficients};
+use crate::metrics::weighting::WeightingFilter;
 use crate::model::Model;
 use crate::solver::dynamics::{BaseMotion, Dynamics, structure_of};
 use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
@@ -116,13 +119,9 @@ pub fn open_device(
     Ok((info, limits, device, queue))
 }
 
-/// Compiles the stepping kernel with private arrays of `sizes`.
-fn compile(
-    device: &wgpu::Device,
-    info: &wgpu::AdapterInfo,
-    sizes: layout::KernelSizes,
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    let source = layout::kernel_source_sized(sizes);
+/// Compiles the stepping kernel (one for every model: its workspace is a buffer sized per batch).
+fn compile(device: &wgpu::Device, info: &wgpu::AdapterInfo) -> Result<wgpu::ComputePipeline, GpuError> {
+    let source = layout::kernel_source();
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("step.wgsl"),
@@ -149,8 +148,7 @@ fn compile(
 pub struct GpuContext {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    /// The stepping pipeline per kernel size, compiled when a batch first needs it.
-    pipelines: std::sync::Mutex<Vec<(layout::KernelSizes, std::sync::Arc<wgpu::ComputePipeline>)>>,
+    pipeline: wgpu::ComputePipeline,
     pub info: wgpu::AdapterInfo,
     limits: wgpu::Limits,
     /// Time steps per dispatch (the kernel loops over them; one readback each), halved on a retry.
@@ -164,44 +162,27 @@ impl GpuContext {
     /// Opens the first adapter that fits `choice`.
     pub fn new(choice: AdapterChoice) -> Result<Self, GpuError> {
         let (info, limits, device, queue) = open_device(choice)?;
-        let pipeline = compile(&device, &info, layout::KernelSizes::default())?;
+        let pipeline = compile(&device, &info)?;
         // Mesa lavapipe (llvmpipe 15) stops an invocation after about 50 RK4 steps of this kernel in one
         // dispatch, leaving its outputs unwritten (measured: 49–60 steps, depending on how many frames it
         // writes, for any batch size); 25 keeps a margin. Real GPUs get more steps per dispatch, and a
         // dispatch that leaves outputs unwritten is retried with half as many (`run`).
         let steps_per_dispatch = if info.device_type == wgpu::DeviceType::Cpu { 25 } else { 500 };
-        Ok(GpuContext {
-            device,
-            queue,
-            pipelines: std::sync::Mutex::new(vec![(layout::KernelSizes::default(), std::sync::Arc::new(pipeline))]),
-            info,
-            limits,
-            steps_per_dispatch,
-            max_variants_per_chunk: usize::MAX,
-        })
-    }
-
-    /// The pipeline of the kernel sized for `sizes`, compiled on first use.
-    fn pipeline(&self, sizes: layout::KernelSizes) -> Result<std::sync::Arc<wgpu::ComputePipeline>, GpuError> {
-        let mut cache = self.pipelines.lock().expect("pipeline cache");
-        if let Some((_, p)) = cache.iter().find(|(s, _)| *s == sizes) {
-            return Ok(p.clone());
-        }
-        let p = std::sync::Arc::new(compile(&self.device, &self.info, sizes)?);
-        cache.push((sizes, p.clone()));
-        Ok(p)
+        Ok(GpuContext { device, queue, pipeline, info, limits, steps_per_dispatch, max_variants_per_chunk: usize::MAX })
     }
 
     /// Runs every `(model, initial state)` through the seat motion `base` (solver rate) with
     /// `time_step_s`, recording every `decimation`-th step, as `solver::batch::run_batch` does on the
-    /// CPU. Variants are grouped by structure (one topology per dispatch), and groups larger than the
-    /// device's limits are split into chunks of variants.
+    /// CPU, and weighting and accumulating the signals of `stream` as it records them
+    /// (`Recording::streamed`). Variants are grouped by structure (one topology per dispatch), and
+    /// groups larger than the device's limits are split into chunks of variants.
     pub fn run(
         &self,
         variants: &[(Model, State<f64>)],
         base: &[BaseMotion<f64>],
         time_step_s: f64,
         decimation: usize,
+        stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
         // Variants of one structure share a batch (the kernel reads one topology); results come back
         // in input order.
@@ -216,7 +197,7 @@ impl GpuContext {
             for part in members.chunks(chunk.max(1)) {
                 let mut steps = self.steps_per_dispatch;
                 loop {
-                    match self.run_chunk(part, base, time_step_s, decimation, steps) {
+                    match self.run_chunk(part, base, time_step_s, decimation, steps, stream) {
                         Err(GpuError::Unwritten { .. }) if steps > 1 => steps /= 2,
                         result => {
                             results.extend(result?);
@@ -242,8 +223,9 @@ impl GpuContext {
             + m.controllers.len() * layout::CONTROLLER_FLOATS
             + m.head_in_space.len()
             + 3 * m.sensors.len();
-        // The largest per-variant share of any one binding: frames, or the parameter vector.
-        let per_variant = 4 * (channels * samples).max(params) as u64;
+        let work = layout::work_slots(m.dof_count(), m.contacts.len(), m.controllers.len(), 3 * m.sensors.len());
+        // The largest per-variant share of any one binding: frames, the parameter vector or the workspace.
+        let per_variant = 4 * (channels * samples).max(params).max(work) as u64;
         let by_buffer = (self.limits.max_storage_buffer_binding_size / per_variant).max(1) as usize;
         let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
         variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk)
@@ -256,15 +238,27 @@ impl GpuContext {
         h: f64,
         decimation: usize,
         steps_per_dispatch: usize,
+        stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
         use wgpu::util::DeviceExt;
         let dynamics: Vec<Dynamics<f32>> = variants.iter().map(|(m, _)| Dynamics::new(m)).collect();
         let initials: Vec<&State<f64>> = variants.iter().map(|(_, s)| s).collect();
         let nominals: Vec<&[f64]> = variants.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
-        let packed = layout::pack(&dynamics, &initials, &nominals)?;
+        let sample_interval_s = h * decimation as f64;
+        // The streamed signals this structure has (a model without the sensor has none of its signals).
+        let sensors = &variants[0].0.sensors;
+        let mut streamed = Vec::new();
+        let mut reduced = Vec::new();
+        for signal in stream.map_or(&[][..], |p| &p.signals) {
+            let Some(sensor) = sensors.iter().position(|s| s.name == signal.sensor) else { continue };
+            let filter = WeightingFilter::design(signal.weighting, 1.0 / sample_interval_s)
+                .map_err(|message| GpuError::Run { message: format!("streamed {}: {message}", signal.sensor) })?;
+            reduced.push(ReducedSignal { sensor, axis: signal.axis, coefficients: pack_coefficients(&filter) });
+            streamed.push(signal);
+        }
+        let packed = layout::pack(&dynamics, &initials, &nominals, &reduced)?;
         let d0 = &dynamics[0];
-        let pipeline =
-            self.pipeline(layout::KernelSizes::for_counts(d0.links.len(), d0.contacts.len(), d0.controllers.len())?)?;
+        let pipeline = &self.pipeline;
         let nv = variants.len();
         let nch = packed.header.n_channels as usize;
         let range = PlausibleRange::default();
@@ -295,6 +289,18 @@ impl GpuContext {
         let param_buf = storage("params", bytemuck::cast_slice(&packed.params), wgpu::BufferUsages::empty());
         let base_buf = storage("base", &vec![0u8; 4 * BASE_FLOATS * (spd + 1)], wgpu::BufferUsages::empty());
         let state_buf = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
+        // The kernel writes every workspace slot before it reads it; wgpu zero-fills the buffer.
+        let (n, nk, nc) = (d0.links.len(), d0.contacts.len(), d0.controllers.len());
+        let work_slots = layout::work_slots(n, nk, nc, reduced.len());
+        let work_buf = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("work"),
+            size: (4 * work_slots * nv).max(16) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        // The accumulators of the streamed signals: the last slots of the workspace.
+        let reduced_offset = 4 * (layout::reduction_slot(n, nk, nc) * nv) as u64;
+        let reduced_bytes = (4 * reduced.len() * ACC_FLOATS * nv) as u64;
         let frame_floats = max_samples * nch * nv;
         // Two sets of output and readback buffers: the host reads one dispatch's samples while the
         // device runs the next.
@@ -311,6 +317,8 @@ impl GpuContext {
         let frames_reads = [0, 1].map(|_| read_buf("frames readback", 4 * frame_floats as u64));
         let status_reads = [0, 1].map(|_| read_buf("status readback", 8 * nv as u64));
         let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
+        let reduced_read = read_buf("streamed readback", reduced_bytes.max(16));
+        let window = stream.map_or(0..0, |p| p.samples.clone());
         let binds = [0, 1].map(|k| {
             d.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("step"),
@@ -323,6 +331,7 @@ impl GpuContext {
                     wgpu::BindGroupEntry { binding: 4, resource: state_buf.as_entire_binding() },
                     wgpu::BindGroupEntry { binding: 5, resource: frames_bufs[k].as_entire_binding() },
                     wgpu::BindGroupEntry { binding: 6, resource: status_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 7, resource: work_buf.as_entire_binding() },
                 ],
             })
         });
@@ -384,6 +393,9 @@ impl GpuContext {
                 time_step_s: h as f32,
                 max_translation_m: range.max_translation_m as f32,
                 max_rotation_rad: range.max_rotation_rad as f32,
+                reduce_first_sample: window.start as u32,
+                reduce_end_sample: window.end as u32,
+                reduce_decay: (-sample_interval_s / RUNNING_RMS_TAU_S).exp() as f32,
                 ..packed.header
             };
             let samples_f32: Vec<f32> = base[first_step..=first_step + steps]
@@ -411,7 +423,7 @@ impl GpuContext {
             {
                 let mut pass = encoder
                     .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
-                pass.set_pipeline(&pipeline);
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &binds[set], &[]);
                 pass.dispatch_workgroups((nv as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
             }
@@ -432,11 +444,15 @@ impl GpuContext {
         }
         let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("state") });
         encoder.copy_buffer_to_buffer(&state_buf, 0, &state_read, 0, 4 * packed.state.len() as u64);
+        if reduced_bytes > 0 {
+            encoder.copy_buffer_to_buffer(&work_buf, reduced_offset, &reduced_read, 0, reduced_bytes);
+        }
         let index = self.queue.submit([encoder.finish()]);
-        let state = self.read(&state_read, index)?;
-        let (n, nc, nk) =
-            (packed.header.n_links as usize, packed.header.n_controllers as usize, packed.header.n_contacts as usize);
-        let sample_interval_s = h * decimation as f64;
+        let state = self.read(&state_read, index.clone())?;
+        let accumulators = if reduced_bytes > 0 { self.read(&reduced_read, index)? } else { Vec::new() };
+        // Samples the window holds of what was recorded.
+        let recorded = steps_total.div_ceil(decimation);
+        let window_samples = window.end.min(recorded).saturating_sub(window.start);
         Ok((0..nv)
             .map(|v| {
                 let get = |slot: usize| state[slot * nv + v] as f64;
@@ -452,6 +468,23 @@ impl GpuContext {
                         .collect(),
                 };
                 let recorded = std::mem::take(&mut frames[v]);
+                let streamed = if failed[v].is_some() || window_samples == 0 {
+                    Vec::new()
+                } else {
+                    streamed
+                        .iter()
+                        .enumerate()
+                        .map(|(s, signal)| StreamedStats {
+                            sensor: signal.sensor.clone(),
+                            axis: signal.axis,
+                            stats: StreamStats::from_slots(
+                                |k| accumulators[(s * ACC_FLOATS + k) * nv + v] as f64,
+                                window_samples,
+                                sample_interval_s,
+                            ),
+                        })
+                        .collect()
+                };
                 Recording {
                     sample_interval_s,
                     input: input[..recorded.len()].to_vec(),
@@ -464,6 +497,7 @@ impl GpuContext {
                         },
                     },
                     final_state,
+                    streamed,
                 }
             })
             .collect())

@@ -3,54 +3,81 @@
 //! and the packing of the model tables (structure shared by the batch, values per variant as structure
 //! of arrays) and of the state. `kernels/step.wgsl` reads exactly this.
 
+use crate::metrics::streaming::{ACC_FLOATS, COEFF_FLOATS};
 use crate::solver::dynamics::{Dynamics, ShearConst};
 use crate::solver::state::State;
 use bytemuck::{Pod, Zeroable};
 
-/// Largest number of links (1-DOF primitives) the kernel's private arrays hold. The kernel is compiled
-/// for the smallest sizes that hold a batch ([`KernelSizes::for_counts`]), from these up to the caps.
-pub const MAX_LINKS: usize = 32;
-/// Largest number of contact elements (the smallest kernel's).
-pub const MAX_CONTACTS: usize = 16;
-/// Largest number of joint controllers (the smallest kernel's).
-pub const MAX_CONTROLLERS: usize = 32;
-/// The largest kernel compiled: beyond this a model runs on the CPU only.
-pub const CAP_LINKS: usize = 96;
-pub const CAP_CONTACTS: usize = 32;
-pub const CAP_CONTROLLERS: usize = 96;
+/// The kernel's workspace (binding `work`, one f32 per slot and variant, `[slot * n_variants + v]`): a
+/// record per link, then one per contact, then one per controller. `(WGSL constant, floats)` in order;
+/// the constant is the field's offset in its record.
+pub const LINK_WORK: &[(&str, usize)] = &[
+    ("LW_E", 9),    // child-from-parent rotation
+    ("LW_R", 3),    // joint origin in the parent (m)
+    ("LW_ROT", 9),  // seat-from-link rotation
+    ("LW_POS", 3),  // link origin in the seat frame (m)
+    ("LW_V", 6),    // spatial velocity
+    ("LW_C", 6),    // velocity-product acceleration
+    ("LW_IA", 27),  // articulated inertia
+    ("LW_PA", 6),   // articulated bias force
+    ("LW_UVEC", 6), // U = I_A S
+    ("LW_D", 1),    // D = Sᵀ U
+    ("LW_U", 1),    // u = τ − Sᵀ p_A
+    ("LW_A", 6),    // spatial acceleration
+    ("LW_TAU", 1),  // joint torque (N·m or N)
+    ("LW_FEXT", 6), // external force in link coordinates
+    ("LW_QDD", 1),  // joint acceleration
+    ("LW_GQ", 1),   // stage position
+    ("LW_GQD", 1),  // stage velocity
+    ("LW_KQ", 4),   // RK4 slopes of q
+    ("LW_KQD", 4),  // RK4 slopes of qd
+    ("LW_PQ", 1),   // q before the step (restored when the step fails)
+    ("LW_PQD", 1),  // qd before the step
+];
+pub const CONTACT_WORK: &[(&str, usize)] = &[
+    ("CW_FORCE", 3),       // force on the body in the seat frame (N)
+    ("CW_ANCHOR", 3),      // stage shear anchor
+    ("CW_PREV_ANCHOR", 3), // anchor before the step
+];
+pub const CONTROLLER_WORK: &[(&str, usize)] = &[
+    ("KW_GZ", 1), // stage integral state
+    ("KW_KZ", 4), // RK4 slopes of z
+    ("KW_PZ", 1), // z before the step
+];
 
-/// The sizes of the kernel's private arrays: the reference occupant's kernel is 32/16/32; a model with
-/// features that add links (hung masses, freed joints) gets a kernel sized up in steps of 16.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct KernelSizes {
-    pub links: usize,
-    pub contacts: usize,
-    pub controllers: usize,
-}
-
-impl Default for KernelSizes {
-    fn default() -> Self {
-        KernelSizes { links: MAX_LINKS, contacts: MAX_CONTACTS, controllers: MAX_CONTROLLERS }
+const fn record_floats(record: &[(&str, usize)]) -> usize {
+    let mut total = 0;
+    let mut k = 0;
+    while k < record.len() {
+        total += record[k].1;
+        k += 1;
     }
+    total
+}
+pub const LINK_WORK_FLOATS: usize = record_floats(LINK_WORK);
+pub const CONTACT_WORK_FLOATS: usize = record_floats(CONTACT_WORK);
+pub const CONTROLLER_WORK_FLOATS: usize = record_floats(CONTROLLER_WORK);
+
+/// Workspace slots of one variant: the records, then the accumulators of the streamed signals
+/// (`metrics::streaming`, ACC_FLOATS each), which persist from dispatch to dispatch.
+pub fn work_slots(links: usize, contacts: usize, controllers: usize, streamed: usize) -> usize {
+    reduction_slot(links, contacts, controllers) + streamed * ACC_FLOATS
 }
 
-impl KernelSizes {
-    /// The smallest sizes (multiples of 16, at least the defaults) that hold these counts, or why none do.
-    pub fn for_counts(links: usize, contacts: usize, controllers: usize) -> Result<KernelSizes, LayoutError> {
-        let size = |what: &'static str, count: usize, min: usize, cap: usize| {
-            if count > cap {
-                Err(LayoutError::TooLarge { what, count, limit: cap })
-            } else {
-                Ok(count.div_ceil(16).max(1) * 16).map(|v: usize| v.max(min))
-            }
-        };
-        Ok(KernelSizes {
-            links: size("links", links, MAX_LINKS, CAP_LINKS)?,
-            contacts: size("contacts", contacts, MAX_CONTACTS, CAP_CONTACTS)?,
-            controllers: size("controllers", controllers, MAX_CONTROLLERS, CAP_CONTROLLERS)?,
-        })
-    }
+/// The first workspace slot of the streamed signals' accumulators.
+pub fn reduction_slot(links: usize, contacts: usize, controllers: usize) -> usize {
+    links * LINK_WORK_FLOATS + contacts * CONTACT_WORK_FLOATS + controllers * CONTROLLER_WORK_FLOATS
 }
+
+/// A signal the kernel weights and accumulates: acceleration `axis` of sensor `sensor` (its index in
+/// the model), through the weighting filter `coefficients` (`metrics::streaming::pack_coefficients`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReducedSignal {
+    pub sensor: usize,
+    pub axis: usize,
+    pub coefficients: [f32; COEFF_FLOATS],
+}
+
 /// Floats per link in the parameter vector: axis (3), origin (3), spatial inertia blocks a, b, c (27,
 /// row-major).
 pub const LINK_FLOATS: usize = 33;
@@ -117,35 +144,46 @@ header! {
     max_translation_m: f32,
     max_rotation_rad: f32,
     n_channel_controllers: u32,
+    n_reduced: u32,
+    topo_reduced: u32,
+    param_reduced: u32,
+    reduce_first_sample: u32,
+    reduce_end_sample: u32,
+    reduce_decay: f32,
     pad1: u32,
+    pad2: u32,
+    pad3: u32,
 }
 
-/// The WGSL source of the reference-sized kernel.
+/// The WGSL source of the kernel with its generated preamble: the `Header` struct, the sizing constants
+/// and the workspace record offsets.
 pub fn kernel_source() -> String {
-    kernel_source_sized(KernelSizes::default())
-}
-
-/// The WGSL source of the kernel with its generated preamble (the `Header` struct and the constants),
-/// its private arrays of `sizes`.
-pub fn kernel_source_sized(sizes: KernelSizes) -> String {
-    let mut s = String::from("// Generated from src/solver/gpu/layout.rs — do not edit here.\nstruct Header {\n");
+    let mut s = crate::metrics::streaming::weighting_source();
+    s.push_str("// Generated from src/solver/gpu/layout.rs — do not edit here.\nstruct Header {\n");
     for (name, t) in Header::FIELDS {
         s.push_str(&format!("    {name}: {t},\n"));
     }
     s.push_str("}\n");
     for (name, value) in [
-        ("MAX_LINKS", sizes.links as u32),
-        ("MAX_CONTACTS", sizes.contacts as u32),
-        ("MAX_CONTROLLERS", sizes.controllers as u32),
-        ("LINK_FLOATS", LINK_FLOATS as u32),
-        ("CONTACT_FLOATS", CONTACT_FLOATS as u32),
-        ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS as u32),
-        ("CONTROLLER_FLOATS", CONTROLLER_FLOATS as u32),
-        ("BASE_FLOATS", BASE_FLOATS as u32),
-        ("WORKGROUP_SIZE", WORKGROUP_SIZE),
-        ("NO_PARENT", NO_PARENT),
+        ("LINK_FLOATS", LINK_FLOATS),
+        ("CONTACT_FLOATS", CONTACT_FLOATS),
+        ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS),
+        ("CONTROLLER_FLOATS", CONTROLLER_FLOATS),
+        ("BASE_FLOATS", BASE_FLOATS),
+        ("WORKGROUP_SIZE", WORKGROUP_SIZE as usize),
+        ("NO_PARENT", NO_PARENT as usize),
+        ("LINK_WORK_FLOATS", LINK_WORK_FLOATS),
+        ("CONTACT_WORK_FLOATS", CONTACT_WORK_FLOATS),
+        ("CONTROLLER_WORK_FLOATS", CONTROLLER_WORK_FLOATS),
     ] {
         s.push_str(&format!("const {name}: u32 = {value}u;\n"));
+    }
+    for record in [LINK_WORK, CONTACT_WORK, CONTROLLER_WORK] {
+        let mut offset = 0;
+        for (name, floats) in record {
+            s.push_str(&format!("const {name}: u32 = {offset}u;\n"));
+            offset += floats;
+        }
     }
     s.push_str(include_str!("../../../kernels/step.wgsl"));
     s
@@ -154,8 +192,6 @@ pub fn kernel_source_sized(sizes: KernelSizes) -> String {
 /// Why a batch does not fit the kernel.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LayoutError {
-    #[error("the model has {count} {what}, more than the largest kernel's {limit} (raise CAP_{upper} in src/solver/gpu/layout.rs, or run with --backend cpu)", upper = what.to_uppercase())]
-    TooLarge { what: &'static str, count: usize, limit: usize },
     #[error("variant {variant} has another structure than variant 0 ({what}); a GPU batch shares one structure")]
     Structure { variant: usize, what: &'static str },
 }
@@ -174,16 +210,16 @@ pub struct PackedBatch {
 }
 
 /// Packs variants (one `Dynamics<f32>` each, so that the GPU reads exactly the f32 constants the CPU
-/// stepper uses) with their initial states and nominal postures.
+/// stepper uses) with their initial states, nominal postures and the signals the kernel accumulates.
 pub fn pack(
     dynamics: &[Dynamics<f32>],
     initials: &[&State<f64>],
     nominals: &[&[f64]],
+    reduced: &[ReducedSignal],
 ) -> Result<PackedBatch, LayoutError> {
     let d0 = &dynamics[0];
     let n = d0.links.len();
     let (nk, nc, nh, ns) = (d0.contacts.len(), d0.controllers.len(), d0.head_in_space.len(), d0.sensors.len());
-    KernelSizes::for_counts(n, nk, nc)?;
     let structure = |d: &Dynamics<f32>| -> Vec<u32> {
         let mut t = Vec::new();
         for l in &d.links {
@@ -201,6 +237,7 @@ pub fn pack(
         t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
         t.extend(d.sensors.iter().map(|(link, _)| *link as u32));
         t.push(d.head_link as u32);
+        t.extend(reduced.iter().flat_map(|r| [r.sensor as u32, r.axis as u32]));
         t
     };
     let topology = structure(d0);
@@ -243,6 +280,7 @@ pub fn pack(
             p.extend(point.0);
         }
         p.extend(nominal.iter().map(|v| *v as f32));
+        p.extend(reduced.iter().flat_map(|r| r.coefficients));
         p
     };
     let nv = dynamics.len();
@@ -272,6 +310,8 @@ pub fn pack(
     let param_his = param_controllers + nc * CONTROLLER_FLOATS;
     let param_sensors = param_his + nh;
     let param_nominal = param_sensors + 3 * ns;
+    let topo_reduced = topo_sensors + ns + 1;
+    let param_reduced = param_nominal + n;
     let header = Header {
         n_variants: nv as u32,
         n_links: n as u32,
@@ -293,6 +333,9 @@ pub fn pack(
         param_his: param_his as u32,
         param_sensors: param_sensors as u32,
         param_nominal: param_nominal as u32,
+        n_reduced: reduced.len() as u32,
+        topo_reduced: topo_reduced as u32,
+        param_reduced: param_reduced as u32,
         ..Header::default()
     };
     Ok(PackedBatch { header, topology, params, state, state_slots })
@@ -308,27 +351,26 @@ mod tests {
     }
 
     #[test]
-    fn the_kernel_parses_and_validates_at_every_size() {
-        let largest = KernelSizes { links: CAP_LINKS, contacts: CAP_CONTACTS, controllers: CAP_CONTROLLERS };
-        for sizes in [KernelSizes::default(), KernelSizes::for_counts(35, 10, 29).unwrap(), largest] {
-            let source = kernel_source_sized(sizes);
-            let module =
-                naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-                .validate(&module)
-                .unwrap_or_else(|e| panic!("{sizes:?}: {}", e.emit_to_string(&source)));
-        }
+    fn the_kernel_parses_and_validates() {
+        let source = kernel_source();
+        let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
     }
 
+    /// Every workspace field is a constant of the kernel at its offset in the record, and the records
+    /// do not overlap: the slots a field spans are its own.
     #[test]
-    fn kernel_sizes_grow_in_steps_of_16_up_to_the_caps() {
-        assert_eq!(KernelSizes::for_counts(26, 10, 20).unwrap(), KernelSizes::default());
-        assert_eq!(
-            KernelSizes::for_counts(35, 10, 29).unwrap(),
-            KernelSizes { links: 48, contacts: 16, controllers: 32 }
-        );
-        let e = KernelSizes::for_counts(CAP_LINKS + 1, 10, 20).unwrap_err().to_string();
-        assert!(e.contains("more than the largest kernel's 96") && e.contains("--backend cpu"), "{e}");
+    fn the_workspace_records_are_generated_in_order() {
+        let source = kernel_source();
+        for record in [LINK_WORK, CONTACT_WORK, CONTROLLER_WORK] {
+            let mut offset = 0;
+            for (name, floats) in record {
+                assert!(source.contains(&format!("const {name}: u32 = {offset}u;")), "{name} at {offset}");
+                offset += floats;
+            }
+        }
     }
 
     /// naga's reflection of the WGSL `Header` against the Rust struct: every member at the same offset
