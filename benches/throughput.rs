@@ -22,46 +22,86 @@ fn cpu_peak_f32_gflops() -> f64 {
     rayon::current_num_threads() as f64 * mhz * 1e-3 * 32.0
 }
 
+/// A GPU's f32 peak (GFLOP/s, without tensor cores) from its adapter name, where the vendor's data sheet
+/// gives it: NVIDIA H100 SXM 66.9 and PCIe 51.2 TFLOP/s, H200 66.9, A100 19.5, L40S 91.6, L4 30.3,
+/// RTX 4090 82.6.
+fn gpu_peak_f32_gflops(name: &str) -> Option<f64> {
+    let table = [
+        ("H100 PCIe", 51_200.0),
+        ("H100", 66_900.0),
+        ("H200", 66_900.0),
+        ("A100", 19_500.0),
+        ("L40S", 91_600.0),
+        ("L4", 30_300.0),
+        ("RTX 4090", 82_600.0),
+    ];
+    table.iter().find(|(key, _)| name.contains(key)).map(|(_, peak)| *peak)
+}
+
 /// Occupant-seconds per second at batch sizes 1, 64, 1,024 and 16,384 on the CPU (f32 lanes) and on every
-/// GPU adapter present (the software adapter included), each batch through the same seat motion.
+/// GPU adapter present (the software adapter included), each batch through the same seat motion; on a
+/// real GPU at workgroup sizes 32 to 256, and with the metrics' weighted signals accumulated in the
+/// kernel (what a sweep runs) against without.
 fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f64>, flops_per_step: u64) {
+    use ridesweep::metrics::streaming::StreamPlan;
     use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
     let h = DEFAULT_TIME_STEP_S;
-    let peak = cpu_peak_f32_gflops();
-    let mut backends: Vec<(String, Option<GpuContext>)> = vec![("cpu f32".into(), None)];
-    for choice in [AdapterChoice::Gpu, AdapterChoice::Software] {
-        if let Ok(ctx) = GpuContext::new(choice) {
-            backends.push((format!("gpu \"{}\"", ctx.info.name), Some(ctx)));
+    let cpu_peak = cpu_peak_f32_gflops();
+    // (name, context, peak GFLOP/s, occupant-seconds simulated per measurement)
+    let mut backends: Vec<(String, Option<GpuContext>, Option<f64>, f64)> =
+        vec![("cpu f32".into(), None, Some(cpu_peak), 800.0)];
+    if let Ok(first) = GpuContext::new(AdapterChoice::Gpu) {
+        let name = first.info.name.clone();
+        for size in [32, 64, 128, 256] {
+            if let Ok(ctx) = GpuContext::with_workgroup_size(AdapterChoice::Gpu, size) {
+                backends.push((format!("gpu \"{name}\" wg {size}"), Some(ctx), gpu_peak_f32_gflops(&name), 80_000.0));
+            }
         }
     }
-    println!(
-        "batch sizes (simulated time per batch shrinks as the batch grows; f32 peak of this CPU {peak:.0} GFLOP/s):"
-    );
-    for (name, ctx) in &backends {
+    if let Ok(ctx) = GpuContext::new(AdapterChoice::Software) {
+        backends.push((
+            format!("gpu \"{}\" wg {}", ctx.info.name, ctx.workgroup_size),
+            Some(ctx),
+            Some(cpu_peak),
+            800.0,
+        ));
+    }
+    println!("batch sizes (occupant-seconds per measurement fixed, so simulated time shrinks as the batch grows):");
+    for (name, ctx, peak, occupant_seconds) in &backends {
         for batch in [1usize, 64, 1024, 16384] {
-            let seconds = (800.0 / batch as f64).clamp(0.05, 10.0);
+            let seconds = (occupant_seconds / batch as f64).clamp(0.05, 10.0);
             let excitation = RandomWideband::vertical(1.0, 0.0, seconds, 1);
             let base = excitation.sample(h).base_motion(model.gravity_mps2);
             let variants: Vec<_> = (0..batch).map(|_| (model.clone(), eq.clone())).collect();
-            let t = Instant::now();
-            let recs = match ctx {
-                None => run_batch(&variants, &base, h, 5, Precision::F32),
-                Some(ctx) => ctx.run(&variants, &base, h, 5, None).expect("GPU run"),
-            };
-            let wall = t.elapsed().as_secs_f64();
-            assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok));
-            let rate = batch as f64 * seconds / wall;
+            let plan = StreamPlan::seat_weighted(&["head", "pelvis"], 0..usize::MAX);
+            let mut rates = Vec::new();
+            // The GPU without and with the streamed metrics; the CPU leaves them to the recording.
+            for stream in if ctx.is_some() { vec![None, Some(&plan)] } else { vec![None] } {
+                let t = Instant::now();
+                let recs = match ctx {
+                    None => run_batch(&variants, &base, h, 5, Precision::F32),
+                    Some(ctx) => ctx.run(&variants, &base, h, 5, stream).expect("GPU run"),
+                };
+                let wall = t.elapsed().as_secs_f64();
+                assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok));
+                rates.push(batch as f64 * seconds / wall);
+            }
+            let rate = rates[0];
             let gflops = rate / h * flops_per_step as f64 / 1e9;
+            let of_peak = match peak {
+                Some(p) => format!(" ({:.2} % of the f32 peak)", 100.0 * gflops / p),
+                None => " (f32 peak of this adapter unknown)".to_string(),
+            };
+            let streamed = match rates.get(1) {
+                Some(r) => format!("; with the streamed metrics {r:.1} ({:.2}×)", r / rate),
+                None => String::new(),
+            };
             println!(
-                "  {name:<40} batch {batch:>6}: {rate:>9.1} occupant-s/s, {gflops:>6.2} GFLOP/s{}",
-                if ctx.is_none() || name.contains("llvmpipe") {
-                    format!(" ({:.1} % of the CPU's f32 peak)", 100.0 * gflops / peak)
-                } else {
-                    String::new()
-                }
+                "  {name:<44} batch {batch:>6}: {rate:>10.1} occupant-s/s, {gflops:>8.2} GFLOP/s{of_peak}{streamed}"
             );
         }
     }
+    println!("f32 peak of this CPU: {cpu_peak:.0} GFLOP/s");
 }
 
 fn main() {

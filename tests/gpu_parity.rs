@@ -133,25 +133,16 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
 /// CPU's f32 run.
 #[test]
 fn gpu_weights_and_accumulates_the_metric_signals_like_the_host() {
-    use ridesweep::metrics::iso2631::{Point, WeightedChannel, comfort_weighting};
-    use ridesweep::metrics::streaming::{StreamPlan, StreamSignal};
+    use ridesweep::metrics::iso2631::WeightedChannel;
+    use ridesweep::metrics::streaming::StreamPlan;
     let Some(gpu) = software_gpu() else { return };
     let vs: Vec<_> = batch().into_iter().step_by(3).collect();
     let base = base(20.0);
     let fs = 1.0 / (5.0 * DEFAULT_TIME_STEP_S);
     let recorded = (base.len() - 1).div_ceil(5);
     let samples = 400..recorded;
-    let signals: Vec<StreamSignal> = ["head", "pelvis"]
-        .iter()
-        .flat_map(|s| {
-            (0..3).map(move |axis| StreamSignal {
-                sensor: s.to_string(),
-                axis,
-                weighting: comfort_weighting(Point::Seat, axis).unwrap().0,
-            })
-        })
-        .collect();
-    let plan = StreamPlan { samples: samples.clone(), signals: signals.clone() };
+    let plan = StreamPlan::seat_weighted(&["head", "pelvis"], samples.clone());
+    let signals = plan.signals.clone();
     let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, Some(&plan)).unwrap();
     let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
     let mut worst_own: f64 = 0.0;
@@ -238,7 +229,7 @@ fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
 }
 
 #[test]
-fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_variant_is_isolated() {
+fn gpu_results_do_not_depend_on_batch_size_order_chunking_or_workgroup_size_and_an_unstable_variant_is_isolated() {
     let Some(mut gpu) = software_gpu() else { return };
     let mut vs = batch();
     let base = base(3.0);
@@ -253,6 +244,12 @@ fn gpu_results_do_not_depend_on_batch_size_order_or_chunking_and_an_unstable_var
     gpu.steps_per_dispatch = 25;
     for i in 0..vs.len() {
         assert_eq!(all[i].frames, chunked[i].frames, "variant {i} changed with the chunking");
+    }
+    // Another workgroup size (3 leaves a partial last workgroup of this batch of 8).
+    let other = GpuContext::with_workgroup_size(gpu_choice(), 3).unwrap();
+    let regrouped = other.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
+    for i in 0..vs.len() {
+        assert_eq!(all[i].frames, regrouped[i].frames, "variant {i} changed with the workgroup size");
     }
     let reversed: Vec<_> = vs.iter().rev().cloned().collect();
     let back = gpu.run(&reversed, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();

@@ -97,6 +97,25 @@ pub struct StreamPlan {
     pub signals: Vec<StreamSignal>,
 }
 
+impl StreamPlan {
+    /// The x, y and z accelerations of `sensors` in the seat surface's weightings (Wd, Wd, Wk; ISO
+    /// 2631-1 Table 1), over `samples`.
+    pub fn seat_weighted(sensors: &[&str], samples: std::ops::Range<usize>) -> StreamPlan {
+        use super::iso2631::{Point, comfort_weighting};
+        let signals = sensors
+            .iter()
+            .flat_map(|sensor| {
+                (0..3).map(move |axis| StreamSignal {
+                    sensor: sensor.to_string(),
+                    axis,
+                    weighting: comfort_weighting(Point::Seat, axis).expect("seat translations are weighted").0,
+                })
+            })
+            .collect();
+        StreamPlan { samples, signals }
+    }
+}
+
 /// A signal's statistics as the stepping kernel accumulated them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StreamedStats {

@@ -11,7 +11,7 @@ use crate::excitation::{Excitation, SampledMotion};
 use crate::metrics::effort::effort;
 use crate::metrics::iso2631::{AXES, Point, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
-use crate::metrics::streaming::{StreamPlan, StreamSignal};
+use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::state::Quantity;
@@ -62,17 +62,7 @@ const WEIGHTED_SENSORS: [&str; 2] = ["head", "pelvis"];
 /// What a GPU kernel weights and accumulates while it runs, for [`write_metrics`]: the weighted
 /// sensor accelerations over the analysis window.
 pub fn stream_plan(plan: &SweepPlan, motion: &SampledMotion) -> StreamPlan {
-    let signals = WEIGHTED_SENSORS
-        .iter()
-        .flat_map(|sensor| {
-            (0..3).map(move |axis| StreamSignal {
-                sensor: sensor.to_string(),
-                axis,
-                weighting: comfort_weighting(Point::Seat, axis).expect("seat translations are weighted").0,
-            })
-        })
-        .collect();
-    StreamPlan { samples: analysis_samples(plan, motion), signals }
+    StreamPlan::seat_weighted(&WEIGHTED_SENSORS, analysis_samples(plan, motion))
 }
 
 /// Writes both tables of a batch, over the excitation's analysis window.

@@ -1,7 +1,7 @@
 //! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
 //! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
 
-use super::layout::{self, BASE_FLOATS, LayoutError, ReducedSignal, WORKGROUP_SIZE};
+use super::layout::{self, BASE_FLOATS, LayoutError, ReducedSignal};
 use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
 use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamStats, StreamedStats, pack_coefficients};
 use crate::metrics::weighting::WeightingFilter;
@@ -120,8 +120,12 @@ pub fn open_device(
 }
 
 /// Compiles the stepping kernel (one for every model: its workspace is a buffer sized per batch).
-fn compile(device: &wgpu::Device, info: &wgpu::AdapterInfo) -> Result<wgpu::ComputePipeline, GpuError> {
-    let source = layout::kernel_source();
+fn compile(
+    device: &wgpu::Device,
+    info: &wgpu::AdapterInfo,
+    workgroup_size: u32,
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    let source = layout::kernel_source_for(workgroup_size);
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("step.wgsl"),
@@ -149,6 +153,8 @@ pub struct GpuContext {
     device: wgpu::Device,
     queue: wgpu::Queue,
     pipeline: wgpu::ComputePipeline,
+    /// Invocations (variants) per workgroup.
+    pub workgroup_size: u32,
     pub info: wgpu::AdapterInfo,
     limits: wgpu::Limits,
     /// Time steps per dispatch (the kernel loops over them; one readback each), halved on a retry.
@@ -161,14 +167,36 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the first adapter that fits `choice`.
     pub fn new(choice: AdapterChoice) -> Result<Self, GpuError> {
+        Self::with_workgroup_size(choice, layout::WORKGROUP_SIZE)
+    }
+
+    /// Opens the first adapter that fits `choice`, with a kernel of `workgroup_size` invocations per
+    /// workgroup (at most the device's limit).
+    pub fn with_workgroup_size(choice: AdapterChoice, workgroup_size: u32) -> Result<Self, GpuError> {
         let (info, limits, device, queue) = open_device(choice)?;
-        let pipeline = compile(&device, &info)?;
+        let largest = limits.max_compute_invocations_per_workgroup.min(limits.max_compute_workgroup_size_x);
+        if workgroup_size == 0 || workgroup_size > largest {
+            return Err(GpuError::Device {
+                name: info.name.clone(),
+                message: format!("a workgroup of {workgroup_size} invocations is outside this device's 1–{}", largest),
+            });
+        }
+        let pipeline = compile(&device, &info, workgroup_size)?;
         // Mesa lavapipe (llvmpipe 15) stops an invocation after about 50 RK4 steps of this kernel in one
         // dispatch, leaving its outputs unwritten (measured: 49–60 steps, depending on how many frames it
         // writes, for any batch size); 25 keeps a margin. Real GPUs get more steps per dispatch, and a
         // dispatch that leaves outputs unwritten is retried with half as many (`run`).
         let steps_per_dispatch = if info.device_type == wgpu::DeviceType::Cpu { 25 } else { 500 };
-        Ok(GpuContext { device, queue, pipeline, info, limits, steps_per_dispatch, max_variants_per_chunk: usize::MAX })
+        Ok(GpuContext {
+            device,
+            queue,
+            pipeline,
+            workgroup_size,
+            info,
+            limits,
+            steps_per_dispatch,
+            max_variants_per_chunk: usize::MAX,
+        })
     }
 
     /// Runs every `(model, initial state)` through the seat motion `base` (solver rate) with
@@ -227,7 +255,7 @@ impl GpuContext {
         // The largest per-variant share of any one binding: frames, the parameter vector or the workspace.
         let per_variant = 4 * (channels * samples).max(params).max(work) as u64;
         let by_buffer = (self.limits.max_storage_buffer_binding_size / per_variant).max(1) as usize;
-        let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
+        let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * self.workgroup_size as usize;
         variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk)
     }
 
@@ -425,7 +453,7 @@ impl GpuContext {
                     .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &binds[set], &[]);
-                pass.dispatch_workgroups((nv as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
+                pass.dispatch_workgroups((nv as u32).div_ceil(self.workgroup_size), 1, 1);
             }
             encoder.copy_buffer_to_buffer(&frames_bufs[set], 0, &frames_reads[set], 0, 4 * frame_floats as u64);
             encoder.copy_buffer_to_buffer(&status_buf, 0, &status_reads[set], 0, 8 * nv as u64);

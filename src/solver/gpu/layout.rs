@@ -93,7 +93,8 @@ pub const TOPO_CONTACT_WORDS: usize = 4;
 pub const CONTROLLER_FLOATS: usize = 5;
 /// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
 pub const BASE_FLOATS: usize = 12;
-/// Invocations per workgroup (one variant each).
+/// Invocations per workgroup (one variant each) unless a context asks for another size
+/// (`GpuContext::with_workgroup_size`; `cargo bench --bench throughput` measures 32 to 256).
 pub const WORKGROUP_SIZE: u32 = 64;
 /// `parent` of a link attached to the seat.
 pub const NO_PARENT: u32 = u32::MAX;
@@ -158,6 +159,11 @@ header! {
 /// The WGSL source of the kernel with its generated preamble: the `Header` struct, the sizing constants
 /// and the workspace record offsets.
 pub fn kernel_source() -> String {
+    kernel_source_for(WORKGROUP_SIZE)
+}
+
+/// The kernel with `workgroup_size` invocations per workgroup.
+pub fn kernel_source_for(workgroup_size: u32) -> String {
     let mut s = crate::metrics::streaming::weighting_source();
     s.push_str("// Generated from src/solver/gpu/layout.rs — do not edit here.\nstruct Header {\n");
     for (name, t) in Header::FIELDS {
@@ -170,7 +176,7 @@ pub fn kernel_source() -> String {
         ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS),
         ("CONTROLLER_FLOATS", CONTROLLER_FLOATS),
         ("BASE_FLOATS", BASE_FLOATS),
-        ("WORKGROUP_SIZE", WORKGROUP_SIZE as usize),
+        ("WORKGROUP_SIZE", workgroup_size as usize),
         ("NO_PARENT", NO_PARENT as usize),
         ("LINK_WORK_FLOATS", LINK_WORK_FLOATS),
         ("CONTACT_WORK_FLOATS", CONTACT_WORK_FLOATS),
