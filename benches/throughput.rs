@@ -40,8 +40,8 @@ fn gpu_peak_f32_gflops(name: &str) -> Option<f64> {
 
 /// Occupant-seconds per second at batch sizes 1, 64, 1,024 and 16,384 on the CPU (f32 lanes) and on every
 /// GPU adapter present (the software adapter included), each batch through the same seat motion; on a
-/// real GPU at workgroup sizes 32 to 256, and with the metrics' weighted signals accumulated in the
-/// kernel (what a sweep runs) against without.
+/// real GPU at workgroup sizes 32 to 256; each GPU run with frames, with frames and the metrics'
+/// weighted signals accumulated in the kernel (what a sweep runs), and with those signals alone.
 fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f64>, flops_per_step: u64) {
     use ridesweep::metrics::streaming::StreamPlan;
     use ridesweep::solver::gpu::{AdapterChoice, GpuContext};
@@ -67,20 +67,29 @@ fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
         ));
     }
     println!("batch sizes (occupant-seconds per measurement fixed, so simulated time shrinks as the batch grows):");
-    for (name, ctx, peak, occupant_seconds) in &backends {
+    for (name, ctx, peak, occupant_seconds) in &mut backends {
         for batch in [1usize, 64, 1024, 16384] {
-            let seconds = (occupant_seconds / batch as f64).clamp(0.05, 10.0);
+            let seconds = (*occupant_seconds / batch as f64).clamp(0.05, 10.0);
             let excitation = RandomWideband::vertical(1.0, 0.0, seconds, 1);
             let base = excitation.sample(h).base_motion(model.gravity_mps2);
             let variants: Vec<_> = (0..batch).map(|_| (model.clone(), eq.clone())).collect();
             let plan = StreamPlan::seat_weighted(&["head", "pelvis"], 0..usize::MAX);
+            // A GPU: frames; frames and the streamed metrics (what a sweep runs); the streamed metrics
+            // alone (no frames read back). The CPU records frames.
+            let modes: Vec<(bool, Option<&StreamPlan>)> = if ctx.is_some() {
+                vec![(true, None), (true, Some(&plan)), (false, Some(&plan))]
+            } else {
+                vec![(true, None)]
+            };
             let mut rates = Vec::new();
-            // The GPU without and with the streamed metrics; the CPU leaves them to the recording.
-            for stream in if ctx.is_some() { vec![None, Some(&plan)] } else { vec![None] } {
+            for (frames, stream) in modes {
                 let t = Instant::now();
-                let recs = match ctx {
+                let recs = match ctx.as_mut() {
                     None => run_batch(&variants, &base, h, 5, Precision::F32),
-                    Some(ctx) => ctx.run(&variants, &base, h, 5, stream).expect("GPU run"),
+                    Some(ctx) => {
+                        ctx.record_frames = frames;
+                        ctx.run(&variants, &base, h, 5, stream).expect("GPU run")
+                    }
                 };
                 let wall = t.elapsed().as_secs_f64();
                 assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok));
@@ -89,12 +98,16 @@ fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
             let rate = rates[0];
             let gflops = rate / h * flops_per_step as f64 / 1e9;
             let of_peak = match peak {
-                Some(p) => format!(" ({:.2} % of the f32 peak)", 100.0 * gflops / p),
+                Some(p) => format!(" ({:.2} % of the f32 peak)", 100.0 * gflops / *p),
                 None => " (f32 peak of this adapter unknown)".to_string(),
             };
-            let streamed = match rates.get(1) {
-                Some(r) => format!("; with the streamed metrics {r:.1} ({:.2}×)", r / rate),
-                None => String::new(),
+            let streamed = match rates[1..] {
+                [with, alone] => format!(
+                    "; with the streamed metrics {with:.1} ({:.2}×), metrics alone {alone:.1} ({:.2}×)",
+                    with / rate,
+                    alone / rate
+                ),
+                _ => String::new(),
             };
             println!(
                 "  {name:<44} batch {batch:>6}: {rate:>10.1} occupant-s/s, {gflops:>8.2} GFLOP/s{of_peak}{streamed}"

@@ -20,7 +20,8 @@
 //   3 base      storage array<f32>  read        seat motion samples of this chunk, BASE_FLOATS each
 //   4 state     storage array<f32>  read_write  q, qd, z, anchors per variant: [slot * nv + v]
 //   5 frames    storage array<f32>  read_write  recorded channels: [(sample * n_channels + ch) * nv + v]
-//   6 status    storage array<f32>  read_write  per variant: [0] 0 ok / 1 unstable, [1] time it failed (s)
+//   6 status    storage array<f32>  read_write  per variant (STATUS_FLOATS): [0] 0 ok / 1 unstable, [1] time it
+//                                               failed (s), [2] the step this dispatch reached (u32 bits)
 //   7 work      storage array<f32>  read_write  workspace: [slot * nv + v], records per link, contact, controller,
 //                                               then ACC_FLOATS accumulator slots per streamed signal
 
@@ -526,7 +527,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if variant >= header.n_variants {
         return;
     }
-    if status[2u * variant] != 0.0 {
+    if status[STATUS_FLOATS * variant] != 0.0 {
         return;
     }
     let n = header.n_links;
@@ -561,7 +562,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let global_step = header.first_step + step;
         if global_step % header.decimation == 0u {
             let sample = global_step / header.decimation;
-            write_frame(sample - header.first_sample, b0);
+            if header.write_frames != 0u {
+                write_frame(sample - header.first_sample, b0);
+            }
             if sample >= header.reduce_first_sample && sample < header.reduce_end_sample {
                 reduce(sample == header.reduce_first_sample, b0);
             }
@@ -593,8 +596,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             state[st(slot_z(k))] += h * sixth * (w1(kz) + 2.0 * w1(kz + 1u) + 2.0 * w1(kz + 2u) + w1(kz + 3u));
         }
         if implausible() {
-            status[2u * variant] = 1.0;
-            status[2u * variant + 1u] = f32(global_step + 1u) * h;
+            status[STATUS_FLOATS * variant] = 1.0;
+            status[STATUS_FLOATS * variant + 1u] = f32(global_step + 1u) * h;
             for (var i = 0u; i < n; i++) {
                 state[st(slot_q(i))] = w1(lw(i, LW_PQ));
                 state[st(slot_qd(i))] = w1(lw(i, LW_PQD));
@@ -603,5 +606,15 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             for (var k = 0u; k < nk; k++) { set_state3(slot_anchor(k), w3(cw(k, CW_PREV_ANCHOR))); }
             break;
         }
+    }
+    // The host's check that every loop of this invocation ran to its end: lavapipe (gallivm) ends every
+    // loop of an invocation once all its loops together have iterated 65,535 times
+    // (LP_MAX_TGSI_LOOP_ITERATIONS), silently. After that, a loop runs once: a two-pass canary loop
+    // (its bound from the header, so that no compiler folds it) then counts 1, and the word that says
+    // which step the dispatch reached is left stale.
+    var canary = 0u;
+    for (var k = 0u; k <= header.decimation; k++) { canary += 1u; }
+    if canary == header.decimation + 1u {
+        status[STATUS_FLOATS * variant + 2u] = bitcast<f32>(header.first_step + header.steps);
     }
 }

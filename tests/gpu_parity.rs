@@ -130,7 +130,8 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
 /// The metric signals the kernel weights and accumulates as it steps (head and pelvis, Wd Wd Wk, over a
 /// window that starts after 2 s) against the host's f64 ISO 2631-1 evaluation of the same window of
 /// the recording: of the GPU's own frames (the same samples: only the arithmetic differs), and of the
-/// CPU's f32 run.
+/// CPU's f32 run. Without the frames (`record_frames = false`), and with dispatches too long for
+/// lavapipe, the streamed statistics are the same to the bit.
 #[test]
 fn gpu_weights_and_accumulates_the_metric_signals_like_the_host() {
     use ridesweep::metrics::iso2631::WeightedChannel;
@@ -144,6 +145,16 @@ fn gpu_weights_and_accumulates_the_metric_signals_like_the_host() {
     let plan = StreamPlan::seat_weighted(&["head", "pelvis"], samples.clone());
     let signals = plan.signals.clone();
     let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, Some(&plan)).unwrap();
+    let mut metrics_only = GpuContext::new(gpu_choice()).unwrap();
+    metrics_only.record_frames = false;
+    // More steps per dispatch than lavapipe's loop limit lets an invocation finish: the kernel's canary
+    // tells the host, which retries with fewer (on a real GPU the dispatches simply run).
+    metrics_only.steps_per_dispatch = 500;
+    for (with, without) in out.iter().zip(metrics_only.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, Some(&plan)).unwrap()) {
+        assert!(without.frames.is_empty());
+        assert_eq!(with.streamed, without.streamed, "the streamed statistics changed without the frames");
+        assert_eq!(with.final_state.q, without.final_state.q);
+    }
     let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
     let mut worst_own: f64 = 0.0;
     let mut worst_cpu: f64 = 0.0;

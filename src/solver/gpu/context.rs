@@ -1,7 +1,7 @@
 //! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
 //! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
 
-use super::layout::{self, BASE_FLOATS, LayoutError, ReducedSignal};
+use super::layout::{self, BASE_FLOATS, LayoutError, ReducedSignal, STATUS_FLOATS};
 use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
 use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamStats, StreamedStats, pack_coefficients};
 use crate::metrics::weighting::WeightingFilter;
@@ -162,6 +162,10 @@ pub struct GpuContext {
     /// An upper bound on variants per chunk, below what the device's limits allow (tests use it to
     /// check that chunking does not change results).
     pub max_variants_per_chunk: usize,
+    /// Whether the frames are recorded and read back (true by default). Without them a run returns
+    /// the streamed signals, the status and the final state only: what a metrics-only evaluation of
+    /// a large population needs, and what `cargo bench` measures the kernel alone with.
+    pub record_frames: bool,
 }
 
 impl GpuContext {
@@ -182,10 +186,11 @@ impl GpuContext {
             });
         }
         let pipeline = compile(&device, &info, workgroup_size)?;
-        // Mesa lavapipe (llvmpipe 15) stops an invocation after about 50 RK4 steps of this kernel in one
-        // dispatch, leaving its outputs unwritten (measured: 49–60 steps, depending on how many frames it
-        // writes, for any batch size); 25 keeps a margin. Real GPUs get more steps per dispatch, and a
-        // dispatch that leaves outputs unwritten is retried with half as many (`run`).
+        // Mesa lavapipe (gallivm) ends every loop of an invocation once its loops together have iterated
+        // 65,535 times (LP_MAX_TGSI_LOOP_ITERATIONS): about 55 RK4 steps of the reference occupant in
+        // one dispatch. 25 keeps a margin for larger models. Real GPUs get more steps per dispatch; a
+        // dispatch that an invocation did not finish (the kernel's canary loop, see step.wgsl, leaves
+        // its status word stale) is retried with half as many (`run`).
         let steps_per_dispatch = if info.device_type == wgpu::DeviceType::Cpu { 25 } else { 500 };
         Ok(GpuContext {
             device,
@@ -196,6 +201,7 @@ impl GpuContext {
             limits,
             steps_per_dispatch,
             max_variants_per_chunk: usize::MAX,
+            record_frames: true,
         })
     }
 
@@ -329,11 +335,12 @@ impl GpuContext {
         // The accumulators of the streamed signals: the last slots of the workspace.
         let reduced_offset = 4 * (layout::reduction_slot(n, nk, nc) * nv) as u64;
         let reduced_bytes = (4 * reduced.len() * ACC_FLOATS * nv) as u64;
-        let frame_floats = max_samples * nch * nv;
+        let frame_floats = if self.record_frames { max_samples * nch * nv } else { 4 };
         // Two sets of output and readback buffers: the host reads one dispatch's samples while the
         // device runs the next.
         let frames_bufs = [0, 1].map(|_| storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC));
-        let status_buf = storage("status", &vec![0u8; 8 * nv], wgpu::BufferUsages::COPY_SRC);
+        let status_bytes = 4 * STATUS_FLOATS * nv;
+        let status_buf = storage("status", &vec![0u8; status_bytes], wgpu::BufferUsages::COPY_SRC);
         let read_buf = |label: &str, size: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -343,7 +350,7 @@ impl GpuContext {
             })
         };
         let frames_reads = [0, 1].map(|_| read_buf("frames readback", 4 * frame_floats as u64));
-        let status_reads = [0, 1].map(|_| read_buf("status readback", 8 * nv as u64));
+        let status_reads = [0, 1].map(|_| read_buf("status readback", status_bytes as u64));
         let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
         let reduced_read = read_buf("streamed readback", reduced_bytes.max(16));
         let window = stream.map_or(0..0, |p| p.samples.clone());
@@ -374,38 +381,43 @@ impl GpuContext {
         let mut input = Vec::new();
         let nan = vec![f32::NAN; frame_floats];
         // A dispatch whose samples are still to be read: (buffer set, first step, samples, submission).
-        let mut pending: Option<(usize, usize, usize, wgpu::SubmissionIndex)> = None;
-        let collect = |(set, first_step, samples, index): (usize, usize, usize, wgpu::SubmissionIndex),
-                       frames: &mut Vec<Vec<Vec<f64>>>,
-                       failed: &mut Vec<Option<f64>>|
-         -> Result<(), GpuError> {
-            let out = self.read(&frames_reads[set], index.clone())?;
-            let status = self.read(&status_reads[set], index)?;
-            for v in 0..nv {
-                if failed[v].is_some() {
-                    continue;
-                }
-                let flagged = status[2 * v] != 0.0;
-                for j in 0..samples {
-                    let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
-                    if frame[0].is_nan() {
-                        if flagged {
-                            break;
-                        }
-                        return Err(GpuError::Unwritten {
-                            variant: v,
-                            step: first_step + j * decimation,
-                            count: samples - j,
-                        });
+        let mut pending: Option<(usize, usize, usize, usize, wgpu::SubmissionIndex)> = None;
+        let collect =
+            |(set, first_step, steps, samples, index): (usize, usize, usize, usize, wgpu::SubmissionIndex),
+             frames: &mut Vec<Vec<Vec<f64>>>,
+             failed: &mut Vec<Option<f64>>|
+             -> Result<(), GpuError> {
+                let status = self.read(&status_reads[set], index.clone())?;
+                let out = if self.record_frames { self.read(&frames_reads[set], index)? } else { Vec::new() };
+                for v in 0..nv {
+                    if failed[v].is_some() {
+                        continue;
                     }
-                    frames[v].push(frame);
+                    let flagged = status[STATUS_FLOATS * v] != 0.0;
+                    let reached = status[STATUS_FLOATS * v + 2].to_bits() as usize;
+                    if !flagged && reached != first_step + steps {
+                        return Err(GpuError::Unwritten { variant: v, step: first_step, count: samples });
+                    }
+                    for j in 0..if self.record_frames { samples } else { 0 } {
+                        let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
+                        if frame[0].is_nan() {
+                            if flagged {
+                                break;
+                            }
+                            return Err(GpuError::Unwritten {
+                                variant: v,
+                                step: first_step + j * decimation,
+                                count: samples - j,
+                            });
+                        }
+                        frames[v].push(frame);
+                    }
+                    if flagged {
+                        failed[v] = Some(status[STATUS_FLOATS * v + 1] as f64);
+                    }
                 }
-                if flagged {
-                    failed[v] = Some(status[2 * v + 1] as f64);
-                }
-            }
-            Ok(())
-        };
+                Ok(())
+            };
         let mut first_step = 0;
         let mut dispatch = 0;
         while first_step < steps_total {
@@ -424,6 +436,7 @@ impl GpuContext {
                 reduce_first_sample: window.start as u32,
                 reduce_end_sample: window.end as u32,
                 reduce_decay: (-sample_interval_s / RUNNING_RMS_TAU_S).exp() as f32,
+                write_frames: u32::from(self.record_frames),
                 ..packed.header
             };
             let samples_f32: Vec<f32> = base[first_step..=first_step + steps]
@@ -446,7 +459,9 @@ impl GpuContext {
             self.queue.write_buffer(&header_buf, 0, bytemuck::bytes_of(&header));
             self.queue.write_buffer(&base_buf, 0, bytemuck::cast_slice(&samples_f32));
             // Outputs start as NaN, so that a kernel that wrote nothing cannot pass.
-            self.queue.write_buffer(&frames_bufs[set], 0, bytemuck::cast_slice(&nan));
+            if self.record_frames {
+                self.queue.write_buffer(&frames_bufs[set], 0, bytemuck::cast_slice(&nan));
+            }
             let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
             {
                 let mut pass = encoder
@@ -455,13 +470,15 @@ impl GpuContext {
                 pass.set_bind_group(0, &binds[set], &[]);
                 pass.dispatch_workgroups((nv as u32).div_ceil(self.workgroup_size), 1, 1);
             }
-            encoder.copy_buffer_to_buffer(&frames_bufs[set], 0, &frames_reads[set], 0, 4 * frame_floats as u64);
-            encoder.copy_buffer_to_buffer(&status_buf, 0, &status_reads[set], 0, 8 * nv as u64);
+            if self.record_frames {
+                encoder.copy_buffer_to_buffer(&frames_bufs[set], 0, &frames_reads[set], 0, 4 * frame_floats as u64);
+            }
+            encoder.copy_buffer_to_buffer(&status_buf, 0, &status_reads[set], 0, status_bytes as u64);
             let index = self.queue.submit([encoder.finish()]);
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Run { message: e.to_string() });
             }
-            if let Some(previous) = pending.replace((set, first_step, samples, index)) {
+            if let Some(previous) = pending.replace((set, first_step, steps, samples, index)) {
                 collect(previous, &mut frames, &mut failed)?;
             }
             first_step += steps;

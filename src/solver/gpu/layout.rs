@@ -96,6 +96,8 @@ pub const BASE_FLOATS: usize = 12;
 /// Invocations per workgroup (one variant each) unless a context asks for another size
 /// (`GpuContext::with_workgroup_size`; `cargo bench --bench throughput` measures 32 to 256).
 pub const WORKGROUP_SIZE: u32 = 64;
+/// Floats per variant in the status buffer: flag, time of failure, the step the dispatch reached (bits).
+pub const STATUS_FLOATS: usize = 3;
 /// `parent` of a link attached to the seat.
 pub const NO_PARENT: u32 = u32::MAX;
 
@@ -151,7 +153,7 @@ header! {
     reduce_first_sample: u32,
     reduce_end_sample: u32,
     reduce_decay: f32,
-    pad1: u32,
+    write_frames: u32,
     pad2: u32,
     pad3: u32,
 }
@@ -176,6 +178,7 @@ pub fn kernel_source_for(workgroup_size: u32) -> String {
         ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS),
         ("CONTROLLER_FLOATS", CONTROLLER_FLOATS),
         ("BASE_FLOATS", BASE_FLOATS),
+        ("STATUS_FLOATS", STATUS_FLOATS),
         ("WORKGROUP_SIZE", workgroup_size as usize),
         ("NO_PARENT", NO_PARENT as usize),
         ("LINK_WORK_FLOATS", LINK_WORK_FLOATS),
