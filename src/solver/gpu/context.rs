@@ -228,8 +228,10 @@ impl GpuContext {
             let members: Vec<(Model, State<f64>)> = group.iter().map(|&i| variants[i].clone()).collect();
             let chunk = self.variants_per_chunk(&members, decimation);
             let mut results = Vec::with_capacity(members.len());
+            // Steps per dispatch that the structure's invocations finish; a chunk that needed fewer
+            // passes the number on to the next.
+            let mut steps = self.steps_per_dispatch;
             for part in members.chunks(chunk.max(1)) {
-                let mut steps = self.steps_per_dispatch;
                 loop {
                     match self.run_chunk(part, base, time_step_s, decimation, steps, stream) {
                         Err(GpuError::Unwritten { .. }) if steps > 1 => steps /= 2,
@@ -380,7 +382,7 @@ impl GpuContext {
         let mut failed: Vec<Option<f64>> = vec![None; nv];
         let mut input = Vec::new();
         let nan = vec![f32::NAN; frame_floats];
-        // A dispatch whose samples are still to be read: (buffer set, first step, samples, submission).
+        // A dispatch whose samples are still to be read: (buffer set, first step, steps, samples, submission).
         let mut pending: Option<(usize, usize, usize, usize, wgpu::SubmissionIndex)> = None;
         let collect =
             |(set, first_step, steps, samples, index): (usize, usize, usize, usize, wgpu::SubmissionIndex),
