@@ -389,18 +389,22 @@ impl GpuContext {
              frames: &mut Vec<Vec<Vec<f64>>>,
              failed: &mut Vec<Option<f64>>|
              -> Result<(), GpuError> {
+                use rayon::prelude::*;
                 let status = self.read(&status_reads[set], index.clone())?;
                 let out = if self.record_frames { self.read(&frames_reads[set], index)? } else { Vec::new() };
-                for v in 0..nv {
-                    if failed[v].is_some() {
-                        continue;
+                let recorded = if self.record_frames { samples } else { 0 };
+                // Every variant's samples out of the device layout, in parallel (at 16,384 variants a
+                // dispatch brings back tens of millions of values).
+                frames.par_iter_mut().zip(failed.par_iter_mut()).enumerate().try_for_each(|(v, (frames, failed))| {
+                    if failed.is_some() {
+                        return Ok(());
                     }
                     let flagged = status[STATUS_FLOATS * v] != 0.0;
                     let reached = status[STATUS_FLOATS * v + 2].to_bits() as usize;
                     if !flagged && reached != first_step + steps {
                         return Err(GpuError::Unwritten { variant: v, step: first_step, count: samples });
                     }
-                    for j in 0..if self.record_frames { samples } else { 0 } {
+                    for j in 0..recorded {
                         let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
                         if frame[0].is_nan() {
                             if flagged {
@@ -412,13 +416,13 @@ impl GpuContext {
                                 count: samples - j,
                             });
                         }
-                        frames[v].push(frame);
+                        frames.push(frame);
                     }
                     if flagged {
-                        failed[v] = Some(status[STATUS_FLOATS * v + 1] as f64);
+                        *failed = Some(status[STATUS_FLOATS * v + 1] as f64);
                     }
-                }
-                Ok(())
+                    Ok(())
+                })
             };
         let mut first_step = 0;
         let mut dispatch = 0;
