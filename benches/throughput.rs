@@ -144,6 +144,29 @@ fn main() {
         model.controllers.len()
     );
     println!("flops per RK4 step (counted): {flops_per_step} ({} per dynamics evaluation)", flops_per_step / 4);
+    // Where an evaluation's flops go: the tree recursions (kinematics, articulated-body algorithm) are
+    // sequential along a chain; the forces are per element, what a workgroup per variant could spread.
+    {
+        let d = Dynamics::<FlopCounter>::new(&model);
+        let mut ws = ridesweep::solver::Workspace::new(&d);
+        let s = eq.convert::<FlopCounter>();
+        let mut anchors = s.anchors.clone();
+        let count = |f: &mut dyn FnMut()| {
+            FlopCounter::reset();
+            f();
+            FlopCounter::count()
+        };
+        let kin = count(&mut || d.kinematics(&mut ws, &s.q, &s.qd, rest.ang_vel_radps));
+        let forces = count(&mut || d.forces(&mut ws, &s.q, &s.qd, &s.z, &mut anchors, rest.ang_vel_radps, true));
+        let aba = count(&mut || d.accelerations(&mut ws, &rest));
+        let total = (kin + forces + aba) as f64;
+        println!(
+            "flops per evaluation: kinematics {kin} ({:.0} %), forces {forces} ({:.0} %), articulated-body algorithm {aba} ({:.0} %)",
+            100.0 * kin as f64 / total,
+            100.0 * forces as f64 / total,
+            100.0 * aba as f64 / total
+        );
+    }
 
     // 32 variants: 4 groups of 8 f32 lanes, 8 groups of 4 f64 lanes.
     let variants = 32;
