@@ -127,6 +127,22 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
     }
 }
 
+/// A workgroup size outside the device's limits is refused with the range that is valid.
+#[test]
+fn a_workgroup_size_outside_the_device_limits_is_refused() {
+    if software_gpu().is_none() {
+        return;
+    }
+    for size in [0, 1 << 20] {
+        let Err(e) = GpuContext::with_workgroup_size(gpu_choice(), size) else { panic!("size {size} was accepted") };
+        let message = e.to_string();
+        assert!(
+            message.contains(&format!("a workgroup of {size} invocations is outside this device's 1–")),
+            "{message}"
+        );
+    }
+}
+
 /// The metric signals the kernel weights and accumulates as it steps (head and pelvis, Wd Wd Wk, over a
 /// window that starts after 2 s) against the host's f64 ISO 2631-1 evaluation of the same window of
 /// the recording: of the GPU's own frames (the same samples: only the arithmetic differs), and of the
