@@ -469,13 +469,20 @@ fn rw(s: u32, k: u32) -> u32 { return kw(header.n_controllers, 0u) + s * ACC_FLO
 // Weights and accumulates every streamed signal's sample of this frame; the first sample of the window
 // starts the filters and sums from zero (metrics/streaming.rs `StreamPlan`).
 fn reduce(first: bool, b: Base) {
+    // A sensor's axes follow one another in the plan: its acceleration is computed once for them.
+    var sensor = NO_PARENT;
+    var accel = vec3<f32>(0.0);
     for (var s = 0u; s < header.n_reduced; s++) {
         if first {
             for (var k = 0u; k < ACC_FLOATS; k++) { set1(rw(s, k), 0.0); }
         }
-        let sensor = topology[header.topo_reduced + 2u * s];
+        let this_sensor = topology[header.topo_reduced + 2u * s];
+        if this_sensor != sensor {
+            sensor = this_sensor;
+            accel = sensor_accel(sensor, b);
+        }
         let axis = topology[header.topo_reduced + 2u * s + 1u];
-        let x = sensor_accel(sensor, b)[axis];
+        let x = accel[axis];
         var q: array<f32, ACC_SECTION_FLOATS>;
         for (var k = 0u; k < ACC_SECTION_FLOATS; k++) { q[k] = w1(rw(s, ACC_SECTIONS + k)); }
         var fir: array<f32, FIR_HISTORY>;
