@@ -7,7 +7,8 @@
 // src/solver/gpu/layout.rs, and weighting.wgsl, with which the kernel weights and accumulates the
 // sensor signals of the metrics (ISO 2631-1) as it records them.
 //
-// The kernel has no private arrays: the model is read from `params` where it is used, the state is
+// The kernel has no private arrays sized by the model (only one weighting filter's 12 floats of state,
+// in `reduce`): the model is read from `params` where it is used, the state is
 // stepped in place in `state`, and every per-link, per-contact and per-controller intermediate lives in
 // the `work` buffer, structure of arrays like the others. So one compiled kernel serves every model
 // size, and the compile time does not grow with it (lavapipe took about 10 min for private arrays of
