@@ -18,6 +18,19 @@ fn sdof() -> (ridesweep::model::Model, f64, f64) {
     (sdof_on_contact(MASS_KG, k, c), k, c)
 }
 
+/// The linearised model's response to vertical seat motion at 0.25–15 Hz (0.25 Hz steps): per frequency,
+/// `body`'s vertical acceleration and the seat pan's vertical force, each per seat acceleration.
+fn linear_vertical_response(model: &ridesweep::model::Model, body: &str) -> Vec<(f64, Vec<Complex<f64>>)> {
+    let eq = solve_equilibrium(model).unwrap();
+    let lin = linearise(model, &eq.state);
+    let layout = OutputLayout::new(model);
+    let accel = layout.find(body, Quantity::Accel, 2).unwrap();
+    let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
+    let freqs: Vec<f64> = (1..=60).map(|i| 0.25 * i as f64).collect();
+    let h = lin.frequency_response(&freqs, 2, &[accel, force]);
+    freqs.into_iter().zip(h).collect()
+}
+
 /// Closed-form base-excitation transmissibility of a mass on a spring-damper.
 fn closed_form(f_hz: f64, k: f64, c: f64) -> Complex<f64> {
     let w = std::f64::consts::TAU * f_hz;
@@ -27,15 +40,8 @@ fn closed_form(f_hz: f64, k: f64, c: f64) -> Complex<f64> {
 #[test]
 fn sdof_linearisation_matches_closed_form_transmissibility_and_apparent_mass() {
     let (model, k, c) = sdof();
-    let eq = solve_equilibrium(&model).unwrap();
-    let lin = linearise(&model, &eq.state);
-    let layout = OutputLayout::new(&model);
-    let accel = layout.find("body", Quantity::Accel, 2).unwrap();
-    let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
-    let freqs: Vec<f64> = (1..=60).map(|i| 0.25 * i as f64).collect();
-    let h = lin.frequency_response(&freqs, 2, &[accel, force]);
-    for (f, row) in freqs.iter().zip(&h) {
-        let t = closed_form(*f, k, c);
+    for (f, row) in linear_vertical_response(&model, "body") {
+        let t = closed_form(f, k, c);
         let rel_t = (row[0] - t).norm() / t.norm();
         let rel_m = (row[1] - t * MASS_KG).norm() / (t * MASS_KG).norm();
         assert!(rel_t < 0.005, "transmissibility at {f} Hz: {} vs {}", row[0], t);
@@ -137,14 +143,8 @@ fn stack_time_domain_error(bonded: bool, rms: f64, duration_s: f64) -> (f64, f64
 fn two_body_stack_matches_the_two_degree_of_freedom_closed_form() {
     for bonded in [false, true] {
         let model = two_body_stack(STACK_LOWER, STACK_UPPER, bonded);
-        let eq = solve_equilibrium(&model).unwrap();
-        let lin = linearise(&model, &eq.state);
-        let layout = OutputLayout::new(&model);
-        let accel = layout.find("upper", Quantity::Accel, 2).unwrap();
-        let force = layout.find("seat_pan", Quantity::SurfaceForce, 2).unwrap();
-        let freqs: Vec<f64> = (1..=60).map(|i| 0.25 * i as f64).collect();
-        for (f, row) in freqs.iter().zip(lin.frequency_response(&freqs, 2, &[accel, force])) {
-            let (t, m) = stack_closed_form(*f);
+        for (f, row) in linear_vertical_response(&model, "upper") {
+            let (t, m) = stack_closed_form(f);
             assert!((row[0] - t).norm() < 0.005 * t.norm(), "transmissibility at {f} Hz: {} vs {t}", row[0]);
             assert!((row[1] - m).norm() < 0.005 * m.norm(), "apparent mass at {f} Hz: {} vs {m}", row[1]);
         }
