@@ -4,7 +4,9 @@
 
 pub mod calibrate;
 pub mod cli;
+pub mod diagnose;
 pub mod excitation;
+pub mod gapbench;
 pub mod input;
 pub mod math;
 pub mod metrics;

@@ -45,7 +45,7 @@ fn synthetic_calibration(dir: &Path, noise: f64) -> String {
     use rand_distr::Distribution;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
     for (sensor, axis, k) in [("head", "z", 2), ("head", "x", 0), ("pelvis", "z", 2)] {
-        let name = if sensor == "head" { "head_forehead" } else { sensor };
+        let name = sensor;
         let ch = layout.find(name, ridesweep::solver::Quantity::Accel, k).unwrap();
         let h = linear.frequency_response(&freqs, 2, &[ch]);
         for (f, row) in freqs.iter().zip(&h) {

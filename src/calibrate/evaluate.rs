@@ -10,10 +10,11 @@ use super::measured::{MeasuredKind, Point};
 use super::spec::{CalibrationPlan, Condition};
 use crate::metrics::fit::{SEED001_FIT_BANDS_HZ, seed000_objective, seed001_criterion};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
+use crate::metrics::spectral::transfer_estimate;
 use crate::model::{EhmParameters, Model, assemble_ehm};
 use crate::solver::backend::Runner;
 use crate::solver::state::Quantity;
-use crate::solver::{OutputLayout, State, linearise, solve_equilibrium};
+use crate::solver::{LinearModel, OutputLayout, State, linearise, solve_equilibrium};
 use rayon::prelude::*;
 
 /// The sensor seed 000's head accelerations are compared with.
@@ -58,14 +59,48 @@ pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f6
     Ok((model, eq.state))
 }
 
-fn channel(layout: &OutputLayout, p: &Point, input_axis: usize) -> Option<usize> {
-    let k = ["x", "y", "z"].iter().position(|a| *a == p.axis)?;
-    let sensor = if p.sensor == "head" { HEAD_SENSOR } else { p.sensor.as_str() };
-    match p.quantity.as_str() {
-        "accel" | "peak_accel" => layout.find(sensor, Quantity::Accel, k),
-        "apparent_mass" => layout.find("seat_pan", Quantity::SurfaceForce, input_axis.min(2)),
-        _ => None,
+/// The model channel a measured point reads, and whether its gain is the channel's times ω (an
+/// angular velocity reported as angular acceleration). A transfer function's sensor, quantity and
+/// axis are those of `spectra.parquet` (`metrics::channels`); a dwell peak is seed 000's forehead.
+pub fn point_channel(model: &Model, kind: MeasuredKind, p: &Point, input_axis: usize) -> Option<(usize, bool)> {
+    let spectra = crate::metrics::channels::spectrum_channels(model, input_axis);
+    find_channel(&OutputLayout::new(model), &spectra, kind, p)
+}
+
+fn find_channel(
+    layout: &OutputLayout,
+    spectra: &[crate::metrics::channels::SpectrumChannel],
+    kind: MeasuredKind,
+    p: &Point,
+) -> Option<(usize, bool)> {
+    if kind == MeasuredKind::DwellPeaks {
+        let k = ["x", "y", "z"].iter().position(|a| *a == p.axis)?;
+        let sensor = if p.sensor == "head" { HEAD_SENSOR } else { p.sensor.as_str() };
+        return layout.find(sensor, Quantity::Accel, k).map(|c| (c, false));
     }
+    spectra
+        .iter()
+        .find(|c| c.sensor == p.sensor && c.quantity == p.quantity && c.output_axis == p.axis)
+        .map(|c| (c.channel, c.differentiate))
+}
+
+fn channels_of(
+    c: &Condition,
+    model: &Model,
+    kind: MeasuredKind,
+    points: &[&Point],
+    input_axis: usize,
+) -> Result<Vec<(usize, bool)>, String> {
+    let layout = OutputLayout::new(model);
+    let spectra = crate::metrics::channels::spectrum_channels(model, input_axis);
+    points
+        .iter()
+        .map(|p| {
+            find_channel(&layout, &spectra, kind, p).ok_or_else(|| {
+                format!("condition {}: no model channel for sensor {} {} {}", c.id, p.sensor, p.quantity, p.axis)
+            })
+        })
+        .collect()
 }
 
 /// The linearised model's values at `points` (gains, or |H|·A for dwell peaks).
@@ -76,24 +111,61 @@ pub fn simulate_linear(
     values: &[(String, f64)],
     points: &[&Point],
 ) -> Result<Simulated, String> {
+    let built = linear_model_of(c, values)?;
+    evaluate_linear(plan, c, input, &built, points)
+}
+
+/// Condition `c`'s occupant with `values`, linearised about its equilibrium. Conditions that differ
+/// only in their excitation share it.
+pub fn linear_model_of(c: &Condition, values: &[(String, f64)]) -> Result<(Model, LinearModel), String> {
     let (model, state) = build(c, values)?;
     let linear = linearise(&model, &state);
-    let layout = OutputLayout::new(&model);
+    Ok((model, linear))
+}
+
+/// Whether conditions `a` and `b` assemble the same occupant (subject, posture, features).
+pub fn same_occupant(a: &Condition, b: &Condition) -> bool {
+    a.subject == b.subject && a.posture == b.posture && a.features == b.features
+}
+
+/// The values at `points` of an occupant linearised by [`linear_model_of`].
+pub fn evaluate_linear(
+    plan: &CalibrationPlan,
+    c: &Condition,
+    input: &ConditionInput,
+    (model, linear): &(Model, LinearModel),
+    points: &[&Point],
+) -> Result<Simulated, String> {
+    let layout = OutputLayout::new(model);
     let yaw = layout.find(HEAD_SENSOR, Quantity::Orientation, 2);
+    let channels = channels_of(c, model, plan.measured.kind, points, input.axis)?;
+    // One solve per distinct frequency, one output row per distinct channel.
+    let mut freqs: Vec<f64> = points.iter().map(|p| p.freq_hz).collect();
+    freqs.sort_by(f64::total_cmp);
+    freqs.dedup();
     let mut outputs: Vec<usize> = Vec::new();
-    for p in points {
-        outputs.push(channel(&layout, p, input.axis).ok_or_else(|| {
-            format!("condition {}: no model channel for sensor {} {} {}", c.id, p.sensor, p.quantity, p.axis)
-        })?);
+    for &(ch, _) in &channels {
+        if !outputs.contains(&ch) {
+            outputs.push(ch);
+        }
     }
+    let yaw_row = outputs.len();
     outputs.extend(yaw);
-    let freqs: Vec<f64> = points.iter().map(|p| p.freq_hz).collect();
     let h = linear.frequency_response(&freqs, input.axis, &outputs);
     let dwell = plan.measured.kind == MeasuredKind::DwellPeaks;
     let scale = if dwell { input.amplitude } else { 1.0 };
-    let values = (0..points.len()).map(|i| h[i][i].norm() * scale).collect();
+    let values = points
+        .iter()
+        .zip(&channels)
+        .map(|(p, &(ch, differentiate))| {
+            let f = freqs.partition_point(|x| *x < p.freq_hz);
+            let o = outputs.iter().position(|&x| x == ch).expect("listed");
+            let omega = if differentiate { std::f64::consts::TAU * p.freq_hz } else { 1.0 };
+            h[f][o].norm() * scale * omega
+        })
+        .collect();
     let head_yaw_deg = if yaw.is_some() && dwell {
-        h.iter().map(|row| row[points.len()].norm() * scale).fold(0.0, f64::max).to_degrees()
+        h.iter().map(|row| row[yaw_row].norm() * scale).fold(0.0, f64::max).to_degrees()
     } else {
         0.0
     };
@@ -137,6 +209,7 @@ pub fn simulate_nonlinear(
     };
     let fs = 1.0 / (plan.time_step_s * decimation as f64);
     let (start, end) = (motion.analysis_start / decimation, motion.analysis_end / decimation);
+    let input_axis = motion.dominant_axis();
     let mut next = recordings.into_iter().zip(ok.iter());
     failed
         .into_iter()
@@ -148,15 +221,26 @@ pub fn simulate_nonlinear(
             if r.status != crate::solver::VariantStatus::Ok {
                 return Err(format!("condition {}: unstable ({})", c.id, r.status.label()));
             }
-            let layout = OutputLayout::new(model);
             let end = end.min(r.frames.len());
+            let channels = channels_of(c, model, plan.measured.kind, points, input_axis)?;
             let series = |ch: usize| -> Vec<f64> { r.frames[start..end].iter().map(|f| f[ch]).collect() };
-            let mut values = Vec::new();
-            for p in points {
-                let ch = channel(&layout, p, motion.dominant_axis())
-                    .ok_or_else(|| format!("no channel for {} {}", p.sensor, p.axis))?;
-                values.push(first_fft_peak(&series(ch), fs, &FftPeakConfig::default()).map_or(0.0, |(_, a)| a));
-            }
+            let values = if plan.measured.kind == MeasuredKind::DwellPeaks {
+                channels
+                    .iter()
+                    .map(|&(ch, _)| first_fft_peak(&series(ch), fs, &FftPeakConfig::default()).map_or(0.0, |(_, a)| a))
+                    .collect()
+            } else {
+                let input: Vec<f64> = r.input[start..end].iter().map(|u| u[input_axis]).collect();
+                let segment = welch_segment_len(plan.welch_segment_s, fs, input.len());
+                let mut values = Vec::with_capacity(points.len());
+                for (p, &(ch, differentiate)) in points.iter().zip(&channels) {
+                    let est = transfer_estimate(&input, &series(ch), fs, segment);
+                    let gain = gain_at(&est.freqs_hz, &est.h1, p.freq_hz);
+                    values.push(if differentiate { gain * std::f64::consts::TAU * p.freq_hz } else { gain });
+                }
+                values
+            };
+            let layout = OutputLayout::new(model);
             let head_yaw_deg = layout.find(HEAD_SENSOR, Quantity::Orientation, 2).map_or(0.0, |ch| {
                 let s = series(ch);
                 let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
@@ -165,6 +249,19 @@ pub fn simulate_nonlinear(
             Ok(Simulated { values, head_yaw_deg })
         })
         .collect()
+}
+
+/// Welch's segment length in samples for `segment_s` at `fs`, at most the record's length.
+pub fn welch_segment_len(segment_s: f64, fs: f64, record_len: usize) -> usize {
+    ((segment_s * fs).round() as usize).clamp(8, record_len.max(8))
+}
+
+/// |H| at `freq_hz`, interpolated linearly between the estimate's two nearest bins.
+pub fn gain_at(freqs_hz: &[f64], h: &[realfft::num_complex::Complex<f64>], freq_hz: f64) -> f64 {
+    let i = freqs_hz.partition_point(|f| *f < freq_hz).clamp(1, freqs_hz.len() - 1);
+    let (f0, f1) = (freqs_hz[i - 1], freqs_hz[i]);
+    let t = ((freq_hz - f0) / (f1 - f0)).clamp(0.0, 1.0);
+    h[i - 1].norm() * (1.0 - t) + h[i].norm() * t
 }
 
 /// The objective of one condition (without priors); large where the simulation failed.
@@ -219,6 +316,20 @@ pub fn objective(
                 / n
         }
     }
+}
+
+/// χ² of log gains: Σ ((ln simulated − ln measured) / (spread / measured))², the spread read as the
+/// standard deviation of the measured value (a relative one for the logarithm, to first order).
+pub fn log_chi_squared(points: &[&Point], sim: &Result<Simulated, String>) -> f64 {
+    match sim {
+        Ok(s) => points.iter().zip(&s.values).map(|(p, v)| log_residual(p, *v).powi(2)).sum(),
+        Err(_) => 1e12,
+    }
+}
+
+/// The standardised residual of one point's log gain.
+pub fn log_residual(p: &Point, simulated: f64) -> f64 {
+    (simulated.max(1e-12).ln() - p.value.max(1e-12).ln()) / (p.spread / p.value.abs().max(1e-12))
 }
 
 /// χ² = Σ ((simulated − measured)/spread)²: the likelihood the parameter uncertainty is taken from.

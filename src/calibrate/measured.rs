@@ -31,6 +31,8 @@ pub struct Point {
     pub value: f64,
     /// Its spread (same unit).
     pub spread: f64,
+    /// The line of the file it was read from (1-based; 0 for points made in code).
+    pub line: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -106,6 +108,7 @@ impl Measured {
                         freq_hz: number("frequency_hz", &mut problems),
                         value,
                         spread: rel * value,
+                        line: i + 1,
                     }
                 }
                 MeasuredKind::TransferFunction => Point {
@@ -116,6 +119,7 @@ impl Measured {
                     freq_hz: number("freq_hz", &mut problems),
                     value: number("gain", &mut problems),
                     spread: number("spread", &mut problems),
+                    line: i + 1,
                 },
             };
             if point.spread.is_finite() && point.spread <= 0.0 {
@@ -125,8 +129,17 @@ impl Measured {
                     point.spread
                 ));
             }
-            if !["x", "y", "z"].contains(&point.axis.as_str()) {
-                problems.push(format!("{file}: line {}: axis \"{}\" is not valid; valid: x, y, z", i + 1, point.axis));
+            let axes: &[&str] = match kind {
+                MeasuredKind::DwellPeaks => &["x", "y", "z"],
+                MeasuredKind::TransferFunction => &["x", "y", "z", "roll", "pitch", "yaw"],
+            };
+            if !axes.contains(&point.axis.as_str()) {
+                problems.push(format!(
+                    "{file}: line {}: axis \"{}\" is not valid; valid: {}",
+                    i + 1,
+                    point.axis,
+                    axes.join(", ")
+                ));
             }
             points.push(point);
         }

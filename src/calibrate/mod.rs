@@ -9,225 +9,18 @@
 //! model evaluations and the time taken.
 
 pub mod evaluate;
+pub mod fitting;
 pub mod measured;
 pub mod optim;
 pub mod params;
 pub mod spec;
 
-use evaluate::{ConditionInput, Simulated, chi_squared, objective, simulate_linear, simulate_nonlinear};
+use evaluate::{chi_squared, objective};
+use fitting::{Fitter, Problem, Slot};
 use measured::Point;
 use spec::CalibrationPlan;
 use std::path::Path;
 use std::time::Instant;
-
-/// A free parameter of a stage: the plan's parameter `index`, for one condition (extrinsic) or all.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Slot {
-    index: usize,
-    condition: Option<usize>,
-}
-
-/// One optimisation problem: which conditions count, which parameters are free, which are fixed.
-struct Problem {
-    conditions: Vec<usize>,
-    slots: Vec<Slot>,
-    fixed: Vec<(String, f64)>,
-}
-
-impl Problem {
-    fn assignment(&self, plan: &CalibrationPlan, u: &[f64], c: usize) -> Vec<(String, f64)> {
-        let mut out = self.fixed.clone();
-        for (slot, x) in self.slots.iter().zip(u) {
-            if slot.condition.is_none_or(|k| k == c) {
-                let p = &plan.parameters[slot.index];
-                out.push((p.name.clone(), p.value(*x)));
-            }
-        }
-        out
-    }
-
-    fn prior(&self, plan: &CalibrationPlan, u: &[f64]) -> f64 {
-        self.slots
-            .iter()
-            .zip(u)
-            .filter_map(|(s, x)| {
-                let p = &plan.parameters[s.index];
-                p.prior.map(|[m, sd]| ((p.value(*x) - m) / sd).powi(2))
-            })
-            .sum()
-    }
-}
-
-/// A per-condition score of a simulation: the objective, or χ².
-type Score = fn(&CalibrationPlan, &ConditionInput, &[&Point], &Result<Simulated, String>) -> f64;
-
-struct Context<'a> {
-    plan: &'a CalibrationPlan,
-    inputs: Vec<ConditionInput>,
-    points: Vec<Vec<Point>>,
-    runner: crate::solver::backend::Runner,
-    evaluations: usize,
-}
-
-impl Context<'_> {
-    /// Simulations of every candidate for every condition of `problem` (candidate-major).
-    fn simulate(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<Vec<Result<Simulated, String>>> {
-        use rayon::prelude::*;
-        let plan = self.plan;
-        self.evaluations += us.len() * problem.conditions.len();
-        let mut out: Vec<Vec<Result<Simulated, String>>> = vec![Vec::new(); us.len()];
-        if plan.nonlinear {
-            for &c in &problem.conditions {
-                let cond = &plan.conditions[c];
-                let assignments: Vec<Vec<(String, f64)>> = us.iter().map(|u| problem.assignment(plan, u, c)).collect();
-                let pts: Vec<&Point> = self.points[c].iter().collect();
-                for (k, r) in simulate_nonlinear(plan, &self.runner, cond, &assignments, &pts).into_iter().enumerate() {
-                    out[k].push(r);
-                }
-            }
-        } else {
-            let jobs: Vec<(usize, usize)> =
-                (0..us.len()).flat_map(|k| problem.conditions.iter().map(move |&c| (k, c))).collect();
-            let results: Vec<Result<Simulated, String>> = jobs
-                .par_iter()
-                .map(|&(k, c)| {
-                    let pts: Vec<&Point> = self.points[c].iter().collect();
-                    simulate_linear(
-                        plan,
-                        &plan.conditions[c],
-                        &self.inputs[c],
-                        &problem.assignment(plan, &us[k], c),
-                        &pts,
-                    )
-                })
-                .collect();
-            for ((k, _), r) in jobs.into_iter().zip(results) {
-                out[k].push(r);
-            }
-        }
-        out
-    }
-
-    /// Per candidate: `score` summed over the problem's conditions, plus the priors.
-    fn scores(&mut self, problem: &Problem, us: &[Vec<f64>], score: Score) -> Vec<f64> {
-        let sims = self.simulate(problem, us);
-        sims.iter()
-            .zip(us)
-            .map(|(per_condition, u)| {
-                problem
-                    .conditions
-                    .iter()
-                    .zip(per_condition)
-                    .map(|(&c, sim)| {
-                        let pts: Vec<&Point> = self.points[c].iter().collect();
-                        score(self.plan, &self.inputs[c], &pts, sim)
-                    })
-                    .sum::<f64>()
-                    + problem.prior(self.plan, u)
-            })
-            .collect()
-    }
-
-    /// The objective per candidate (plus the priors).
-    fn objectives(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<f64> {
-        self.scores(problem, us, objective)
-    }
-
-    /// χ² + priors per candidate (the negative log posterior × 2).
-    fn log_posterior2(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<f64> {
-        self.scores(problem, us, |_, _, pts, sim| chi_squared(pts, sim))
-    }
-
-    /// Minimises `problem` with the plan's optimiser and multistart.
-    fn minimise(&mut self, problem: &Problem, seed: u64) -> optim::OptimResult {
-        use rand::{RngExt, SeedableRng};
-        let o = &self.plan.optimiser;
-        let d = problem.slots.len();
-        let mut best: Option<optim::OptimResult> = None;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xca1);
-        let mut evaluations = 0;
-        for start in 0..o.starts.max(1) {
-            let x0: Vec<f64> = if start == 0 { vec![0.5; d] } else { (0..d).map(|_| rng.random::<f64>()).collect() };
-            let settings = optim::Settings {
-                population: o.population,
-                max_generations: o.max_generations,
-                target: o.target,
-                stall: o.stall_generations,
-                seed: seed.wrapping_add(start as u64),
-            };
-            let mut f = |us: &[Vec<f64>]| self.objectives(problem, us);
-            let r = if o.kind == "genetic" {
-                optim::genetic(d, &x0, &settings, &mut f)
-            } else {
-                optim::cmaes(d, &x0, 0.25, &settings, &mut f)
-            };
-            evaluations += r.evaluations;
-            if best.as_ref().is_none_or(|b| r.best_f < b.best_f) {
-                best = Some(r);
-            }
-        }
-        let mut best = best.expect("at least one start");
-        best.evaluations = evaluations;
-        best
-    }
-
-    /// Standard deviations in u of the free parameters (Laplace: covariance = 2·H⁻¹ of χ² + priors).
-    /// Parameters at a bound are held there (NaN); directions in which the posterior is flat or not
-    /// convex (eigenvalues of H ≤ 1e-9 of the largest) are unidentified and give infinity.
-    fn uncertainty(&mut self, problem: &Problem, u: &[f64]) -> Vec<f64> {
-        let interior: Vec<usize> = (0..u.len()).filter(|&i| u[i] > 0.005 && u[i] < 0.995).collect();
-        let d = interior.len();
-        let h = 1e-3;
-        let at = |moves: &[(usize, f64)]| {
-            let mut v = u.to_vec();
-            for &(k, s) in moves {
-                v[interior[k]] += s;
-            }
-            v
-        };
-        let mut pts = vec![u.to_vec()];
-        for i in 0..d {
-            pts.push(at(&[(i, h)]));
-            pts.push(at(&[(i, -h)]));
-            for j in i + 1..d {
-                for (a, b) in [(h, h), (h, -h), (-h, h), (-h, -h)] {
-                    pts.push(at(&[(i, a), (j, b)]));
-                }
-            }
-        }
-        let f = self.log_posterior2(problem, &pts);
-        let mut hess = nalgebra::DMatrix::<f64>::zeros(d, d);
-        let mut k = 1;
-        for i in 0..d {
-            hess[(i, i)] = (f[k] - 2.0 * f[0] + f[k + 1]) / (h * h);
-            k += 2;
-            for j in i + 1..d {
-                let (pp, pm, mp, mm) = (f[k], f[k + 1], f[k + 2], f[k + 3]);
-                k += 4;
-                hess[(i, j)] = (pp - pm - mp + mm) / (4.0 * h * h);
-                hess[(j, i)] = hess[(i, j)];
-            }
-        }
-        let mut sd = vec![f64::NAN; u.len()];
-        if d == 0 {
-            return sd;
-        }
-        let eig = nalgebra::SymmetricEigen::new(hess);
-        let largest = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
-        for (a, &i) in interior.iter().enumerate() {
-            let mut var = 0.0;
-            for (m, lambda) in eig.eigenvalues.iter().enumerate() {
-                let v = eig.eigenvectors[(a, m)];
-                if v.abs() < 1e-12 {
-                    continue;
-                }
-                var += if *lambda > 1e-9 * largest && largest > 0.0 { 2.0 * v * v / lambda } else { f64::INFINITY };
-            }
-            sd[i] = var.sqrt();
-        }
-        sd
-    }
-}
 
 /// A fitted value, for the outputs.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -295,13 +88,7 @@ pub fn calibrate_on(
     let started = Instant::now();
     std::fs::create_dir_all(out_dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", out_dir.display()))?;
     let runner = crate::solver::backend::Runner::new(backend, log)?;
-    let mut ctx = Context {
-        plan,
-        inputs: plan.conditions.iter().map(|c| ConditionInput::of(c, plan.time_step_s)).collect(),
-        points: plan.conditions.iter().map(|c| plan.measured.of(&c.id).into_iter().cloned().collect()).collect(),
-        runner,
-        evaluations: 0,
-    };
+    let mut ctx = Fitter::new(plan, &runner);
     let intrinsic: Vec<usize> = (0..plan.parameters.len()).filter(|&i| !plan.parameters[i].extrinsic).collect();
     let extrinsic: Vec<usize> = (0..plan.parameters.len()).filter(|&i| plan.parameters[i].extrinsic).collect();
     let seed = plan.optimiser.seed;
@@ -310,7 +97,7 @@ pub fn calibrate_on(
     let mut fits: Vec<ConditionFit> = Vec::new();
     let mut preliminary: Vec<ConditionFit> = Vec::new();
     let mut intrinsic_from = None;
-    let record = |ctx: &mut Context,
+    let record = |ctx: &mut Fitter,
                   problem: &Problem,
                   u: &[f64],
                   stage: &'static str,

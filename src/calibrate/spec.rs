@@ -31,6 +31,17 @@ pub struct CalibrationSpec {
     pub evaluation: String,
     #[serde(default = "default_time_step")]
     pub time_step_s: f64,
+    /// Welch's segment length (s) of time-domain transfer functions; default 4 (0.25 Hz bins).
+    #[serde(default = "default_welch_segment")]
+    pub welch_segment_s: f64,
+    /// A gap diagnosis's own table (`ridesweep diagnose`, read by `diagnose::spec`); calibration
+    /// ignores it, so that a diagnosis file is a calibration file.
+    #[serde(default)]
+    pub diagnosis: Option<toml::Table>,
+}
+
+fn default_welch_segment() -> f64 {
+    4.0
 }
 
 fn default_protocol() -> String {
@@ -168,6 +179,8 @@ pub struct CalibrationPlan {
     pub two_stage: bool,
     pub nonlinear: bool,
     pub time_step_s: f64,
+    /// Welch's segment length (s) of time-domain transfer functions.
+    pub welch_segment_s: f64,
 }
 
 /// Parses and validates a calibration file; `file` names it in messages and locates relative paths.
@@ -319,6 +332,15 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     if !["linearised", "nonlinear"].contains(&spec.evaluation.as_str()) {
         problems.push(format!("evaluation = \"{}\" is not valid; valid: linearised, nonlinear", spec.evaluation));
     }
+    if !(spec.welch_segment_s.is_finite() && spec.welch_segment_s > 0.0) {
+        problems.push(format!("welch_segment_s = {} is not valid; valid: a length > 0 s", spec.welch_segment_s));
+    }
+    // Channels are looked up in the assembled models, once everything they are built from is valid.
+    if let Some(m) = &measured
+        && problems.is_empty()
+    {
+        problems.extend(channel_problems(m, &conditions, spec.time_step_s));
+    }
     if !problems.is_empty() {
         anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
@@ -332,5 +354,37 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         two_stage: spec.protocol == "two_stage",
         nonlinear: spec.evaluation == "nonlinear",
         time_step_s: spec.time_step_s,
+        welch_segment_s: spec.welch_segment_s,
     })
+}
+
+/// Every measured row whose sensor, quantity and axis its condition's model has no channel for, by
+/// line, with what the model has.
+fn channel_problems(measured: &Measured, conditions: &[Condition], time_step_s: f64) -> Vec<String> {
+    let mut problems = Vec::new();
+    for c in conditions {
+        let params = crate::model::EhmParameters { features: c.features.clone(), ..Default::default() };
+        let Ok(model) = crate::model::assemble_ehm(c.subject.clone(), c.posture.clone(), &params) else { continue };
+        let axis = super::evaluate::ConditionInput::of(c, time_step_s).axis;
+        for p in measured.of(&c.id) {
+            if super::evaluate::point_channel(&model, measured.kind, p, axis).is_none() {
+                let valid: Vec<String> = crate::metrics::channels::spectrum_channels(&model, axis)
+                    .iter()
+                    .map(|s| format!("{} {} {}", s.sensor, s.quantity, s.output_axis))
+                    .collect();
+                problems.push(format!(
+                    "{}: line {}: sensor \"{}\", quantity \"{}\", output_axis \"{}\" is not a channel of condition {}'s model (input axis {}); valid: {}",
+                    measured.source,
+                    p.line,
+                    p.sensor,
+                    p.quantity,
+                    p.axis,
+                    c.id,
+                    crate::solver::INPUT_AXES[axis],
+                    valid.join(", ")
+                ));
+            }
+        }
+    }
+    problems
 }

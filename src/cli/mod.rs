@@ -87,6 +87,29 @@ pub enum Command {
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
     },
+    /// Diagnose the sim-to-real gap: where the model misses measured data, which library effect
+    /// explains the miss on held-out conditions, and how far the gap shrinks; writes diagnosis.json,
+    /// gap_map.parquet, candidates.parquet, report.md and plots into OUT. DIAG.toml is a calibration
+    /// file with a [diagnosis] table.
+    Diagnose {
+        file: PathBuf,
+        #[arg(long, default_value = "out/diagnosis")]
+        out: PathBuf,
+        /// Where time-domain evaluations run (auto, gpu, cpu, software-gpu); linearised ones use the CPU.
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+    },
+    /// The withheld-effect benchmark of the gap diagnosis: generates cases (truth data from the
+    /// time-domain solver over a small population), diagnoses each with its truth sealed, and scores
+    /// the diagnoses (scores.json, cases.parquet, report.md) in OUT.
+    Gapbench {
+        file: PathBuf,
+        #[arg(long, default_value = "out/gapbench")]
+        out: PathBuf,
+        /// Run only the cases whose id contains this text.
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// Studies over a finished run's tables, written into OUT/study_<name>/ (Parquet and SVG).
     Study {
         #[command(subcommand)]
@@ -214,6 +237,36 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Diagnose { file, out, backend } => {
+            let text =
+                std::fs::read_to_string(&file).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", file.display()))?;
+            let plan = crate::diagnose::spec::parse_diagnosis(&file.display().to_string(), &text)?;
+            let d = crate::diagnose::diagnose(&plan, &out, backend, &mut |line| eprintln!("ridesweep: {line}"))?;
+            for s in &d.summary {
+                println!("{s}");
+            }
+            println!(
+                "verdict {}; {} model evaluations in {} fits, {:.1} s; wrote {}",
+                d.verdict,
+                d.cost.model_evaluations,
+                d.cost.fits,
+                d.cost.wall_s,
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Gapbench { file, out, only } => {
+            let text =
+                std::fs::read_to_string(&file).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", file.display()))?;
+            let bench = crate::gapbench::spec::parse_bench(&file.display().to_string(), &text)?;
+            let scores =
+                crate::gapbench::run_bench(&bench, &out, only.as_deref(), &mut |line| eprintln!("ridesweep: {line}"))?;
+            for line in crate::gapbench::score::headline(&scores) {
+                println!("{line}");
+            }
+            println!("wrote {}", out.display());
+            Ok(())
+        }
         Command::Calibrate { file, out, backend } => {
             let text =
                 std::fs::read_to_string(&file).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", file.display()))?;
@@ -253,6 +306,28 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Validate { sweep } => {
             let text = std::fs::read_to_string(&sweep)
                 .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", sweep.display()))?;
+            let table = toml::from_str::<toml::Table>(&text).unwrap_or_default();
+            if table.contains_key("diagnosis") && !table.contains_key("measured") {
+                let bench = crate::gapbench::spec::parse_bench(&sweep.display().to_string(), &text)?;
+                println!(
+                    "{}: valid withheld-effect benchmark; {} case(s)",
+                    sweep.display(),
+                    crate::gapbench::cases::cases(&bench).len()
+                );
+                return Ok(());
+            }
+            if table.contains_key("diagnosis") {
+                let plan = crate::diagnose::spec::parse_diagnosis(&sweep.display().to_string(), &text)?;
+                println!(
+                    "{}: valid diagnosis; {} condition(s), {} fold(s), {} candidate(s), {} measured point(s)",
+                    sweep.display(),
+                    plan.calibration.conditions.len(),
+                    plan.folds.len(),
+                    plan.candidates.len(),
+                    plan.calibration.measured.points.len()
+                );
+                return Ok(());
+            }
             if toml::from_str::<toml::Table>(&text).is_ok_and(|t| t.contains_key("measured")) {
                 let plan = crate::calibrate::spec::parse_calibration(&sweep.display().to_string(), &text)?;
                 println!(

@@ -117,28 +117,37 @@ impl LinearModel {
     /// Complex frequency response `H(f)` of the output channels `outputs` to seat input axis `input`
     /// (index into [`INPUT_AXES`]) at each frequency (Hz): output units per input unit (m/s² per m/s² is
     /// a transmissibility, N per m/s² an apparent mass in kg).
+    ///
+    /// A is reduced once to upper Hessenberg form H = QᵀAQ (orthogonal, so backward stable), and each
+    /// frequency solves (jωI − H) y = Qᵀb in O(n²) by elimination along the subdiagonal with partial
+    /// pivoting (Laub 1981, "Efficient multivariable frequency response computations", IEEE TAC 26).
     pub fn frequency_response(&self, freqs_hz: &[f64], input: usize, outputs: &[usize]) -> Vec<Vec<Complex<f64>>> {
         let nx = self.a.nrows();
-        let a_c = self.a.map(|v| Complex::new(-v, 0.0));
-        let b_c = self.b.column(input).map(|v| Complex::new(v, 0.0));
+        let (q, h) = self.a.clone().hessenberg().unpack();
+        let bq = q.transpose() * self.b.column(input);
+        let cq: Vec<Vec<f64>> = outputs.iter().map(|&o| (self.c.row(o) * &q).iter().copied().collect()).collect();
+        let mut m = vec![Complex::new(0.0, 0.0); nx * nx];
+        let mut y = vec![Complex::new(0.0, 0.0); nx];
         freqs_hz
             .iter()
             .map(|&f| {
                 let w = 2.0 * std::f64::consts::PI * f;
-                let mut m = a_c.clone();
                 for i in 0..nx {
-                    m[(i, i)] += Complex::new(0.0, w);
+                    for j in 0..nx {
+                        m[i * nx + j] = Complex::new(-h[(i, j)], if i == j { w } else { 0.0 });
+                    }
+                    y[i] = Complex::new(bq[i], 0.0);
                 }
-                let x =
-                    m.lu().solve(&b_c).expect("jωI − A is singular: the model has an undamped mode at this frequency");
+                solve_hessenberg(&mut m, &mut y, nx);
                 outputs
                     .iter()
-                    .map(|&o| {
-                        let mut h = Complex::new(self.d[(o, input)], 0.0);
+                    .zip(&cq)
+                    .map(|(&o, row)| {
+                        let mut g = Complex::new(self.d[(o, input)], 0.0);
                         for j in 0..nx {
-                            h += x[j] * self.c[(o, j)];
+                            g += y[j] * row[j];
                         }
-                        h
+                        g
                     })
                     .collect()
             })
@@ -172,5 +181,74 @@ impl LinearModel {
     pub fn stability_limit_s(&self) -> (f64, f64) {
         let max = self.eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max);
         (2.78 / max, max)
+    }
+}
+
+/// Solves the upper Hessenberg system `m` (row-major, n × n) in place, `y` the right-hand side on
+/// entry and the solution on return: Gaussian elimination of each subdiagonal entry with partial
+/// pivoting between the two rows it touches, then back substitution.
+fn solve_hessenberg(m: &mut [Complex<f64>], y: &mut [Complex<f64>], n: usize) {
+    for k in 0..n.saturating_sub(1) {
+        if m[(k + 1) * n + k].norm() > m[k * n + k].norm() {
+            for j in k..n {
+                m.swap(k * n + j, (k + 1) * n + j);
+            }
+            y.swap(k, k + 1);
+        }
+        let pivot = m[k * n + k];
+        assert!(pivot.norm() > 0.0, "jωI − A is singular: the model has an undamped mode at this frequency");
+        let l = m[(k + 1) * n + k] / pivot;
+        if l.norm() != 0.0 {
+            for j in k..n {
+                let v = m[k * n + j];
+                m[(k + 1) * n + j] -= l * v;
+            }
+            let v = y[k];
+            y[k + 1] -= l * v;
+        }
+    }
+    for i in (0..n).rev() {
+        let mut acc = y[i];
+        for j in i + 1..n {
+            acc -= m[i * n + j] * y[j];
+        }
+        let pivot = m[i * n + i];
+        assert!(pivot.norm() > 0.0, "jωI − A is singular: the model has an undamped mode at this frequency");
+        y[i] = acc / pivot;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Hessenberg solve against a dense LU solve of (jωI − A) x = b for a full, non-symmetric A.
+    #[test]
+    fn the_hessenberg_frequency_response_matches_a_dense_solve() {
+        let n = 9;
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0 - if i == j { 12.0 } else { 0.0 });
+        let b = DMatrix::from_fn(n, 6, |i, j| ((i + 2 * j) % 5) as f64 - 2.0);
+        let c = DMatrix::from_fn(4, n, |i, j| ((3 * i + j) % 7) as f64 - 3.0);
+        let d = DMatrix::from_fn(4, 6, |i, j| (i + j) as f64 * 0.1);
+        let layout = OutputLayout { channels: Vec::new() };
+        let model = LinearModel { a: a.clone(), b: b.clone(), c: c.clone(), d: d.clone(), layout };
+        let freqs = [0.1, 1.0, 3.3, 20.0];
+        let h = model.frequency_response(&freqs, 2, &[0, 3]);
+        for (k, f) in freqs.iter().enumerate() {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let m = DMatrix::from_fn(n, n, |i, j| Complex::new(-a[(i, j)], if i == j { w } else { 0.0 }));
+            let x = m.lu().solve(&b.column(2).map(|v| Complex::new(v, 0.0))).unwrap();
+            for (col, &o) in [0usize, 3].iter().enumerate() {
+                let mut expect = Complex::new(d[(o, 2)], 0.0);
+                for j in 0..n {
+                    expect += x[j] * c[(o, j)];
+                }
+                assert!(
+                    (h[k][col] - expect).norm() < 1e-12 * expect.norm().max(1.0),
+                    "{f} Hz: {} vs {expect}",
+                    h[k][col]
+                );
+            }
+        }
     }
 }

@@ -3,15 +3,11 @@
 
 use super::job::Variant;
 use super::spec::SweepPlan;
+use crate::metrics::channels::spectrum_channels;
 use crate::metrics::spectral::transfer_estimate;
-use crate::model::Model;
 use crate::output::parquet::{ColumnData, write_parquet};
-use crate::solver::state::{Quantity, SURFACES};
 use crate::solver::{INPUT_AXES, OutputLayout, Recording, VariantStatus};
 use std::path::Path;
-
-/// Sensors whose accelerations are reduced to spectra.
-pub const SPECTRUM_SENSORS: [&str; 6] = ["head", "head_forehead", "chest", "pelvis", "thigh_left", "thigh_right"];
 
 /// `variants.parquet` rows of a batch; `seat_variables` are the design and fixed seat variables of
 /// the sweep (a column each, `seat_design_<name>`).
@@ -72,65 +68,6 @@ pub fn write_variants(
             .push((crate::sweep::design::seat_column(name), ColumnData::OptF64(variants.iter().map(value).collect())));
     }
     write_parquet(path, columns)
-}
-
-/// One spectral channel: the output channel index, and its labels.
-struct SpectrumChannel {
-    channel: usize,
-    sensor: String,
-    quantity: &'static str,
-    output_axis: &'static str,
-    /// The recorded channel is an angular velocity whose gain is reported as angular acceleration
-    /// (H·jω): seed 001 Eq. 1's rotational gains, rad/s² per m/s² (or per rad/s²).
-    differentiate: bool,
-}
-
-/// Sensors whose rotations are reduced to gains (seed 001 Eq. 1: head, trunk, pelvis).
-pub const ROTATION_SENSORS: [&str; 3] = ["head", "chest", "pelvis"];
-
-fn spectrum_channels(model: &Model, input_axis: usize) -> Vec<SpectrumChannel> {
-    let layout = OutputLayout::new(model);
-    let xyz = ["x", "y", "z"];
-    let mut out = Vec::new();
-    for sensor in SPECTRUM_SENSORS {
-        for (k, a) in xyz.iter().enumerate() {
-            if let Some(channel) = layout.find(sensor, Quantity::Accel, k) {
-                out.push(SpectrumChannel {
-                    channel,
-                    sensor: sensor.into(),
-                    quantity: "accel",
-                    output_axis: a,
-                    differentiate: false,
-                });
-            }
-        }
-    }
-    for sensor in ROTATION_SENSORS {
-        for (k, a) in ["roll", "pitch", "yaw"].iter().enumerate() {
-            if let Some(channel) = layout.find(sensor, Quantity::AngVel, k) {
-                out.push(SpectrumChannel {
-                    channel,
-                    sensor: sensor.into(),
-                    quantity: "ang_accel",
-                    output_axis: a,
-                    differentiate: true,
-                });
-            }
-        }
-    }
-    if input_axis < 3 {
-        for (_, surface) in &SURFACES[..2] {
-            let channel = layout.find(surface, Quantity::SurfaceForce, input_axis).expect("surface force");
-            out.push(SpectrumChannel {
-                channel,
-                sensor: surface.to_string(),
-                quantity: "apparent_mass",
-                output_axis: xyz[input_axis],
-                differentiate: false,
-            });
-        }
-    }
-    out
 }
 
 /// `spectra.parquet` rows of a batch: Welch H1 and the linearised model's response on its grid, for

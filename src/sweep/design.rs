@@ -257,6 +257,16 @@ impl UnitRange {
     pub fn slope(&self, u: f64) -> f64 {
         if self.log { self.value(u) * (self.max / self.min).ln() } else { self.max - self.min }
     }
+
+    /// The `u` ∈ [0, 1] of `value` (clamped to the range): the inverse of [`UnitRange::value`].
+    pub fn unit(&self, value: f64) -> f64 {
+        let u = if self.log {
+            (value.max(self.min) / self.min).ln() / (self.max / self.min).ln()
+        } else {
+            (value - self.min) / (self.max - self.min)
+        };
+        u.clamp(0.0, 1.0)
+    }
 }
 
 impl SeatDesign {

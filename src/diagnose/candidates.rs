@@ -1,0 +1,190 @@
+//! The candidate effects a diagnosis tries: each library feature that is off in the base model turned
+//! on (with its own parameters to fit, bounded by the feature's valid ranges of `model::features` and
+//! including the value at which it vanishes where it has one), and each feature that is on turned off.
+//! `sensor_mounting` is also offered on one measured sensor at a time (`sensor_mounting:head`), so
+//! that an artefact of one sensor can be told from an effect in the body.
+
+use crate::model::Features;
+use crate::model::features::{FEATURE_NAMES, SensorMounting};
+
+/// One parameter a candidate brings, by its calibration name.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CandidateParameter {
+    /// `feature.<feature>.<parameter>`, `gain.<dof>.kp` … (`calibrate::params`).
+    pub name: String,
+    pub min: f64,
+    pub max: f64,
+    pub log: bool,
+}
+
+/// A candidate effect.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Candidate {
+    /// `wobbling_viscera`, `no_head_in_space`, `sensor_mounting:head` …
+    pub name: String,
+    /// The feature it switches.
+    pub feature: &'static str,
+    /// Whether it turns the feature on (else off).
+    pub on: bool,
+    /// For `sensor_mounting:<sensor>`: the one sensor.
+    pub sensor: Option<String>,
+    pub parameters: Vec<CandidateParameter>,
+    /// Whether its effect vanishes in a linearisation about equilibrium (amplitude dependence,
+    /// stick-slip): then it is evaluated with the time-domain solver.
+    pub nonlinear: bool,
+}
+
+fn p(name: &str, min: f64, max: f64, log: bool) -> CandidateParameter {
+    CandidateParameter { name: name.to_string(), min, max, log }
+}
+
+/// The parameters a feature brings when it is turned on, inside its valid range.
+fn parameters_of(feature: &str) -> Vec<CandidateParameter> {
+    match feature {
+        // The axial spine's stiffness (default 48 kN/m, seed 001 Table 2).
+        "spine_compression" => vec![p("gain.t12.axial.kp", 5_000.0, 200_000.0, true)],
+        // Head-in-space velocity gains (default 1.8 N·m·s/rad; 0 is the feature's null).
+        "head_in_space" => vec![p("his.pitch", 0.0, 10.0, false), p("his.roll", 0.0, 10.0, false)],
+        "seat_shear" => vec![p("seat.cushion_shear_stiffness_n_per_m", 1_000.0, 100_000.0, true)],
+        "wobbling_viscera" => vec![
+            p("feature.wobbling_viscera.thoracic_mass_kg", 0.0, 8.0, false),
+            p("feature.wobbling_viscera.abdominal_mass_kg", 0.0, 15.0, false),
+            p("feature.wobbling_viscera.natural_frequency_hz", 2.0, 12.0, true),
+            p("feature.wobbling_viscera.damping_ratio", 0.05, 1.0, true),
+        ],
+        "separate_arms" => vec![
+            p("feature.separate_arms.mass_fraction", 0.0, 1.0, false),
+            p("feature.separate_arms.shoulder_stiffness_nm_per_rad", 5.0, 300.0, true),
+        ],
+        "muscle_tension" => vec![
+            p("feature.muscle_tension.stiffness_factor", 1.0, 4.0, false),
+            p("feature.muscle_tension.damping_factor", 1.0, 2.0, false),
+        ],
+        "foam_nonlinearity" => vec![
+            p("feature.foam_nonlinearity.doubling_depth_m", 0.004, 0.5, true),
+            p("feature.foam_nonlinearity.hysteresis", 0.0, 0.6, false),
+        ],
+        "sensor_mounting" => vec![
+            p("feature.sensor_mounting.mass_kg", 0.0, 0.5, false),
+            p("feature.sensor_mounting.natural_frequency_hz", 4.0, 60.0, true),
+            p("feature.sensor_mounting.damping_ratio", 0.05, 1.0, true),
+        ],
+        "pelvis_mobility" => vec![
+            p("feature.pelvis_mobility.stiffness_nm_per_rad", 20.0, 10_000.0, true),
+            p("feature.pelvis_mobility.damping_nms_per_rad", 1.0, 400.0, true),
+        ],
+        "reflex_delay" => vec![
+            p("feature.reflex_delay.reflex_fraction", 0.0, 1.0, false),
+            p("feature.reflex_delay.delay_s", 0.01, 0.2, true),
+        ],
+        _ => Vec::new(),
+    }
+}
+
+/// Features whose effect shows only in the time domain.
+const NONLINEAR: [&str; 2] = ["foam_nonlinearity", "seat_shear"];
+
+impl Candidate {
+    /// The candidate `name` against base features `base`, or why it is not one.
+    pub fn parse(name: &str, base: &Features) -> Result<Candidate, String> {
+        let (core, sensor) = match name.split_once(':') {
+            Some((f, s)) => (f, Some(s.to_string())),
+            None => (name, None),
+        };
+        let (feature, on) = match core.strip_prefix("no_") {
+            Some(rest) => (rest, false),
+            None => (core, true),
+        };
+        let feature = *FEATURE_NAMES.iter().find(|f| **f == feature).ok_or_else(|| {
+            format!("\"{name}\" is not a feature; valid: {} (no_<feature> to turn one off)", FEATURE_NAMES.join(", "))
+        })?;
+        let is_on = base.enabled().contains(&feature);
+        if on == is_on {
+            return Err(format!(
+                "\"{name}\": {feature} is already {} in the base model; valid: {}",
+                if on { "on" } else { "off" },
+                if on { format!("no_{feature}") } else { feature.to_string() }
+            ));
+        }
+        if sensor.is_some() && (feature != "sensor_mounting" || !on) {
+            return Err(format!("\"{name}\": only sensor_mounting:<sensor> names one sensor"));
+        }
+        if let Some(s) = &sensor
+            && !SensorMounting::default().sensors.contains(s)
+        {
+            return Err(format!(
+                "\"{name}\": \"{s}\" is not a skin-mounted sensor; valid: {}",
+                SensorMounting::default().sensors.join(", ")
+            ));
+        }
+        Ok(Candidate {
+            name: name.to_string(),
+            feature,
+            on,
+            sensor,
+            parameters: if on { parameters_of(feature) } else { Vec::new() },
+            nonlinear: NONLINEAR.contains(&feature) && (feature != "seat_shear" || !on),
+        })
+    }
+
+    /// The default candidates against `base`: every feature turned the other way, and
+    /// `sensor_mounting` on each of `measured_sensors` that can carry it when two or more do.
+    pub fn library(base: &Features, measured_sensors: &[String]) -> Vec<Candidate> {
+        let mut out: Vec<Candidate> = Vec::new();
+        for f in FEATURE_NAMES {
+            let name = if base.enabled().contains(&f) { format!("no_{f}") } else { f.to_string() };
+            out.extend(Candidate::parse(&name, base));
+        }
+        let mounted: Vec<String> =
+            SensorMounting::default().sensors.into_iter().filter(|s| measured_sensors.contains(s)).collect();
+        if mounted.len() >= 2 && base.sensor_mounting.is_none() {
+            for s in mounted {
+                out.extend(Candidate::parse(&format!("sensor_mounting:{s}"), base));
+            }
+        }
+        out
+    }
+
+    /// `base` with this candidate's feature switched (at its defaults; its parameters then set by name).
+    pub fn features(&self, base: &Features) -> Features {
+        let mut f = base.clone();
+        f.set(self.feature, self.on).expect("a library feature");
+        if let (Some(s), Some(m)) = (&self.sensor, f.sensor_mounting.as_mut()) {
+            m.sensors = vec![s.clone()];
+        }
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_library_turns_each_feature_the_other_way_within_its_valid_range() {
+        let base = Features::default();
+        let lib = Candidate::library(&base, &["head".into(), "pelvis".into()]);
+        let names: Vec<&str> = lib.iter().map(|c| c.name.as_str()).collect();
+        assert!(names.contains(&"no_spine_compression") && names.contains(&"wobbling_viscera"), "{names:?}");
+        assert!(names.contains(&"sensor_mounting:head") && names.contains(&"sensor_mounting:pelvis"));
+        assert_eq!(lib.len(), 12);
+        for c in &lib {
+            let on = c.features(&base);
+            for q in &c.parameters {
+                for v in [q.min, q.max] {
+                    let mut params = crate::model::EhmParameters { features: on.clone(), ..Default::default() };
+                    let mut posture = crate::model::Posture::erect_high();
+                    crate::calibrate::params::apply(&q.name, v, &mut params, &mut posture).unwrap();
+                    assert!(
+                        params.features.problems().is_empty(),
+                        "{} = {v}: {:?}",
+                        q.name,
+                        params.features.problems()
+                    );
+                }
+            }
+        }
+        assert!(Candidate::parse("head_in_space", &base).unwrap_err().contains("already on"));
+        assert!(Candidate::parse("wobbly", &base).unwrap_err().contains("is not a feature"));
+    }
+}

@@ -1,0 +1,221 @@
+//! Fitting one model of a diagnosis (the base, a candidate, or a pair) on one fold: its parameters on
+//! the training conditions, then its values at every condition's points. Conditions whose base-model
+//! linearisation misses the time-domain solver are fitted on the linearised model corrected by the
+//! time-domain ratio, refreshed at each optimum (so the final values are the time-domain solver's);
+//! candidates whose effect is nonlinear are fitted on the time-domain solver itself.
+
+use super::candidates::Candidate;
+use super::spec::Fold;
+use crate::calibrate::evaluate::{Simulated, log_chi_squared};
+use crate::calibrate::fitting::{Evaluation, Fitter, Problem, Slot};
+use crate::calibrate::spec::{CalibrationPlan, FitParameter};
+use crate::solver::backend::Runner;
+use crate::sweep::design::UnitRange;
+
+/// A fitted model on one fold.
+#[derive(Clone, Debug)]
+pub struct ModelFit {
+    /// The plan the model was fitted with (the base plan with its candidates' features and
+    /// parameters).
+    pub plan: CalibrationPlan,
+    pub u: Vec<f64>,
+    /// Simulated values at every condition's points (NaN where the simulation failed).
+    pub values: Vec<Vec<f64>>,
+    /// χ² of the log gains on the training conditions.
+    pub train_chi2: f64,
+    pub n_train: usize,
+    /// Free parameters.
+    pub k: usize,
+    pub evaluations: usize,
+    /// Per condition.
+    pub evaluation: Vec<Evaluation>,
+}
+
+impl ModelFit {
+    /// Each free parameter's value.
+    pub fn values_of_parameters(&self) -> Vec<(String, f64)> {
+        self.plan.parameters.iter().zip(&self.u).map(|(p, u)| (p.name.clone(), p.value(*u))).collect()
+    }
+}
+
+/// The base plan with `candidates` switched on every condition and their parameters appended.
+pub fn candidate_plan(base: &CalibrationPlan, candidates: &[&Candidate]) -> CalibrationPlan {
+    let mut plan = base.clone();
+    for c in candidates {
+        for cond in &mut plan.conditions {
+            cond.features = c.features(&cond.features);
+        }
+        for q in &c.parameters {
+            plan.parameters.push(FitParameter {
+                name: q.name.clone(),
+                extrinsic: false,
+                range: UnitRange { min: q.min, max: q.max, log: q.log },
+                prior: None,
+            });
+        }
+    }
+    plan
+}
+
+/// Two starts for a candidate's parameters after the base parameters `base_u`: at the value where the
+/// effect vanishes when its range holds it (a mass or share of 0: with `base_u` the base fit, the
+/// candidate then reproduces it exactly), and at the feature's default (the effect at its usual size).
+pub fn starts_of(plan: &CalibrationPlan, base_u: &[f64]) -> [Vec<f64>; 2] {
+    let (mut null, mut default) = (base_u.to_vec(), base_u.to_vec());
+    for p in &plan.parameters[base_u.len()..] {
+        let d = p.range.unit(default_value(&plan.conditions[0], &p.name).unwrap_or(p.range.value(0.5)));
+        let vanishes = ["mass_kg", "mass_fraction", "reflex_fraction", "hysteresis", "his."]
+            .iter()
+            .any(|n| p.name.ends_with(n) || p.name.starts_with(n));
+        null.push(if vanishes && p.range.min <= 0.0 { 0.0 } else { d });
+        default.push(d);
+    }
+    [null, default]
+}
+
+/// A feature parameter's default (the value the feature is switched on with).
+fn default_value(c: &crate::calibrate::spec::Condition, name: &str) -> Option<f64> {
+    if let Some(dof) = name.strip_prefix("gain.").and_then(|g| g.strip_suffix(".kp")) {
+        let (joint, primitive) = dof.split_once('.')?;
+        return Some(crate::model::assemble::default_gains(joint, primitive).kp);
+    }
+    let path = name.strip_prefix("feature.")?;
+    let (feature, parameter) = path.split_once('.')?;
+    let json = serde_json::to_value(&c.features).ok()?;
+    json.get(feature)?.get(parameter)?.as_f64()
+}
+
+/// Fits `plan` on `fold`'s training conditions with `modes` per condition: the optimiser starts at
+/// the best of `starts` (the middle of every range where there is none), and the fit is never worse
+/// than any of them (the optimiser samples around its start without evaluating it).
+pub fn fit_model(
+    plan: CalibrationPlan,
+    runner: &Runner,
+    fold: &Fold,
+    modes: &[Evaluation],
+    starts: &[Vec<f64>],
+    seed: u64,
+) -> ModelFit {
+    let mut fitter = Fitter::new(&plan, runner);
+    fitter.objective = |_, _, pts, sim| log_chi_squared(pts, sim);
+    fitter.likelihood = fitter.objective;
+    fitter.evaluation = modes.to_vec();
+    let slots: Vec<Slot> = (0..plan.parameters.len()).map(|index| Slot { index, condition: None }).collect();
+    let problem = Problem { conditions: fold.train.clone(), slots, fixed: vec![] };
+    let corrected = modes.contains(&Evaluation::Corrected);
+    let first = starts.first().cloned().unwrap_or_else(|| vec![0.5; plan.parameters.len()]);
+    if corrected {
+        refresh_corrections(&mut fitter, &problem, &first);
+    }
+    let best_of = |fitter: &mut Fitter, found: Vec<f64>, others: &[Vec<f64>]| {
+        let mut all = vec![found];
+        all.extend(others.iter().cloned());
+        let f = fitter.objectives(&problem, &all);
+        let best = (0..f.len()).min_by(|&a, &b| f[a].total_cmp(&f[b])).expect("a point");
+        all.swap_remove(best)
+    };
+    // The optimiser starts from the best of the starts.
+    let start = best_of(&mut fitter, first, starts);
+    let found = fitter.minimise_from(&problem, seed, Some(&start)).best_u;
+    let mut u = best_of(&mut fitter, found, starts);
+    if corrected {
+        refresh_corrections(&mut fitter, &problem, &u);
+        let found = fitter.minimise_from(&problem, seed.wrapping_add(1), Some(&u)).best_u;
+        u = best_of(&mut fitter, found, std::slice::from_ref(&u));
+        refresh_corrections(&mut fitter, &problem, &u);
+    }
+    let all = Problem { conditions: (0..plan.conditions.len()).collect(), ..problem.clone() };
+    let sims = fitter.simulate(&all, std::slice::from_ref(&u)).swap_remove(0);
+    let values: Vec<Vec<f64>> = sims
+        .iter()
+        .zip(&fitter.points)
+        .map(|(s, pts)| s.as_ref().map_or_else(|_| vec![f64::NAN; pts.len()], |s| s.values.clone()))
+        .collect();
+    let train_chi2 =
+        fold.train.iter().map(|&c| log_chi_squared(&fitter.points[c].iter().collect::<Vec<_>>(), &sims[c])).sum();
+    let n_train = fold.train.iter().map(|&c| fitter.points[c].len()).sum();
+    let evaluations = fitter.evaluations;
+    let k = plan.parameters.len();
+    ModelFit { plan, u, values, train_chi2, n_train, k, evaluations, evaluation: modes.to_vec() }
+}
+
+/// A start for a candidate whose effect shows only in the time domain: the best on the time-domain
+/// solver (training conditions) of `x0` and `points` Latin-hypercube values of the candidate's own
+/// parameters, the base parameters held at `x0`'s.
+pub fn time_domain_start(
+    plan: &CalibrationPlan,
+    runner: &Runner,
+    fold: &Fold,
+    x0: &[f64],
+    base_parameters: usize,
+    points: usize,
+    seed: u64,
+) -> Vec<f64> {
+    use rand::SeedableRng;
+    let mut fitter = Fitter::new(plan, runner);
+    fitter.objective = |_, _, pts, sim| log_chi_squared(pts, sim);
+    fitter.evaluation = vec![Evaluation::TimeDomain; plan.conditions.len()];
+    let slots: Vec<Slot> = (0..plan.parameters.len()).map(|index| Slot { index, condition: None }).collect();
+    let problem = Problem { conditions: fold.train.clone(), slots, fixed: vec![] };
+    let own = plan.parameters.len() - base_parameters;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut starts = vec![x0.to_vec()];
+    for p in crate::math::sampling::latin_hypercube(points, own, &mut rng) {
+        let mut u = x0.to_vec();
+        u[base_parameters..].copy_from_slice(&p);
+        starts.push(u);
+    }
+    let f = fitter.objectives(&problem, &starts);
+    let best = (0..f.len()).min_by(|&a, &b| f[a].total_cmp(&f[b])).expect("a start");
+    starts.swap_remove(best)
+}
+
+/// The time-domain/linearised ratio at `u` of every corrected condition (every condition of the
+/// plan, held-out ones included, so that their predictions are the time-domain solver's too).
+fn refresh_corrections(fitter: &mut Fitter, problem: &Problem, u: &[f64]) {
+    let corrected: Vec<usize> =
+        (0..fitter.plan.conditions.len()).filter(|&c| fitter.evaluation[c] == Evaluation::Corrected).collect();
+    let one = |fitter: &mut Fitter, mode: Evaluation| -> Vec<Result<Simulated, String>> {
+        for &c in &corrected {
+            fitter.evaluation[c] = mode;
+        }
+        let p = Problem { conditions: corrected.clone(), ..problem.clone() };
+        fitter.simulate(&p, &[u.to_vec()]).swap_remove(0)
+    };
+    let td = one(fitter, Evaluation::TimeDomain);
+    let lin = one(fitter, Evaluation::Linearised);
+    for ((&c, t), l) in corrected.iter().zip(td).zip(lin) {
+        fitter.evaluation[c] = Evaluation::Corrected;
+        fitter.corrections[c] = match (t, l) {
+            (Ok(t), Ok(l)) => t.values.iter().zip(&l.values).map(|(a, b)| if *b > 0.0 { a / b } else { 1.0 }).collect(),
+            _ => vec![1.0; fitter.points[c].len()],
+        };
+    }
+}
+
+/// Per condition: the r.m.s. standardised difference between the time-domain solver and the
+/// linearisation of `plan` at `u` (what decides which conditions need the time-domain solver).
+pub fn linearisation_misfit(plan: &CalibrationPlan, runner: &Runner, u: &[f64]) -> Vec<f64> {
+    let mut fitter = Fitter::new(plan, runner);
+    let slots: Vec<Slot> = (0..plan.parameters.len()).map(|index| Slot { index, condition: None }).collect();
+    let problem = Problem { conditions: (0..plan.conditions.len()).collect(), slots, fixed: vec![] };
+    fitter.evaluation = vec![Evaluation::TimeDomain; plan.conditions.len()];
+    let td = fitter.simulate(&problem, &[u.to_vec()]).swap_remove(0);
+    fitter.evaluation = vec![Evaluation::Linearised; plan.conditions.len()];
+    let lin = fitter.simulate(&problem, &[u.to_vec()]).swap_remove(0);
+    td.iter()
+        .zip(&lin)
+        .zip(&fitter.points)
+        .map(|((t, l), pts)| match (t, l) {
+            (Ok(t), Ok(l)) => {
+                let s: f64 = pts
+                    .iter()
+                    .zip(t.values.iter().zip(&l.values))
+                    .map(|(p, (a, b))| ((a.max(1e-12) / b.max(1e-12)).ln() / (p.spread / p.value)).powi(2))
+                    .sum();
+                (s / pts.len().max(1) as f64).sqrt()
+            }
+            _ => f64::INFINITY,
+        })
+        .collect()
+}

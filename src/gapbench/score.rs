@@ -1,0 +1,264 @@
+//! Scoring diagnoses against their unsealed truths: per case (`cases.parquet`) and over the
+//! benchmark (`scores.json`): top-1 and top-3 accuracy and mean reciprocal rank of the withheld
+//! effect with Wilson 95 % intervals, the confusion matrix, false positives on null and
+//! parameter-only cases, open-set rejection, set precision and recall on pairs, held-out closure
+//! against the oracle's (the truth effect refitted), coverage of the truth's parameters by their
+//! reported 90 % intervals, power against effect strength, and the cost of a diagnosis.
+
+use super::cases::{Case, truth_names};
+use crate::diagnose::Diagnosis;
+use crate::diagnose::stats::wilson_interval;
+use std::collections::BTreeMap;
+
+/// One case's score.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct CaseScore {
+    pub case: String,
+    pub family: String,
+    pub holdout: String,
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub strength: f64,
+    pub truth: String,
+    pub truth_parameters_json: String,
+    pub verdict: String,
+    pub named: String,
+    pub top: Vec<String>,
+    /// Rank of the withheld effect among the single candidates (single-effect cases).
+    pub rank_of_truth: Option<usize>,
+    /// Whether the truth effect, refitted, improves the training fit significantly.
+    pub detectable: Option<bool>,
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub closure: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub oracle_closure: f64,
+    pub covered: usize,
+    pub coverable: usize,
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub wall_s: f64,
+    pub evaluations: usize,
+}
+
+/// A number written as JSON `null` where it was NaN.
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    use serde::Deserialize;
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Scores one diagnosed case.
+pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
+    let truth = truth_names(case);
+    let singles: Vec<&crate::diagnose::CandidateScore> =
+        d.candidates.iter().filter(|c| !c.name.contains(" + ")).collect();
+    let rank = (truth.len() == 1).then(|| singles.iter().position(|c| c.name == truth[0]).map(|i| i + 1)).flatten();
+    let oracle = (truth.len() == 1).then(|| singles.iter().find(|c| c.name == truth[0])).flatten();
+    let alpha = d.thresholds.lrt_alpha;
+    let detectable = oracle.map(|o| if o.added_parameters == 0 { o.delta_bic > 0.0 } else { o.lrt_p < alpha });
+    let (mut covered, mut coverable) = (0, 0);
+    if let Some(o) = oracle {
+        for (name, v) in case.truth.withheld.iter().flat_map(|w| &w.parameters) {
+            if let Some(p) = o.parameters.iter().find(|p| &p.name == name && p.sd.is_finite()) {
+                coverable += 1;
+                if (p.value - v).abs() <= 1.645 * p.sd {
+                    covered += 1;
+                }
+            }
+        }
+    }
+    let named = d.effect.clone().unwrap_or_default();
+    let closure =
+        d.candidates.iter().find(|c| c.name == named).or(d.candidates.first()).map_or(f64::NAN, |c| c.overall.closure);
+    CaseScore {
+        case: case.id.clone(),
+        family: case.family.clone(),
+        holdout: case.holdout.clone(),
+        strength: case.strength,
+        truth: if truth.is_empty() {
+            case.truth.outside.as_ref().map_or_else(
+                || "none".into(),
+                |o| serde_json::to_value(o).ok().and_then(|v| v["kind"].as_str().map(String::from)).unwrap_or_default(),
+            )
+        } else {
+            truth.join(" + ")
+        },
+        truth_parameters_json: serde_json::to_string(&case.truth).unwrap_or_default(),
+        verdict: d.verdict.clone(),
+        named,
+        top: singles.iter().take(3).map(|c| c.name.clone()).collect(),
+        rank_of_truth: rank,
+        detectable,
+        closure,
+        oracle_closure: oracle.map_or(f64::NAN, |o| o.overall.closure),
+        covered,
+        coverable,
+        wall_s: d.cost.wall_s,
+        evaluations: d.cost.model_evaluations,
+    }
+}
+
+/// A proportion with its Wilson interval.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Rate {
+    pub value: f64,
+    pub successes: usize,
+    pub n: usize,
+    pub ci95: [f64; 2],
+}
+
+fn rate(successes: usize, n: usize) -> Rate {
+    let (lo, hi) = wilson_interval(successes, n);
+    Rate { value: if n > 0 { successes as f64 / n as f64 } else { f64::NAN }, successes, n, ci95: [lo, hi] }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+/// The benchmark's scores.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Scores {
+    pub cases: usize,
+    pub detectable_cases: usize,
+    pub not_detectable_in_training: Vec<String>,
+    pub top1: Rate,
+    pub top3: Rate,
+    pub mean_reciprocal_rank: f64,
+    /// Truth → top-1 candidate → count (detectable single-effect cases).
+    pub confusion: BTreeMap<String, BTreeMap<String, usize>>,
+    pub false_positive_rate: Rate,
+    pub open_set_rejection: Rate,
+    pub pair_precision: f64,
+    pub pair_recall: f64,
+    pub median_closure: f64,
+    pub median_oracle_closure: f64,
+    pub closure_to_oracle: f64,
+    pub parameter_coverage_90: Rate,
+    /// Per strength: (top-1, median closure, detectable share).
+    pub power: Vec<PowerPoint>,
+    pub median_wall_s: f64,
+    pub median_evaluations: f64,
+    pub total_wall_s: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PowerPoint {
+    pub strength: f64,
+    pub cases: usize,
+    pub detectable: Rate,
+    pub top1: Rate,
+    pub median_closure: f64,
+}
+
+fn single_effect(c: &CaseScore) -> bool {
+    (c.family == "leave_one_out" || c.family == "sensor_artefact") && !c.truth.contains(" + ")
+}
+
+/// The scores over every case.
+pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
+    let singles: Vec<&CaseScore> = cases.iter().filter(|c| single_effect(c)).collect();
+    let detectable: Vec<&CaseScore> = singles.iter().copied().filter(|c| c.detectable == Some(true)).collect();
+    let hits = |k: usize| detectable.iter().filter(|c| c.rank_of_truth.is_some_and(|r| r <= k)).count();
+    let mut confusion: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+    for c in &detectable {
+        *confusion
+            .entry(c.truth.clone())
+            .or_default()
+            .entry(c.top.first().cloned().unwrap_or_default())
+            .or_default() += 1;
+    }
+    let negatives: Vec<&CaseScore> =
+        cases.iter().filter(|c| c.family == "null" || c.family == "parameter_only").collect();
+    let fp = negatives.iter().filter(|c| c.verdict == "explained" || c.verdict == "partially_explained").count();
+    let outside: Vec<&CaseScore> = cases.iter().filter(|c| c.family == "out_of_library").collect();
+    let rejected = outside.iter().filter(|c| c.verdict == "unexplained" || c.verdict == "partially_explained").count();
+    let (mut tp, mut predicted, mut actual) = (0, 0, 0);
+    for c in cases.iter().filter(|c| c.family == "pairs") {
+        let truth: Vec<&str> = c.truth.split(" + ").collect();
+        let named: Vec<&str> = c.named.split(" + ").filter(|s| !s.is_empty()).collect();
+        tp += named.iter().filter(|n| truth.contains(n)).count();
+        predicted += named.len();
+        actual += truth.len();
+    }
+    let median_closure = median(detectable.iter().map(|c| c.closure).collect());
+    let median_oracle = median(detectable.iter().map(|c| c.oracle_closure).collect());
+    let mut strengths: Vec<f64> = singles.iter().map(|c| c.strength).collect();
+    strengths.sort_by(f64::total_cmp);
+    strengths.dedup();
+    let power = strengths
+        .iter()
+        .map(|&s| {
+            let at: Vec<&&CaseScore> = singles.iter().filter(|c| c.strength == s).collect();
+            let det: Vec<&&&CaseScore> = at.iter().filter(|c| c.detectable == Some(true)).collect();
+            PowerPoint {
+                strength: s,
+                cases: at.len(),
+                detectable: rate(det.len(), at.len()),
+                top1: rate(det.iter().filter(|c| c.rank_of_truth == Some(1)).count(), det.len()),
+                median_closure: median(det.iter().map(|c| c.closure).collect()),
+            }
+        })
+        .collect();
+    Scores {
+        cases: cases.len(),
+        detectable_cases: detectable.len(),
+        not_detectable_in_training: singles
+            .iter()
+            .filter(|c| c.detectable != Some(true))
+            .map(|c| format!("{} ({}, strength {}, {} held out)", c.case, c.truth, c.strength, c.holdout))
+            .collect(),
+        top1: rate(hits(1), detectable.len()),
+        top3: rate(hits(3), detectable.len()),
+        mean_reciprocal_rank: detectable.iter().map(|c| c.rank_of_truth.map_or(0.0, |r| 1.0 / r as f64)).sum::<f64>()
+            / detectable.len().max(1) as f64,
+        confusion,
+        false_positive_rate: rate(fp, negatives.len()),
+        open_set_rejection: rate(rejected, outside.len()),
+        pair_precision: tp as f64 / predicted.max(1) as f64,
+        pair_recall: tp as f64 / actual.max(1) as f64,
+        median_closure,
+        median_oracle_closure: median_oracle,
+        closure_to_oracle: median_closure / median_oracle,
+        parameter_coverage_90: rate(cases.iter().map(|c| c.covered).sum(), cases.iter().map(|c| c.coverable).sum()),
+        power,
+        median_wall_s: median(cases.iter().map(|c| c.wall_s).collect()),
+        median_evaluations: median(cases.iter().map(|c| c.evaluations as f64).collect()),
+        total_wall_s,
+    }
+}
+
+/// The headline numbers in a few lines.
+pub fn headline(s: &Scores) -> Vec<String> {
+    let r = |x: &Rate| {
+        format!(
+            "{:.0} % ({}/{}, 95 % {:.0}–{:.0} %)",
+            100.0 * x.value,
+            x.successes,
+            x.n,
+            100.0 * x.ci95[0],
+            100.0 * x.ci95[1]
+        )
+    };
+    vec![
+        format!("{} cases, {} with the withheld effect detectable in training", s.cases, s.detectable_cases),
+        format!("top-1 {}; top-3 {}; MRR {:.2}", r(&s.top1), r(&s.top3), s.mean_reciprocal_rank),
+        format!("false positives on null and parameter-only cases: {}", r(&s.false_positive_rate)),
+        format!("open-set rejection on out-of-library cases: {}", r(&s.open_set_rejection)),
+        format!("pairs: precision {:.2}, recall {:.2}", s.pair_precision, s.pair_recall),
+        format!(
+            "median held-out closure {:.2} (oracle {:.2}, ratio {:.2}); parameter coverage of 90 % intervals {}",
+            s.median_closure,
+            s.median_oracle_closure,
+            s.closure_to_oracle,
+            r(&s.parameter_coverage_90)
+        ),
+        format!(
+            "cost: median {:.0} s and {:.0} model evaluations per diagnosis; {:.0} s in all",
+            s.median_wall_s, s.median_evaluations, s.total_wall_s
+        ),
+    ]
+}

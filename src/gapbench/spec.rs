@@ -1,0 +1,157 @@
+//! The benchmark file (`ridesweep gapbench BENCH.toml`): which scenario families to generate, how many
+//! seeds, effect strengths and subjects, the conditions' records, the base parameters the diagnosis
+//! fits, its optimiser and its `[diagnosis]` settings. Unknown keys are refused; every problem is
+//! listed with its key and line.
+
+use serde::Deserialize;
+
+/// The scenario families (issue: null, leave one out, pairs, out of library, parameter only, sensor
+/// artefact).
+pub const FAMILIES: [&str; 6] =
+    ["null", "leave_one_out", "pairs", "out_of_library", "parameter_only", "sensor_artefact"];
+
+/// The condition hold-outs a case can be crossed with.
+pub const HOLDOUTS: [&str; 3] = ["axis", "amplitude", "posture"];
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchSpec {
+    pub schema_version: u32,
+    pub name: String,
+    #[serde(default)]
+    pub seed: u64,
+    /// Families to generate (default all).
+    #[serde(default = "all_families")]
+    pub families: Vec<String>,
+    /// Cases per family and effect (different draws of subjects, parameters and records).
+    #[serde(default = "two")]
+    pub seeds: usize,
+    /// Effect strengths: 0 the effect's null value, 1 about its default's size. Valid 0.05–3.
+    #[serde(default = "default_strengths")]
+    pub strengths: Vec<f64>,
+    /// The effects withheld in leave-one-out cases (default every library feature).
+    pub effects: Option<Vec<String>>,
+    /// Hold-outs crossed with the cases, in turn (`axis`, `amplitude`, `posture`).
+    #[serde(default = "all_holdouts")]
+    pub holdouts: Vec<String>,
+    /// Pair cases (two effects withheld) per seed.
+    #[serde(default = "two")]
+    pub pairs: usize,
+    /// Subjects per case (ANSUR II men sampled within `stature_band`). Valid 2–100.
+    #[serde(default = "default_subjects")]
+    pub subjects: usize,
+    /// The stature band as two percentile subjects.
+    #[serde(default = "default_band")]
+    pub stature_band: [String; 2],
+    /// Analysis length of each random-wideband record (s). Valid 8–600.
+    #[serde(default = "default_record")]
+    pub record_s: f64,
+    /// Welch segment (s) of the transfer-function estimates. Valid 1–record_s/4.
+    #[serde(default = "default_segment")]
+    pub welch_segment_s: f64,
+    /// Parameters the diagnosis fits (as a calibration file's `[[parameters]]`), perturbed in the null
+    /// and parameter-only cases.
+    pub parameters: Vec<toml::Table>,
+    /// The diagnosis's optimiser (a calibration file's `[optimiser]`).
+    pub optimiser: toml::Table,
+    /// Extra `[diagnosis]` settings of every case (candidates, thresholds, discrepancy …).
+    #[serde(default)]
+    pub diagnosis: toml::Table,
+}
+
+fn all_families() -> Vec<String> {
+    FAMILIES.iter().map(|s| s.to_string()).collect()
+}
+fn all_holdouts() -> Vec<String> {
+    HOLDOUTS.iter().map(|s| s.to_string()).collect()
+}
+fn two() -> usize {
+    2
+}
+fn default_strengths() -> Vec<f64> {
+    vec![0.5, 1.0]
+}
+fn default_subjects() -> usize {
+    8
+}
+fn default_band() -> [String; 2] {
+    ["M30".into(), "M70".into()]
+}
+fn default_record() -> f64 {
+    40.0
+}
+fn default_segment() -> f64 {
+    4.0
+}
+
+/// A validated benchmark.
+#[derive(Clone, Debug)]
+pub struct Bench {
+    pub spec: BenchSpec,
+    pub effects: Vec<String>,
+}
+
+/// Parses and validates a benchmark file.
+pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
+    let spec: BenchSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let mut problems = Vec::new();
+    if spec.schema_version != 1 {
+        problems.push(format!("schema_version = {} is not supported; valid: 1", spec.schema_version));
+    }
+    for (i, f) in spec.families.iter().enumerate() {
+        if !FAMILIES.contains(&f.as_str()) {
+            problems.push(format!("families[{i}] = \"{f}\" is not valid; valid: {}", FAMILIES.join(", ")));
+        }
+    }
+    for (i, h) in spec.holdouts.iter().enumerate() {
+        if !HOLDOUTS.contains(&h.as_str()) {
+            problems.push(format!("holdouts[{i}] = \"{h}\" is not valid; valid: {}", HOLDOUTS.join(", ")));
+        }
+    }
+    if spec.holdouts.is_empty() {
+        problems.push("holdouts is empty; valid: one or more of axis, amplitude, posture".into());
+    }
+    for (i, s) in spec.strengths.iter().enumerate() {
+        if !(s.is_finite() && (0.05..=3.0).contains(s)) {
+            problems.push(format!("strengths[{i}] = {s} is not valid; valid: 0.05–3"));
+        }
+    }
+    let effects =
+        spec.effects.clone().unwrap_or_else(|| super::effects::LIBRARY.iter().map(|s| s.to_string()).collect());
+    for (i, e) in effects.iter().enumerate() {
+        if !super::effects::LIBRARY.contains(&e.as_str()) {
+            problems
+                .push(format!("effects[{i}] = \"{e}\" is not valid; valid: {}", super::effects::LIBRARY.join(", ")));
+        }
+    }
+    if !(2..=100).contains(&spec.subjects) {
+        problems.push(format!("subjects = {} is not valid; valid: 2–100", spec.subjects));
+    }
+    if !(spec.record_s.is_finite() && (8.0..=600.0).contains(&spec.record_s)) {
+        problems.push(format!("record_s = {} is not valid; valid: 8–600", spec.record_s));
+    }
+    if !(spec.welch_segment_s.is_finite() && spec.welch_segment_s >= 1.0 && spec.welch_segment_s <= spec.record_s / 4.0)
+    {
+        problems.push(format!(
+            "welch_segment_s = {} is not valid; valid: 1–{} (a quarter of record_s)",
+            spec.welch_segment_s,
+            spec.record_s / 4.0
+        ));
+    }
+    if spec.seeds == 0 || spec.seeds > 1000 {
+        problems.push(format!("seeds = {} is not valid; valid: 1–1000", spec.seeds));
+    }
+    if spec.parameters.is_empty() {
+        problems.push("parameters is empty; give the base parameters the diagnosis fits ([[parameters]])".into());
+    }
+    let ansur = crate::population::AnsurDerived::built_in();
+    for (i, b) in spec.stature_band.iter().enumerate() {
+        if crate::sweep::spec::named_subject(&ansur, &format!("ansur_{b}")).is_none() {
+            problems.push(format!("stature_band[{i}] = \"{b}\" is not valid; valid: a percentile subject like M30"));
+        }
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+    }
+    Ok(Bench { spec, effects })
+}

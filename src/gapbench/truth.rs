@@ -1,0 +1,263 @@
+//! A case's "measured" data, made by the time-domain solver (never the linearisation the diagnosis
+//! fits with): every subject of a small ANSUR II sample, with the truth's features and parameters,
+//! runs in `f64` under each condition's random wideband record; Welch H1 of each channel from the
+//! finite record (so the coherence and record length set its noise); the mean over subjects is the
+//! measured value and the between-subject standard deviation its `spread`, as studies report them.
+
+use super::effects::OutOfLibrary;
+use crate::calibrate::evaluate::{gain_at, welch_segment_len};
+use crate::excitation::{AxisMotion, Excitation, SampledMotion};
+use crate::metrics::channels::spectrum_channels;
+use crate::metrics::spectral::transfer_estimate;
+use crate::model::{EhmParameters, Features, Posture, Subject, assemble_ehm};
+use crate::solver::batch::{Precision, run_batch};
+use crate::solver::{VariantStatus, solve_equilibrium};
+
+/// The time step of the truth runs (s) and the recording decimation.
+pub const TIME_STEP_S: f64 = 0.001;
+const DECIMATION: usize = 2;
+
+/// One measured condition of the benchmark.
+#[derive(Clone, Copy, Debug)]
+pub struct ConditionDef {
+    pub id: &'static str,
+    /// Input axis (0 x, 2 z).
+    pub axis: usize,
+    pub rms_mps2: f64,
+    pub posture: &'static str,
+    /// The hold-out this condition is withheld by (`axis`, `amplitude`, `posture`), if any.
+    pub holdout: Option<&'static str>,
+}
+
+/// Fore-aft and vertical inputs, two vertical amplitudes, two back supports.
+pub const CONDITIONS: [ConditionDef; 4] = [
+    ConditionDef { id: "x_hi", axis: 0, rms_mps2: 1.0, posture: "erect_high", holdout: Some("axis") },
+    ConditionDef { id: "z_hi", axis: 2, rms_mps2: 1.0, posture: "erect_high", holdout: None },
+    ConditionDef { id: "z_lo", axis: 2, rms_mps2: 0.4, posture: "erect_high", holdout: Some("amplitude") },
+    ConditionDef { id: "z_low_support", axis: 2, rms_mps2: 1.0, posture: "erect_low", holdout: Some("posture") },
+];
+
+/// The channels measured under input `axis`: (sensor, quantity, output axis).
+pub fn measured_channels(axis: usize) -> Vec<(&'static str, &'static str, &'static str)> {
+    let a = ["x", "y", "z"][axis];
+    let cross = if axis == 2 { "x" } else { "z" };
+    vec![
+        ("head", "accel", a),
+        ("head", "accel", cross),
+        ("chest", "accel", a),
+        ("pelvis", "accel", a),
+        ("seat_pan", "apparent_mass", a),
+    ]
+}
+
+/// The condition's excitation as a TOML table: flat 0.5–20 Hz random vibration, 3 s settling, 2 s
+/// phase-in.
+pub fn excitation_toml(c: &ConditionDef, record_s: f64, seed: u64) -> String {
+    format!(
+        "kind = \"random_wideband\"\naxis = \"{}\"\nband_hz = [0.5, 20.0]\nrms_mps2 = {}\nsettling_s = 3.0\nphase_in_s = 2.0\nduration_s = {record_s}\nseed = {seed}\n",
+        ["x", "y", "z"][c.axis],
+        c.rms_mps2
+    )
+}
+
+/// The condition's excitation.
+pub fn excitation(c: &ConditionDef, record_s: f64, seed: u64) -> Excitation {
+    toml::from_str(&excitation_toml(c, record_s, seed)).expect("a valid random excitation")
+}
+
+/// Welch bins nearest a logarithmic grid of 20 frequencies over 0.75–16 Hz.
+pub fn frequencies(segment_s: f64) -> Vec<f64> {
+    let mut out: Vec<f64> = (0..20)
+        .map(|i| 0.75 * (16.0f64 / 0.75).powf(i as f64 / 19.0))
+        .map(|f| (f * segment_s).round() / segment_s)
+        .collect();
+    out.dedup();
+    out
+}
+
+/// One measured row.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub sensor: &'static str,
+    pub quantity: &'static str,
+    pub axis: &'static str,
+    pub freq_hz: f64,
+    pub mean: f64,
+    pub sd: f64,
+}
+
+/// The truth model of every subject, assembled and in equilibrium (those that fail are skipped).
+fn occupants(
+    subjects: &[Subject],
+    features: &Features,
+    assignments: &[(String, f64)],
+    posture: &str,
+) -> Vec<(crate::model::Model, crate::solver::State<f64>)> {
+    subjects
+        .iter()
+        .filter_map(|s| {
+            let mut params = EhmParameters { features: features.clone(), ..Default::default() };
+            let mut posture = Posture::by_name(posture).expect("a built-in posture");
+            for (n, v) in assignments {
+                crate::calibrate::params::apply(n, *v, &mut params, &mut posture).ok()?;
+            }
+            let model = assemble_ehm(s.clone(), posture, &params).ok()?;
+            let eq = solve_equilibrium(&model).ok()?;
+            Some((model, eq.state))
+        })
+        .collect()
+}
+
+/// The frame's seat-pan motion: a base-excited oscillator driven by `floor` (RK4 per step).
+fn frame_motion(floor: &AxisMotion, dt: f64, frequency_hz: f64, damping_ratio: f64) -> AxisMotion {
+    let w = std::f64::consts::TAU * frequency_hz;
+    let n = floor.acceleration.len();
+    let mut out = AxisMotion { displacement: vec![0.0; n], velocity: vec![0.0; n], acceleration: vec![0.0; n] };
+    let accel = |x: f64, v: f64, xf: f64, vf: f64| -2.0 * damping_ratio * w * (v - vf) - w * w * (x - xf);
+    let (mut x, mut v) = (floor.displacement[0], floor.velocity[0]);
+    for i in 0..n {
+        out.displacement[i] = x;
+        out.velocity[i] = v;
+        out.acceleration[i] = accel(x, v, floor.displacement[i], floor.velocity[i]);
+        if i + 1 == n {
+            break;
+        }
+        let f = |t: f64| {
+            (
+                floor.displacement[i] + t * (floor.displacement[i + 1] - floor.displacement[i]),
+                floor.velocity[i] + t * (floor.velocity[i + 1] - floor.velocity[i]),
+            )
+        };
+        let slope = |x: f64, v: f64, t: f64| {
+            let (xf, vf) = f(t);
+            (v, accel(x, v, xf, vf))
+        };
+        let k1 = slope(x, v, 0.0);
+        let k2 = slope(x + 0.5 * dt * k1.0, v + 0.5 * dt * k1.1, 0.5);
+        let k3 = slope(x + 0.5 * dt * k2.0, v + 0.5 * dt * k2.1, 0.5);
+        let k4 = slope(x + dt * k3.0, v + dt * k3.1, 1.0);
+        x += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+        v += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+    }
+    out
+}
+
+/// A two-pole Butterworth low-pass (bilinear transform with pre-warping) applied forward.
+fn lowpass(x: &[f64], cutoff_hz: f64, fs: f64) -> Vec<f64> {
+    let k = (std::f64::consts::PI * cutoff_hz / fs).tan();
+    let norm = 1.0 / (1.0 + std::f64::consts::SQRT_2 * k + k * k);
+    let (b0, b1, b2) = (k * k * norm, 2.0 * k * k * norm, k * k * norm);
+    let (a1, a2) = (2.0 * (k * k - 1.0) * norm, (1.0 - std::f64::consts::SQRT_2 * k + k * k) * norm);
+    let (mut x1, mut x2, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0);
+    x.iter()
+        .map(|&v| {
+            let y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+            (x2, x1, y2, y1) = (x1, v, y1, y);
+            y
+        })
+        .collect()
+}
+
+/// The measured rows of one condition and how many subjects contributed.
+#[allow(clippy::too_many_arguments)]
+pub fn measure(
+    c: &ConditionDef,
+    subjects: &[Subject],
+    features: &Features,
+    assignments: &[(String, f64)],
+    outside: Option<&OutOfLibrary>,
+    record_s: f64,
+    segment_s: f64,
+    seed: u64,
+) -> (Vec<Row>, usize) {
+    let variants = occupants(subjects, features, assignments, c.posture);
+    let excitation = excitation(c, record_s, seed);
+    let floor = excitation.sample(TIME_STEP_S);
+    let mut motion = floor.clone();
+    if let Some(OutOfLibrary::FrameResonance { frequency_hz, damping_ratio }) = outside {
+        let axis = floor.axes.iter().position(|(a, _)| *a == c.axis).expect("the excited axis");
+        motion = SampledMotion {
+            axes: vec![(c.axis, frame_motion(&floor.axes[axis].1, TIME_STEP_S, *frequency_hz, *damping_ratio))],
+            ..floor.clone()
+        };
+    }
+    let g = variants.first().map_or(9.81, |(m, _)| m.gravity_mps2);
+    let recordings = run_batch(&variants, &motion.base_motion(g), TIME_STEP_S, DECIMATION, Precision::F64);
+    let fs = 1.0 / (TIME_STEP_S * DECIMATION as f64);
+    let (start, end) = (floor.analysis_start / DECIMATION, floor.analysis_end / DECIMATION);
+    let measured_input: Vec<f64> = floor.acceleration(c.axis).iter().step_by(DECIMATION).copied().collect();
+    let freqs = frequencies(segment_s);
+    let wanted = measured_channels(c.axis);
+    let mut gains: Vec<Vec<f64>> = vec![Vec::new(); wanted.len() * freqs.len()];
+    let mut used = 0;
+    for ((model, _), r) in variants.iter().zip(&recordings) {
+        if r.status != VariantStatus::Ok {
+            continue;
+        }
+        let end = end.min(r.frames.len());
+        let input: Vec<f64> = measured_input[start..end].to_vec();
+        let channels = spectrum_channels(model, c.axis);
+        let segment = welch_segment_len(segment_s, fs, input.len());
+        let mut ok = true;
+        let mut row = Vec::new();
+        for (sensor, quantity, axis) in &wanted {
+            let Some(ch) =
+                channels.iter().find(|x| x.sensor == *sensor && x.quantity == *quantity && x.output_axis == *axis)
+            else {
+                ok = false;
+                break;
+            };
+            let mut output: Vec<f64> = r.frames[start..end].iter().map(|f| f[ch.channel]).collect();
+            if let Some(OutOfLibrary::SensorLowpass { cutoff_hz }) = outside
+                && *quantity == "accel"
+            {
+                output = lowpass(&r.frames[..end].iter().map(|f| f[ch.channel]).collect::<Vec<_>>(), *cutoff_hz, fs)
+                    [start..]
+                    .to_vec();
+            }
+            let est = transfer_estimate(&input, &output, fs, segment);
+            row.extend(freqs.iter().map(|f| gain_at(&est.freqs_hz, &est.h1, *f)));
+        }
+        if ok && row.iter().all(|v| v.is_finite()) {
+            used += 1;
+            for (g, v) in gains.iter_mut().zip(row) {
+                g.push(v);
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    for (k, (sensor, quantity, axis)) in wanted.iter().enumerate() {
+        for (j, f) in freqs.iter().enumerate() {
+            let v = &gains[k * freqs.len() + j];
+            let n = v.len().max(1) as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+            rows.push(Row { sensor, quantity, axis, freq_hz: *f, mean, sd });
+        }
+    }
+    (rows, used)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_frame_resonance_has_the_closed_form_transmissibility_and_the_lowpass_its_gain() {
+        // A base-excited oscillator at f/fn = 1 transmits √(1 + (2ζ)²)/(2ζ).
+        let dt = 0.001;
+        let (fn_hz, zeta) = (8.0, 0.2);
+        let floor = AxisMotion::from_formula(dt, 20.0, |t| t.scale(std::f64::consts::TAU * fn_hz).sin().scale(1e-3));
+        let seat = frame_motion(&floor, dt, fn_hz, zeta);
+        let amp = |v: &[f64]| v[10_000..].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let ratio = amp(&seat.acceleration) / amp(&floor.acceleration);
+        let expected = (1.0 + (2.0 * zeta).powi(2)).sqrt() / (2.0 * zeta);
+        assert!((ratio / expected - 1.0).abs() < 0.01, "{ratio} against {expected}");
+        // The Butterworth low-pass passes 1/√2 at its cutoff.
+        let fs = 500.0;
+        let x: Vec<f64> = (0..20_000).map(|i| (std::f64::consts::TAU * 10.0 * i as f64 / fs).sin()).collect();
+        let y = lowpass(&x, 10.0, fs);
+        let gain = y[10_000..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!((gain - std::f64::consts::FRAC_1_SQRT_2).abs() < 0.005, "{gain}");
+    }
+}

@@ -1,0 +1,98 @@
+//! The gap diagnosis and its withheld-effect benchmark: on data the time-domain solver made over a
+//! small population with one library effect at non-default parameters (Welch H1 from finite records,
+//! the between-subject spread as the data's), the diagnosis names the effect first and the held-out gap
+//! closes by more than half; with nothing withheld it says `no_gap`; the smoke subset of the benchmark
+//! reaches the issue's scores; bad diagnosis input is refused with every problem listed.
+
+use ridesweep::diagnose::spec::parse_diagnosis;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The smoke subset of the benchmark (`sweeps/gapbench_smoke.toml`): per case, the truth's effect
+/// ranked first with more than half the held-out gap closed, `no_gap` on the null case, no confident
+/// wrong name outside the library; over the subset the scores the issue asks of the default benchmark.
+#[test]
+fn the_smoke_benchmark_names_withheld_effects_and_finds_no_gap_where_there_is_none() {
+    let path = root().join("sweeps/gapbench_smoke.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bench = ridesweep::gapbench::spec::parse_bench(path.to_str().unwrap(), &text).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let scores = ridesweep::gapbench::run_bench(&bench, dir.path(), None, &mut |l| println!("{l}")).unwrap();
+    for line in ridesweep::gapbench::score::headline(&scores) {
+        println!("{line}");
+    }
+    let cases: Vec<ridesweep::gapbench::score::CaseScore> = std::fs::read_dir(dir.path().join("cases"))
+        .unwrap()
+        .map(|e| {
+            serde_json::from_str(&std::fs::read_to_string(e.unwrap().path().join("case_score.json")).unwrap()).unwrap()
+        })
+        .collect();
+    for c in &cases {
+        match c.family.as_str() {
+            "null" => assert_eq!(c.verdict, "no_gap", "{}: {c:?}", c.case),
+            "leave_one_out" => {
+                assert_eq!(c.rank_of_truth, Some(1), "{}: {c:?}", c.case);
+                assert!(c.closure > 0.5, "{}: closure {}", c.case, c.closure);
+            }
+            "out_of_library" => assert_ne!(c.verdict, "explained", "{}: a confident wrong name: {c:?}", c.case),
+            _ => {}
+        }
+    }
+    assert!(scores.top1.value >= 0.9 && scores.top3.value >= 0.97, "{scores:?}");
+    assert!(scores.false_positive_rate.value <= 0.05, "{scores:?}");
+    assert!(scores.open_set_rejection.value >= 0.7, "{scores:?}");
+    assert!(scores.median_closure >= 0.6 && scores.closure_to_oracle >= 0.8, "{scores:?}");
+    // Each case's truth was sealed before its diagnosis and matches its commitment.
+    let sealed = dir.path().join("cases/case-001/sealed.json");
+    assert!(std::fs::read_to_string(sealed).unwrap().contains("blake3_commitment"));
+    for f in ["scores.json", "cases.parquet", "report.md", "power.svg"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    for f in ["diagnosis.json", "gap_map.parquet", "candidates.parquet", "report.md", "gap_map_base.svg", "heldout.svg"]
+    {
+        assert!(dir.path().join("cases/case-001/diagnosis").join(f).exists(), "{f}");
+    }
+}
+
+/// Every problem of a bad diagnosis table is listed with its key and line: a candidate that is not a
+/// feature, one already on, a held-out condition that is not in the data, thresholds out of range.
+#[test]
+fn bad_diagnosis_input_lists_every_problem() {
+    let path = root().join("sweeps/diagnose_seed000.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bad = text.replace(
+        "folds = \"leave_one_condition_out\"",
+        "holdout = [\"3\", \"9\"]\ncandidates = [\"wobbly\", \"head_in_space\", \"wobbling_viscera\"]\nthresholds = { implausibility = 50.0, fit_alpha = -1.0 }",
+    );
+    let err = parse_diagnosis(path.to_str().unwrap(), &bad).unwrap_err().to_string();
+    println!("{err}");
+    for needle in [
+        "diagnosis.holdout[1] = \"9\" is not a condition of the file; valid: 1, 2, 3, 4, 5",
+        "diagnosis.candidates[0]: \"wobbly\" is not a feature",
+        "diagnosis.candidates[1]: \"head_in_space\": head_in_space is already on in the base model; valid: no_head_in_space",
+        "diagnosis.thresholds.implausibility = 50 is not valid; valid: 1–10",
+        "diagnosis.thresholds.fit_alpha = -1 is not valid; valid: 0–0.5",
+        "5 problem(s)",
+    ] {
+        assert!(err.contains(needle), "missing {needle:?} in\n{err}");
+    }
+    assert!(err.contains("line "), "{err}");
+    // Holding out every condition leaves nothing to fit.
+    let all = text.replace("folds = \"leave_one_condition_out\"", "holdout = [\"1\", \"2\", \"3\", \"4\", \"5\"]");
+    let err = parse_diagnosis(path.to_str().unwrap(), &all).unwrap_err().to_string();
+    assert!(err.contains("no training condition is left"), "{err}");
+    // A measured row whose sensor the model does not have is refused by its line.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.csv"),
+        "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz,head,accel,z,2.0,1.1,0.1\nz,knee,accel,z,2.0,1.1,0.1\n",
+    )
+    .unwrap();
+    let calib = "schema_version = 1\nname = \"t\"\nobjective = \"log_gain\"\n[measured]\nfile = \"m.csv\"\nkind = \"transfer_function\"\n[optimiser]\nkind = \"cmaes\"\n[[conditions]]\nid = \"z\"\nexcitation = { kind = \"random_wideband\", axis = \"z\", band_hz = [0.5, 20.0], rms_mps2 = 1.0, settling_s = 0.0, phase_in_s = 1.0, duration_s = 10.0, seed = 1 }\n[[parameters]]\nname = \"gain.t12.pitch.kp\"\ngroup = \"intrinsic\"\nmin = 100.0\nmax = 1000.0\n[diagnosis]\nholdout = [\"z\"]\n";
+    let file = dir.path().join("d.toml");
+    let err = parse_diagnosis(file.to_str().unwrap(), calib).unwrap_err().to_string();
+    assert!(err.contains("line 3: sensor \"knee\", quantity \"accel\", output_axis \"z\" is not a channel"), "{err}");
+}
