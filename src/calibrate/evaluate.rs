@@ -61,15 +61,15 @@ pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f6
 
 /// The model channel a measured point reads, and whether its gain is the channel's times ω (an
 /// angular velocity reported as angular acceleration). A transfer function's sensor, quantity and
-/// axis are those of `spectra.parquet` (`metrics::channels`); a dwell peak is seed 000's forehead.
+/// axis are those of `spectra.parquet` (`solver::channels`); a dwell peak is seed 000's forehead.
 pub fn point_channel(model: &Model, kind: MeasuredKind, p: &Point, input_axis: usize) -> Option<(usize, bool)> {
-    let spectra = crate::metrics::channels::spectrum_channels(model, input_axis);
+    let spectra = crate::solver::channels::spectrum_channels(model, input_axis);
     find_channel(&OutputLayout::new(model), &spectra, kind, p)
 }
 
 fn find_channel(
     layout: &OutputLayout,
-    spectra: &[crate::metrics::channels::SpectrumChannel],
+    spectra: &[crate::solver::channels::SpectrumChannel],
     kind: MeasuredKind,
     p: &Point,
 ) -> Option<(usize, bool)> {
@@ -92,7 +92,7 @@ fn channels_of(
     input_axis: usize,
 ) -> Result<Vec<(usize, bool)>, String> {
     let layout = OutputLayout::new(model);
-    let spectra = crate::metrics::channels::spectrum_channels(model, input_axis);
+    let spectra = crate::solver::channels::spectrum_channels(model, input_axis);
     points
         .iter()
         .map(|p| {

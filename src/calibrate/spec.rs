@@ -368,7 +368,7 @@ fn channel_problems(measured: &Measured, conditions: &[Condition], time_step_s: 
         let axis = super::evaluate::ConditionInput::of(c, time_step_s).axis;
         for p in measured.of(&c.id) {
             if super::evaluate::point_channel(&model, measured.kind, p, axis).is_none() {
-                let valid: Vec<String> = crate::metrics::channels::spectrum_channels(&model, axis)
+                let valid: Vec<String> = crate::solver::channels::spectrum_channels(&model, axis)
                     .iter()
                     .map(|s| format!("{} {} {}", s.sensor, s.quantity, s.output_axis))
                     .collect();

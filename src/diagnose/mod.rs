@@ -210,7 +210,7 @@ pub fn run(
         scored.push((vec![c.clone()], fitted));
         log(&format!("candidate {} fitted", c.name));
     }
-    let mut scores: Vec<CandidateScore> = scored.iter().map(|(cs, fs)| score(plan, &base, cs, fs, &modes)).collect();
+    let mut scores: Vec<CandidateScore> = scored.iter().map(|(cs, fs)| score(plan, &base, cs, fs)).collect();
     rank(&mut scores);
     let best = scores.first().filter(|s| s.accepted).map(|s| s.name.clone());
     if let Some(best) = &best
@@ -221,7 +221,7 @@ pub fn run(
             let b = plan.candidates.iter().find(|c| c.name == partner).expect("a candidate");
             let fitted = fit_candidates(plan, runner, &[a, b], &base, &modes, seed.wrapping_add(7_777));
             fits += fitted.len();
-            let s = score(plan, &base, &[a.clone(), b.clone()], &fitted, &modes);
+            let s = score(plan, &base, &[a.clone(), b.clone()], &fitted);
             log(&format!("pair {} fitted: held-out gain {:.1}", s.name, s.heldout_gain_nats));
             scored.push((vec![a.clone(), b.clone()], fitted));
             scores.push(s);
@@ -229,8 +229,8 @@ pub fn run(
         rank(&mut scores);
     }
     let fits_all = Fits { base, candidates: scored };
-    add_uncertainty(plan, runner, &fits_all, &mut scores, &modes);
-    let ties = ties(plan, &fits_all, &mut scores, &modes);
+    add_uncertainty(plan, runner, &fits_all, &mut scores);
+    let ties = ties(plan, &fits_all, &mut scores);
     let base_fit = base_summary(plan, &fits_all.base);
     let (verdict, effect) = verdict(plan, &base_fit, &scores);
     let evaluations =
@@ -376,22 +376,21 @@ fn gap_of(channel: &str, cells: &[&Cell]) -> Gap {
 }
 
 fn evaluation_label(modes: &[Evaluation]) -> String {
-    let mut names: Vec<String> =
-        modes.iter().map(|m| serde_json::to_value(m).expect("a label").as_str().unwrap_or("").to_string()).collect();
-    names.dedup();
+    let mut names: Vec<&str> = modes
+        .iter()
+        .map(|m| match m {
+            Evaluation::Linearised => "linearised",
+            Evaluation::TimeDomain => "time_domain",
+            Evaluation::Corrected => "corrected",
+        })
+        .collect();
     names.sort();
     names.dedup();
     names.join(" + ")
 }
 
 /// Scores one candidate (or pair) against the base over the folds.
-fn score(
-    plan: &DiagnosisPlan,
-    base: &[ModelFit],
-    candidates: &[Candidate],
-    fitted: &[ModelFit],
-    _modes: &[Evaluation],
-) -> CandidateScore {
+fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitted: &[ModelFit]) -> CandidateScore {
     let s = &plan.settings;
     let cells = cells(plan, base, fitted);
     let gains: Vec<f64> = cells.iter().map(|c| (c.base - c.candidate) / 2.0).collect();
@@ -493,14 +492,9 @@ fn add_uncertainty(
     runner: &crate::solver::backend::Runner,
     fits: &Fits,
     scores: &mut [CandidateScore],
-    _modes: &[Evaluation],
 ) {
     for s in scores.iter_mut().take(3) {
-        let Some((_, fitted)) = fits
-            .candidates
-            .iter()
-            .find(|(cs, _)| cs.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + ") == s.name)
-        else {
+        let Some(fitted) = report::fits_of(fits, &s.name) else {
             continue;
         };
         let last = fitted.last().expect("a fold");
@@ -525,17 +519,12 @@ fn add_uncertainty(
 }
 
 /// Candidates whose held-out gains the data cannot tell from the best's.
-fn ties(plan: &DiagnosisPlan, fits: &Fits, scores: &mut [CandidateScore], _modes: &[Evaluation]) -> Vec<Tie> {
+fn ties(plan: &DiagnosisPlan, fits: &Fits, scores: &mut [CandidateScore]) -> Vec<Tie> {
     let Some(best) = scores.first().cloned() else { return Vec::new() };
     if !best.accepted {
         return Vec::new();
     }
-    let find = |name: &str| {
-        fits.candidates
-            .iter()
-            .find(|(cs, _)| cs.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + ") == name)
-            .map(|(_, f)| f)
-    };
+    let find = |name: &str| report::fits_of(fits, name);
     let Some(best_fits) = find(&best.name) else { return Vec::new() };
     let best_cells = cells(plan, &fits.base, best_fits);
     let mut out = Vec::new();

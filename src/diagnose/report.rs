@@ -5,7 +5,7 @@
 use super::fit::ModelFit;
 use super::gapmap::{self, MapRow};
 use super::spec::DiagnosisPlan;
-use super::{Diagnosis, Fits, channel_label, points_of};
+use super::{Diagnosis, Fits, points_of};
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::plot::{Chart, Layer, PALETTE};
 use crate::sweep::parts::write_atomically;
@@ -199,7 +199,6 @@ fn heldout_plot(
                 hi.push(p.value + p.spread);
                 b.push(fits.base[f].values[k][i]);
                 c.push(best.map_or(f64::NAN, |(_, fs)| fs[f].values[k][i]));
-                let _ = channel_label(p);
             }
         }
     }

@@ -4,7 +4,7 @@
 
 use super::fit::ModelFit;
 use crate::calibrate::evaluate::build;
-use crate::metrics::channels::spectrum_channels;
+use crate::solver::channels::spectrum_channels;
 use crate::solver::{INPUT_AXES, linearise};
 
 /// Sensors compared (the occupant's body and the seat pan's apparent mass).

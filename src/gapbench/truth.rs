@@ -7,10 +7,10 @@
 use super::effects::OutOfLibrary;
 use crate::calibrate::evaluate::{gain_at, welch_segment_len};
 use crate::excitation::{AxisMotion, Excitation, SampledMotion};
-use crate::metrics::channels::spectrum_channels;
 use crate::metrics::spectral::transfer_estimate;
 use crate::model::{EhmParameters, Features, Posture, Subject, assemble_ehm};
 use crate::solver::batch::{Precision, run_batch};
+use crate::solver::channels::spectrum_channels;
 use crate::solver::{VariantStatus, solve_equilibrium};
 
 /// The time step of the truth runs (s) and the recording decimation.

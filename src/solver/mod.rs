@@ -4,6 +4,7 @@
 
 pub mod backend;
 pub mod batch;
+pub mod channels;
 pub mod dynamics;
 pub mod equilibrium;
 pub mod gpu;

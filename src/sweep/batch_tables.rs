@@ -3,9 +3,9 @@
 
 use super::job::Variant;
 use super::spec::SweepPlan;
-use crate::metrics::channels::spectrum_channels;
 use crate::metrics::spectral::transfer_estimate;
 use crate::output::parquet::{ColumnData, write_parquet};
+use crate::solver::channels::spectrum_channels;
 use crate::solver::{INPUT_AXES, OutputLayout, Recording, VariantStatus};
 use std::path::Path;
 

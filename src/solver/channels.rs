@@ -2,9 +2,9 @@
 //! quantity, output axis) is estimated from. Sweeps write spectra with these names and measured
 //! transfer functions are read with them, so a name means the same in both.
 
+use super::OutputLayout;
+use super::state::{Quantity, SURFACES};
 use crate::model::Model;
-use crate::solver::OutputLayout;
-use crate::solver::state::{Quantity, SURFACES};
 
 /// Sensors whose accelerations are reduced to spectra.
 pub const SPECTRUM_SENSORS: [&str; 6] = ["head", "head_forehead", "chest", "pelvis", "thigh_left", "thigh_right"];
