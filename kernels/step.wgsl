@@ -417,8 +417,8 @@ fn put(sample: u32, ch: u32, value: f32) {
     frames[(sample * header.n_channels + ch) * header.n_variants + variant] = value;
 }
 
-// Acceleration of sensor k's point in the seat frame, gravity included as an accelerometer reads it
-// (state.rs `write_frames`).
+// Absolute acceleration of sensor k's point in seat axes, gravity excluded: the link accelerations
+// carry −g (the gravity trick), and adding g back removes it (state.rs `write_frames`, the README).
 fn sensor_accel(k: u32, b: Base) -> vec3<f32> {
     let link = topology[header.topo_sensors + k];
     let point = param3(header.param_sensors + 3u * k);

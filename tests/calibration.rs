@@ -33,7 +33,7 @@ fn synthetic_calibration(dir: &Path, noise: f64) -> String {
     let mut params = ridesweep::model::EhmParameters::default();
     let mut posture = condition.posture.clone();
     for (n, v) in &truth {
-        ridesweep::calibrate::params::apply(n, *v, &mut params, &mut posture).unwrap();
+        ridesweep::model::parameters::apply(n, *v, &mut params, &mut posture).unwrap();
     }
     let model = ridesweep::model::assemble_ehm(condition.subject.clone(), posture, &params).unwrap();
     let eq = ridesweep::solver::solve_equilibrium(&model).unwrap();
@@ -117,7 +117,7 @@ fn calibration_recovers_known_parameters_within_their_uncertainty() {
     assert!(json["conditions"][0]["objective"].as_f64().unwrap() < 2.0, "χ²/n of 3 % noise ≈ 1");
     assert!(json["evaluations"].as_u64().unwrap() > 100);
     // The calibrated set loads, and sets what was fitted.
-    let set = ridesweep::calibrate::params::ParameterSet::load(&out.join("calibrated.toml")).unwrap();
+    let set = ridesweep::model::parameters::ParameterSet::load(&out.join("calibrated.toml")).unwrap();
     assert_eq!(set.parameters.len(), 3);
     let fit = ridesweep::output::parquet::read_parquet(&out.join("fit.parquet")).unwrap();
     assert_eq!(fit.height(), 120);
@@ -189,7 +189,7 @@ fn nonlinear_and_linearised_evaluations_agree_at_small_amplitude() {
     let plan = parse_calibration(path.to_str().unwrap(), &text).unwrap();
     let c = plan.conditions.iter().find(|c| c.id == "3").unwrap();
     let points: Vec<&ridesweep::calibrate::measured::Point> = plan.measured.of("3");
-    let input = ridesweep::calibrate::evaluate::ConditionInput::of(c, plan.time_step_s);
+    let input = ridesweep::calibrate::channels::ConditionInput::of(&c.excitation, plan.time_step_s);
     let linear = ridesweep::calibrate::evaluate::simulate_linear(&plan, c, &input, &[], &points).unwrap();
     let runner = ridesweep::solver::backend::Runner::Cpu;
     let nonlinear = ridesweep::calibrate::evaluate::simulate_nonlinear(&plan, &runner, c, &[vec![]], &points)

@@ -525,7 +525,7 @@ fn separate_arms_keep_the_mass_lighten_the_torso_and_rest_the_hands_on_the_thigh
 fn separate_arms_fit_small_and_large_occupants() {
     let ansur = ridesweep::population::AnsurDerived::built_in();
     for name in ["ansur_F05", "ansur_M95"] {
-        let subject = ridesweep::sweep::spec::named_subject(&ansur, name).unwrap();
+        let subject = ridesweep::population::named_subject(&ansur, name).unwrap();
         let mass = subject.mass_kg;
         let params =
             EhmParameters { features: Features::from_names(&["separate_arms"]).unwrap(), ..Default::default() };

@@ -4,8 +4,8 @@
 mod common;
 use common::{gpu_choice, or_skip};
 use ridesweep::metrics::iso2631::WeightedChannel;
-use ridesweep::metrics::streaming::evaluate_on_gpu;
 use ridesweep::metrics::weighting::{Weighting, WeightingFilter};
+use ridesweep::solver::gpu::iso2631::evaluate_on_gpu;
 use std::f64::consts::TAU;
 
 /// Every weighting on a broadband record (sines at 0.3–40 Hz and a shock), 30 s at 1 kHz, several

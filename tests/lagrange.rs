@@ -28,6 +28,23 @@ fn free_occupant_satisfies_lagranges_equations_in_a_large_rotation() {
     lagrange_residual(model, eq, 0.3, false);
 }
 
+/// The model's own link poses (`Topology::poses`, with which it places its contacts) are the position
+/// part of the dynamics' kinematics pass, bit for bit, in a general configuration far from nominal.
+#[test]
+fn model_link_poses_are_the_dynamics_kinematics() {
+    let model = m50("erect_high");
+    let dynamics = Dynamics::<f64>::new(&model);
+    let mut ws = Workspace::new(&dynamics);
+    let q: Vec<f64> = (0..model.dof_count()).map(|i| 0.3 * ((i as f64) * 1.7).sin()).collect();
+    let qd = vec![0.0; q.len()];
+    dynamics.kinematics(&mut ws, &q, &qd, Vec3::zero());
+    let poses = model.topology.poses(&q);
+    for i in 0..q.len() {
+        assert_eq!(poses.pos[i].0, ws.pos[i].0, "link {i} origin");
+        assert_eq!(poses.rot[i], ws.rot[i], "link {i} orientation");
+    }
+}
+
 fn lagrange_residual(
     mut model: ridesweep::model::Model,
     eq: ridesweep::solver::State<f64>,

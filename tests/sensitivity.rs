@@ -1,6 +1,6 @@
 //! Sensitivity analysis against analytic test functions.
 
-use ridesweep::study::sensitivity::{MorrisDesign, SaltelliDesign};
+use ridesweep::math::sensitivity::{MorrisDesign, SaltelliDesign};
 use std::f64::consts::PI;
 
 /// The Ishigami function (a = 7, b = 0.1) on [−π, π]³, whose Sobol indices are known in closed form:

@@ -101,10 +101,10 @@ fn seat_design_variables_set_the_contacts_and_keep_the_weight_carried() {
         "",
     );
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
-    let keys = ridesweep::sweep::job::expand(&plan);
+    let keys = ridesweep::sweep::variant::expand(&plan);
     assert_eq!(keys.len(), 4);
     for (id, key) in keys.iter().enumerate() {
-        let v = ridesweep::sweep::job::build_variant(&plan, id as u64, *key).unwrap();
+        let v = ridesweep::sweep::variant::build_variant(&plan, id as u64, *key).unwrap();
         let get = |name: &str| v.seat.values.iter().find(|(k, _)| k == name).unwrap().1;
         let (k, angle) = (get("buttock_stiffness_n_per_m"), get("backrest_angle_deg"));
         let buttock = v.model.contacts.iter().find(|c| c.name.contains("buttock")).unwrap();
@@ -127,7 +127,7 @@ fn seat_design_variables_set_the_contacts_and_keep_the_weight_carried() {
 fn the_seed000_matrix_has_36_cases() {
     let (_, plan) = parse_sweep("seed000_test_matrix.toml", &sweep_text("seed000_test_matrix.toml")).unwrap();
     assert_eq!(plan.excitations.len(), 18);
-    assert_eq!(ridesweep::sweep::job::expand(&plan).len(), 36);
+    assert_eq!(ridesweep::sweep::variant::expand(&plan).len(), 36);
     let labels: Vec<&str> = plan.excitations.iter().map(|(l, _)| l.as_str()).collect();
     assert!(labels.contains(&"sine_dwell amplitude_g=0.1 axis=x frequency_hz=3.0"), "{labels:?}");
     let three_hz: Vec<&&str> = labels.iter().filter(|l| l.contains("frequency_hz=3.0")).collect();
@@ -236,7 +236,7 @@ fn a_run_writes_plots_and_a_rerun_recording() {
     let out = dir.path().join("r");
     let rrd = dir.path().join("r.rrd");
     let mut options = ridesweep::sweep::RunOptions::cpu();
-    options.rerun = Some(ridesweep::output::rerun_log::RerunTarget::File(rrd.clone()));
+    options.rerun = Some(ridesweep::sweep::rerun::RerunTarget::File(rrd.clone()));
     options.rerun_variants = vec![1];
     ridesweep::sweep::run_job(&plan, &text, &out, &options, &mut |_| {}).unwrap();
     let svg = std::fs::read_to_string(out.join("plots/transmissibility_head_z_excitation_0.svg")).unwrap();

@@ -6,6 +6,7 @@
 //! Seed 000 measured the head at the forehead: the `head_forehead` sensor. Its yaw term takes the head's
 //! yaw relative to the seat (degrees) for the head–neck (C0–C1) yaw angle the paper names.
 
+use super::channels::{ConditionInput, HEAD_SENSOR, find_channel};
 use super::measured::{MeasuredKind, Point};
 use super::spec::{CalibrationPlan, Condition};
 use crate::metrics::fit::{SEED001_FIT_BANDS_HZ, seed000_objective, seed001_criterion};
@@ -16,29 +17,6 @@ use crate::solver::backend::Runner;
 use crate::solver::state::Quantity;
 use crate::solver::{LinearModel, OutputLayout, State, linearise, solve_equilibrium};
 use rayon::prelude::*;
-
-/// The sensor seed 000's head accelerations are compared with.
-pub const HEAD_SENSOR: &str = "head_forehead";
-
-/// What a condition's excitation contributes, computed once.
-#[derive(Clone, Debug)]
-pub struct ConditionInput {
-    /// The dominant input axis (0–5).
-    pub axis: usize,
-    /// The input's acceleration amplitude over the analysis window (m/s² or rad/s²).
-    pub amplitude: f64,
-}
-
-impl ConditionInput {
-    pub fn of(condition: &Condition, time_step_s: f64) -> ConditionInput {
-        let motion = condition.excitation.sample(time_step_s);
-        let axis = motion.dominant_axis();
-        let amplitude = motion.axis(axis).map_or(0.0, |m| {
-            m.acceleration[motion.analysis_start..motion.analysis_end].iter().fold(0.0, |a: f64, v| a.max(v.abs()))
-        });
-        ConditionInput { axis, amplitude }
-    }
-}
 
 /// Simulated values at the points, and the head's peak yaw (degrees).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -52,36 +30,11 @@ pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f6
     let mut params = EhmParameters { features: c.features.clone(), ..Default::default() };
     let mut posture = c.posture.clone();
     for (name, v) in values {
-        super::params::apply(name, *v, &mut params, &mut posture)?;
+        crate::model::parameters::apply(name, *v, &mut params, &mut posture)?;
     }
     let model = assemble_ehm(c.subject.clone(), posture, &params).map_err(|e| e.to_string())?;
     let eq = solve_equilibrium(&model).map_err(|e| e.to_string())?;
     Ok((model, eq.state))
-}
-
-/// The model channel a measured point reads, and whether its gain is the channel's times ω (an
-/// angular velocity reported as angular acceleration). A transfer function's sensor, quantity and
-/// axis are those of `spectra.parquet` (`solver::channels`); a dwell peak is seed 000's forehead.
-pub fn point_channel(model: &Model, kind: MeasuredKind, p: &Point, input_axis: usize) -> Option<(usize, bool)> {
-    let spectra = crate::solver::channels::spectrum_channels(model, input_axis);
-    find_channel(&OutputLayout::new(model), &spectra, kind, p)
-}
-
-fn find_channel(
-    layout: &OutputLayout,
-    spectra: &[crate::solver::channels::SpectrumChannel],
-    kind: MeasuredKind,
-    p: &Point,
-) -> Option<(usize, bool)> {
-    if kind == MeasuredKind::DwellPeaks {
-        let k = ["x", "y", "z"].iter().position(|a| *a == p.axis)?;
-        let sensor = if p.sensor == "head" { HEAD_SENSOR } else { p.sensor.as_str() };
-        return layout.find(sensor, Quantity::Accel, k).map(|c| (c, false));
-    }
-    spectra
-        .iter()
-        .find(|c| c.sensor == p.sensor && c.quantity == p.quantity && c.output_axis == p.axis)
-        .map(|c| (c.channel, c.differentiate))
 }
 
 fn channels_of(

@@ -5,9 +5,9 @@
 //! time-domain to linearised values at a reference point (output space mapping: Bandler et al. 2004,
 //! "Space mapping: the state of the art"; at the reference point it equals the time-domain solver).
 
+use super::channels::ConditionInput;
 use super::evaluate::{
-    ConditionInput, Simulated, chi_squared, evaluate_linear, linear_model_of, objective, same_occupant,
-    simulate_nonlinear,
+    Simulated, chi_squared, evaluate_linear, linear_model_of, objective, same_occupant, simulate_nonlinear,
 };
 use super::measured::Point;
 use super::optim;
@@ -92,7 +92,7 @@ impl<'a> Fitter<'a> {
         let evaluation = if plan.nonlinear { Evaluation::TimeDomain } else { Evaluation::Linearised };
         Fitter {
             plan,
-            inputs: plan.conditions.iter().map(|c| ConditionInput::of(c, plan.time_step_s)).collect(),
+            inputs: plan.conditions.iter().map(|c| ConditionInput::of(&c.excitation, plan.time_step_s)).collect(),
             points: plan.conditions.iter().map(|c| plan.measured.of(&c.id).into_iter().cloned().collect()).collect(),
             runner,
             evaluations: 0,

@@ -8,11 +8,11 @@
 //! inverse Hessian of χ²/2 plus the priors, at the optimum), parameters at a bound, and the number of
 //! model evaluations and the time taken.
 
+pub mod channels;
 pub mod evaluate;
 pub mod fitting;
 pub mod measured;
 pub mod optim;
-pub mod params;
 pub mod spec;
 
 use evaluate::{chi_squared, objective};
@@ -212,10 +212,13 @@ fn write_outputs(
     report: &CalibrationReport,
     out_dir: &Path,
 ) -> anyhow::Result<()> {
+    use crate::output::atomic::write_atomically;
     use crate::output::parquet::{ColumnData, write_parquet};
-    use crate::sweep::parts::write_atomically;
     write_atomically(&out_dir.join("calibration.json"), serde_json::to_string_pretty(report)?.as_bytes())?;
-    let mut set = params::ParameterSet { source: format!("ridesweep calibrate: {}", plan.name), ..Default::default() };
+    let mut set = crate::model::parameters::ParameterSet {
+        source: format!("ridesweep calibrate: {}", plan.name),
+        ..Default::default()
+    };
     // The report's parameters are the final ones: shared values (fixed from the preliminary stage in a
     // two-stage protocol) and per-condition values.
     for v in &report.parameters {

@@ -5,8 +5,8 @@
 
 use super::measured::{Measured, MeasuredKind};
 use crate::excitation::Excitation;
+use crate::math::sampling::UnitRange;
 use crate::model::{Posture, Subject};
-use crate::sweep::design::UnitRange;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -210,7 +210,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     let mut conditions = Vec::new();
     for (i, c) in spec.conditions.iter().enumerate() {
         let key = format!("conditions[{i}] (id {})", c.id);
-        let subject = crate::sweep::spec::named_subject(&ansur, &c.subject);
+        let subject = crate::population::named_subject(&ansur, &c.subject);
         if subject.is_none() {
             problems.push(format!(
                 "{key}.subject: \"{}\" is not a known subject; valid: M50, ansur_F05 … ansur_M95",
@@ -262,7 +262,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     let mut parameters = Vec::new();
     for (i, p) in spec.parameters.iter().enumerate() {
         let key = format!("parameters[{i}] ({})", p.name);
-        if let Err(e) = super::params::check_name(&p.name) {
+        if let Err(e) = crate::model::parameters::check_name(&p.name) {
             problems.push(format!("{key}.name: {e}"));
         }
         let extrinsic = match p.group.as_str() {
@@ -365,9 +365,9 @@ fn channel_problems(measured: &Measured, conditions: &[Condition], time_step_s: 
     for c in conditions {
         let params = crate::model::EhmParameters { features: c.features.clone(), ..Default::default() };
         let Ok(model) = crate::model::assemble_ehm(c.subject.clone(), c.posture.clone(), &params) else { continue };
-        let axis = super::evaluate::ConditionInput::of(c, time_step_s).axis;
+        let axis = super::channels::ConditionInput::of(&c.excitation, time_step_s).axis;
         for p in measured.of(&c.id) {
-            if super::evaluate::point_channel(&model, measured.kind, p, axis).is_none() {
+            if super::channels::point_channel(&model, measured.kind, p, axis).is_none() {
                 let valid: Vec<String> = crate::solver::channels::spectrum_channels(&model, axis)
                     .iter()
                     .map(|s| format!("{} {} {}", s.sensor, s.quantity, s.output_axis))

@@ -174,7 +174,7 @@ mod tests {
                 for v in [q.min, q.max] {
                     let mut params = crate::model::EhmParameters { features: on.clone(), ..Default::default() };
                     let mut posture = crate::model::Posture::erect_high();
-                    crate::calibrate::params::apply(&q.name, v, &mut params, &mut posture).unwrap();
+                    crate::model::parameters::apply(&q.name, v, &mut params, &mut posture).unwrap();
                     assert!(
                         params.features.problems().is_empty(),
                         "{} = {v}: {:?}",

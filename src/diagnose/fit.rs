@@ -9,8 +9,8 @@ use super::spec::Fold;
 use crate::calibrate::evaluate::{Simulated, log_chi_squared};
 use crate::calibrate::fitting::{Evaluation, Fitter, Problem, Slot};
 use crate::calibrate::spec::{CalibrationPlan, FitParameter};
+use crate::math::sampling::UnitRange;
 use crate::solver::backend::Runner;
-use crate::sweep::design::UnitRange;
 
 /// A fitted model on one fold.
 #[derive(Clone, Debug)]
@@ -77,7 +77,7 @@ pub fn starts_of(plan: &CalibrationPlan, base_u: &[f64]) -> [Vec<f64>; 2] {
 fn default_value(c: &crate::calibrate::spec::Condition, name: &str) -> Option<f64> {
     if let Some(dof) = name.strip_prefix("gain.").and_then(|g| g.strip_suffix(".kp")) {
         let (joint, primitive) = dof.split_once('.')?;
-        return Some(crate::model::assemble::default_gains(joint, primitive).kp);
+        return Some(crate::model::ehm_parameters::default_gains(joint, primitive).kp);
     }
     let path = name.strip_prefix("feature.")?;
     let (feature, parameter) = path.split_once('.')?;

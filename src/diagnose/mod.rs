@@ -24,7 +24,8 @@ pub mod separate;
 pub mod spec;
 pub mod stats;
 
-use crate::calibrate::evaluate::{ConditionInput, log_residual};
+use crate::calibrate::channels::ConditionInput;
+use crate::calibrate::evaluate::log_residual;
 use crate::calibrate::fitting::{Evaluation, Fitter, Problem, Slot};
 use crate::calibrate::measured::Point;
 use candidates::Candidate;
@@ -600,5 +601,9 @@ fn verdict(plan: &DiagnosisPlan, base: &BaseFit, scores: &[CandidateScore]) -> (
 
 /// The input axis of every condition.
 pub fn input_axes(plan: &DiagnosisPlan) -> Vec<usize> {
-    plan.calibration.conditions.iter().map(|c| ConditionInput::of(c, plan.calibration.time_step_s).axis).collect()
+    plan.calibration
+        .conditions
+        .iter()
+        .map(|c| ConditionInput::of(&c.excitation, plan.calibration.time_step_s).axis)
+        .collect()
 }

@@ -6,9 +6,9 @@ use super::fit::ModelFit;
 use super::gapmap::{self, MapRow};
 use super::spec::DiagnosisPlan;
 use super::{Diagnosis, Fits, points_of};
+use crate::output::atomic::write_atomically;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::plot::{Chart, Layer, PALETTE};
-use crate::sweep::parts::write_atomically;
 use std::path::Path;
 
 /// The fits of the named candidate (or pair).

@@ -187,10 +187,10 @@ pub fn write_case(
         }
     }
     log(&format!("{}: measured {} conditions over {fewest} or more subjects", case.id, CONDITIONS.len()));
-    crate::sweep::parts::write_atomically(&dir.join("measured.csv"), csv.as_bytes())?;
+    crate::output::atomic::write_atomically(&dir.join("measured.csv"), csv.as_bytes())?;
     seal(case, dir)?;
     let path = dir.join("diag.toml");
-    crate::sweep::parts::write_atomically(&path, diagnosis_file(bench, case, fewest)?.as_bytes())?;
+    crate::output::atomic::write_atomically(&path, diagnosis_file(bench, case, fewest)?.as_bytes())?;
     Ok(path)
 }
 
@@ -262,10 +262,13 @@ fn seal(case: &Case, dir: &Path) -> anyhow::Result<()> {
     let truth = serde_json::to_string(&case.truth)?;
     let commitment = commitment(&salt, &truth);
     let sealed = serde_json::json!({ "case": case.id, "blake3_commitment": commitment });
-    crate::sweep::parts::write_atomically(&dir.join("sealed.json"), serde_json::to_string_pretty(&sealed)?.as_bytes())?;
+    crate::output::atomic::write_atomically(
+        &dir.join("sealed.json"),
+        serde_json::to_string_pretty(&sealed)?.as_bytes(),
+    )?;
     let hidden =
         serde_json::json!({ "salt": salt.iter().map(|b| format!("{b:02x}")).collect::<String>(), "truth": truth });
-    crate::sweep::parts::write_atomically(&dir.join("truth.sealed"), hidden.to_string().as_bytes())
+    crate::output::atomic::write_atomically(&dir.join("truth.sealed"), hidden.to_string().as_bytes())
 }
 
 fn commitment(salt: &[u8], truth: &str) -> String {

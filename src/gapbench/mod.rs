@@ -53,7 +53,7 @@ pub fn run_bench(bench: &Bench, out: &Path, only: Option<&str>, log: &mut dyn Fn
             s.rank_of_truth.map_or("-".into(), |r| r.to_string()),
             s.wall_s
         ));
-        crate::sweep::parts::write_atomically(&done, serde_json::to_string_pretty(&s)?.as_bytes())?;
+        crate::output::atomic::write_atomically(&done, serde_json::to_string_pretty(&s)?.as_bytes())?;
         scored.push(s);
     }
     let scores = score::scores(&scored, started.elapsed().as_secs_f64());
@@ -63,7 +63,7 @@ pub fn run_bench(bench: &Bench, out: &Path, only: Option<&str>, log: &mut dyn Fn
 
 fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> anyhow::Result<()> {
     use crate::output::parquet::{ColumnData, write_parquet};
-    crate::sweep::parts::write_atomically(&out.join("scores.json"), serde_json::to_string_pretty(s)?.as_bytes())?;
+    crate::output::atomic::write_atomically(&out.join("scores.json"), serde_json::to_string_pretty(s)?.as_bytes())?;
     let col = |f: &dyn Fn(&CaseScore) -> String| ColumnData::Str(cases.iter().map(f).collect());
     let num = |f: &dyn Fn(&CaseScore) -> f64| ColumnData::F64(cases.iter().map(f).collect());
     write_parquet(
@@ -89,7 +89,7 @@ fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> 
         ],
     )?;
     power_plot(s, &out.join("power.svg"))?;
-    crate::sweep::parts::write_atomically(&out.join("report.md"), markdown(bench, cases, s).as_bytes())
+    crate::output::atomic::write_atomically(&out.join("report.md"), markdown(bench, cases, s).as_bytes())
 }
 
 fn power_plot(s: &Scores, path: &Path) -> anyhow::Result<()> {

@@ -146,7 +146,7 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
     }
     let ansur = crate::population::AnsurDerived::built_in();
     for (i, b) in spec.stature_band.iter().enumerate() {
-        if crate::sweep::spec::named_subject(&ansur, &format!("ansur_{b}")).is_none() {
+        if crate::population::named_subject(&ansur, &format!("ansur_{b}")).is_none() {
             problems.push(format!("stature_band[{i}] = \"{b}\" is not valid; valid: a percentile subject like M30"));
         }
     }

@@ -99,7 +99,7 @@ fn occupants(
             let mut params = EhmParameters { features: features.clone(), ..Default::default() };
             let mut posture = Posture::by_name(posture).expect("a built-in posture");
             for (n, v) in assignments {
-                crate::calibrate::params::apply(n, *v, &mut params, &mut posture).ok()?;
+                crate::model::parameters::apply(n, *v, &mut params, &mut posture).ok()?;
             }
             let model = assemble_ehm(s.clone(), posture, &params).ok()?;
             let eq = solve_equilibrium(&model).ok()?;

@@ -1,8 +1,12 @@
-//! Small numeric building blocks shared by the solvers: the [`Real`] scalar trait (f32, f64 and a
-//! flop-counting f64), 3-vectors and 3×3 matrices, and the spatial (6-D) algebra of rigid-body dynamics.
+//! Small numeric building blocks: the [`Real`] scalar trait (f32, f64 and a flop-counting f64),
+//! 3-vectors and 3×3 matrices, the spatial (6-D) algebra of rigid-body dynamics, and the samplers of
+//! the unit hypercube (Latin hypercube, Sobol sequences, the Morris and Saltelli designs with their
+//! sensitivity estimators).
 
 pub mod real;
 pub mod sampling;
+pub mod sensitivity;
+pub mod sobol;
 pub mod spatial;
 pub mod vec3;
 

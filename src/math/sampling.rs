@@ -19,6 +19,40 @@ pub fn latin_hypercube(n: usize, d: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>
     (0..n).map(|i| (0..d).map(|k| (strata[k][i] as f64 + rng.random::<f64>()) / n as f64).collect()).collect()
 }
 
+/// A range mapped from the unit interval, linearly or logarithmically (designs, calibration bounds).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UnitRange {
+    pub min: f64,
+    pub max: f64,
+    pub log: bool,
+}
+
+impl UnitRange {
+    /// The value at `u` ∈ [0, 1].
+    pub fn value(&self, u: f64) -> f64 {
+        if self.log {
+            (self.min.ln() + u * (self.max / self.min).ln()).exp()
+        } else {
+            self.min + u * (self.max - self.min)
+        }
+    }
+
+    /// d value / d u at `u`.
+    pub fn slope(&self, u: f64) -> f64 {
+        if self.log { self.value(u) * (self.max / self.min).ln() } else { self.max - self.min }
+    }
+
+    /// The `u` ∈ [0, 1] of `value` (clamped to the range): the inverse of [`UnitRange::value`].
+    pub fn unit(&self, value: f64) -> f64 {
+        let u = if self.log {
+            (value.max(self.min) / self.min).ln() / (self.max / self.min).ln()
+        } else {
+            (value - self.min) / (self.max - self.min)
+        };
+        u.clamp(0.0, 1.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -269,6 +269,30 @@ impl Default for Features {
 }
 
 impl Features {
+    /// These features with `value` set at `path` (`feature.parameter`), the feature turned on at its
+    /// defaults first if it is off.
+    pub fn with_parameter(&self, path: &str, value: f64) -> Result<Features, String> {
+        let (feature, parameter) = path.split_once('.').ok_or_else(|| {
+            format!("\"{path}\" is not feature.parameter (for example muscle_tension.stiffness_factor)")
+        })?;
+        let mut f = self.clone();
+        let mut json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
+        if json.get(feature).is_none_or(|v| v.is_null()) {
+            f.set(feature, true)?;
+            json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
+        }
+        let table = json
+            .get_mut(feature)
+            .and_then(|v| v.as_object_mut())
+            .ok_or_else(|| format!("feature \"{feature}\" has no parameters"))?;
+        if !table.contains_key(parameter) {
+            let valid: Vec<&String> = table.keys().collect();
+            return Err(format!("\"{parameter}\" is not a parameter of {feature}; valid: {valid:?}"));
+        }
+        table.insert(parameter.to_string(), serde_json::json!(value));
+        serde_json::from_value(json).map_err(|e| e.to_string())
+    }
+
     /// The reference features changed by a list of names: `muscle_tension` turns a feature on at its
     /// defaults, `no_spine_compression` turns one off.
     pub fn from_names<S: AsRef<str>>(names: &[S]) -> Result<Features, String> {

@@ -4,16 +4,22 @@
 
 pub mod arms;
 pub mod assemble;
+mod contacts;
+pub mod ehm_parameters;
 mod elements;
 mod error;
 pub mod features;
+mod geometry;
+pub mod parameters;
 pub mod posture;
 pub mod reference;
 pub mod scaling;
+pub mod seat;
 pub mod tables;
 pub mod topology;
 
-pub use assemble::{ContactParameters, EhmParameters, JointGains, ShearMode, assemble_ehm};
+pub use assemble::assemble_ehm;
+pub use ehm_parameters::{ContactParameters, EhmParameters, JointGains, ShearMode};
 pub use elements::{ContactElement, FoamLaw, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
 pub use error::ModelError;
 pub use features::Features;

@@ -7,6 +7,7 @@
 //! `axis` by `q` (m). The one generic stepper in `solver::dynamics` walks these rows.
 
 use super::ModelError;
+use crate::math::{Mat3, Vec3};
 
 /// The 1-DOF joint primitive of a link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -129,7 +130,47 @@ pub struct Topology {
     pub bodies: Vec<BodyPlacement>,
 }
 
+/// The pose of every link at joint coordinates `q`: its orientation (link → seat axes) and its
+/// origin (seat frame, m). The same composition as the position part of `solver::dynamics`'
+/// kinematics pass (a test there holds them together); the model places its contacts with it.
+pub struct LinkPoses {
+    pub rot: Vec<Mat3<f64>>,
+    pub pos: Vec<Vec3<f64>>,
+}
+
+impl LinkPoses {
+    /// The seat-frame position (m) of `point_m`, given in link `link`'s frame.
+    pub fn point(&self, link: usize, point_m: Vec3<f64>) -> Vec3<f64> {
+        self.pos[link] + self.rot[link].mul_vec(point_m)
+    }
+
+    /// The seat-frame point `p_m` in link `link`'s frame (m).
+    pub fn local(&self, link: usize, p_m: Vec3<f64>) -> Vec3<f64> {
+        self.rot[link].tr_mul_vec(p_m - self.pos[link])
+    }
+}
+
 impl Topology {
+    /// The links' poses at joint coordinates `q` (rad for revolute rows, m for prismatic ones).
+    pub fn poses(&self, q: &[f64]) -> LinkPoses {
+        let n = self.links.len();
+        let mut poses = LinkPoses { rot: Vec::with_capacity(n), pos: Vec::with_capacity(n) };
+        for (i, l) in self.links.iter().enumerate() {
+            let (axis, origin) = (Vec3(l.axis), Vec3(l.origin_in_parent_m));
+            let (rot_p, pos_p) = match l.parent {
+                Some(p) => (poses.rot[p], poses.pos[p]),
+                None => (Mat3::identity(), Vec3::zero()),
+            };
+            let (rot, r) = match l.kind {
+                JointKind::Prismatic => (rot_p, origin + axis.scale(q[i])),
+                JointKind::Revolute => (rot_p.mul_mat(&Mat3::rotation(axis, q[i])), origin),
+            };
+            poses.rot.push(rot);
+            poses.pos.push(pos_p + rot_p.mul_vec(r));
+        }
+        poses
+    }
+
     /// Adds a link and returns its index.
     pub fn push(&mut self, link: Link) -> usize {
         if let Some(p) = link.parent {

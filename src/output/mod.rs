@@ -1,6 +1,7 @@
-//! Writers of run outputs: Parquet tables (polars) and the run manifest.
+//! Writers of run outputs: Parquet tables (polars) and atomic writes.
 
+pub mod atomic;
 pub mod parquet;
-pub mod rerun_log;
 
+pub use atomic::write_atomically;
 pub use parquet::write_parquet;

@@ -25,7 +25,7 @@ pub fn write_parquet<S: AsRef<str>>(path: &Path, columns: Vec<(S, ColumnData)>) 
         .collect();
     let mut df = DataFrame::new_infer_height(cols)
         .map_err(|e| anyhow::anyhow!("{}: cannot build the table: {e}", path.display()))?;
-    let tmp = crate::sweep::parts::temporary(path);
+    let tmp = crate::output::atomic::temporary(path);
     let file = std::fs::File::create(&tmp).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the file: {e}; check that the output folder is writable", path.display())
     })?;

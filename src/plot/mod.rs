@@ -308,7 +308,7 @@ impl Chart {
 
     /// Writes the chart to `path` (through a temporary name).
     pub fn write(&self, path: &std::path::Path) -> anyhow::Result<()> {
-        crate::sweep::parts::write_atomically(path, self.to_svg().as_bytes())
+        crate::output::atomic::write_atomically(path, self.to_svg().as_bytes())
     }
 }
 

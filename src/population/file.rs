@@ -346,7 +346,7 @@ fn design_scores(
     bands: usize,
     (p_lo, p_hi): (f64, f64),
     rng: &mut ChaCha8Rng,
-    sobol: &mut super::sobol::Sobol,
+    sobol: &mut crate::math::sobol::Sobol,
 ) -> Vec<[f64; 3]> {
     let normal = |rng: &mut ChaCha8Rng| normal_quantile(rng.random::<f64>().clamp(1e-12, 1.0 - 1e-12));
     match design {
@@ -379,7 +379,7 @@ fn sample_normal(mvns: &[MultivariateNormal<3>; 2], spec: &SampleSpec, (lo, hi):
         let mvn = &mvns[salt as usize];
         let seed = spec.seed.wrapping_mul(2).wrapping_add(salt);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut sobol = super::sobol::Sobol::new(3, Some(seed));
+        let mut sobol = crate::math::sobol::Sobol::new(3, Some(seed));
         // The stature range in probability, for the stratified design.
         let probability = |x: f64| {
             if x.is_finite() {

@@ -104,6 +104,25 @@ pub fn percentile_subject(stats: &AnsurDerived, sex: Sex, percent: f64) -> Resul
     })
 }
 
+/// A subject by name: `M50` is seed 001's 50th-percentile male (1.76 m, 75.3 kg), the model's reference;
+/// `ansur_F05`, `ansur_M95` … are ANSUR II percentile subjects (stature at the percentile, mass and
+/// sitting height at their means given it).
+pub fn named_subject(ansur: &AnsurDerived, name: &str) -> Option<Subject> {
+    if name == "M50" {
+        return Some(Subject::ehm_m50());
+    }
+    let rest = name.strip_prefix("ansur_")?;
+    let sex = match rest.chars().next()? {
+        'F' => crate::model::Sex::Female,
+        'M' => crate::model::Sex::Male,
+        _ => return None,
+    };
+    let percent: u32 = rest[1..].parse().ok().filter(|p| (1..=99).contains(p) && rest.len() == 3)?;
+    let mut subject = percentile_subject(ansur, sex, percent as f64).ok()?;
+    subject.label = name.to_string();
+    Some(subject)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

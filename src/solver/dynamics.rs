@@ -8,7 +8,8 @@
 //! and origin acceleration only). Link velocities are therefore absolute (inertial) velocities expressed
 //! in link axes; contact damping uses the velocity relative to the seat.
 //!
-//! The WGSL kernel (GPU issue) is to be a line-by-line port of this file.
+//! `kernels/step.wgsl` mirrors this file function by function, on the layouts of `solver::gpu::layout`;
+//! the parity tests (`tests/gpu_parity.rs`) hold the two together.
 
 use crate::math::{ArticulatedInertia, Force6, Mat3, Motion6, Real, Vec3};
 use crate::model::{Model, ShearLaw, Surface};
@@ -166,7 +167,7 @@ pub struct Workspace<T> {
 impl<T: Real> Workspace<T> {
     pub fn new(dynamics: &Dynamics<T>) -> Self {
         let n = dynamics.links.len();
-        let nc = dynamics.contacts.len();
+        let n_contacts = dynamics.contacts.len();
         Workspace {
             e: vec![Mat3::identity(); n],
             r: vec![Vec3::zero(); n],
@@ -182,8 +183,8 @@ impl<T: Real> Workspace<T> {
             a: vec![Motion6::zero(); n],
             tau: vec![T::zero(); n],
             fext: vec![Force6::zero(); n],
-            contact_force: vec![Vec3::zero(); nc],
-            contact_normal_force: vec![T::zero(); nc],
+            contact_force: vec![Vec3::zero(); n_contacts],
+            contact_normal_force: vec![T::zero(); n_contacts],
             qdd: vec![T::zero(); n],
         }
     }

@@ -62,15 +62,15 @@ impl<T: Real> Stepper<T> {
     pub fn new(dynamics: Dynamics<T>) -> Self {
         let ws = Workspace::new(&dynamics);
         let n = dynamics.dof_count();
-        let nc = dynamics.controllers.len();
+        let n_controllers = dynamics.controllers.len();
         let zeros = |m: usize| [vec![T::zero(); m], vec![T::zero(); m], vec![T::zero(); m], vec![T::zero(); m]];
         let stage = State {
             q: vec![T::zero(); n],
             qd: vec![T::zero(); n],
-            z: vec![T::zero(); nc],
+            z: vec![T::zero(); n_controllers],
             anchors: vec![crate::math::Vec3::zero(); dynamics.contacts.len()],
         };
-        Stepper { dynamics, ws, kq: zeros(n), kqd: zeros(n), kz: zeros(nc), stage }
+        Stepper { dynamics, ws, kq: zeros(n), kqd: zeros(n), kz: zeros(n_controllers), stage }
     }
 
     /// Evaluates the derivative at `state` (stage 1 of a step); afterwards the workspace holds the
@@ -88,7 +88,7 @@ impl<T: Real> Stepper<T> {
         let half = T::from_f64(0.5);
         let sixth = T::from_f64(1.0 / 6.0);
         let n = state.q.len();
-        let nc = state.z.len();
+        let n_controllers = state.z.len();
         self.stage.anchors.copy_from_slice(&state.anchors);
         for s in 1..4 {
             let f = if s == 3 { h } else { h * half };
@@ -96,7 +96,7 @@ impl<T: Real> Stepper<T> {
                 self.stage.q[i] = state.q[i] + f * self.kq[s - 1][i];
                 self.stage.qd[i] = state.qd[i] + f * self.kqd[s - 1][i];
             }
-            for k in 0..nc {
+            for k in 0..n_controllers {
                 self.stage.z[k] = state.z[k] + f * self.kz[s - 1][k];
             }
             let base = if s == 3 { b_end } else { b_mid };
@@ -110,7 +110,7 @@ impl<T: Real> Stepper<T> {
             state.q[i] += h * sixth * (self.kq[0][i] + two * self.kq[1][i] + two * self.kq[2][i] + self.kq[3][i]);
             state.qd[i] += h * sixth * (self.kqd[0][i] + two * self.kqd[1][i] + two * self.kqd[2][i] + self.kqd[3][i]);
         }
-        for k in 0..nc {
+        for k in 0..n_controllers {
             state.z[k] += h * sixth * (self.kz[0][k] + two * self.kz[1][k] + two * self.kz[2][k] + self.kz[3][k]);
         }
     }

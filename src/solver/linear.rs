@@ -32,18 +32,18 @@ struct Evaluator {
     surfaces: Vec<Option<usize>>,
     anchors: Vec<Vec3<f64>>,
     n: usize,
-    nc: usize,
+    n_controllers: usize,
     gravity_mps2: f64,
 }
 
 impl Evaluator {
     fn eval(&mut self, x: &DVector<f64>, u: &[f64; 6]) -> (DVector<f64>, DVector<f64>) {
-        let (n, nc) = (self.n, self.nc);
+        let (n, n_controllers) = (self.n, self.n_controllers);
         let q = &x.as_slice()[..n];
         let qd = &x.as_slice()[n..2 * n];
-        let z = &x.as_slice()[2 * n..2 * n + nc];
-        let th = &x.as_slice()[2 * n + nc..2 * n + nc + 3];
-        let om = &x.as_slice()[2 * n + nc + 3..];
+        let z = &x.as_slice()[2 * n..2 * n + n_controllers];
+        let th = &x.as_slice()[2 * n + n_controllers..2 * n + n_controllers + 3];
+        let om = &x.as_slice()[2 * n + n_controllers + 3..];
         let r = Mat3::rotation(Vec3::new(0.0, 0.0, 1.0), th[2])
             .mul_mat(&Mat3::rotation(Vec3::new(0.0, 1.0, 0.0), th[1]))
             .mul_mat(&Mat3::rotation(Vec3::new(1.0, 0.0, 0.0), th[0]));
@@ -53,15 +53,15 @@ impl Evaluator {
             ang_acc_radps2: Vec3::new(u[3], u[4], u[5]),
             gravity_mps2: r.tr_mul_vec(Vec3::new(0.0, 0.0, -self.gravity_mps2)),
         };
-        let mut zd = vec![0.0; nc];
+        let mut zd = vec![0.0; n_controllers];
         let mut anchors = self.anchors.clone();
         self.dynamics.derivative(&mut self.ws, q, qd, z, &mut anchors, &base, false, &mut zd);
         let mut xdot = DVector::zeros(x.len());
         xdot.as_mut_slice()[..n].copy_from_slice(qd);
         xdot.as_mut_slice()[n..2 * n].copy_from_slice(&self.ws.qdd);
-        xdot.as_mut_slice()[2 * n..2 * n + nc].copy_from_slice(&zd);
-        xdot.as_mut_slice()[2 * n + nc..2 * n + nc + 3].copy_from_slice(om);
-        xdot.as_mut_slice()[2 * n + nc + 3..].copy_from_slice(&u[3..]);
+        xdot.as_mut_slice()[2 * n..2 * n + n_controllers].copy_from_slice(&zd);
+        xdot.as_mut_slice()[2 * n + n_controllers..2 * n + n_controllers + 3].copy_from_slice(om);
+        xdot.as_mut_slice()[2 * n + n_controllers + 3..].copy_from_slice(&u[3..]);
         let mut frame = [Vec::new()];
         self.dynamics.write_frames(&self.ws, qd, &base, &self.surfaces, &mut frame);
         let [frame] = frame;
@@ -75,14 +75,21 @@ pub fn linearise(model: &Model, state: &State<f64>) -> LinearModel {
     let ws = Workspace::new(&dynamics);
     let surfaces = dynamics.contact_surfaces();
     let n = model.dof_count();
-    let nc = model.controllers.len();
-    let mut ev =
-        Evaluator { dynamics, ws, surfaces, anchors: state.anchors.clone(), n, nc, gravity_mps2: model.gravity_mps2 };
-    let nx = 2 * n + nc + 6;
+    let n_controllers = model.controllers.len();
+    let mut ev = Evaluator {
+        dynamics,
+        ws,
+        surfaces,
+        anchors: state.anchors.clone(),
+        n,
+        n_controllers,
+        gravity_mps2: model.gravity_mps2,
+    };
+    let nx = 2 * n + n_controllers + 6;
     let mut x0 = DVector::zeros(nx);
     x0.as_mut_slice()[..n].copy_from_slice(&state.q);
     x0.as_mut_slice()[n..2 * n].copy_from_slice(&state.qd);
-    x0.as_mut_slice()[2 * n..2 * n + nc].copy_from_slice(&state.z);
+    x0.as_mut_slice()[2 * n..2 * n + n_controllers].copy_from_slice(&state.z);
     let u0 = [0.0; 6];
     let (_, y0) = ev.eval(&x0, &u0);
     let ny = y0.len();

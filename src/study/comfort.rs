@@ -190,7 +190,7 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
             ("share_female".to_string(), sexes.iter().map(|s| Some(if s == "female" { 1.0 } else { 0.0 })).collect()),
         ];
         for v in run.seat_variables() {
-            a.push((crate::sweep::design::seat_column(&v), run.variant_f64(&crate::sweep::design::seat_column(&v))?));
+            a.push((crate::model::seat::seat_column(&v), run.variant_f64(&crate::model::seat::seat_column(&v))?));
         }
         a
     };
@@ -236,7 +236,7 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
         ],
     )?;
     written.push(path);
-    crate::sweep::parts::write_atomically(
+    crate::output::atomic::write_atomically(
         &dir.join("worst_off_variants.txt"),
         format!("# the worst-off tenth by {metric} (variant ids, worst first)\n{}\n", worst_ids.join("\n")).as_bytes(),
     )?;

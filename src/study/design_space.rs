@@ -46,7 +46,7 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     let columns: Vec<Vec<Option<f64>>> = metrics.iter().map(|m| run.metric(m)).collect::<anyhow::Result<_>>()?;
     let seat_values: Vec<Vec<Option<f64>>> = variables
         .iter()
-        .map(|v| run.variant_f64(&crate::sweep::design::seat_column(v)))
+        .map(|v| run.variant_f64(&crate::model::seat::seat_column(v)))
         .collect::<anyhow::Result<_>>()?;
     let sexes = run.variant_str("sex")?;
     let statures = run.variant_f64("stature_m")?;
@@ -69,7 +69,7 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     let mut table: Vec<(String, ColumnData)> = vec![("design_point".into(), ColumnData::U64(points.clone()))];
     for (k, v) in variables.iter().enumerate() {
         table.push((
-            crate::sweep::design::seat_column(v),
+            crate::model::seat::seat_column(v),
             ColumnData::OptF64(points.iter().map(|p| seat_values[k][rows_of[p][0]]).collect()),
         ));
     }
@@ -153,10 +153,8 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     ];
     for (k, v) in variables.iter().enumerate() {
         let index: BTreeMap<u64, Option<f64>> = points.iter().map(|p| (*p, seat_values[k][rows_of[p][0]])).collect();
-        table.push((
-            crate::sweep::design::seat_column(v),
-            ColumnData::OptF64(b_point.iter().map(|p| index[p]).collect()),
-        ));
+        table
+            .push((crate::model::seat::seat_column(v), ColumnData::OptF64(b_point.iter().map(|p| index[p]).collect())));
     }
     let path = dir.join("best_by_band.parquet");
     write_parquet(&path, table)?;

@@ -75,7 +75,7 @@ impl RunTables {
         self.variants
             .get_column_names()
             .iter()
-            .filter_map(|s| s.strip_prefix(crate::sweep::design::SEAT_COLUMN_PREFIX).map(str::to_string))
+            .filter_map(|s| s.strip_prefix(crate::model::seat::SEAT_COLUMN_PREFIX).map(str::to_string))
             .collect()
     }
 

@@ -9,7 +9,7 @@
 //! never matched to the wrong rows.
 
 use super::run_tables::RunTables;
-use super::sensitivity::{MorrisDesign, SaltelliDesign};
+use crate::math::sensitivity::{MorrisDesign, SaltelliDesign};
 use crate::output::parquet::{ColumnData, column_f64, write_parquet};
 use crate::plot::{Chart, Layer, PALETTE};
 use std::collections::BTreeMap;
@@ -50,7 +50,7 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
         design["variables"].as_array().into_iter().flatten().filter_map(|v| v.as_str().map(str::to_string)).collect();
     let d = variables.len();
     let seed = design["seed"].as_u64().unwrap_or(0);
-    let ranges: Vec<crate::sweep::design::UnitRange> = serde_json::from_value(design["ranges"].clone())?;
+    let ranges: Vec<crate::math::sampling::UnitRange> = serde_json::from_value(design["ranges"].clone())?;
     let (unit, morris, saltelli) = match kind {
         "morris" => {
             let m = MorrisDesign::new(
@@ -83,7 +83,7 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
         );
     }
     for (k, v) in variables.iter().enumerate() {
-        let column = run.variant_f64(&crate::sweep::design::seat_column(v))?;
+        let column = run.variant_f64(&crate::model::seat::seat_column(v))?;
         for (p, rows) in &rows_of {
             let u = unit[*p as usize][k];
             let expected = ranges[k].value(u);
@@ -213,7 +213,7 @@ pub fn sensitivity_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<
     chart.write(&path)?;
     written.push(path);
     let legend: Vec<String> = chart_rows.iter().enumerate().map(|(j, (name, _))| format!("{j}\t{name}")).collect();
-    crate::sweep::parts::write_atomically(
+    crate::output::atomic::write_atomically(
         &dir.join("outputs.tsv"),
         format!("index\toutput\n{}\n", legend.join("\n")).as_bytes(),
     )?;

@@ -1,8 +1,8 @@
 //! The tables of one batch: `variants`, `spectra` and the time histories, built from its variants and
 //! their recordings (the metrics are `metrics_table`'s).
 
-use super::job::Variant;
 use super::spec::SweepPlan;
+use super::variant::Variant;
 use crate::metrics::spectral::transfer_estimate;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::channels::spectrum_channels;
@@ -64,8 +64,7 @@ pub fn write_variants(
     ];
     for name in seat_variables {
         let value = |v: &Variant| v.seat.values.iter().find(|(k, _)| k == name).map(|(_, x)| *x);
-        columns
-            .push((crate::sweep::design::seat_column(name), ColumnData::OptF64(variants.iter().map(value).collect())));
+        columns.push((crate::model::seat::seat_column(name), ColumnData::OptF64(variants.iter().map(value).collect())));
     }
     write_parquet(path, columns)
 }

@@ -10,165 +10,13 @@
 //! evenly spaced points of its range), `latin_hypercube`, `sobol` (digitally shifted), `morris`
 //! trajectories and `saltelli` samples (for `study sensitivity`, see `study::sensitivity`).
 
-use crate::model::{EhmParameters, Posture};
-use crate::study::sensitivity::{MorrisDesign, SaltelliDesign};
+use crate::math::sampling::UnitRange;
+use crate::math::sensitivity::{MorrisDesign, SaltelliDesign};
+use crate::model::seat::{SeatDesignPoint, seat_variable};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 use std::collections::BTreeMap;
-
-/// A seat design variable: its name (with unit), plausible range and where it acts.
-pub struct SeatVariable {
-    pub name: &'static str,
-    /// Plausible range (inclusive), in the variable's unit.
-    pub range: (f64, f64),
-    pub doc: &'static str,
-    apply: fn(&mut EhmParameters, &mut Posture, f64),
-}
-
-/// Every seat design variable. Ranges: foam pads of a few kN/m to stiff pads of 200 kN/m (seed 004's
-/// 37 kN/m and 11 kN/m inside); backrest and seat-pan angles as `Posture` documents them.
-pub const SEAT_VARIABLES: [SeatVariable; 15] = [
-    SeatVariable {
-        name: "buttock_stiffness_n_per_m",
-        range: (1e3, 2e5),
-        doc: "seat-pan stiffness under each ischial tuberosity (seed 004: 37 kN/m)",
-        apply: |p, _, v| p.buttock.stiffness_n_per_m = v,
-    },
-    SeatVariable {
-        name: "buttock_damping_n_s_per_m",
-        range: (0.0, 5e3),
-        doc: "seat-pan damping under each buttock (seed 004: 140 N·s/m)",
-        apply: |p, _, v| p.buttock.damping_n_s_per_m = v,
-    },
-    SeatVariable {
-        name: "thigh_stiffness_n_per_m",
-        range: (1e3, 2e5),
-        doc: "cushion stiffness under each mid-thigh (seed 004: 11 kN/m)",
-        apply: |p, _, v| p.thigh.stiffness_n_per_m = v,
-    },
-    SeatVariable {
-        name: "thigh_damping_n_s_per_m",
-        range: (0.0, 5e3),
-        doc: "cushion damping under each mid-thigh (seed 004: 47 N·s/m)",
-        apply: |p, _, v| p.thigh.damping_n_s_per_m = v,
-    },
-    SeatVariable {
-        name: "backrest_stiffness_n_per_m",
-        range: (1e3, 2e5),
-        doc: "stiffness of each backrest pad (seed 004: 37 kN/m)",
-        apply: |p, _, v| p.backrest.stiffness_n_per_m = v,
-    },
-    SeatVariable {
-        name: "backrest_damping_n_s_per_m",
-        range: (0.0, 5e3),
-        doc: "damping of each backrest pad (seed 004: 140 N·s/m)",
-        apply: |p, _, v| p.backrest.damping_n_s_per_m = v,
-    },
-    SeatVariable {
-        name: "cushion_shear_stiffness_n_per_m",
-        range: (0.0, 2e5),
-        doc: "shear restraint of the seat-pan pads (buttocks and thighs; chosen 10 kN/m)",
-        apply: |p, _, v| {
-            p.buttock.shear_stiffness_n_per_m = v;
-            p.thigh.shear_stiffness_n_per_m = v;
-        },
-    },
-    SeatVariable {
-        name: "cushion_shear_damping_n_s_per_m",
-        range: (0.0, 5e3),
-        doc: "shear damping of the seat-pan pads (chosen 50 N·s/m)",
-        apply: |p, _, v| {
-            p.buttock.shear_damping_n_s_per_m = v;
-            p.thigh.shear_damping_n_s_per_m = v;
-        },
-    },
-    SeatVariable {
-        name: "backrest_shear_stiffness_n_per_m",
-        range: (0.0, 2e5),
-        doc: "shear restraint of the backrest pads (chosen 3 kN/m)",
-        apply: |p, _, v| p.backrest.shear_stiffness_n_per_m = v,
-    },
-    SeatVariable {
-        name: "cushion_friction_coefficient",
-        range: (0.05, 5.0),
-        doc: "seat-pan friction coefficient, the shear restraint's slip limit (seed 001 §4.1: 1.6)",
-        apply: |p, _, v| {
-            p.buttock.friction_coefficient = v;
-            p.thigh.friction_coefficient = v;
-        },
-    },
-    SeatVariable {
-        name: "backrest_friction_coefficient",
-        range: (0.05, 5.0),
-        doc: "backrest friction coefficient (seed 001 §4.1: 1.2)",
-        apply: |p, _, v| p.backrest.friction_coefficient = v,
-    },
-    SeatVariable {
-        name: "backrest_angle_deg",
-        range: (0.0, 45.0),
-        doc: "backrest angle from vertical: the pads' plane turns about their contact points (seed 001: 12°)",
-        apply: |_, posture, v| posture.backrest_angle_deg = v,
-    },
-    SeatVariable {
-        name: "seat_pan_angle_deg",
-        range: (-10.0, 30.0),
-        doc: "seat-pan angle from horizontal, front edge up (seed 001: 5°)",
-        apply: |_, posture, v| posture.seat_pan_angle_deg = v,
-    },
-    SeatVariable {
-        name: "back_support_height_m",
-        range: (-0.15, 0.15),
-        doc: "height of the upper backrest pads above the inferior angle of the scapula (0 m)",
-        apply: |p, _, v| p.back_high_pad_offset_m = v,
-    },
-    SeatVariable {
-        name: "buttock_stiffness_asymmetry",
-        range: (-0.5, 0.5),
-        doc: "left–right asymmetry of the buttock pads: left × (1 + a), right × (1 − a) (0: symmetric)",
-        apply: |p, _, v| p.buttock_stiffness_asymmetry = v,
-    },
-];
-
-/// Prefix of the seat design variables' columns in variants.parquet (`seat_design_backrest_angle_deg`).
-pub const SEAT_COLUMN_PREFIX: &str = "seat_design_";
-
-/// The variants.parquet column of seat design variable `name`.
-pub fn seat_column(name: &str) -> String {
-    format!("{SEAT_COLUMN_PREFIX}{name}")
-}
-
-impl SeatVariable {
-    /// Sets this variable to `value` in the occupant's parameters and posture.
-    pub fn set(&self, params: &mut EhmParameters, posture: &mut Posture, value: f64) {
-        (self.apply)(params, posture, value);
-    }
-}
-
-/// The variable called `name`, or the list of valid names.
-pub fn seat_variable(name: &str) -> Result<&'static SeatVariable, String> {
-    SEAT_VARIABLES.iter().find(|v| v.name == name).ok_or_else(|| {
-        let valid: Vec<&str> = SEAT_VARIABLES.iter().map(|v| v.name).collect();
-        format!("\"{name}\" is not a seat design variable; valid: {}", valid.join(", "))
-    })
-}
-
-/// One seat: values of design variables (the rest stay at the reference seat's).
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
-pub struct SeatDesignPoint {
-    /// The point's index in its design (0 for a sweep without a design).
-    pub index: usize,
-    pub values: Vec<(String, f64)>,
-}
-
-impl SeatDesignPoint {
-    /// Applies the values to the occupant's parameters and posture.
-    pub fn apply(&self, params: &mut EhmParameters, posture: &mut Posture) {
-        for (name, value) in &self.values {
-            seat_variable(name).expect("validated when the sweep was read").set(params, posture, *value);
-        }
-    }
-}
 
 /// How the population meets the seat designs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -235,40 +83,6 @@ pub struct SeatDesign {
     pub points: Vec<SeatDesignPoint>,
 }
 
-/// A range mapped from the unit interval, linearly or logarithmically (designs, calibration bounds).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct UnitRange {
-    pub min: f64,
-    pub max: f64,
-    pub log: bool,
-}
-
-impl UnitRange {
-    /// The value at `u` ∈ [0, 1].
-    pub fn value(&self, u: f64) -> f64 {
-        if self.log {
-            (self.min.ln() + u * (self.max / self.min).ln()).exp()
-        } else {
-            self.min + u * (self.max - self.min)
-        }
-    }
-
-    /// d value / d u at `u`.
-    pub fn slope(&self, u: f64) -> f64 {
-        if self.log { self.value(u) * (self.max / self.min).ln() } else { self.max - self.min }
-    }
-
-    /// The `u` ∈ [0, 1] of `value` (clamped to the range): the inverse of [`UnitRange::value`].
-    pub fn unit(&self, value: f64) -> f64 {
-        let u = if self.log {
-            (value.max(self.min) / self.min).ln() / (self.max / self.min).ln()
-        } else {
-            (value - self.min) / (self.max - self.min)
-        };
-        u.clamp(0.0, 1.0)
-    }
-}
-
 impl SeatDesign {
     /// The design's points in the unit hypercube (before mapping), by kind.
     pub fn unit_points(&self) -> Result<Vec<Vec<f64>>, String> {
@@ -280,7 +94,7 @@ impl SeatDesign {
                 &mut ChaCha8Rng::seed_from_u64(self.seed),
             )),
             "sobol" => {
-                let mut sobol = crate::population::sobol::Sobol::new(d, Some(self.seed));
+                let mut sobol = crate::math::sobol::Sobol::new(d, Some(self.seed));
                 Ok((0..self.sample_points.unwrap_or(0)).map(|_| sobol.next_point()).collect())
             }
             "morris" => {

@@ -1,14 +1,16 @@
-//! The main job: expand the plan into variants, solve each one's equilibrium, run the batch on the CPU
-//! solver, reduce the time histories to spectra and write the outputs.
+//! The main job: expand the plan into variants, solve each one's equilibrium, run the batch on the chosen
+//! backend (CPU or GPU), reduce the time histories to spectra and write the outputs.
 
 use super::batch_tables::{write_spectra, write_timeseries, write_variants};
-use super::parts::{PartStore, RunIdentity, TABLES, write_atomically};
+use super::parts::{PartStore, RunIdentity, TABLES};
 use super::progress::Progress;
 use super::spec::SweepPlan;
+use super::variant::{Variant, VariantKey, build_variant, expand};
 use crate::model::{EhmParameters, Model, assemble_ehm};
+use crate::output::atomic::write_atomically;
 use crate::output::parquet::{column_str, column_u64, read_parquet};
 use crate::solver::backend::{Backend, Runner};
-use crate::solver::{LinearModel, OutputLayout, Recording, State, linearise, solve_equilibrium};
+use crate::solver::{OutputLayout, Recording, State};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -20,21 +22,6 @@ pub struct JobSummary {
     pub unstable: usize,
     pub simulated_s_per_variant: f64,
     pub wall_s: f64,
-}
-
-/// One assembled variant of a batch.
-pub struct Variant {
-    /// The variant's index in the whole sweep (the same in every shard).
-    pub id: u64,
-    pub key: VariantKey,
-    pub excitation_label: String,
-    pub seat: super::design::SeatDesignPoint,
-    pub model: Model,
-    pub features: crate::model::Features,
-    pub initial: State<f64>,
-    pub residual: f64,
-    /// The linearisation about `initial`: checks the time step, then gives the `linearised` spectra.
-    pub linear: LinearModel,
 }
 
 /// A deterministic slice of a sweep's variants (DESIGN §9): shard `index` of `count` (1-based) runs the
@@ -75,7 +62,7 @@ pub struct RunOptions {
     pub shard: Option<Shard>,
     pub resume: bool,
     pub progress: bool,
-    pub rerun: Option<crate::output::rerun_log::RerunTarget>,
+    pub rerun: Option<crate::sweep::rerun::RerunTarget>,
     pub rerun_variants: Vec<u64>,
 }
 
@@ -91,78 +78,6 @@ impl RunOptions {
             rerun_variants: vec![],
         }
     }
-}
-
-/// Which excitation, subject, seat, posture and feature set a variant combines (indices into the plan).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct VariantKey {
-    pub excitation: usize,
-    pub subject: usize,
-    pub seat: usize,
-    pub posture: usize,
-    pub features: usize,
-}
-
-/// Every variant of the sweep in id order: excitation, then subject (and seat: crossed, or paired
-/// with its subject for a joint design), posture, feature set.
-pub fn expand(plan: &SweepPlan) -> Vec<VariantKey> {
-    let joint = plan.design.as_ref().is_some_and(|d| d.pairing == super::design::Pairing::Joint);
-    let mut out = Vec::new();
-    for excitation in 0..plan.excitations.len() {
-        for subject in 0..plan.subjects.len() {
-            let seats = if joint { subject..subject + 1 } else { 0..plan.seats.len() };
-            for seat in seats {
-                for posture in 0..plan.postures.len() {
-                    for features in 0..plan.feature_sets.len() {
-                        out.push(VariantKey { excitation, subject, seat, posture, features });
-                    }
-                }
-            }
-        }
-    }
-    out
-}
-
-/// Assembles variant `key` (id `id`): the occupant on its seat, at equilibrium, linearised.
-pub fn build_variant(plan: &SweepPlan, id: u64, key: VariantKey) -> anyhow::Result<Variant> {
-    let subject = &plan.subjects[key.subject];
-    let mut posture = plan.postures[key.posture].clone();
-    let seat = plan.seats[key.seat].clone();
-    // A subject's own features (from its population file) go on top of the sweep's.
-    let features = plan.feature_sets[key.features]
-        .with_names(&subject.features)
-        .map_err(|e| anyhow::anyhow!("subject {}: {e}", subject.label))?;
-    let mut params = EhmParameters { features, ..Default::default() };
-    if let Some((set, condition)) = &plan.parameter_set {
-        set.apply(condition.as_deref(), &mut params, &mut posture)
-            .map_err(|e| anyhow::anyhow!("variant {id}: model.parameters: {e}"))?;
-    }
-    seat.apply(&mut params, &mut posture);
-    let features = params.features.clone();
-    let model = assemble_ehm(subject.clone(), posture, &params)
-        .map_err(|e| anyhow::anyhow!("variant {id} (subject {}, seat point {}): {e}", subject.label, seat.index))?;
-    let eq = solve_equilibrium(&model)
-        .map_err(|e| anyhow::anyhow!("variant {id} (subject {}, seat point {}): {e}", subject.label, seat.index))?;
-    let linear = linearise(&model, &eq.state);
-    linear.check_time_step(plan.time_step_s).map_err(|e| {
-        anyhow::anyhow!(
-            "{e}\n(variant {id}: subject {}, posture {}, seat point {}): set solver.time_step_s in the sweep file to at most the limit",
-            subject.label,
-            model.posture.name,
-            seat.index
-        )
-    })?;
-    Ok(Variant {
-        id,
-        key,
-        excitation_label: plan.excitations[key.excitation].0.clone(),
-        seat,
-        model,
-        features,
-        initial: eq.state,
-        residual: eq.residual,
-        linear,
-    })
 }
 
 /// Recording memory per batch that the default batch size keeps to (bytes).
@@ -382,7 +297,7 @@ pub fn run_job(
         } else {
             options.rerun_variants.clone()
         };
-        crate::output::rerun_log::record(plan, &keys, &chosen, out_dir, target, log)?;
+        crate::sweep::rerun::record(plan, &keys, &chosen, out_dir, target, log)?;
     }
     Ok(summary)
 }

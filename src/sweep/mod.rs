@@ -8,8 +8,10 @@ pub mod metrics_table;
 pub mod parts;
 pub mod plots;
 pub mod progress;
+pub mod rerun;
 pub mod spec;
 pub mod summary;
+pub mod variant;
 
 pub use job::{JobSummary, RunOptions, run_job};
 pub use spec::{SweepSpec, load_sweep};

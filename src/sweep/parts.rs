@@ -6,6 +6,7 @@
 //! A run killed at any point therefore leaves either finished batches (whose markers exist) or nothing
 //! of a batch that counts; `--resume` reruns only the batches without a marker and then merges.
 
+use crate::output::atomic::{temporary, write_atomically};
 use polars::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -131,20 +132,6 @@ pub fn merge_parquet(parts: &[PathBuf], out: &Path) -> anyhow::Result<usize> {
     writer.finish().map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
     std::fs::rename(&tmp, out).map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", out.display()))?;
     Ok(rows)
-}
-
-/// `path` with `.tmp` appended to its name.
-pub fn temporary(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(".tmp");
-    path.with_file_name(name)
-}
-
-/// Writes `bytes` to `path` through a temporary file and a rename.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp = temporary(path);
-    std::fs::write(&tmp, bytes).map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", path.display()))
 }
 
 #[cfg(test)]

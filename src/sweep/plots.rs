@@ -115,7 +115,7 @@ fn design_space_map(
         .get_column_names()
         .iter()
         .map(|s| s.to_string())
-        .filter(|s| s.starts_with(crate::sweep::design::SEAT_COLUMN_PREFIX))
+        .filter(|s| s.starts_with(crate::model::seat::SEAT_COLUMN_PREFIX))
         .collect();
     if seat_columns.len() < 2 {
         return Ok(None);
@@ -135,7 +135,7 @@ fn design_space_map(
     }
     let (points, medians): (Vec<(f64, f64)>, Vec<f64>) =
         by_point.values().filter(|(_, v)| !v.is_empty()).map(|(xy, v)| (*xy, percentile(v, 50.0))).unzip();
-    let name = |c: &str| c.trim_start_matches(crate::sweep::design::SEAT_COLUMN_PREFIX).to_string();
+    let name = |c: &str| c.trim_start_matches(crate::model::seat::SEAT_COLUMN_PREFIX).to_string();
     let mut chart = Chart::new(
         &format!("Design space: population P50 of {metric}"),
         &name(&seat_columns[0]),

@@ -51,7 +51,7 @@ pub struct ModelSpec {
     /// value and the others once.
     #[serde(default)]
     pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
-    /// A parameter set file (`calibrate::params::ParameterSet`, such as a calibration's
+    /// A parameter set file (`model::parameters::ParameterSet`, such as a calibration's
     /// `calibrated.toml`), relative to the sweep file: its shared parameters apply to every variant
     /// (before the seat design's values, which override it).
     pub parameters: Option<String>,
@@ -73,34 +73,6 @@ fn with_parameter_tables(
             json[feature] = table.clone();
         }
     }
-    serde_json::from_value(json).map_err(|e| e.to_string())
-}
-
-/// `features` with `value` set at `path` (`feature.parameter`), the feature turned on at its defaults
-/// first if it is off.
-pub fn set_feature_parameter(
-    features: &crate::model::Features,
-    path: &str,
-    value: f64,
-) -> Result<crate::model::Features, String> {
-    let (feature, parameter) = path
-        .split_once('.')
-        .ok_or_else(|| format!("\"{path}\" is not feature.parameter (for example muscle_tension.stiffness_factor)"))?;
-    let mut f = features.clone();
-    let mut json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
-    if json.get(feature).is_none_or(|v| v.is_null()) {
-        f.set(feature, true)?;
-        json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
-    }
-    let table = json
-        .get_mut(feature)
-        .and_then(|v| v.as_object_mut())
-        .ok_or_else(|| format!("feature \"{feature}\" has no parameters"))?;
-    if !table.contains_key(parameter) {
-        let valid: Vec<&String> = table.keys().collect();
-        return Err(format!("\"{parameter}\" is not a parameter of {feature}; valid: {valid:?}"));
-    }
-    table.insert(parameter.to_string(), serde_json::json!(value));
     serde_json::from_value(json).map_err(|e| e.to_string())
 }
 
@@ -157,7 +129,7 @@ impl ModelSpec {
                     continue;
                 }
                 for v in values {
-                    match set_feature_parameter(f, path, *v) {
+                    match f.with_parameter(path, *v) {
                         Ok(g) => {
                             problems
                                 .extend(g.problems().into_iter().map(|p| p.replacen("features.", "model.sweep.", 1)));
@@ -191,7 +163,7 @@ pub struct PopulationSpec {
 pub struct SeatSpec {
     /// Built-in postures: erect_high, erect_low, slouched_high, rig_david.
     pub postures: Vec<String>,
-    /// Seat design variables fixed for every variant (`sweep::design::SEAT_VARIABLES`).
+    /// Seat design variables fixed for every variant (`model::seat::SEAT_VARIABLES`).
     #[serde(default)]
     pub values: std::collections::BTreeMap<String, f64>,
     /// A design over seat variables (grid, latin_hypercube, sobol, morris, saltelli).
@@ -231,7 +203,7 @@ pub struct SweepPlan {
     /// The feature sets; every subject × posture runs with each.
     pub feature_sets: Vec<crate::model::Features>,
     /// The seats: the design's points with the fixed values, or the one reference seat.
-    pub seats: Vec<super::design::SeatDesignPoint>,
+    pub seats: Vec<crate::model::seat::SeatDesignPoint>,
     pub design: Option<super::design::SeatDesign>,
     /// The excitations with their labels; the first is `[excitation]` itself when nothing is swept.
     pub excitations: Vec<(String, Excitation)>,
@@ -243,7 +215,7 @@ pub struct SweepPlan {
     pub timeseries: TimeseriesSelection,
     pub batch_variants: Option<usize>,
     /// A parameter set applied to every variant, and the condition whose values it adds.
-    pub parameter_set: Option<(crate::calibrate::params::ParameterSet, Option<String>)>,
+    pub parameter_set: Option<(crate::model::parameters::ParameterSet, Option<String>)>,
 }
 
 /// Which variants' time histories are written.
@@ -319,25 +291,6 @@ fn expand_excitations(
     if problems.is_empty() { Ok(out) } else { Err(problems) }
 }
 
-/// A subject by name: `M50` is seed 001's 50th-percentile male (1.76 m, 75.3 kg), the model's reference;
-/// `ansur_F05`, `ansur_M95` … are ANSUR II percentile subjects (stature at the percentile, mass and
-/// sitting height at their means given it).
-pub fn named_subject(ansur: &crate::population::AnsurDerived, name: &str) -> Option<Subject> {
-    if name == "M50" {
-        return Some(Subject::ehm_m50());
-    }
-    let rest = name.strip_prefix("ansur_")?;
-    let sex = match rest.chars().next()? {
-        'F' => crate::model::Sex::Female,
-        'M' => crate::model::Sex::Male,
-        _ => return None,
-    };
-    let percent: u32 = rest[1..].parse().ok().filter(|p| (1..=99).contains(p) && rest.len() == 3)?;
-    let mut subject = crate::population::percentile_subject(ansur, sex, percent as f64).ok()?;
-    subject.label = name.to_string();
-    Some(subject)
-}
-
 /// Reads, parses and validates a sweep file; also returns its text (the manifest hashes it).
 pub fn load_sweep(path: &Path) -> anyhow::Result<(String, SweepPlan)> {
     let text = std::fs::read_to_string(path)
@@ -358,7 +311,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         .population
         .subjects
         .iter()
-        .filter_map(|s| match named_subject(&ansur, s) {
+        .filter_map(|s| match crate::population::named_subject(&ansur, s) {
             Some(subject) => Some(subject),
             None => {
                 problems.push(format!(
@@ -450,7 +403,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     });
     let design =
         spec.seat.design.as_ref().and_then(|d| super::design::expand_design(d).map_err(|p| problems.extend(p)).ok());
-    let seats: Vec<super::design::SeatDesignPoint> = match &design {
+    let seats: Vec<crate::model::seat::SeatDesignPoint> = match &design {
         Some(d) => d
             .points
             .iter()
@@ -460,7 +413,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
                 point
             })
             .collect(),
-        None => vec![super::design::SeatDesignPoint { index: 0, values: fixed.clone() }],
+        None => vec![crate::model::seat::SeatDesignPoint { index: 0, values: fixed.clone() }],
     };
     if let Some(d) = &design
         && d.pairing == super::design::Pairing::Joint
@@ -482,7 +435,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         }
         Some(name) => {
             let path = folder.join(name);
-            match crate::calibrate::params::ParameterSet::load(&path) {
+            match crate::model::parameters::ParameterSet::load(&path) {
                 Ok(set) => {
                     if let Some(c) = &spec.model.parameters_condition
                         && !set.conditions.contains_key(c)

@@ -1,13 +1,12 @@
 //! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
 //! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
 
-use super::layout::{self, BASE_FLOATS, LayoutError, ReducedSignal, STATUS_FLOATS};
-use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
-use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamStats, StreamedStats, pack_coefficients};
-use crate::metrics::weighting::WeightingFilter;
+use super::chunk::{BatchBuffers, chunk_shape, streamed_signals};
+use super::layout::{self, LayoutError};
+use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 use crate::solver::dynamics::{BaseMotion, Dynamics, structure_of};
-use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
+use crate::solver::integrate::Recording;
 use crate::solver::state::State;
 use std::sync::mpsc;
 
@@ -150,9 +149,9 @@ fn compile(
 
 /// An open device with the stepping pipeline.
 pub struct GpuContext {
-    device: wgpu::Device,
-    queue: wgpu::Queue,
-    pipeline: wgpu::ComputePipeline,
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+    pub(super) pipeline: wgpu::ComputePipeline,
     /// Invocations (variants) per workgroup.
     pub workgroup_size: u32,
     pub info: wgpu::AdapterInfo,
@@ -267,6 +266,8 @@ impl GpuContext {
         variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk)
     }
 
+    /// Runs one chunk (variants of one structure, within the device's limits) through `base`, with
+    /// `steps_per_dispatch` time steps per dispatch.
     fn run_chunk(
         &self,
         variants: &[(Model, State<f64>)],
@@ -276,285 +277,21 @@ impl GpuContext {
         steps_per_dispatch: usize,
         stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
-        use wgpu::util::DeviceExt;
         let dynamics: Vec<Dynamics<f32>> = variants.iter().map(|(m, _)| Dynamics::new(m)).collect();
         let initials: Vec<&State<f64>> = variants.iter().map(|(_, s)| s).collect();
         let nominals: Vec<&[f64]> = variants.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
-        let sample_interval_s = h * decimation as f64;
-        // The streamed signals this structure has (a model without the sensor has none of its signals).
-        let sensors = &variants[0].0.sensors;
-        let mut streamed = Vec::new();
-        let mut reduced = Vec::new();
-        for signal in stream.map_or(&[][..], |p| &p.signals) {
-            let Some(sensor) = sensors.iter().position(|s| s.name == signal.sensor) else { continue };
-            let filter = WeightingFilter::design(signal.weighting, 1.0 / sample_interval_s)
-                .map_err(|message| GpuError::Run { message: format!("streamed {}: {message}", signal.sensor) })?;
-            reduced.push(ReducedSignal { sensor, axis: signal.axis, coefficients: pack_coefficients(&filter) });
-            streamed.push(signal);
-        }
+        let (streamed, reduced) = streamed_signals(stream, &variants[0].0.sensors, h * decimation as f64)?;
         let packed = layout::pack(&dynamics, &initials, &nominals, &reduced)?;
-        let d0 = &dynamics[0];
-        let pipeline = &self.pipeline;
-        let nv = variants.len();
-        let nch = packed.header.n_channels as usize;
-        let range = PlausibleRange::default();
         let steps_total = base.len().saturating_sub(1);
-        let spd = steps_per_dispatch.min(steps_total.max(1));
-        let max_samples = spd / decimation + 1;
-        let d = &self.device;
-        let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
-        let oom = d.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        // Buffer sizes are rounded up to whole 16-byte blocks plus one: a precaution taken while chasing
-        // lavapipe's unwritten frames, whose cause turned out to be the steps per dispatch (see `new`).
-        let storage = |label: &str, bytes: &[u8], extra: wgpu::BufferUsages| {
-            let mut contents = bytes.to_vec();
-            contents.resize(bytes.len().div_ceil(16) * 16 + 16, 0);
-            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: &contents,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
-            })
-        };
-        let header_buf = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("header"),
-            size: std::mem::size_of::<layout::Header>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let topo_buf = storage("topology", bytemuck::cast_slice(&packed.topology), wgpu::BufferUsages::empty());
-        let param_buf = storage("params", bytemuck::cast_slice(&packed.params), wgpu::BufferUsages::empty());
-        let base_buf = storage("base", &vec![0u8; 4 * BASE_FLOATS * (spd + 1)], wgpu::BufferUsages::empty());
-        let state_buf = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
-        // The kernel writes every workspace slot before it reads it; wgpu zero-fills the buffer.
-        let (n, nk, nc) = (d0.links.len(), d0.contacts.len(), d0.controllers.len());
-        let work_slots = layout::work_slots(n, nk, nc, reduced.len());
-        let work_buf = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("work"),
-            size: (4 * work_slots * nv).max(16) as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        // The accumulators of the streamed signals: the last slots of the workspace.
-        let reduced_offset = 4 * (layout::reduction_slot(n, nk, nc) * nv) as u64;
-        let reduced_bytes = (4 * reduced.len() * ACC_FLOATS * nv) as u64;
-        let frame_floats = if self.record_frames { max_samples * nch * nv } else { 4 };
-        // Two sets of output and readback buffers: the host reads one dispatch's samples while the
-        // device runs the next.
-        let frames_bufs = [0, 1].map(|_| storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC));
-        let status_bytes = 4 * STATUS_FLOATS * nv;
-        let status_buf = storage("status", &vec![0u8; status_bytes], wgpu::BufferUsages::COPY_SRC);
-        let read_buf = |label: &str, size: u64| {
-            d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        };
-        let frames_reads = [0, 1].map(|_| read_buf("frames readback", 4 * frame_floats as u64));
-        let status_reads = [0, 1].map(|_| read_buf("status readback", status_bytes as u64));
-        let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
-        let reduced_read = read_buf("streamed readback", reduced_bytes.max(16));
+        let steps = (steps_total, steps_per_dispatch.min(steps_total.max(1)));
         let window = stream.map_or(0..0, |p| p.samples.clone());
-        let binds = [0, 1].map(|k| {
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("step"),
-                layout: &pipeline.get_bind_group_layout(0),
-                entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: header_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: topo_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 2, resource: param_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 3, resource: base_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 4, resource: state_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 5, resource: frames_bufs[k].as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 6, resource: status_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 7, resource: work_buf.as_entire_binding() },
-                ],
-            })
-        });
-        if let Some(e) = pollster::block_on(oom.pop()) {
-            return Err(GpuError::Run { message: format!("out of memory allocating the batch of {nv} variants: {e}") });
-        }
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Run { message: e.to_string() });
-        }
-        let mut frames: Vec<Vec<Vec<f64>>> = vec![Vec::new(); nv];
-        let mut failed: Vec<Option<f64>> = vec![None; nv];
-        let mut input = Vec::new();
-        let nan = vec![f32::NAN; frame_floats];
-        // A dispatch whose samples are still to be read: (buffer set, first step, steps, samples, submission).
-        let mut pending: Option<(usize, usize, usize, usize, wgpu::SubmissionIndex)> = None;
-        let collect =
-            |(set, first_step, steps, samples, index): (usize, usize, usize, usize, wgpu::SubmissionIndex),
-             frames: &mut Vec<Vec<Vec<f64>>>,
-             failed: &mut Vec<Option<f64>>|
-             -> Result<(), GpuError> {
-                use rayon::prelude::*;
-                let status = self.read(&status_reads[set], index.clone())?;
-                let out = if self.record_frames { self.read(&frames_reads[set], index)? } else { Vec::new() };
-                let recorded = if self.record_frames { samples } else { 0 };
-                // Every variant's samples out of the device layout, in parallel (at 16,384 variants a
-                // dispatch brings back tens of millions of values).
-                frames.par_iter_mut().zip(failed.par_iter_mut()).enumerate().try_for_each(|(v, (frames, failed))| {
-                    if failed.is_some() {
-                        return Ok(());
-                    }
-                    let flagged = status[STATUS_FLOATS * v] != 0.0;
-                    let reached = status[STATUS_FLOATS * v + 2].to_bits() as usize;
-                    if !flagged && reached != first_step + steps {
-                        return Err(GpuError::Unwritten { variant: v, step: first_step, count: samples });
-                    }
-                    for j in 0..recorded {
-                        let frame: Vec<f64> = (0..nch).map(|ch| out[(j * nch + ch) * nv + v] as f64).collect();
-                        if frame[0].is_nan() {
-                            if flagged {
-                                break;
-                            }
-                            return Err(GpuError::Unwritten {
-                                variant: v,
-                                step: first_step + j * decimation,
-                                count: samples - j,
-                            });
-                        }
-                        frames.push(frame);
-                    }
-                    if flagged {
-                        *failed = Some(status[STATUS_FLOATS * v + 1] as f64);
-                    }
-                    Ok(())
-                })
-            };
-        let mut first_step = 0;
-        let mut dispatch = 0;
-        while first_step < steps_total {
-            let set = dispatch % 2;
-            let steps = spd.min(steps_total - first_step);
-            let first_sample = first_step.div_ceil(decimation);
-            let samples = (first_step..first_step + steps).filter(|s| s % decimation == 0).count();
-            let header = layout::Header {
-                steps: steps as u32,
-                first_step: first_step as u32,
-                first_sample: first_sample as u32,
-                decimation: decimation as u32,
-                time_step_s: h as f32,
-                max_translation_m: range.max_translation_m as f32,
-                max_rotation_rad: range.max_rotation_rad as f32,
-                reduce_first_sample: window.start as u32,
-                reduce_end_sample: window.end as u32,
-                reduce_decay: (-sample_interval_s / RUNNING_RMS_TAU_S).exp() as f32,
-                write_frames: u32::from(self.record_frames),
-                ..packed.header
-            };
-            let samples_f32: Vec<f32> = base[first_step..=first_step + steps]
-                .iter()
-                .flat_map(|b| {
-                    b.accel_mps2
-                        .0
-                        .into_iter()
-                        .chain(b.ang_vel_radps.0)
-                        .chain(b.ang_acc_radps2.0)
-                        .chain(b.gravity_mps2.0)
-                })
-                .map(|v| v as f32)
-                .collect();
-            for s in (first_step..first_step + steps).filter(|s| s % decimation == 0) {
-                input.push(base[s].input_row());
-            }
-            let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
-            // Queue writes take effect in submission order: the dispatch still running keeps its inputs.
-            self.queue.write_buffer(&header_buf, 0, bytemuck::bytes_of(&header));
-            self.queue.write_buffer(&base_buf, 0, bytemuck::cast_slice(&samples_f32));
-            // Outputs start as NaN, so that a kernel that wrote nothing cannot pass.
-            if self.record_frames {
-                self.queue.write_buffer(&frames_bufs[set], 0, bytemuck::cast_slice(&nan));
-            }
-            let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
-            {
-                let mut pass = encoder
-                    .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &binds[set], &[]);
-                pass.dispatch_workgroups((nv as u32).div_ceil(self.workgroup_size), 1, 1);
-            }
-            if self.record_frames {
-                encoder.copy_buffer_to_buffer(&frames_bufs[set], 0, &frames_reads[set], 0, 4 * frame_floats as u64);
-            }
-            encoder.copy_buffer_to_buffer(&status_buf, 0, &status_reads[set], 0, status_bytes as u64);
-            let index = self.queue.submit([encoder.finish()]);
-            if let Some(e) = pollster::block_on(scope.pop()) {
-                return Err(GpuError::Run { message: e.to_string() });
-            }
-            if let Some(previous) = pending.replace((set, first_step, steps, samples, index)) {
-                collect(previous, &mut frames, &mut failed)?;
-            }
-            first_step += steps;
-            dispatch += 1;
-        }
-        if let Some(last) = pending.take() {
-            collect(last, &mut frames, &mut failed)?;
-        }
-        let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("state") });
-        encoder.copy_buffer_to_buffer(&state_buf, 0, &state_read, 0, 4 * packed.state.len() as u64);
-        if reduced_bytes > 0 {
-            encoder.copy_buffer_to_buffer(&work_buf, reduced_offset, &reduced_read, 0, reduced_bytes);
-        }
-        let index = self.queue.submit([encoder.finish()]);
-        let state = self.read(&state_read, index.clone())?;
-        let accumulators = if reduced_bytes > 0 { self.read(&reduced_read, index)? } else { Vec::new() };
-        // Samples the window holds of what was recorded.
-        let recorded = steps_total.div_ceil(decimation);
-        let window_samples = window.end.min(recorded).saturating_sub(window.start);
-        Ok((0..nv)
-            .map(|v| {
-                let get = |slot: usize| state[slot * nv + v] as f64;
-                let final_state = State {
-                    q: (0..n).map(get).collect(),
-                    qd: (0..n).map(|i| get(n + i)).collect(),
-                    z: (0..nc).map(|k| get(2 * n + k)).collect(),
-                    anchors: (0..nk)
-                        .map(|k| {
-                            let o = 2 * n + nc + 3 * k;
-                            crate::math::Vec3([get(o), get(o + 1), get(o + 2)])
-                        })
-                        .collect(),
-                };
-                let recorded = std::mem::take(&mut frames[v]);
-                let streamed = if failed[v].is_some() || window_samples == 0 {
-                    Vec::new()
-                } else {
-                    streamed
-                        .iter()
-                        .enumerate()
-                        .map(|(s, signal)| StreamedStats {
-                            sensor: signal.sensor.clone(),
-                            axis: signal.axis,
-                            stats: StreamStats::from_slots(
-                                |k| accumulators[(s * ACC_FLOATS + k) * nv + v] as f64,
-                                window_samples,
-                                sample_interval_s,
-                            ),
-                        })
-                        .collect()
-                };
-                Recording {
-                    sample_interval_s,
-                    input: input[..recorded.len()].to_vec(),
-                    frames: recorded,
-                    status: match failed[v] {
-                        None => VariantStatus::Ok,
-                        Some(time_s) => VariantStatus::Unstable {
-                            time_s,
-                            reason: "the state became non-finite or left the plausible range (GPU)".into(),
-                        },
-                    },
-                    final_state,
-                    streamed,
-                }
-            })
-            .collect())
+        let shape = chunk_shape(&dynamics[0], variants.len(), &packed, steps, h, decimation, window);
+        let bufs = BatchBuffers::new(self, &packed, &shape, reduced.len())?;
+        let collected = self.dispatch_all(&packed, &bufs, &shape, base)?;
+        self.unpack(&bufs, &shape, &streamed, collected)
     }
 
-    fn read(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex) -> Result<Vec<f32>, GpuError> {
+    pub(super) fn read(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex) -> Result<Vec<f32>, GpuError> {
         read_buffer(&self.device, buffer, submission)
     }
 }

@@ -1,7 +1,9 @@
 //! The GPU backend: WGSL compute kernels (`kernels/`) through wgpu, stepping every variant of a batch
 //! at once. `layout` is the one buffer layout; `context` finds adapters and runs batches.
 
+mod chunk;
 pub mod context;
+pub mod iso2631;
 pub mod layout;
 
 pub use context::{AdapterChoice, GpuContext, GpuError, list_adapters, open_device, read_buffer};

@@ -8,10 +8,10 @@
 //! mass, diagonal part). The chosen variants are re-simulated on the CPU in f64 (they are few), from the
 //! same plan, so the recording shows exactly the variant of the tables.
 
+use super::spec::SweepPlan;
+use super::variant::{VariantKey, build_variant};
 use crate::solver::state::Quantity;
 use crate::solver::{OutputLayout, run_observed};
-use crate::sweep::job::{VariantKey, build_variant};
-use crate::sweep::spec::SweepPlan;
 use std::path::{Path, PathBuf};
 
 /// Where the recording goes.
@@ -182,7 +182,7 @@ pub fn record(
 
 /// The Welch H1 gains of variant `id` from `spectra.parquet`, one series per sensor, quantity and axis.
 fn log_transmissibility(rec: &rerun::RecordingStream, root: &str, id: u64, spectra: &Path) -> anyhow::Result<()> {
-    crate::sweep::batch_tables::SpectraColumns::scan(spectra, &mut |sp| {
+    super::batch_tables::SpectraColumns::scan(spectra, &mut |sp| {
         for i in 0..sp.len() {
             if sp.variant_id[i] != id || sp.method[i] != "welch_h1" {
                 continue;

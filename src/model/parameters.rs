@@ -1,6 +1,6 @@
 //! Model parameters by name, for calibration and for parameter sets a sweep loads:
 //!
-//! - `seat.<variable>`: a seat design variable (`sweep::design::SEAT_VARIABLES`);
+//! - `seat.<variable>`: a seat design variable (`model::seat::SEAT_VARIABLES`);
 //! - `gain.<joint>.<primitive>.kp` or `.kd`: a joint controller's proportional or derivative gain of
 //!   seed 001's M50 (N·m/rad, N·m·s/rad; N/m, N·s/m for `t12.axial`), scaled with each occupant; a
 //!   paired joint without its side (`gain.hip.pitch.kp`) sets both sides;
@@ -8,7 +8,7 @@
 //! - `integral_rate_per_s`: the controllers' integral rate;
 //! - `feature.<feature>.<parameter>`: a feature's parameter (the feature turned on).
 
-use crate::model::assemble::{JointGains, default_gains};
+use crate::model::ehm_parameters::{JointGains, default_gains};
 use crate::model::{EhmParameters, Posture};
 
 /// The controlled DOFs of the reference occupant (`t12.pitch`, `hip_left.pitch` …).
@@ -35,9 +35,8 @@ pub fn apply(name: &str, value: f64, params: &mut EhmParameters, posture: &mut P
         )
     };
     if let Some(rest) = name.strip_prefix("seat.") {
-        let variable = crate::sweep::design::seat_variable(rest)?;
-        let point =
-            crate::sweep::design::SeatDesignPoint { index: 0, values: vec![(variable.name.to_string(), value)] };
+        let variable = crate::model::seat::seat_variable(rest)?;
+        let point = crate::model::seat::SeatDesignPoint { index: 0, values: vec![(variable.name.to_string(), value)] };
         point.apply(params, posture);
         return Ok(());
     }
@@ -74,7 +73,7 @@ pub fn apply(name: &str, value: f64, params: &mut EhmParameters, posture: &mut P
         "integral_rate_per_s" => params.integral_rate_per_s = value,
         _ => {
             let path = name.strip_prefix("feature.").ok_or_else(invalid)?;
-            params.features = crate::sweep::spec::set_feature_parameter(&params.features, path, value)?;
+            params.features = params.features.with_parameter(path, value)?;
         }
     }
     Ok(())

@@ -8,7 +8,7 @@
 //! - Morris elementary effects (Morris 1991; μ* of Campolongo et al. 2007): r trajectories on a p-level
 //!   grid with step Δ = p/(2(p − 1)); μ* = mean |EE|, σ = standard deviation of EE.
 
-use crate::population::sobol::{MAX_DIMENSIONS, Sobol};
+use crate::math::sobol::{MAX_DIMENSIONS, Sobol};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

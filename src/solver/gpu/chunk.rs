@@ -1,0 +1,453 @@
+//! One chunk of a GPU batch, in named steps: the signals the kernel accumulates
+//! ([`streamed_signals`]), the device buffers and bind groups ([`BatchBuffers::new`]), the dispatches
+//! of the time steps with the host reading one dispatch's samples while the device runs the next
+//! ([`GpuContext::dispatch_all`], [`GpuContext::collect`]), and the final state, streamed statistics
+//! and recordings out of the device layout ([`GpuContext::unpack`]).
+
+use super::context::{GpuContext, GpuError};
+use super::layout::{self, BASE_FLOATS, PackedBatch, ReducedSignal, STATUS_FLOATS};
+use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
+use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamSignal, StreamStats, StreamedStats, pack_coefficients};
+use crate::metrics::weighting::WeightingFilter;
+use crate::solver::dynamics::{BaseMotion, Dynamics};
+use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
+use crate::solver::state::State;
+use wgpu::util::DeviceExt;
+
+/// The sizes and rates every dispatch of a chunk shares.
+pub(super) struct ChunkShape {
+    pub n_variants: usize,
+    pub n_channels: usize,
+    pub n_links: usize,
+    pub n_contacts: usize,
+    pub n_controllers: usize,
+    pub decimation: usize,
+    pub time_step_s: f64,
+    pub sample_interval_s: f64,
+    /// Time steps of the whole run, and per dispatch.
+    pub steps_total: usize,
+    pub steps_per_dispatch: usize,
+    /// The recorded samples the streamed signals accumulate over.
+    pub window: std::ops::Range<usize>,
+}
+
+impl ChunkShape {
+    /// Samples one dispatch records at most.
+    fn max_samples(&self) -> usize {
+        self.steps_per_dispatch / self.decimation + 1
+    }
+}
+
+/// The signals of `stream` that a structure with `sensors` has (a model without the sensor has none of
+/// its signals), and their filters in the kernel's layout at `sample_interval_s`.
+pub(super) fn streamed_signals<'a>(
+    stream: Option<&'a StreamPlan>,
+    sensors: &[crate::model::Sensor],
+    sample_interval_s: f64,
+) -> Result<(Vec<&'a StreamSignal>, Vec<ReducedSignal>), GpuError> {
+    let mut streamed = Vec::new();
+    let mut reduced = Vec::new();
+    for signal in stream.map_or(&[][..], |p| &p.signals) {
+        let Some(sensor) = sensors.iter().position(|s| s.name == signal.sensor) else { continue };
+        let filter = WeightingFilter::design(signal.weighting, 1.0 / sample_interval_s)
+            .map_err(|message| GpuError::Run { message: format!("streamed {}: {message}", signal.sensor) })?;
+        reduced.push(ReducedSignal { sensor, axis: signal.axis, coefficients: pack_coefficients(&filter) });
+        streamed.push(signal);
+    }
+    Ok((streamed, reduced))
+}
+
+/// The device buffers of one chunk: inputs, the workspace, two sets of output and readback buffers
+/// (the host reads one dispatch's samples while the device runs the next), and their bind groups.
+pub(super) struct BatchBuffers {
+    header: wgpu::Buffer,
+    base: wgpu::Buffer,
+    state: wgpu::Buffer,
+    work: wgpu::Buffer,
+    frames: [wgpu::Buffer; 2],
+    status: wgpu::Buffer,
+    frames_reads: [wgpu::Buffer; 2],
+    status_reads: [wgpu::Buffer; 2],
+    state_read: wgpu::Buffer,
+    reduced_read: wgpu::Buffer,
+    binds: [wgpu::BindGroup; 2],
+    frame_floats: usize,
+    status_bytes: usize,
+    state_floats: usize,
+    /// Where the streamed signals' accumulators start in the workspace, and their size (bytes).
+    reduced_offset: u64,
+    reduced_bytes: u64,
+}
+
+impl BatchBuffers {
+    /// Allocates and binds the buffers of `packed` for a chunk of `shape` with `n_reduced` streamed
+    /// signals; an allocation the device refuses is an error, not a panic.
+    pub fn new(
+        ctx: &GpuContext,
+        packed: &PackedBatch,
+        shape: &ChunkShape,
+        n_reduced: usize,
+    ) -> Result<BatchBuffers, GpuError> {
+        let d = &ctx.device;
+        let nv = shape.n_variants;
+        let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+        let oom = d.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        // Buffer sizes are rounded up to whole 16-byte blocks plus one: a precaution taken while chasing
+        // lavapipe's unwritten frames, whose cause turned out to be the steps per dispatch (see `new`).
+        let storage = |label: &str, bytes: &[u8], extra: wgpu::BufferUsages| {
+            let mut contents = bytes.to_vec();
+            contents.resize(bytes.len().div_ceil(16) * 16 + 16, 0);
+            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: &contents,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
+            })
+        };
+        let none = wgpu::BufferUsages::empty();
+        let header = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("header"),
+            size: std::mem::size_of::<layout::Header>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let topology = storage("topology", bytemuck::cast_slice(&packed.topology), none);
+        let params = storage("params", bytemuck::cast_slice(&packed.params), none);
+        let base = storage("base", &vec![0u8; 4 * BASE_FLOATS * (shape.steps_per_dispatch + 1)], none);
+        let state = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
+        // The kernel writes every workspace slot before it reads it; wgpu zero-fills the buffer.
+        let (n, nk, nc) = (shape.n_links, shape.n_contacts, shape.n_controllers);
+        let work = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("work"),
+            size: (4 * layout::work_slots(n, nk, nc, n_reduced) * nv).max(16) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        // The accumulators of the streamed signals: the last slots of the workspace.
+        let reduced_offset = 4 * (layout::reduction_slot(n, nk, nc) * nv) as u64;
+        let reduced_bytes = (4 * n_reduced * ACC_FLOATS * nv) as u64;
+        let frame_floats = if ctx.record_frames { shape.max_samples() * shape.n_channels * nv } else { 4 };
+        let frames = [0, 1].map(|_| storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC));
+        let status_bytes = 4 * STATUS_FLOATS * nv;
+        let status = storage("status", &vec![0u8; status_bytes], wgpu::BufferUsages::COPY_SRC);
+        let read_buf = |label: &str, size: u64| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let frames_reads = [0, 1].map(|_| read_buf("frames readback", 4 * frame_floats as u64));
+        let status_reads = [0, 1].map(|_| read_buf("status readback", status_bytes as u64));
+        let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
+        let reduced_read = read_buf("streamed readback", reduced_bytes.max(16));
+        let binds = [0, 1].map(|k| {
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("step"),
+                layout: &ctx.pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: header.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: topology.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: params.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 3, resource: base.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 4, resource: state.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 5, resource: frames[k].as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 6, resource: status.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 7, resource: work.as_entire_binding() },
+                ],
+            })
+        });
+        if let Some(e) = pollster::block_on(oom.pop()) {
+            return Err(GpuError::Run { message: format!("out of memory allocating the batch of {nv} variants: {e}") });
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Run { message: e.to_string() });
+        }
+        Ok(BatchBuffers {
+            header,
+            base,
+            state,
+            work,
+            frames,
+            status,
+            frames_reads,
+            status_reads,
+            state_read,
+            reduced_read,
+            binds,
+            frame_floats,
+            status_bytes,
+            state_floats: packed.state.len(),
+            reduced_offset,
+            reduced_bytes,
+        })
+    }
+}
+
+/// A dispatch whose samples are still to be read.
+struct PendingDispatch {
+    set: usize,
+    first_step: usize,
+    steps: usize,
+    samples: usize,
+    index: wgpu::SubmissionIndex,
+}
+
+/// What the dispatches brought back: per variant its frames and, if it went unstable, when (s); the
+/// seat input at every recorded sample.
+pub(super) struct Collected {
+    pub frames: Vec<Vec<Vec<f64>>>,
+    pub failed: Vec<Option<f64>>,
+    pub input: Vec<[f64; 6]>,
+}
+
+/// The seat motion `base` in the kernel's base layout (f32).
+fn base_samples(base: &[BaseMotion<f64>]) -> Vec<f32> {
+    base.iter()
+        .flat_map(|b| {
+            b.accel_mps2.0.into_iter().chain(b.ang_vel_radps.0).chain(b.ang_acc_radps2.0).chain(b.gravity_mps2.0)
+        })
+        .map(|v| v as f32)
+        .collect()
+}
+
+impl GpuContext {
+    /// Runs every dispatch of the chunk through the seat motion `base`, reading each one's samples
+    /// while the next runs.
+    pub(super) fn dispatch_all(
+        &self,
+        packed: &PackedBatch,
+        bufs: &BatchBuffers,
+        shape: &ChunkShape,
+        base: &[BaseMotion<f64>],
+    ) -> Result<Collected, GpuError> {
+        let nv = shape.n_variants;
+        let decimation = shape.decimation;
+        let range = PlausibleRange::default();
+        let mut out = Collected { frames: vec![Vec::new(); nv], failed: vec![None; nv], input: Vec::new() };
+        let nan = vec![f32::NAN; bufs.frame_floats];
+        let mut pending: Option<PendingDispatch> = None;
+        let (mut first_step, mut dispatch) = (0, 0);
+        while first_step < shape.steps_total {
+            let set = dispatch % 2;
+            let steps = shape.steps_per_dispatch.min(shape.steps_total - first_step);
+            let samples = (first_step..first_step + steps).filter(|s| s % decimation == 0).count();
+            let header = layout::Header {
+                steps: steps as u32,
+                first_step: first_step as u32,
+                first_sample: first_step.div_ceil(decimation) as u32,
+                decimation: decimation as u32,
+                time_step_s: shape.time_step_s as f32,
+                max_translation_m: range.max_translation_m as f32,
+                max_rotation_rad: range.max_rotation_rad as f32,
+                reduce_first_sample: shape.window.start as u32,
+                reduce_end_sample: shape.window.end as u32,
+                reduce_decay: (-shape.sample_interval_s / RUNNING_RMS_TAU_S).exp() as f32,
+                write_frames: u32::from(self.record_frames),
+                ..packed.header
+            };
+            for s in (first_step..first_step + steps).filter(|s| s % decimation == 0) {
+                out.input.push(base[s].input_row());
+            }
+            let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+            // Queue writes take effect in submission order: the dispatch still running keeps its inputs.
+            self.queue.write_buffer(&bufs.header, 0, bytemuck::bytes_of(&header));
+            self.queue.write_buffer(
+                &bufs.base,
+                0,
+                bytemuck::cast_slice(&base_samples(&base[first_step..=first_step + steps])),
+            );
+            // Outputs start as NaN, so that a kernel that wrote nothing cannot pass.
+            if self.record_frames {
+                self.queue.write_buffer(&bufs.frames[set], 0, bytemuck::cast_slice(&nan));
+            }
+            let index = self.submit_dispatch(bufs, set, nv);
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Run { message: e.to_string() });
+            }
+            if let Some(previous) = pending.replace(PendingDispatch { set, first_step, steps, samples, index }) {
+                self.collect(bufs, shape, previous, &mut out)?;
+            }
+            first_step += steps;
+            dispatch += 1;
+        }
+        if let Some(last) = pending.take() {
+            self.collect(bufs, shape, last, &mut out)?;
+        }
+        Ok(out)
+    }
+
+    /// Encodes and submits one dispatch on buffer set `set`, with the copies of its outputs into the
+    /// readback buffers.
+    fn submit_dispatch(&self, bufs: &BatchBuffers, set: usize, nv: usize) -> wgpu::SubmissionIndex {
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
+        {
+            let mut pass = encoder
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bufs.binds[set], &[]);
+            pass.dispatch_workgroups((nv as u32).div_ceil(self.workgroup_size), 1, 1);
+        }
+        if self.record_frames {
+            encoder.copy_buffer_to_buffer(
+                &bufs.frames[set],
+                0,
+                &bufs.frames_reads[set],
+                0,
+                4 * bufs.frame_floats as u64,
+            );
+        }
+        encoder.copy_buffer_to_buffer(&bufs.status, 0, &bufs.status_reads[set], 0, bufs.status_bytes as u64);
+        self.queue.submit([encoder.finish()])
+    }
+
+    /// Reads a finished dispatch's status and samples into `out`: every variant's samples out of the
+    /// device layout, in parallel (at 16,384 variants a dispatch brings back tens of millions of
+    /// values). A variant that neither finished the dispatch nor was flagged unstable is an
+    /// `Unwritten` error (`run` retries with fewer steps per dispatch).
+    fn collect(
+        &self,
+        bufs: &BatchBuffers,
+        shape: &ChunkShape,
+        p: PendingDispatch,
+        out: &mut Collected,
+    ) -> Result<(), GpuError> {
+        use rayon::prelude::*;
+        let (nv, nch) = (shape.n_variants, shape.n_channels);
+        let status = self.read(&bufs.status_reads[p.set], p.index.clone())?;
+        let frames_out = if self.record_frames { self.read(&bufs.frames_reads[p.set], p.index)? } else { Vec::new() };
+        let recorded = if self.record_frames { p.samples } else { 0 };
+        out.frames.par_iter_mut().zip(out.failed.par_iter_mut()).enumerate().try_for_each(|(v, (frames, failed))| {
+            if failed.is_some() {
+                return Ok(());
+            }
+            let flagged = status[STATUS_FLOATS * v] != 0.0;
+            let reached = status[STATUS_FLOATS * v + 2].to_bits() as usize;
+            if !flagged && reached != p.first_step + p.steps {
+                return Err(GpuError::Unwritten { variant: v, step: p.first_step, count: p.samples });
+            }
+            for j in 0..recorded {
+                let frame: Vec<f64> = (0..nch).map(|ch| frames_out[(j * nch + ch) * nv + v] as f64).collect();
+                if frame[0].is_nan() {
+                    if flagged {
+                        break;
+                    }
+                    return Err(GpuError::Unwritten {
+                        variant: v,
+                        step: p.first_step + j * shape.decimation,
+                        count: p.samples - j,
+                    });
+                }
+                frames.push(frame);
+            }
+            if flagged {
+                *failed = Some(status[STATUS_FLOATS * v + 1] as f64);
+            }
+            Ok(())
+        })
+    }
+
+    /// Reads the final states and the streamed accumulators back, and assembles each variant's
+    /// recording.
+    pub(super) fn unpack(
+        &self,
+        bufs: &BatchBuffers,
+        shape: &ChunkShape,
+        streamed: &[&StreamSignal],
+        mut collected: Collected,
+    ) -> Result<Vec<Recording>, GpuError> {
+        let nv = shape.n_variants;
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("state") });
+        encoder.copy_buffer_to_buffer(&bufs.state, 0, &bufs.state_read, 0, 4 * bufs.state_floats as u64);
+        if bufs.reduced_bytes > 0 {
+            encoder.copy_buffer_to_buffer(&bufs.work, bufs.reduced_offset, &bufs.reduced_read, 0, bufs.reduced_bytes);
+        }
+        let index = self.queue.submit([encoder.finish()]);
+        let state = self.read(&bufs.state_read, index.clone())?;
+        let accumulators = if bufs.reduced_bytes > 0 { self.read(&bufs.reduced_read, index)? } else { Vec::new() };
+        // Samples the window holds of what was recorded.
+        let recorded = shape.steps_total.div_ceil(shape.decimation);
+        let window_samples = shape.window.end.min(recorded).saturating_sub(shape.window.start);
+        Ok((0..nv)
+            .map(|v| {
+                let frames = std::mem::take(&mut collected.frames[v]);
+                let streamed = if collected.failed[v].is_some() || window_samples == 0 {
+                    Vec::new()
+                } else {
+                    streamed
+                        .iter()
+                        .enumerate()
+                        .map(|(s, signal)| StreamedStats {
+                            sensor: signal.sensor.clone(),
+                            axis: signal.axis,
+                            stats: StreamStats::from_slots(
+                                |k| accumulators[(s * ACC_FLOATS + k) * nv + v] as f64,
+                                window_samples,
+                                shape.sample_interval_s,
+                            ),
+                        })
+                        .collect()
+                };
+                Recording {
+                    sample_interval_s: shape.sample_interval_s,
+                    input: collected.input[..frames.len()].to_vec(),
+                    frames,
+                    status: match collected.failed[v] {
+                        None => VariantStatus::Ok,
+                        Some(time_s) => VariantStatus::Unstable {
+                            time_s,
+                            reason: "the state became non-finite or left the plausible range (GPU)".into(),
+                        },
+                    },
+                    final_state: final_state(&state, shape, v),
+                    streamed,
+                }
+            })
+            .collect())
+    }
+}
+
+/// Variant `v`'s final state out of the device's state buffer (`state[slot * n_variants + v]`: q, qd,
+/// z, anchors; `layout::pack`'s order).
+fn final_state(state: &[f32], shape: &ChunkShape, v: usize) -> State<f64> {
+    let (n, nk, nc, nv) = (shape.n_links, shape.n_contacts, shape.n_controllers, shape.n_variants);
+    let get = |slot: usize| state[slot * nv + v] as f64;
+    State {
+        q: (0..n).map(get).collect(),
+        qd: (0..n).map(|i| get(n + i)).collect(),
+        z: (0..nc).map(|k| get(2 * n + k)).collect(),
+        anchors: (0..nk)
+            .map(|k| {
+                let o = 2 * n + nc + 3 * k;
+                crate::math::Vec3([get(o), get(o + 1), get(o + 2)])
+            })
+            .collect(),
+    }
+}
+
+/// The shape of a chunk of `n_variants` of the structure of `d0`, packed as `packed`; `steps` are the
+/// run's time steps and those of one dispatch.
+pub(super) fn chunk_shape(
+    d0: &Dynamics<f32>,
+    n_variants: usize,
+    packed: &PackedBatch,
+    steps: (usize, usize),
+    time_step_s: f64,
+    decimation: usize,
+    window: std::ops::Range<usize>,
+) -> ChunkShape {
+    let (steps_total, steps_per_dispatch) = steps;
+    ChunkShape {
+        n_variants,
+        n_channels: packed.header.n_channels as usize,
+        n_links: d0.links.len(),
+        n_contacts: d0.contacts.len(),
+        n_controllers: d0.controllers.len(),
+        decimation,
+        time_step_s,
+        sample_interval_s: time_step_s * decimation as f64,
+        steps_total,
+        steps_per_dispatch,
+        window,
+    }
+}
