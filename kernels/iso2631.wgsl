@@ -8,17 +8,7 @@
 //   2 signals       storage array<f32> read  [sample * n_signals + signal], this chunk's samples
 //   3 state         storage array<f32> rw    [slot * n_signals + signal], ACC_FLOATS slots per signal
 
-struct Params {
-    n_signals: u32,
-    n_samples: u32,
-    decay: f32,
-    pad: u32,
-}
-
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> coefficients: array<f32>;
-@group(0) @binding(2) var<storage, read> signals: array<f32>;
-@group(0) @binding(3) var<storage, read_write> state: array<f32>;
+// `Params` and the bindings above are declared in the generated preamble (solver/gpu/iso2631.rs).
 
 fn weighting_coeff(signal: u32, k: u32) -> f32 {
     return coefficients[signal * COEFF_FLOATS + k];

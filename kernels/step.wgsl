@@ -2,10 +2,13 @@
 //
 // CPU twin: src/solver/dynamics.rs (kinematics, forces, articulated-body algorithm) and
 // src/solver/integrate.rs (RK4, shear-anchor slip at the first stage, plausibility check, recording).
-// The host (src/solver/gpu/) prepends the generated preamble: the `Header` struct, the `*_FLOATS`
-// constants and the workspace record offsets (`LW_*`, `CW_*`, `KW_*`), all from the Rust definitions in
-// src/solver/gpu/layout.rs, and weighting.wgsl, with which the kernel weights and accumulates the
-// sensor signals of the metrics (ISO 2631-1) as it records them.
+// The host (src/solver/gpu/) prepends the generated preamble, all from the Rust definitions in
+// src/solver/gpu/layout.rs: the `Header` struct, the bindings (`BINDINGS`, with `BIND_*`), the `*_FLOATS`
+// and `*_WORDS` sizes, the record offsets of the workspace (`LW_*`, `CW_*`, `KW_*`), the parameter vector
+// (`LP_*`, `CP_*`, `CTL_*`) and the topology (`TL_*`, `TC_*`, `TR_*`), and the contact-law codes
+// (`LAW_*`, model::CONTACT_LAWS); then weighting.wgsl, with which the kernel weights and accumulates
+// the sensor signals of the metrics (ISO 2631-1) as it records them. No offset into a buffer is a
+// bare number here (a test in layout.rs checks it).
 //
 // The kernel has no private arrays sized by the model (only one weighting filter's 12 floats of state,
 // in `reduce`): the model is read from `params` where it is used, the state is
@@ -26,14 +29,7 @@
 //   7 work      storage array<f32>  read_write  workspace: [slot * nv + v], records per link, contact, controller,
 //                                               then ACC_FLOATS accumulator slots per streamed signal
 
-@group(0) @binding(0) var<uniform> header: Header;
-@group(0) @binding(1) var<storage, read> topology: array<u32>;
-@group(0) @binding(2) var<storage, read> params: array<f32>;
-@group(0) @binding(3) var<storage, read> base: array<f32>;
-@group(0) @binding(4) var<storage, read_write> state: array<f32>;
-@group(0) @binding(5) var<storage, read_write> frames: array<f32>;
-@group(0) @binding(6) var<storage, read_write> status: array<f32>;
-@group(0) @binding(7) var<storage, read_write> work: array<f32>;
+// The bindings above are declared in the generated preamble (layout.rs `BINDINGS`).
 
 struct Inertia { a: mat3x3<f32>, b: mat3x3<f32>, c: mat3x3<f32> }
 struct Motion { ang: vec3<f32>, lin: vec3<f32> }
@@ -72,9 +68,9 @@ fn kw(k: u32, field: u32) -> u32 {
 
 // The state, stepped in place.
 fn slot_q(i: u32) -> u32 { return i; }
-fn slot_qd(i: u32) -> u32 { return header.n_links + i; }
-fn slot_z(k: u32) -> u32 { return 2u * header.n_links + k; }
-fn slot_anchor(k: u32) -> u32 { return 2u * header.n_links + header.n_controllers + 3u * k; }
+fn slot_qd(i: u32) -> u32 { return header.state_qd + i; }
+fn slot_z(k: u32) -> u32 { return header.state_z + k; }
+fn slot_anchor(k: u32) -> u32 { return header.state_anchors + 3u * k; }
 fn st(slot: u32) -> u32 { return slot * header.n_variants + variant; }
 fn state3(slot: u32) -> vec3<f32> { return vec3<f32>(state[st(slot)], state[st(slot + 1u)], state[st(slot + 2u)]); }
 fn set_state3(slot: u32, x: vec3<f32>) {
@@ -85,13 +81,13 @@ fn set_state3(slot: u32, x: vec3<f32>) {
 
 // The model's links, read where they are used.
 fn link_param(i: u32) -> u32 { return header.param_links + i * LINK_FLOATS; }
-fn link_parent(i: u32) -> u32 { return topology[header.topo_links + 2u * i]; }
-fn link_prismatic(i: u32) -> bool { return (topology[header.topo_links + 2u * i + 1u] & 1u) != 0u; }
-fn link_axis(i: u32) -> vec3<f32> { return param3(link_param(i)); }
-fn link_origin(i: u32) -> vec3<f32> { return param3(link_param(i) + 3u); }
+fn link_parent(i: u32) -> u32 { return topology[header.topo_links + TOPO_LINK_WORDS * i + TL_PARENT]; }
+fn link_prismatic(i: u32) -> bool { return (topology[header.topo_links + TOPO_LINK_WORDS * i + TL_PRISMATIC] & 1u) != 0u; }
+fn link_axis(i: u32) -> vec3<f32> { return param3(link_param(i) + LP_AXIS); }
+fn link_origin(i: u32) -> vec3<f32> { return param3(link_param(i) + LP_ORIGIN); }
 fn link_inertia(i: u32) -> Inertia {
     let p = link_param(i);
-    return Inertia(param_mat(p + 6u), param_mat(p + 15u), param_mat(p + 24u));
+    return Inertia(param_mat(p + LP_INERTIA_A), param_mat(p + LP_INERTIA_B), param_mat(p + LP_INERTIA_C));
 }
 
 fn skew(a: vec3<f32>) -> mat3x3<f32> {
@@ -214,8 +210,8 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
     for (var k = 0u; k < header.n_controllers; k++) {
         let dof = topology[header.topo_controllers + k];
         let p = header.param_controllers + k * CONTROLLER_FLOATS;
-        let torque = param(p + 1u) * (w1(lw(dof, LW_GQ)) - param(p)) + param(p + 2u) * w1(kw(k, KW_GZ))
-            + param(p + 3u) * w1(lw(dof, LW_GQD));
+        let torque = param(p + CTL_KP) * (w1(lw(dof, LW_GQ)) - param(p + CTL_REFERENCE))
+            + param(p + CTL_KI) * w1(kw(k, KW_GZ)) + param(p + CTL_KD) * w1(lw(dof, LW_GQD));
         set1(lw(dof, LW_TAU), w1(lw(dof, LW_TAU)) - torque);
     }
     if header.n_his > 0u {
@@ -228,13 +224,13 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
     }
     for (var k = 0u; k < header.n_contacts; k++) {
         let t = header.topo_contacts + TOPO_CONTACT_WORDS * k;
-        let link = topology[t];
-        let law = topology[t + 2u];
-        let surface_link = topology[t + 3u];
+        let link = topology[t + TC_LINK];
+        let law = topology[t + TC_LAW];
+        let surface_link = topology[t + TC_SURFACE_LINK];
         let o = header.param_contacts + k * CONTACT_FLOATS;
-        let point = param3(o);
-        let stiffness = param(o + 15u);
-        let damping = param(o + 16u);
+        let point = param3(o + CP_POINT);
+        let stiffness = param(o + CP_STIFFNESS);
+        let damping = param(o + CP_DAMPING);
         let rot = wmat(lw(link, LW_ROT));
         let p = w3(lw(link, LW_POS)) + rot * point;
         let v = wmotion(lw(link, LW_V));
@@ -242,10 +238,10 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         var v_rel = v_abs - cross(seat_ang_vel, p);
         // The surface in the seat frame (dynamics.rs `surface_at`): fixed for a seat surface, moving with
         // its link for a body–body contact, whose velocity at the contact point is subtracted.
-        var normal = param3(o + 3u);
-        var t1 = param3(o + 6u);
-        var t2 = param3(o + 9u);
-        var surface = param3(o + 12u);
+        var normal = param3(o + CP_NORMAL);
+        var t1 = param3(o + CP_TANGENT_1);
+        var t2 = param3(o + CP_TANGENT_2);
+        var surface = param3(o + CP_SURFACE_POINT);
         var anchor = w3(cw(k, CW_ANCHOR));
         var s_rot = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
         var s_pos = vec3<f32>(0.0);
@@ -262,22 +258,23 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
             let vs = wmotion(lw(surface_link, LW_V));
             v_rel -= s_rot * (vs.lin + cross(vs.ang, local)) - cross(seat_ang_vel, p);
         }
-        // Bonded (law 3, dynamics.rs): a linear 3-D spring-damper to the surface point, in tension too.
+        // Bonded (dynamics.rs): a linear 3-D spring-damper to the surface point, in tension too.
         var force = -(stiffness * (p - surface) + damping * v_rel);
-        if law != 3u {
+        if law != LAW_BONDED {
             let depth = dot(surface - p, normal);
             // Foam law (dynamics.rs): exactly k·δ when linear.
             let rate = -dot(v_rel, normal);
-            let r = rate * param(o + 22u);
-            let elastic = stiffness * depth * (1.0 + param(o + 20u) * depth * depth) * (1.0 + param(o + 21u) * r / sqrt(1.0 + r * r));
+            let r = rate * param(o + CP_INV_HYSTERESIS_VELOCITY);
+            let stiffening = 1.0 + param(o + CP_STIFFENING) * depth * depth;
+            let elastic = stiffness * depth * stiffening * (1.0 + param(o + CP_HYSTERESIS) * r / sqrt(1.0 + r * r));
             let pushing = max(elastic + damping * rate, 0.0);
             let normal_force = select(0.0, pushing, depth > 0.0);
             force = normal * normal_force;
             let tiny = 1e-12;
-            if law == 1u {
-                let ks = param(o + 17u);
-                let cs = param(o + 18u);
-                let limit = param(o + 19u) * normal_force;
+            if law == LAW_RESTRAINT {
+                let ks = param(o + CP_SHEAR_A);
+                let cs = param(o + CP_SHEAR_B);
+                let limit = param(o + CP_SHEAR_C) * normal_force;
                 if project {
                     let d = p - anchor;
                     let d1 = dot(d, t1);
@@ -293,9 +290,9 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
                 let magnitude = sqrt(f1 * f1 + f2 * f2);
                 let scale = select(1.0, limit / max(magnitude, tiny), magnitude > limit);
                 force += (t1 * f1 + t2 * f2) * scale;
-            } else if law == 2u {
-                let mu = param(o + 17u);
-                let ramp = param(o + 18u);
+            } else if law == LAW_FRICTION {
+                let mu = param(o + CP_SHEAR_A);
+                let ramp = param(o + CP_SHEAR_B);
                 let v1 = dot(v_rel, t1);
                 let v2 = dot(v_rel, t2);
                 let speed = sqrt(v1 * v1 + v2 * v2);
@@ -401,7 +398,7 @@ fn derivative(b: Base, s: u32, project: bool) {
     for (var k = 0u; k < header.n_controllers; k++) {
         let dof = topology[header.topo_controllers + k];
         let pc = header.param_controllers + k * CONTROLLER_FLOATS;
-        set1(kw(k, KW_KZ + s), w1(lw(dof, LW_GQ)) - param(pc) - param(pc + 4u) * w1(kw(k, KW_GZ)));
+        set1(kw(k, KW_KZ + s), w1(lw(dof, LW_GQ)) - param(pc + CTL_REFERENCE) - param(pc + CTL_LEAK) * w1(kw(k, KW_GZ)));
     }
 }
 
@@ -445,7 +442,7 @@ fn write_frame(sample: u32, b: Base) {
     for (var s = 0u; s < 3u; s++) {
         var total = vec3<f32>(0.0);
         for (var k = 0u; k < header.n_contacts; k++) {
-            if topology[header.topo_contacts + TOPO_CONTACT_WORDS * k + 1u] == s {
+            if topology[header.topo_contacts + TOPO_CONTACT_WORDS * k + TC_SURFACE] == s {
                 total += w3(cw(k, CW_FORCE));
             }
         }
@@ -477,12 +474,12 @@ fn reduce(first: bool, b: Base) {
         if first {
             for (var k = 0u; k < ACC_FLOATS; k++) { set1(rw(s, k), 0.0); }
         }
-        let this_sensor = topology[header.topo_reduced + 2u * s];
+        let this_sensor = topology[header.topo_reduced + TOPO_REDUCED_WORDS * s + TR_SENSOR];
         if this_sensor != sensor {
             sensor = this_sensor;
             accel = sensor_accel(sensor, b);
         }
-        let axis = topology[header.topo_reduced + 2u * s + 1u];
+        let axis = topology[header.topo_reduced + TOPO_REDUCED_WORDS * s + TR_AXIS];
         let x = accel[axis];
         var q: array<f32, ACC_SECTION_FLOATS>;
         for (var k = 0u; k < ACC_SECTION_FLOATS; k++) { q[k] = w1(rw(s, ACC_SECTIONS + k)); }

@@ -2,6 +2,8 @@
 //! uncertainty), seed 000's protocol against the paper's own Table 6, and bad input refused with every
 //! problem listed.
 
+mod common;
+use common::ReplaceOnce;
 use ridesweep::calibrate::calibrate;
 use ridesweep::calibrate::spec::parse_calibration;
 use std::path::{Path, PathBuf};
@@ -160,7 +162,7 @@ fn bad_calibration_input_lists_every_problem() {
     .unwrap();
     let params = "[[parameters]]\nname = \"gain.spleen.pitch.kp\"\ngroup = \"intrinsic\"\nmin = 1.0\nmax = 2.0\n\n[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 90000.0\nmax = 20000.0\n";
     let mut text = calibration_text("nospread.csv", "log_gain", params);
-    text = text.replace(
+    text = text.replace_once(
         "[[conditions]]\nid = \"z\"\nexcitation",
         "[[conditions]]\nid = \"w\"\n\n[[conditions]]\nid = \"z\"\nexcitation",
     );
@@ -182,7 +184,7 @@ fn bad_calibration_input_lists_every_problem() {
 #[test]
 fn nonlinear_and_linearised_evaluations_agree_at_small_amplitude() {
     let path = root().join("sweeps/calibrate_seed000.toml");
-    let text = std::fs::read_to_string(&path).unwrap().replace(
+    let text = std::fs::read_to_string(&path).unwrap().replace_once(
         "axis = \"z\", frequency_hz = 5.0, amplitude_g = 0.2,",
         "axis = \"z\", frequency_hz = 5.0, amplitude_g = 0.05,",
     );

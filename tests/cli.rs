@@ -1,6 +1,8 @@
 //! The binary end to end: the first job writes its tables with the promised columns, and bad input is
 //! refused with the file and key named and a non-zero exit status.
 
+mod common;
+use common::ReplaceOnce;
 use polars::prelude::*;
 use std::path::Path;
 use std::process::Command;
@@ -64,8 +66,11 @@ fn validate_reports_every_problem_of_a_bad_sweep_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.toml");
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
-    std::fs::write(&path, text.replace("\"M50\"", "\"M99\"").replace("time_step_s = 0.001", "time_step_s = -1.0"))
-        .unwrap();
+    std::fs::write(
+        &path,
+        text.replace_once("\"M50\"", "\"M99\"").replace_once("time_step_s = 0.001", "time_step_s = -1.0"),
+    )
+    .unwrap();
     let o = ridesweep(&["validate", path.to_str().unwrap()]);
     assert!(!o.status.success());
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -86,8 +91,8 @@ fn a_time_step_above_the_stability_limit_is_refused_before_running() {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
     std::fs::write(
         &path,
-        text.replace("time_step_s = 0.001", "time_step_s = 0.01")
-            .replace("sample_rate_hz = 200.0", "sample_rate_hz = 100.0"),
+        text.replace_once("time_step_s = 0.001", "time_step_s = 0.01")
+            .replace_once("sample_rate_hz = 200.0", "sample_rate_hz = 100.0"),
     )
     .unwrap();
     let o = ridesweep(&["run", path.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
@@ -284,10 +289,10 @@ fn fore_aft_run_reports_head_pitch_gains_that_match_the_linearised_model() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml"))
         .unwrap()
-        .replace("axis = \"z\"", "axis = \"x\"")
-        .replace("band_hz = [0.5, 20.0]", "band_hz = [0.2, 12.0]")
-        .replace("rms_mps2 = 1.0", "rms_mps2 = 0.2")
-        .replace("timeseries = true", "timeseries = false");
+        .replace_once("axis = \"z\"", "axis = \"x\"")
+        .replace_once("band_hz = [0.5, 20.0]", "band_hz = [0.2, 12.0]")
+        .replace_once("rms_mps2 = 1.0", "rms_mps2 = 0.2")
+        .replace_once("timeseries = true", "timeseries = false");
     let sweep = dir.path().join("fore_aft.toml");
     std::fs::write(&sweep, text).unwrap();
     let out = dir.path().join("out");
@@ -358,8 +363,8 @@ fn a_sweep_runs_every_feature_set() {
     let text =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/relaxed_tensed.toml")).unwrap();
     let bad = text
-        .replace("[[], [\"muscle_tension\"]]", "[[], [\"tensed\"]]")
-        .replace("stiffness_factor = 2.0", "stiffness_factor = 20.0");
+        .replace_once("[[], [\"muscle_tension\"]]", "[[], [\"tensed\"]]")
+        .replace_once("stiffness_factor = 2.0", "stiffness_factor = 20.0");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.toml");
     std::fs::write(&path, bad).unwrap();
@@ -376,11 +381,10 @@ fn sharded_runs_concatenate_to_the_unsharded_run() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/postures.toml"))
         .unwrap()
-        .replace("duration_s = 60.0", "duration_s = 4.0")
-        .replace("settling_s = 5.0", "settling_s = 0.0")
-        .replace("phase_in_s = 5.0", "phase_in_s = 1.0")
-        .replace("welch_segment_s = 10.24", "welch_segment_s = 2.0")
-        .replace("timeseries = true", "timeseries = false");
+        .replace_once("duration_s = 60.0", "duration_s = 4.0")
+        .replace_once("settling_s = 5.0", "settling_s = 0.0")
+        .replace_once("phase_in_s = 5.0", "phase_in_s = 1.0")
+        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0");
     let sweep = dir.path().join("s.toml");
     std::fs::write(&sweep, text).unwrap();
     let run = |out: &Path, shard: Option<String>| {
@@ -441,10 +445,12 @@ fn a_population_file_turns_features_on_for_its_subjects() {
     .unwrap();
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml"))
         .unwrap()
-        .replace("subjects = [\"ansur_F05\", \"M50\", \"ansur_M95\"]", "subjects = [\"M50\"]\nfile = \"tensed.toml\"")
-        .replace("duration_s = 60.0", "duration_s = 3.0")
-        .replace("welch_segment_s = 10.24", "welch_segment_s = 2.0")
-        .replace("timeseries = true", "timeseries = false");
+        .replace_once(
+            "subjects = [\"ansur_F05\", \"M50\", \"ansur_M95\"]",
+            "subjects = [\"M50\"]\nfile = \"tensed.toml\"",
+        )
+        .replace_once("duration_s = 60.0", "duration_s = 3.0")
+        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0");
     let sweep = dir.path().join("s.toml");
     std::fs::write(&sweep, &text).unwrap();
     let out = dir.path().join("out");

@@ -4,6 +4,8 @@
 //! closes by more than half; with nothing withheld it says `no_gap`; the smoke subset of the benchmark
 //! reaches the scores; bad diagnosis input is refused with every problem listed.
 
+mod common;
+use common::ReplaceOnce;
 use ridesweep::diagnose::spec::parse_diagnosis;
 use std::path::PathBuf;
 
@@ -64,7 +66,7 @@ fn the_smoke_benchmark_names_withheld_effects_and_finds_no_gap_where_there_is_no
 fn bad_diagnosis_input_lists_every_problem() {
     let path = root().join("sweeps/diagnose_seed000.toml");
     let text = std::fs::read_to_string(&path).unwrap();
-    let bad = text.replace(
+    let bad = text.replace_once(
         "folds = \"leave_one_condition_out\"",
         "holdout = [\"3\", \"9\"]\ncandidates = [\"wobbly\", \"head_in_space\", \"wobbling_viscera\"]\nthresholds = { implausibility = 50.0, fit_alpha = -1.0 }",
     );
@@ -82,7 +84,7 @@ fn bad_diagnosis_input_lists_every_problem() {
     }
     assert!(err.contains("line "), "{err}");
     // Holding out every condition leaves nothing to fit.
-    let all = text.replace("folds = \"leave_one_condition_out\"", "holdout = [\"1\", \"2\", \"3\", \"4\", \"5\"]");
+    let all = text.replace_once("folds = \"leave_one_condition_out\"", "holdout = [\"1\", \"2\", \"3\", \"4\", \"5\"]");
     let err = parse_diagnosis(path.to_str().unwrap(), &all).unwrap_err().to_string();
     assert!(err.contains("no training condition is left"), "{err}");
     // A measured row whose sensor the model does not have is refused by its line.

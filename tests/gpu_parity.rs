@@ -3,6 +3,7 @@
 //! that they were skipped; with RIDESWEEP_REQUIRE_GPU=1 (as `.ci/run` sets) a missing adapter fails them.
 
 mod common;
+use common::ReplaceOnce;
 use common::*;
 use ridesweep::model::{EhmParameters, Model, Posture, ShearMode, Subject, assemble_ehm};
 use ridesweep::solver::batch::{Precision, run_batch};
@@ -223,7 +224,7 @@ fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
     }
     let dir = tempfile::tempdir().unwrap();
     let text = short_sweep(r#""ansur_F05", "M50", "ansur_M95""#, "", "")
-        .replace(r#"precision = "f64""#, r#"precision = "f32""#);
+        .replace_once(r#"precision = "f64""#, r#"precision = "f32""#);
     let (_, plan) = ridesweep::sweep::spec::parse_sweep("s.toml", &text).unwrap();
     let run = |backend: Backend| {
         let out = dir.path().join(format!("{backend:?}"));
@@ -255,45 +256,33 @@ fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
     );
 }
 
+/// Chunks of variants and of time steps: the state goes through the device buffers in f32, exactly.
+/// (Batch size, order and an unstable neighbour are the conformance suite's, `tests/conformance.rs`.)
 #[test]
-fn gpu_results_do_not_depend_on_batch_size_order_chunking_or_workgroup_size_and_an_unstable_variant_is_isolated() {
+fn gpu_results_do_not_depend_on_chunking() {
     let Some(mut gpu) = software_gpu() else { return };
-    let mut vs = batch();
+    let vs = batch();
     let base = base(3.0);
     let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
-    let alone = gpu.run(&vs[3..4], &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
-    assert_eq!(all[3].frames, alone[0].frames, "variant 3 changed with the batch size");
-    // Chunks of variants and of time steps: the state goes through the device buffers in f32, exactly.
     gpu.max_variants_per_chunk = 4;
     gpu.steps_per_dispatch = 7;
     let chunked = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
-    gpu.max_variants_per_chunk = usize::MAX;
-    gpu.steps_per_dispatch = 25;
     for i in 0..vs.len() {
         assert_eq!(all[i].frames, chunked[i].frames, "variant {i} changed with the chunking");
     }
-    // Another workgroup size (3 leaves a partial last workgroup of this batch of 8).
+}
+
+/// Another workgroup size (3 leaves a partial last workgroup of this batch of 8) gives the same frames.
+#[test]
+fn gpu_results_do_not_depend_on_the_workgroup_size() {
+    let Some(gpu) = software_gpu() else { return };
+    let vs = batch();
+    let base = base(3.0);
+    let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     let other = GpuContext::with_workgroup_size(gpu_choice(), 3).unwrap();
     let regrouped = other.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     for i in 0..vs.len() {
         assert_eq!(all[i].frames, regrouped[i].frames, "variant {i} changed with the workgroup size");
-    }
-    let reversed: Vec<_> = vs.iter().rev().cloned().collect();
-    let back = gpu.run(&reversed, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
-    for i in 0..vs.len() {
-        assert_eq!(all[i].frames, back[vs.len() - 1 - i].frames, "variant {i} changed with the order");
-    }
-    for c in vs[1].0.contacts.iter_mut().filter(|c| c.name.starts_with("buttock")) {
-        c.stiffness_n_per_m *= 1e4;
-    }
-    let planted = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
-    let VariantStatus::Unstable { time_s, .. } = planted[1].status else {
-        panic!("the planted variant was not flagged")
-    };
-    assert!(time_s > 0.0 && time_s < 3.0);
-    for i in [0, 2, 3, 4, 5, 6, 7] {
-        assert_eq!(planted[i].status, VariantStatus::Ok);
-        assert_eq!(planted[i].frames, all[i].frames, "variant {i} changed next to an unstable neighbour");
     }
 }
 

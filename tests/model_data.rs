@@ -2,6 +2,7 @@
 //! invalid model data with messages that name the key, the value and the valid range.
 
 mod common;
+use common::ReplaceOnce;
 use common::*;
 use ridesweep::model::tables::{ehm_bodies, ehm_joints, parse_body_table, parse_joint_table};
 use ridesweep::model::{EhmParameters, ModelError, Posture, Subject, assemble_ehm};
@@ -37,7 +38,7 @@ fn assembled_model_has_the_papers_mass_and_degrees_of_freedom() {
 #[test]
 fn an_unknown_body_in_a_joint_table_is_refused_with_the_valid_names() {
     let mut joints = reference("seed001_ehm_joints.csv");
-    joints = joints.replace("knee_left_J9,thigh_left,leg_left", "knee_left_J9,thigh_left,shin_left");
+    joints = joints.replace_once("knee_left_J9,thigh_left,leg_left", "knee_left_J9,thigh_left,shin_left");
     let errs = parse_joint_table("joints.csv", &joints, &ehm_bodies()).unwrap_err();
     let msg = errs[0].to_string();
     assert!(msg.contains("joints.csv:") && msg.contains("knee_left.child = \"shin_left\" names no body"), "{msg}");

@@ -2,6 +2,7 @@
 //! the rerun recording, the plots and the three studies.
 
 mod common;
+use common::ReplaceOnce;
 use common::short_sweep;
 use ridesweep::output::parquet::{column_f64, column_str, column_u64, read_parquet};
 use ridesweep::sweep::spec::parse_sweep;
@@ -132,8 +133,10 @@ fn the_seed000_matrix_has_36_cases() {
     assert!(labels.contains(&"sine_dwell amplitude_g=0.1 axis=x frequency_hz=3.0"), "{labels:?}");
     let three_hz: Vec<&&str> = labels.iter().filter(|l| l.contains("frequency_hz=3.0")).collect();
     assert!(three_hz.iter().all(|l| l.contains("amplitude_g=0.1") || l.contains("amplitude_g=0.2")));
-    let bad = sweep_text("seed000_test_matrix.toml")
-        .replace("axis = [\"x\", \"y\", \"z\"]\nfrequency_hz = [3.0]", "axis = [\"x\", \"w\"]\nfrequency_hz = [3.0]");
+    let bad = sweep_text("seed000_test_matrix.toml").replace_once(
+        "axis = [\"x\", \"y\", \"z\"]\nfrequency_hz = [3.0]",
+        "axis = [\"x\", \"w\"]\nfrequency_hz = [3.0]",
+    );
     let err = parse_sweep("m.toml", &bad).unwrap_err().to_string();
     assert!(err.contains("excitation_sweep[0]") && err.contains("\"w\""), "{err}");
 }
@@ -174,7 +177,7 @@ fn sensitivity_study_ranks_an_inert_seat_variable_last() {
         "[seat.design]\nkind = \"morris\"\ntrajectories = 3\nlevels = 4\nseed = 3\n[seat.design.variables]\nbuttock_stiffness_n_per_m = { min = 20000.0, max = 60000.0 }\nback_support_height_m = { min = -0.1, max = 0.1 }\n",
         "",
     )
-    .replace("postures = [\"erect_high\"]", "postures = [\"erect_low\"]");
+    .replace_once("postures = [\"erect_high\"]", "postures = [\"erect_low\"]");
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
     let out = dir.path().join("morris");
     ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();

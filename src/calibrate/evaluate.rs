@@ -13,7 +13,7 @@ use crate::metrics::fit::{SEED001_FIT_BANDS_HZ, seed000_objective, seed001_crite
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
 use crate::metrics::spectral::transfer_estimate;
 use crate::model::{EhmParameters, Model, assemble_ehm};
-use crate::solver::backend::Runner;
+use crate::solver::backend::{BatchRequest, Runner};
 use crate::solver::state::Quantity;
 use crate::solver::{LinearModel, OutputLayout, State, linearise, solve_equilibrium};
 use rayon::prelude::*;
@@ -149,14 +149,9 @@ pub fn simulate_nonlinear(
     let decimation = 2;
     let motion = c.excitation.sample(plan.time_step_s);
     let g = ok.first().map_or(9.81, |(m, _)| m.gravity_mps2);
-    let recordings = match runner.run(
-        &ok,
-        &motion.base_motion(g),
-        plan.time_step_s,
-        decimation,
-        crate::solver::batch::Precision::F64,
-        None,
-    ) {
+    let base = motion.base_motion(g);
+    let request = BatchRequest { variants: &ok, base: &base, time_step_s: plan.time_step_s, decimation, stream: None };
+    let recordings = match runner.solver(crate::solver::batch::Precision::F64).run_batch(&request) {
         Ok(r) => r,
         Err(e) => return assignments.iter().map(|_| Err(e.to_string())).collect(),
     };

@@ -42,6 +42,90 @@ pub struct Measured {
     pub points: Vec<Point>,
 }
 
+/// One data line of a measured file: its fields by column name.
+struct Row<'a> {
+    file: &'a str,
+    /// 1-based line number.
+    line: usize,
+    fields: &'a [&'a str],
+    col: &'a dyn Fn(&str) -> usize,
+}
+
+impl Row<'_> {
+    fn text(&self, n: &str) -> &str {
+        self.fields.get((self.col)(n)).copied().unwrap_or("")
+    }
+
+    /// Column `n` as a finite number, or a problem naming the line and column (NaN then).
+    fn number(&self, n: &str, problems: &mut Vec<String>) -> f64 {
+        match self.text(n).parse::<f64>() {
+            Ok(v) if v.is_finite() => v,
+            _ => {
+                problems.push(format!(
+                    "{}: line {}, column {n}: \"{}\" is not a finite number",
+                    self.file,
+                    self.line,
+                    self.text(n)
+                ));
+                f64::NAN
+            }
+        }
+    }
+
+    /// The line's point: a dwell's head peak (spread = rel_sd × value) or a transfer-function bin.
+    fn point(&self, kind: MeasuredKind, problems: &mut Vec<String>) -> Point {
+        match kind {
+            MeasuredKind::DwellPeaks => {
+                let value = self.number("head_peak_acc_mps2", problems);
+                let rel = self.number("rel_sd", problems);
+                Point {
+                    condition_id: self.text("case").to_string(),
+                    sensor: "head".into(),
+                    quantity: "peak_accel".into(),
+                    axis: self.text("head_axis").to_string(),
+                    freq_hz: self.number("frequency_hz", problems),
+                    value,
+                    spread: rel * value,
+                    line: self.line,
+                }
+            }
+            MeasuredKind::TransferFunction => Point {
+                condition_id: self.text("condition_id").to_string(),
+                sensor: self.text("sensor").to_string(),
+                quantity: self.text("quantity").to_string(),
+                axis: self.text("output_axis").to_string(),
+                freq_hz: self.number("freq_hz", problems),
+                value: self.number("gain", problems),
+                spread: self.number("spread", problems),
+                line: self.line,
+            },
+        }
+    }
+
+    /// A spread > 0 and an axis of the kind.
+    fn check(&self, point: &Point, kind: MeasuredKind, problems: &mut Vec<String>) {
+        if point.spread.is_finite() && point.spread <= 0.0 {
+            problems.push(format!(
+                "{}: line {}: the spread is {} — measured data need a spread > 0 (the between-subject standard deviation)",
+                self.file, self.line, point.spread
+            ));
+        }
+        let axes: &[&str] = match kind {
+            MeasuredKind::DwellPeaks => &["x", "y", "z"],
+            MeasuredKind::TransferFunction => &["x", "y", "z", "roll", "pitch", "yaw"],
+        };
+        if !axes.contains(&point.axis.as_str()) {
+            problems.push(format!(
+                "{}: line {}: axis \"{}\" is not valid; valid: {}",
+                self.file,
+                self.line,
+                point.axis,
+                axes.join(", ")
+            ));
+        }
+    }
+}
+
 impl Measured {
     pub fn load(path: &Path, kind: MeasuredKind) -> Result<Measured, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
@@ -82,65 +166,9 @@ impl Measured {
         let mut problems = Vec::new();
         for (i, line) in lines {
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            let text_of = |n: &str| fields.get(col(n)).copied().unwrap_or("");
-            let number = |n: &str, problems: &mut Vec<String>| -> f64 {
-                match text_of(n).parse::<f64>() {
-                    Ok(v) if v.is_finite() => v,
-                    _ => {
-                        problems.push(format!(
-                            "{file}: line {}, column {n}: \"{}\" is not a finite number",
-                            i + 1,
-                            text_of(n)
-                        ));
-                        f64::NAN
-                    }
-                }
-            };
-            let point = match kind {
-                MeasuredKind::DwellPeaks => {
-                    let value = number("head_peak_acc_mps2", &mut problems);
-                    let rel = number("rel_sd", &mut problems);
-                    Point {
-                        condition_id: text_of("case").to_string(),
-                        sensor: "head".into(),
-                        quantity: "peak_accel".into(),
-                        axis: text_of("head_axis").to_string(),
-                        freq_hz: number("frequency_hz", &mut problems),
-                        value,
-                        spread: rel * value,
-                        line: i + 1,
-                    }
-                }
-                MeasuredKind::TransferFunction => Point {
-                    condition_id: text_of("condition_id").to_string(),
-                    sensor: text_of("sensor").to_string(),
-                    quantity: text_of("quantity").to_string(),
-                    axis: text_of("output_axis").to_string(),
-                    freq_hz: number("freq_hz", &mut problems),
-                    value: number("gain", &mut problems),
-                    spread: number("spread", &mut problems),
-                    line: i + 1,
-                },
-            };
-            if point.spread.is_finite() && point.spread <= 0.0 {
-                problems.push(format!(
-                    "{file}: line {}: the spread is {} — measured data need a spread > 0 (the between-subject standard deviation)",
-                    i + 1,
-                    point.spread
-                ));
-            }
-            let axes: &[&str] = match kind {
-                MeasuredKind::DwellPeaks => &["x", "y", "z"],
-                MeasuredKind::TransferFunction => &["x", "y", "z", "roll", "pitch", "yaw"],
-            };
-            if !axes.contains(&point.axis.as_str()) {
-                problems.push(format!(
-                    "{file}: line {}: axis \"{}\" is not valid; valid: {}",
-                    i + 1,
-                    point.axis,
-                    axes.join(", ")
-                ));
-            }
+            let row = Row { file, line: i + 1, fields: &fields, col: &col };
+            let point = row.point(kind, &mut problems);
+            row.check(&point, kind, &mut problems);
             points.push(point);
         }
         if points.is_empty() {

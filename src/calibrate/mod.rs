@@ -89,104 +89,11 @@ pub fn calibrate_on(
     std::fs::create_dir_all(out_dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", out_dir.display()))?;
     let runner = crate::solver::backend::Runner::new(backend, log)?;
     let mut ctx = Fitter::new(plan, &runner);
-    let intrinsic: Vec<usize> = (0..plan.parameters.len()).filter(|&i| !plan.parameters[i].extrinsic).collect();
-    let extrinsic: Vec<usize> = (0..plan.parameters.len()).filter(|&i| plan.parameters[i].extrinsic).collect();
-    let seed = plan.optimiser.seed;
-    let mut generations = 0;
-    let mut fitted: Vec<FittedValue> = Vec::new();
-    let mut fits: Vec<ConditionFit> = Vec::new();
-    let mut preliminary: Vec<ConditionFit> = Vec::new();
-    let mut intrinsic_from = None;
-    let record = |ctx: &mut Fitter,
-                  problem: &Problem,
-                  u: &[f64],
-                  stage: &'static str,
-                  fitted: &mut Vec<FittedValue>,
-                  out: &mut Vec<ConditionFit>| {
-        let sd = ctx.uncertainty(problem, u);
-        for ((slot, x), s) in problem.slots.iter().zip(u).zip(&sd) {
-            let p = &plan.parameters[slot.index];
-            fitted.push(FittedValue {
-                name: p.name.clone(),
-                group: if p.extrinsic { "extrinsic" } else { "intrinsic" },
-                condition_id: slot.condition.map(|c| plan.conditions[c].id.clone()),
-                value: p.value(*x),
-                sd: s * p.slope(*x),
-                min: p.range.min,
-                max: p.range.max,
-                at_bound: *x < 0.005 || *x > 0.995,
-                stage,
-            });
-        }
-        let sims = ctx.simulate(problem, &[u.to_vec()]);
-        for (&c, sim) in problem.conditions.iter().zip(&sims[0]) {
-            let pts: Vec<&Point> = ctx.points[c].iter().collect();
-            out.push(ConditionFit {
-                condition_id: plan.conditions[c].id.clone(),
-                stage,
-                objective: objective(plan, &ctx.inputs[c], &pts, sim),
-                chi_squared: chi_squared(&pts, sim),
-                simulated: sim.as_ref().map(|s| s.values.clone()).unwrap_or_default(),
-                head_yaw_deg: sim.as_ref().map_or(f64::NAN, |s| s.head_yaw_deg),
-            });
-        }
-    };
+    let mut fits = Fits::default();
     if plan.two_stage {
-        // Preliminary: each condition alone, intrinsic and extrinsic together.
-        let mut stage1: Vec<(f64, Vec<FittedValue>)> = Vec::new();
-        for c in 0..plan.conditions.len() {
-            let slots: Vec<Slot> = intrinsic
-                .iter()
-                .map(|&i| Slot { index: i, condition: None })
-                .chain(extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }))
-                .collect();
-            let problem = Problem { conditions: vec![c], slots, fixed: vec![] };
-            let r = ctx.minimise(&problem, seed.wrapping_add(c as u64 * 1000));
-            generations += r.generations;
-            log(&format!(
-                "preliminary, condition {}: objective {:.4} after {} generations",
-                plan.conditions[c].id, r.best_f, r.generations
-            ));
-            let mut values = Vec::new();
-            record(&mut ctx, &problem, &r.best_u, "preliminary", &mut values, &mut preliminary);
-            stage1.push((r.best_f, values));
-        }
-        let best = (0..stage1.len()).min_by(|&a, &b| stage1[a].0.total_cmp(&stage1[b].0)).expect("a condition");
-        intrinsic_from = Some(plan.conditions[best].id.clone());
-        log(&format!("decisive: intrinsic parameters fixed from condition {}", plan.conditions[best].id));
-        let shared: Vec<FittedValue> =
-            stage1.swap_remove(best).1.into_iter().filter(|v| v.condition_id.is_none()).collect();
-        let fixed: Vec<(String, f64)> = shared.iter().map(|v| (v.name.clone(), v.value)).collect();
-        fitted.extend(shared);
-        for c in 0..plan.conditions.len() {
-            let slots: Vec<Slot> = extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }).collect();
-            let problem = Problem { conditions: vec![c], slots, fixed: fixed.clone() };
-            if problem.slots.is_empty() {
-                record(&mut ctx, &problem, &[], "decisive", &mut fitted, &mut fits);
-                continue;
-            }
-            let r = ctx.minimise(&problem, seed.wrapping_add(c as u64 * 1000 + 7));
-            generations += r.generations;
-            log(&format!(
-                "decisive, condition {}: objective {:.4} after {} generations",
-                plan.conditions[c].id, r.best_f, r.generations
-            ));
-            record(&mut ctx, &problem, &r.best_u, "decisive", &mut fitted, &mut fits);
-        }
+        two_stage(plan, &mut ctx, &mut fits, log);
     } else {
-        let slots: Vec<Slot> = intrinsic
-            .iter()
-            .map(|&i| Slot { index: i, condition: None })
-            .chain(
-                (0..plan.conditions.len())
-                    .flat_map(|c| extrinsic.iter().map(move |&i| Slot { index: i, condition: Some(c) })),
-            )
-            .collect();
-        let problem = Problem { conditions: (0..plan.conditions.len()).collect(), slots, fixed: vec![] };
-        let r = ctx.minimise(&problem, seed);
-        generations += r.generations;
-        log(&format!("joint: objective {:.4} after {} generations", r.best_f, r.generations));
-        record(&mut ctx, &problem, &r.best_u, "joint", &mut fitted, &mut fits);
+        joint(plan, &mut ctx, &mut fits, log);
     }
     let report = CalibrationReport {
         name: plan.name.clone(),
@@ -195,17 +102,175 @@ pub fn calibrate_on(
         evaluation: if plan.nonlinear { "nonlinear" } else { "linearised" },
         optimiser: plan.optimiser.kind.clone(),
         evaluations: ctx.evaluations,
-        generations,
+        generations: fits.generations,
         wall_s: started.elapsed().as_secs_f64(),
-        conditions: fits,
-        parameters: fitted,
-        preliminary,
-        intrinsic_from,
+        conditions: fits.conditions,
+        parameters: fits.parameters,
+        preliminary: fits.preliminary,
+        intrinsic_from: fits.intrinsic_from,
     };
     write_outputs(plan, &ctx.points, &report, out_dir)?;
     Ok(report)
 }
 
+/// What a protocol's stages found.
+#[derive(Default)]
+struct Fits {
+    generations: usize,
+    /// The final parameter values, and the final fit per condition.
+    parameters: Vec<FittedValue>,
+    conditions: Vec<ConditionFit>,
+    /// A two-stage protocol's preliminary fits, and the condition its intrinsic values come from.
+    preliminary: Vec<ConditionFit>,
+    intrinsic_from: Option<String>,
+}
+
+/// The plan's intrinsic and extrinsic parameter indices.
+fn parameter_groups(plan: &CalibrationPlan) -> (Vec<usize>, Vec<usize>) {
+    let intrinsic = (0..plan.parameters.len()).filter(|&i| !plan.parameters[i].extrinsic).collect();
+    let extrinsic = (0..plan.parameters.len()).filter(|&i| plan.parameters[i].extrinsic).collect();
+    (intrinsic, extrinsic)
+}
+
+/// Records the fit `u` of `problem` at `stage`: each parameter's value with its Laplace sd, into
+/// `fitted`, and each condition's objective, χ² and simulated values, into `out`.
+fn record_fit(
+    plan: &CalibrationPlan,
+    ctx: &mut Fitter,
+    problem: &Problem,
+    u: &[f64],
+    stage: &'static str,
+    fitted: &mut Vec<FittedValue>,
+    out: &mut Vec<ConditionFit>,
+) {
+    let sd = ctx.uncertainty(problem, u);
+    for ((slot, x), s) in problem.slots.iter().zip(u).zip(&sd) {
+        let p = &plan.parameters[slot.index];
+        fitted.push(FittedValue {
+            name: p.name.clone(),
+            group: if p.extrinsic { "extrinsic" } else { "intrinsic" },
+            condition_id: slot.condition.map(|c| plan.conditions[c].id.clone()),
+            value: p.value(*x),
+            sd: s * p.slope(*x),
+            min: p.range.min,
+            max: p.range.max,
+            at_bound: *x < 0.005 || *x > 0.995,
+            stage,
+        });
+    }
+    let sims = ctx.simulate(problem, &[u.to_vec()]);
+    for (&c, sim) in problem.conditions.iter().zip(&sims[0]) {
+        let pts: Vec<&Point> = ctx.points[c].iter().collect();
+        out.push(ConditionFit {
+            condition_id: plan.conditions[c].id.clone(),
+            stage,
+            objective: objective(plan, &ctx.inputs[c], &pts, sim),
+            chi_squared: chi_squared(&pts, sim),
+            simulated: sim.as_ref().map(|s| s.values.clone()).unwrap_or_default(),
+            head_yaw_deg: sim.as_ref().map_or(f64::NAN, |s| s.head_yaw_deg),
+        });
+    }
+}
+
+/// Seed 000's protocol: each condition alone first (intrinsic and extrinsic together); the intrinsic
+/// values of the best preliminary fit are then fixed, and each condition's extrinsic values refitted.
+fn two_stage(plan: &CalibrationPlan, ctx: &mut Fitter, fits: &mut Fits, log: &mut dyn FnMut(&str)) {
+    let (intrinsic, extrinsic) = parameter_groups(plan);
+    let seed = plan.optimiser.seed;
+    let mut stage1: Vec<(f64, Vec<FittedValue>)> = Vec::new();
+    for c in 0..plan.conditions.len() {
+        let slots: Vec<Slot> = intrinsic
+            .iter()
+            .map(|&i| Slot { index: i, condition: None })
+            .chain(extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }))
+            .collect();
+        let problem = Problem { conditions: vec![c], slots, fixed: vec![] };
+        let r = ctx.minimise(&problem, seed.wrapping_add(c as u64 * 1000));
+        fits.generations += r.generations;
+        log(&format!(
+            "preliminary, condition {}: objective {:.4} after {} generations",
+            plan.conditions[c].id, r.best_f, r.generations
+        ));
+        let mut values = Vec::new();
+        record_fit(plan, ctx, &problem, &r.best_u, "preliminary", &mut values, &mut fits.preliminary);
+        stage1.push((r.best_f, values));
+    }
+    let best = (0..stage1.len()).min_by(|&a, &b| stage1[a].0.total_cmp(&stage1[b].0)).expect("a condition");
+    fits.intrinsic_from = Some(plan.conditions[best].id.clone());
+    log(&format!("decisive: intrinsic parameters fixed from condition {}", plan.conditions[best].id));
+    let shared: Vec<FittedValue> =
+        stage1.swap_remove(best).1.into_iter().filter(|v| v.condition_id.is_none()).collect();
+    let fixed: Vec<(String, f64)> = shared.iter().map(|v| (v.name.clone(), v.value)).collect();
+    fits.parameters.extend(shared);
+    for c in 0..plan.conditions.len() {
+        let slots: Vec<Slot> = extrinsic.iter().map(|&i| Slot { index: i, condition: Some(c) }).collect();
+        let problem = Problem { conditions: vec![c], slots, fixed: fixed.clone() };
+        if problem.slots.is_empty() {
+            record_fit(plan, ctx, &problem, &[], "decisive", &mut fits.parameters, &mut fits.conditions);
+            continue;
+        }
+        let r = ctx.minimise(&problem, seed.wrapping_add(c as u64 * 1000 + 7));
+        fits.generations += r.generations;
+        log(&format!(
+            "decisive, condition {}: objective {:.4} after {} generations",
+            plan.conditions[c].id, r.best_f, r.generations
+        ));
+        record_fit(plan, ctx, &problem, &r.best_u, "decisive", &mut fits.parameters, &mut fits.conditions);
+    }
+}
+
+/// One fit of every condition at once: intrinsic values shared, extrinsic values per condition.
+fn joint(plan: &CalibrationPlan, ctx: &mut Fitter, fits: &mut Fits, log: &mut dyn FnMut(&str)) {
+    let (intrinsic, extrinsic) = parameter_groups(plan);
+    let slots: Vec<Slot> = intrinsic
+        .iter()
+        .map(|&i| Slot { index: i, condition: None })
+        .chain(
+            (0..plan.conditions.len())
+                .flat_map(|c| extrinsic.iter().map(move |&i| Slot { index: i, condition: Some(c) })),
+        )
+        .collect();
+    let problem = Problem { conditions: (0..plan.conditions.len()).collect(), slots, fixed: vec![] };
+    let r = ctx.minimise(&problem, plan.optimiser.seed);
+    fits.generations += r.generations;
+    log(&format!("joint: objective {:.4} after {} generations", r.best_f, r.generations));
+    record_fit(plan, ctx, &problem, &r.best_u, "joint", &mut fits.parameters, &mut fits.conditions);
+}
+
+/// One row of `fit.parquet` per measured point: the data with its spread, and the final simulation.
+#[derive(Default)]
+struct FitRows {
+    condition_id: Vec<String>,
+    sensor: Vec<String>,
+    quantity: Vec<String>,
+    axis: Vec<String>,
+    freq_hz: Vec<f64>,
+    measured: Vec<f64>,
+    spread: Vec<f64>,
+    simulated: Vec<f64>,
+}
+
+impl FitRows {
+    fn new(plan: &CalibrationPlan, points: &[Vec<Point>], report: &CalibrationReport) -> FitRows {
+        let mut rows = FitRows::default();
+        for fit in &report.conditions {
+            let c = plan.conditions.iter().position(|c| c.id == fit.condition_id).expect("a condition");
+            for (p, s) in points[c].iter().zip(fit.simulated.iter().copied().chain(std::iter::repeat(f64::NAN))) {
+                rows.condition_id.push(p.condition_id.clone());
+                rows.sensor.push(p.sensor.clone());
+                rows.quantity.push(p.quantity.clone());
+                rows.axis.push(p.axis.clone());
+                rows.freq_hz.push(p.freq_hz);
+                rows.measured.push(p.value);
+                rows.spread.push(p.spread);
+                rows.simulated.push(s);
+            }
+        }
+        rows
+    }
+}
+
+/// Writes `calibration.json`, `calibrated.toml`, `fit.parquet`, `fit.svg` and `report.md`.
 fn write_outputs(
     plan: &CalibrationPlan,
     points: &[Vec<Point>],
@@ -232,37 +297,29 @@ fn write_outputs(
         }
     }
     write_atomically(&out_dir.join("calibrated.toml"), toml::to_string_pretty(&set)?.as_bytes())?;
-    let (mut cid, mut sensor, mut quantity, mut axis, mut freq, mut measured, mut spread, mut simulated) =
-        (vec![], vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
-    let final_fits = report.conditions.iter();
-    for fit in final_fits {
-        let c = plan.conditions.iter().position(|c| c.id == fit.condition_id).expect("a condition");
-        for (p, s) in points[c].iter().zip(fit.simulated.iter().copied().chain(std::iter::repeat(f64::NAN))) {
-            cid.push(p.condition_id.clone());
-            sensor.push(p.sensor.clone());
-            quantity.push(p.quantity.clone());
-            axis.push(p.axis.clone());
-            freq.push(p.freq_hz);
-            measured.push(p.value);
-            spread.push(p.spread);
-            simulated.push(s);
-        }
-    }
+    let rows = FitRows::new(plan, points, report);
     write_parquet(
         &out_dir.join("fit.parquet"),
         vec![
-            ("condition_id", ColumnData::Str(cid.clone())),
-            ("sensor", ColumnData::Str(sensor)),
-            ("quantity", ColumnData::Str(quantity)),
-            ("axis", ColumnData::Str(axis.clone())),
-            ("freq_hz", ColumnData::F64(freq.clone())),
-            ("measured", ColumnData::F64(measured.clone())),
-            ("spread", ColumnData::F64(spread.clone())),
-            ("simulated", ColumnData::F64(simulated.clone())),
+            ("condition_id", ColumnData::Str(rows.condition_id.clone())),
+            ("sensor", ColumnData::Str(rows.sensor.clone())),
+            ("quantity", ColumnData::Str(rows.quantity.clone())),
+            ("axis", ColumnData::Str(rows.axis.clone())),
+            ("freq_hz", ColumnData::F64(rows.freq_hz.clone())),
+            ("measured", ColumnData::F64(rows.measured.clone())),
+            ("spread", ColumnData::F64(rows.spread.clone())),
+            ("simulated", ColumnData::F64(rows.simulated.clone())),
         ],
     )?;
-    // The fit per condition: measured with its spread against simulated.
+    fit_chart(plan, &rows).write(&out_dir.join("fit.svg"))?;
+    write_atomically(&out_dir.join("report.md"), report_markdown(plan, report, &rows).as_bytes())?;
+    Ok(())
+}
+
+/// The fit per condition: measured with its spread against simulated.
+fn fit_chart(plan: &CalibrationPlan, rows: &FitRows) -> crate::plot::Chart {
     use crate::plot::{Chart, Layer, PALETTE};
+    let (measured, spread, simulated) = (&rows.measured, &rows.spread, &rows.simulated);
     let mut chart = Chart::new(
         &format!("Calibration {}: measured (band: ± spread) and simulated", plan.name),
         "point (condition, axis, frequency in fit.parquet order)",
@@ -271,8 +328,8 @@ fn write_outputs(
     let x: Vec<f64> = (0..measured.len()).map(|i| i as f64).collect();
     chart.layers.push(Layer::Band {
         x: x.clone(),
-        lower: measured.iter().zip(&spread).map(|(m, s)| m - s).collect(),
-        upper: measured.iter().zip(&spread).map(|(m, s)| m + s).collect(),
+        lower: measured.iter().zip(spread).map(|(m, s)| m - s).collect(),
+        upper: measured.iter().zip(spread).map(|(m, s)| m + s).collect(),
         colour: PALETTE[0].into(),
         label: "measured ± spread".into(),
     });
@@ -288,7 +345,11 @@ fn write_outputs(
         colour: PALETTE[1].into(),
         label: "simulated".into(),
     });
-    chart.write(&out_dir.join("fit.svg"))?;
+    chart
+}
+
+/// `report.md`: the run, the fits per condition and stage, the points, the parameters.
+fn report_markdown(plan: &CalibrationPlan, report: &CalibrationReport, rows: &FitRows) -> String {
     let mut md = format!(
         "# Calibration `{}`\n\nObjective `{}`, protocol `{}`, {} evaluation, optimiser `{}`: {} model evaluations in {} generations, {:.1} s.\n\n",
         plan.name,
@@ -317,10 +378,10 @@ fn write_outputs(
     md.push_str(
         "\n| condition | sensor | axis | f (Hz) | measured | spread | simulated |\n|---|---|---|---|---|---|---|\n",
     );
-    for i in 0..cid.len() {
+    for i in 0..rows.condition_id.len() {
         md.push_str(&format!(
             "| {} | head | {} | {} | {:.4} | {:.4} | {:.4} |\n",
-            cid[i], axis[i], freq[i], measured[i], spread[i], simulated[i]
+            rows.condition_id[i], rows.axis[i], rows.freq_hz[i], rows.measured[i], rows.spread[i], rows.simulated[i]
         ));
     }
     md.push_str("\n| parameter | group | condition | value | sd (Laplace) | at a bound |\n|---|---|---|---|---|---|\n");
@@ -335,6 +396,5 @@ fn write_outputs(
             if v.at_bound { "yes" } else { "" }
         ));
     }
-    write_atomically(&out_dir.join("report.md"), md.as_bytes())?;
-    Ok(())
+    md
 }

@@ -191,7 +191,36 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         problems.push(format!("schema_version = {} is not supported; valid: 1", spec.schema_version));
     }
     let folder = Path::new(file).parent().unwrap_or(Path::new(""));
-    let kind = match spec.measured.kind.as_str() {
+    let measured = resolve_measured(&spec.measured, folder, &mut problems);
+    let conditions = resolve_conditions(&spec, measured.as_ref(), &mut problems);
+    let parameters = resolve_parameters(&spec.parameters, &mut problems);
+    check_settings(&spec, measured.as_ref(), &mut problems);
+    // Channels are looked up in the assembled models, once everything they are built from is valid.
+    if let Some(m) = &measured
+        && problems.is_empty()
+    {
+        problems.extend(channel_problems(m, &conditions, spec.time_step_s));
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+    }
+    Ok(CalibrationPlan {
+        name: spec.name,
+        measured: measured.expect("no problems"),
+        conditions,
+        parameters,
+        objective: spec.objective,
+        optimiser: spec.optimiser,
+        two_stage: spec.protocol == "two_stage",
+        nonlinear: spec.evaluation == "nonlinear",
+        time_step_s: spec.time_step_s,
+        welch_segment_s: spec.welch_segment_s,
+    })
+}
+
+/// `[measured]`: the data file (relative to `folder`) read as its kind.
+fn resolve_measured(spec: &MeasuredSpec, folder: &Path, problems: &mut Vec<String>) -> Option<Measured> {
+    let kind = match spec.kind.as_str() {
         "dwell_peaks" => Some(MeasuredKind::DwellPeaks),
         "transfer_function" => Some(MeasuredKind::TransferFunction),
         other => {
@@ -199,13 +228,21 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
             None
         }
     };
-    let measured = kind.and_then(|k| match Measured::load(&folder.join(&spec.measured.file), k) {
+    kind.and_then(|k| match Measured::load(&folder.join(&spec.file), k) {
         Ok(m) => Some(m),
         Err(e) => {
             problems.push(format!("measured.file: {e}"));
             None
         }
-    });
+    })
+}
+
+/// `[[conditions]]`: each condition's subject, posture, features and excitation, and its measured data.
+fn resolve_conditions(
+    spec: &CalibrationSpec,
+    measured: Option<&Measured>,
+    problems: &mut Vec<String>,
+) -> Vec<Condition> {
     let ansur = crate::population::AnsurDerived::built_in();
     let mut conditions = Vec::new();
     for (i, c) in spec.conditions.iter().enumerate() {
@@ -241,7 +278,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
                 None
             }
         };
-        if let Some(m) = &measured
+        if let Some(m) = measured
             && !m.condition_ids().contains(&c.id)
         {
             problems.push(format!(
@@ -259,8 +296,13 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     if spec.conditions.is_empty() {
         problems.push("conditions is empty: give at least one [[conditions]]".into());
     }
+    conditions
+}
+
+/// `[[parameters]]`: each parameter's name, group, bounds, scale and prior.
+fn resolve_parameters(specs: &[ParameterSpec], problems: &mut Vec<String>) -> Vec<FitParameter> {
     let mut parameters = Vec::new();
-    for (i, p) in spec.parameters.iter().enumerate() {
+    for (i, p) in specs.iter().enumerate() {
         let key = format!("parameters[{i}] ({})", p.name);
         if let Err(e) = crate::model::parameters::check_name(&p.name) {
             problems.push(format!("{key}.name: {e}"));
@@ -303,9 +345,15 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
             prior: p.prior,
         });
     }
-    if spec.parameters.is_empty() {
+    if specs.is_empty() {
         problems.push("parameters is empty: give at least one [[parameters]]".into());
     }
+    parameters
+}
+
+/// The objective (and the data kind it needs), the optimiser, the protocol, the evaluation and the
+/// Welch segment.
+fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems: &mut Vec<String>) {
     if !OBJECTIVES.contains(&spec.objective.as_str()) {
         problems.push(format!("objective = \"{}\" is not valid; valid: {}", spec.objective, OBJECTIVES.join(", ")));
     }
@@ -315,7 +363,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         "seed001" => Some((MeasuredKind::TransferFunction, "transfer_function")),
         _ => None,
     };
-    if let (Some(m), Some((kind, name))) = (&measured, needs)
+    if let (Some(m), Some((kind, name))) = (measured, needs)
         && m.kind != kind
     {
         problems.push(format!("objective = \"{}\" needs measured.kind = \"{name}\"", spec.objective));
@@ -335,27 +383,6 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
     if !(spec.welch_segment_s.is_finite() && spec.welch_segment_s > 0.0) {
         problems.push(format!("welch_segment_s = {} is not valid; valid: a length > 0 s", spec.welch_segment_s));
     }
-    // Channels are looked up in the assembled models, once everything they are built from is valid.
-    if let Some(m) = &measured
-        && problems.is_empty()
-    {
-        problems.extend(channel_problems(m, &conditions, spec.time_step_s));
-    }
-    if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
-    }
-    Ok(CalibrationPlan {
-        name: spec.name,
-        measured: measured.expect("no problems"),
-        conditions,
-        parameters,
-        objective: spec.objective,
-        optimiser: spec.optimiser,
-        two_stage: spec.protocol == "two_stage",
-        nonlinear: spec.evaluation == "nonlinear",
-        time_step_s: spec.time_step_s,
-        welch_segment_s: spec.welch_segment_s,
-    })
 }
 
 /// Every measured row whose sensor, quantity and axis its condition's model has no channel for, by

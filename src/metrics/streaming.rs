@@ -71,11 +71,6 @@ pub fn weighting_source() -> String {
     s
 }
 
-/// The host-signal kernel with its generated preamble.
-pub fn kernel_source() -> String {
-    weighting_source() + include_str!("../../kernels/iso2631.wgsl")
-}
-
 /// One signal the stepping kernel weights and accumulates: an acceleration axis of a named sensor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StreamSignal {
@@ -147,14 +142,6 @@ impl StreamStats {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_kernel_parses_and_validates() {
-        let module = naga::front::wgsl::parse_str(&kernel_source()).expect("WGSL parses");
-        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-            .validate(&module)
-            .expect("WGSL validates");
-    }
 
     #[test]
     fn every_weighting_fits_the_layout() {

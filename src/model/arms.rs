@@ -59,6 +59,22 @@ fn segment_mass(mass_kg: f64, com: Vec3<f64>, axis: Vec3<f64>, r: [f64; 3]) -> M
     MassProperties { mass_kg, com_m: com.0, inertia_com_kgm2: inertia }
 }
 
+/// The relaxed arm from `shoulder` reaching for `target` (m): the hand's centre on the line towards
+/// it, at most `MAX_REACH` of the arm's length away, and the elbow with |E − S| = `l1`,
+/// |H − E| = `l2`, in the plane of the shoulder–hand line and the vertical, below that line (law of
+/// cosines). Returns (elbow, hand centre).
+fn arm_pose(shoulder: Vec3<f64>, target: Vec3<f64>, l1: f64, l2: f64) -> (Vec3<f64>, Vec3<f64>) {
+    let d_full = (target - shoulder).norm();
+    let u = (target - shoulder).scale(1.0 / d_full);
+    let d = d_full.min(MAX_REACH * (l1 + l2));
+    let hand_com = shoulder + u.scale(d);
+    let down = v([0.0, 0.0, -1.0]);
+    let w = (down - u.scale(down.dot(u))).normalized();
+    let a = (l1 * l1 - l2 * l2 + d * d) / (2.0 * d);
+    let elbow = shoulder + u.scale(a) + w.scale((l1 * l1 - a * a).max(0.0).sqrt());
+    (elbow, hand_com)
+}
+
 /// Takes the arms out of the upper torso (it keeps its centre of gravity and its inertia per kilogram)
 /// and adds, per side, the upper arm and forearm-with-hand bodies and the shoulder and elbow joints;
 /// returns the hand contacts. `move_point` moves a reference point of a body to this subject. Nothing is
@@ -93,16 +109,7 @@ pub fn add_arms(
         let (l1, l_fore, l_hand) = (length(upper.length_m), length(fore.length_m), length(hand.length_m));
         let l2 = l_fore + l_hand * hand.com_pct / 100.0;
         let target = v(move_point(&thigh, mirror(HAND_LEFT_M)));
-        let d_full = (target - shoulder).norm();
-        let u = (target - shoulder).scale(1.0 / d_full);
-        let d = d_full.min(MAX_REACH * (l1 + l2));
-        let hand_com = shoulder + u.scale(d);
-        // The elbow: |E − S| = l1, |H − E| = l2, in the plane of the shoulder–hand line and the vertical,
-        // below that line (law of cosines).
-        let down = v([0.0, 0.0, -1.0]);
-        let w = (down - u.scale(down.dot(u))).normalized();
-        let a = (l1 * l1 - l2 * l2 + d * d) / (2.0 * d);
-        let elbow = shoulder + u.scale(a) + w.scale((l1 * l1 - a * a).max(0.0).sqrt());
+        let (elbow, hand_com) = arm_pose(shoulder, target, l1, l2);
         let upper_axis = (elbow - shoulder).normalized();
         let fore_axis = (hand_com - elbow).normalized();
         let radii = |s: &super::tables::DeLevaSegment, l: f64| {

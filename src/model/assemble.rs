@@ -55,8 +55,45 @@ pub fn build_topology(bodies: &[BodyRow], joints: &[JointRow], posture: &Posture
             valid: valid.clone(),
         })
     };
-    let pelvis = find_body("root".into(), "pelvis")?;
     let mut topo = Topology::default();
+    add_free_pelvis(&mut topo, find_body("root".into(), "pelvis")?);
+    let position = |j: &JointRow| mirror_y(j.position_printed_m);
+    // Joints in an order where each one's parent body is placed: a pass places what it can.
+    let mut pending: Vec<&JointRow> = joints.iter().collect();
+    while !pending.is_empty() {
+        let before = pending.len();
+        let mut rest = Vec::new();
+        for j in pending {
+            let Some(placement) = topo.body(&j.parent).cloned() else {
+                rest.push(j);
+                continue;
+            };
+            let child = find_body(format!("{}.child", j.name), &j.child)?;
+            let at = position(j);
+            let joint_above = joints.iter().find(|o| o.child == j.parent).map(position);
+            if j.joint_type == JointType::Locked {
+                merge_locked(&mut topo, &placement, child, j, at, joint_above, posture);
+                continue;
+            }
+            let joint_below = joints.iter().find(|o| o.parent == j.child).map(position);
+            let primitives = joint_primitives(j, at, joint_above, joint_below, child.mass_properties().com_m)?;
+            add_joint_links(&mut topo, &placement, child, j, at, &primitives);
+        }
+        if rest.len() == before {
+            let j = rest[0];
+            return Err(ModelError::UnknownBody {
+                key: format!("{}.parent", j.name),
+                name: j.parent.clone(),
+                valid: topo.bodies.iter().map(|b| b.name.clone()).collect::<Vec<_>>().join(", "),
+            });
+        }
+        pending = rest;
+    }
+    Ok(topo)
+}
+
+/// The pelvis on six primitives from the seat frame: x, y, z, then yaw, pitch, roll.
+fn add_free_pelvis(topo: &mut Topology, pelvis: &BodyRow) {
     let mut parent = None;
     let root_primitives = [
         ("x", JointKind::Prismatic, X),
@@ -86,114 +123,112 @@ pub fn build_topology(bodies: &[BodyRow], joints: &[JointRow], posture: &Posture
         rotation: identity,
         translation_m: [0.0; 3],
     });
+}
 
-    let position = |j: &JointRow| mirror_y(j.position_printed_m);
-    let mut pending: Vec<&JointRow> = joints.iter().collect();
-    while !pending.is_empty() {
-        let before = pending.len();
-        let mut rest = Vec::new();
-        for j in pending {
-            let Some(placement) = topo.body(&j.parent).cloned() else {
-                rest.push(j);
-                continue;
-            };
-            let child = find_body(format!("{}.child", j.name), &j.child)?;
-            let at = position(j);
-            let joint_above = joints.iter().find(|o| o.child == j.parent).map(position);
-            let joint_below = joints.iter().find(|o| o.parent == j.child).map(position);
-            let mp = child.mass_properties();
-            let r = placement.rotation;
-            if j.joint_type == JointType::Locked {
-                let axis = match (joint_above, child.name.contains("foot") || j.name.contains("ankle")) {
-                    (Some(above), true) => limb_plane_axis(above, at, mp.com_m),
-                    _ => Y,
-                };
-                let lock = Mat3::<f64>::rotation(Vec3(axis), posture.locked_angle(&j.name)).0;
-                let rotation = Mat3(r).mul_mat(&Mat3(lock)).0;
-                let shifted = sub(at, mat_vec(&lock, at));
-                let rt = mat_vec(&r, shifted);
-                let translation = std::array::from_fn(|k| rt[k] + placement.translation_m[k]);
-                let merged = place_mass(&mp, &rotation, translation);
-                let link = &mut topo.links[placement.link];
-                link.mass = link.mass.combine(&merged);
-                topo.bodies.push(BodyPlacement {
-                    name: child.name.clone(),
-                    link: placement.link,
-                    rotation,
-                    translation_m: translation,
-                });
-                continue;
-            }
-            let primitives: Vec<(&str, JointKind, [f64; 3])> = match j.joint_type {
-                JointType::Spherical => {
-                    vec![
-                        ("yaw", JointKind::Revolute, Z),
-                        ("pitch", JointKind::Revolute, Y),
-                        ("roll", JointKind::Revolute, X),
-                    ]
-                }
-                JointType::UniversalRollPitch => {
-                    vec![("pitch", JointKind::Revolute, Y), ("roll", JointKind::Revolute, X)]
-                }
-                JointType::SphericalTranslation => {
-                    let below = joint_above.ok_or_else(|| ModelError::InvalidParameter {
-                        key: format!("{}.type", j.name),
-                        value: f64::NAN,
-                        valid:
-                            "spherical+translation needs a joint below it (the spinal line J3–J4 of seed 001 Table 2)"
-                                .into(),
-                    })?;
-                    vec![
-                        ("axial", JointKind::Prismatic, unit(sub(at, below))),
-                        ("yaw", JointKind::Revolute, Z),
-                        ("pitch", JointKind::Revolute, Y),
-                        ("roll", JointKind::Revolute, X),
-                    ]
-                }
-                JointType::Revolute => {
-                    let above = joint_above.unwrap_or(sub(at, X));
-                    let below = joint_below.unwrap_or(mp.com_m);
-                    vec![("flexion", JointKind::Revolute, limb_plane_axis(above, at, below))]
-                }
-                JointType::Translation => {
-                    vec![("x", JointKind::Prismatic, X), ("y", JointKind::Prismatic, Y), ("z", JointKind::Prismatic, Z)]
-                }
-                JointType::Locked => unreachable!(),
-            };
-            let origin = placement.link_point(at);
-            let rt = mat_vec(&r, at);
-            let translation = [-rt[0], -rt[1], -rt[2]];
-            let mut parent = placement.link;
-            for (k, (suffix, kind, axis)) in primitives.iter().enumerate() {
-                let carries = k == primitives.len() - 1;
-                parent = topo.push(Link {
-                    name: format!("{}.{suffix}", j.name),
-                    parent: Some(parent),
-                    kind: *kind,
-                    axis: mat_vec(&r, *axis),
-                    origin_in_parent_m: if k == 0 { origin } else { [0.0; 3] },
-                    mass: if carries { place_mass(&mp, &r, translation) } else { MassProperties::ZERO },
-                    body: carries.then(|| child.name.clone()),
-                });
-            }
-            topo.bodies.push(BodyPlacement {
-                name: child.name.clone(),
-                link: parent,
-                rotation: r,
-                translation_m: translation,
-            });
+/// A locked joint: the child body, turned by the posture's angle about the joint (about the limb's
+/// plane normal for a foot, else the lateral axis), merged into its parent's link.
+fn merge_locked(
+    topo: &mut Topology,
+    placement: &BodyPlacement,
+    child: &BodyRow,
+    j: &JointRow,
+    at: [f64; 3],
+    joint_above: Option<[f64; 3]>,
+    posture: &Posture,
+) {
+    let mp = child.mass_properties();
+    let r = placement.rotation;
+    let axis = match (joint_above, child.name.contains("foot") || j.name.contains("ankle")) {
+        (Some(above), true) => limb_plane_axis(above, at, mp.com_m),
+        _ => Y,
+    };
+    let lock = Mat3::<f64>::rotation(Vec3(axis), posture.locked_angle(&j.name)).0;
+    let rotation = Mat3(r).mul_mat(&Mat3(lock)).0;
+    let shifted = sub(at, mat_vec(&lock, at));
+    let rt = mat_vec(&r, shifted);
+    let translation = std::array::from_fn(|k| rt[k] + placement.translation_m[k]);
+    let merged = place_mass(&mp, &rotation, translation);
+    let link = &mut topo.links[placement.link];
+    link.mass = link.mass.combine(&merged);
+    topo.bodies.push(BodyPlacement {
+        name: child.name.clone(),
+        link: placement.link,
+        rotation,
+        translation_m: translation,
+    });
+}
+
+/// A 1-DOF joint primitive: its name suffix, kind and axis (table coordinates).
+type Primitive = (&'static str, JointKind, [f64; 3]);
+
+/// The 1-DOF primitives of a moving joint at `at` (table coordinates), with the joints above and
+/// below it and the child's centre of mass for the axes of seed 001 Table 2.
+fn joint_primitives(
+    j: &JointRow,
+    at: [f64; 3],
+    joint_above: Option<[f64; 3]>,
+    joint_below: Option<[f64; 3]>,
+    child_com_m: [f64; 3],
+) -> Result<Vec<Primitive>, ModelError> {
+    Ok(match j.joint_type {
+        JointType::Spherical => {
+            vec![("yaw", JointKind::Revolute, Z), ("pitch", JointKind::Revolute, Y), ("roll", JointKind::Revolute, X)]
         }
-        if rest.len() == before {
-            let j = rest[0];
-            return Err(ModelError::UnknownBody {
-                key: format!("{}.parent", j.name),
-                name: j.parent.clone(),
-                valid: topo.bodies.iter().map(|b| b.name.clone()).collect::<Vec<_>>().join(", "),
-            });
+        JointType::UniversalRollPitch => vec![("pitch", JointKind::Revolute, Y), ("roll", JointKind::Revolute, X)],
+        JointType::SphericalTranslation => {
+            let below = joint_above.ok_or_else(|| ModelError::InvalidParameter {
+                key: format!("{}.type", j.name),
+                value: f64::NAN,
+                valid: "spherical+translation needs a joint below it (the spinal line J3–J4 of seed 001 Table 2)"
+                    .into(),
+            })?;
+            vec![
+                ("axial", JointKind::Prismatic, unit(sub(at, below))),
+                ("yaw", JointKind::Revolute, Z),
+                ("pitch", JointKind::Revolute, Y),
+                ("roll", JointKind::Revolute, X),
+            ]
         }
-        pending = rest;
+        JointType::Revolute => {
+            let above = joint_above.unwrap_or(sub(at, X));
+            let below = joint_below.unwrap_or(child_com_m);
+            vec![("flexion", JointKind::Revolute, limb_plane_axis(above, at, below))]
+        }
+        JointType::Translation => {
+            vec![("x", JointKind::Prismatic, X), ("y", JointKind::Prismatic, Y), ("z", JointKind::Prismatic, Z)]
+        }
+        JointType::Locked => unreachable!("locked joints are merged (merge_locked)"),
+    })
+}
+
+/// The links of a moving joint's primitives under the parent body's link; the last carries the child.
+fn add_joint_links(
+    topo: &mut Topology,
+    placement: &BodyPlacement,
+    child: &BodyRow,
+    j: &JointRow,
+    at: [f64; 3],
+    primitives: &[Primitive],
+) {
+    let mp = child.mass_properties();
+    let r = placement.rotation;
+    let origin = placement.link_point(at);
+    let rt = mat_vec(&r, at);
+    let translation = [-rt[0], -rt[1], -rt[2]];
+    let mut parent = placement.link;
+    for (k, (suffix, kind, axis)) in primitives.iter().enumerate() {
+        let carries = k == primitives.len() - 1;
+        parent = topo.push(Link {
+            name: format!("{}.{suffix}", j.name),
+            parent: Some(parent),
+            kind: *kind,
+            axis: mat_vec(&r, *axis),
+            origin_in_parent_m: if k == 0 { origin } else { [0.0; 3] },
+            mass: if carries { place_mass(&mp, &r, translation) } else { MassProperties::ZERO },
+            body: carries.then(|| child.name.clone()),
+        });
     }
-    Ok(topo)
+    topo.bodies.push(BodyPlacement { name: child.name.clone(), link: parent, rotation: r, translation_m: translation });
 }
 
 /// Assembles the EHM of seed 001 for `subject` in `posture` with `params`, scaled from seed 001's
@@ -205,6 +240,121 @@ pub fn assemble_ehm(subject: Subject, posture: Posture, params: &EhmParameters) 
     let (bodies, joints) = scaling.scale_tables(&tables::ehm_bodies(), &tables::ehm_joints());
     let scaled = scaling.scale_parameters(params);
     assemble_with(subject, posture, &scaled, &bodies, &joints, Some(&scaling))
+}
+
+/// The joint coordinates of the nominal posture: the posture's joint angles; a joint freed by a
+/// feature starts where the posture locked it.
+fn nominal_posture(topology: &Topology, posture: &Posture) -> Vec<f64> {
+    topology
+        .links
+        .iter()
+        .map(|l| match (posture.joint_angles_rad.iter().find(|(n, _)| *n == l.name), l.name.split_once('.')) {
+            (Some((_, v)), _) => *v,
+            (None, Some((joint, "pitch"))) => posture.locked_angle(joint),
+            _ => 0.0,
+        })
+        .collect()
+}
+
+/// A controller on every DOF but the pelvis's: a hung mass's spring-damper, a relaxed arm's passive
+/// spring-damper, or the joint's PID about the nominal posture (default or overridden gains, scaled
+/// with the occupant and by `muscle_tension`).
+fn joint_controllers(
+    topology: &Topology,
+    nominal_q: &[f64],
+    params: &EhmParameters,
+    hung: &[HungMass],
+    scaling: Option<&BodyScaling>,
+) -> Vec<JointController> {
+    let mut controllers = Vec::new();
+    for (dof, link) in topology.links.iter().enumerate() {
+        let (joint, primitive) = link.name.split_once('.').expect("joint.primitive");
+        if joint == "pelvis" {
+            continue;
+        }
+        if let Some((_, m, f_hz, zeta)) = hung.iter().find(|h| h.0 == joint) {
+            // A hung mass's spring-damper: no integral action, so it sags under gravity.
+            let w = std::f64::consts::TAU * f_hz;
+            controllers.push(JointController {
+                dof,
+                reference: 0.0,
+                kp: m * w * w,
+                ki: 0.0,
+                kd: 2.0 * zeta * m * w,
+                leak_per_s: 0.0,
+            });
+            continue;
+        }
+        let mut gains = params
+            .gain_overrides
+            .iter()
+            .find(|(n, _)| *n == link.name)
+            .map_or_else(|| default_gains(joint, primitive), |(_, g)| *g);
+        if let (Some(p), "sacroiliac") = (&params.features.pelvis_mobility, joint) {
+            gains = JointGains { kp: p.stiffness_nm_per_rad, kd: p.damping_nms_per_rad };
+        }
+        // Relaxed arms (separate_arms): passive spring-dampers without integral action, so the forearms
+        // settle onto the thighs under their weight.
+        let relaxed_arm = match (&params.features.separate_arms, is_arm_joint(joint)) {
+            (Some(a), true) => {
+                gains = if joint.starts_with("shoulder") {
+                    JointGains { kp: a.shoulder_stiffness_nm_per_rad, kd: a.shoulder_damping_nms_per_rad }
+                } else {
+                    JointGains { kp: a.elbow_stiffness_nm_per_rad, kd: a.elbow_damping_nms_per_rad }
+                };
+                true
+            }
+            _ => false,
+        };
+        let integral_rate = if relaxed_arm { 0.0 } else { params.integral_rate_per_s };
+        let factor = scaling.map_or(1.0, |s| s.gain_factor(joint, primitive));
+        let (tension_k, tension_c) =
+            params.features.muscle_tension.map_or((1.0, 1.0), |t| (t.stiffness_factor, t.damping_factor));
+        controllers.push(JointController {
+            dof,
+            reference: nominal_q[dof],
+            kp: gains.kp * factor * tension_k,
+            ki: gains.kp * factor * tension_k * integral_rate,
+            kd: gains.kd * factor * tension_c,
+            leak_per_s: 0.0,
+        });
+    }
+    controllers
+}
+
+/// The head-in-space velocity loops of the neck joints (seed 001 §2.3), those with a non-zero gain.
+fn head_in_space_loops(topology: &Topology, params: &EhmParameters) -> Vec<HeadInSpaceLoop> {
+    [
+        ("upper_neck.pitch", params.his_pitch_nms_per_rad),
+        ("lower_neck.pitch", params.his_pitch_nms_per_rad),
+        ("upper_neck.roll", params.his_roll_nms_per_rad),
+        ("lower_neck.roll", params.his_roll_nms_per_rad),
+        ("upper_neck.yaw", params.his_yaw_nms_per_rad),
+    ]
+    .iter()
+    .filter(|(_, g)| *g != 0.0)
+    .filter_map(|(n, g)| topology.link_index(n).map(|d| HeadInSpaceLoop { dof: d, gain_nms_per_rad: *g }))
+    .collect()
+}
+
+/// The sensors of `SENSOR_POINTS` on their links; a skin-mounted sensor (`sensor_mounting`) reads its
+/// own mass, at that mass's centre.
+fn place_sensors(
+    topology: &Topology,
+    move_point: &dyn Fn(&str, [f64; 3]) -> [f64; 3],
+) -> Result<Vec<Sensor>, ModelError> {
+    SENSOR_POINTS
+        .iter()
+        .map(|(name, body, p)| {
+            let mounted = format!("sensor_{name}");
+            let body = if topology.body(&mounted).is_some() { mounted.as_str() } else { body };
+            place(topology, &format!("sensor.{name}"), body, move_point(body, *p)).map(|(link, point_m)| Sensor {
+                name: name.to_string(),
+                link,
+                point_m,
+            })
+        })
+        .collect()
 }
 
 /// The `reflex_delay` feature: the reflexive share r of every joint controller (not the hung masses'
@@ -348,97 +498,13 @@ fn assemble_with(
         apply_features(params, &subject, bodies, joints, mass_ratio, &move_point);
     let params = &params;
     let topology = build_topology(&bodies, &joints, &posture)?;
-    // A joint freed by a feature starts where the posture locked it.
-    let nominal_q: Vec<f64> = topology
-        .links
-        .iter()
-        .map(|l| match (posture.joint_angles_rad.iter().find(|(n, _)| *n == l.name), l.name.split_once('.')) {
-            (Some((_, v)), _) => *v,
-            (None, Some((joint, "pitch"))) => posture.locked_angle(joint),
-            _ => 0.0,
-        })
-        .collect();
-    let mut controllers = Vec::new();
-    for (dof, link) in topology.links.iter().enumerate() {
-        let (joint, primitive) = link.name.split_once('.').expect("joint.primitive");
-        if joint == "pelvis" {
-            continue;
-        }
-        if let Some((_, m, f_hz, zeta)) = hung.iter().find(|h| h.0 == joint) {
-            // A hung mass's spring-damper: no integral action, so it sags under gravity.
-            let w = std::f64::consts::TAU * f_hz;
-            controllers.push(JointController {
-                dof,
-                reference: 0.0,
-                kp: m * w * w,
-                ki: 0.0,
-                kd: 2.0 * zeta * m * w,
-                leak_per_s: 0.0,
-            });
-            continue;
-        }
-        let mut gains = params
-            .gain_overrides
-            .iter()
-            .find(|(n, _)| *n == link.name)
-            .map_or_else(|| default_gains(joint, primitive), |(_, g)| *g);
-        if let (Some(p), "sacroiliac") = (&params.features.pelvis_mobility, joint) {
-            gains = JointGains { kp: p.stiffness_nm_per_rad, kd: p.damping_nms_per_rad };
-        }
-        // Relaxed arms (separate_arms): passive spring-dampers without integral action, so the forearms
-        // settle onto the thighs under their weight.
-        let relaxed_arm = match (&params.features.separate_arms, is_arm_joint(joint)) {
-            (Some(a), true) => {
-                gains = if joint.starts_with("shoulder") {
-                    JointGains { kp: a.shoulder_stiffness_nm_per_rad, kd: a.shoulder_damping_nms_per_rad }
-                } else {
-                    JointGains { kp: a.elbow_stiffness_nm_per_rad, kd: a.elbow_damping_nms_per_rad }
-                };
-                true
-            }
-            _ => false,
-        };
-        let integral_rate = if relaxed_arm { 0.0 } else { params.integral_rate_per_s };
-        let factor = scaling.map_or(1.0, |s| s.gain_factor(joint, primitive));
-        let (tension_k, tension_c) =
-            params.features.muscle_tension.map_or((1.0, 1.0), |t| (t.stiffness_factor, t.damping_factor));
-        controllers.push(JointController {
-            dof,
-            reference: nominal_q[dof],
-            kp: gains.kp * factor * tension_k,
-            ki: gains.kp * factor * tension_k * integral_rate,
-            kd: gains.kd * factor * tension_c,
-            leak_per_s: 0.0,
-        });
-    }
+    let nominal_q = nominal_posture(&topology, &posture);
+    let mut controllers = joint_controllers(&topology, &nominal_q, params, &hung, scaling);
     if let Some(r) = params.features.reflex_delay.filter(|r| r.reflex_fraction > 0.0) {
         add_reflex_delay(&mut controllers, &hung, &topology, r);
     }
-    let dof = |name: &str| topology.link_index(name);
-    let head_in_space = [
-        ("upper_neck.pitch", params.his_pitch_nms_per_rad),
-        ("lower_neck.pitch", params.his_pitch_nms_per_rad),
-        ("upper_neck.roll", params.his_roll_nms_per_rad),
-        ("lower_neck.roll", params.his_roll_nms_per_rad),
-        ("upper_neck.yaw", params.his_yaw_nms_per_rad),
-    ]
-    .iter()
-    .filter(|(_, g)| *g != 0.0)
-    .filter_map(|(n, g)| dof(n).map(|d| HeadInSpaceLoop { dof: d, gain_nms_per_rad: *g }))
-    .collect();
-    let sensors = SENSOR_POINTS
-        .iter()
-        .map(|(name, body, p)| {
-            // A skin-mounted sensor reads its own mass (sensor_mounting), at that mass's centre.
-            let mounted = format!("sensor_{name}");
-            let body = if topology.body(&mounted).is_some() { mounted.as_str() } else { body };
-            place(&topology, &format!("sensor.{name}"), body, move_point(body, *p)).map(|(link, point_m)| Sensor {
-                name: name.to_string(),
-                link,
-                point_m,
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let head_in_space = head_in_space_loops(&topology, params);
+    let sensors = place_sensors(&topology, &move_point)?;
     let head_link = topology.body("head").map(|b| b.link).unwrap_or(0);
     let mut model = Model {
         subject,

@@ -111,42 +111,57 @@ pub(super) fn place_contacts(
         });
     }
     if let Some(arms) = &params.features.separate_arms {
-        let cp = ContactParameters {
-            stiffness_n_per_m: arms.hand_stiffness_n_per_m,
-            damping_n_s_per_m: arms.hand_damping_n_s_per_m,
-            shear_stiffness_n_per_m: arms.hand_shear_stiffness_n_per_m,
-            shear_damping_n_s_per_m: arms.hand_shear_damping_n_s_per_m,
-            friction_coefficient: arms.hand_friction_coefficient,
-            preload_n: 0.0,
-        };
-        for h in hands {
-            // The thigh's surface, in the thigh's link frame, under the hand where the nominal posture
-            // puts it (the relaxed arm then settles onto it at equilibrium).
-            let (link, point_m) = place(&model.topology, &format!("contact.{}", h.name), &h.hand_body, h.point_m)?;
-            let thigh = model.topology.body(&h.thigh_body).expect("thigh");
-            let nominal = poses.point(link, Vec3(point_m));
-            let local = poses.local(thigh.link, nominal).0;
-            let direction = |d: [f64; 3]| mat_vec(&thigh.rotation, d);
-            contacts.push(ContactElement {
-                name: h.name.clone(),
-                surface: Surface::Body,
-                link,
-                surface_link: Some(thigh.link),
-                point_m,
-                normal: direction(h.normal),
-                tangents: h.tangents.map(direction),
-                surface_point_m: local,
-                anchor_m: local,
-                stiffness_n_per_m: cp.stiffness_n_per_m,
-                damping_n_s_per_m: cp.damping_n_s_per_m,
-                shear: shear_law(params.shear_mode, &cp),
-                foam: Default::default(),
-                bonded: false,
-            });
-        }
+        contacts.extend(hand_contacts(model, params, &poses, arms, hands)?);
     }
     if let Some(v) = &params.features.wobbling_viscera {
         contacts.extend(viscera_coupling(model, &poses, v));
+    }
+    Ok(contacts)
+}
+
+/// The hands resting on the thighs (`separate_arms`): each hand's contact against the thigh's surface,
+/// in the thigh's link frame, under the hand where the nominal posture puts it (the relaxed arm then
+/// settles onto it at equilibrium).
+fn hand_contacts(
+    model: &Model,
+    params: &EhmParameters,
+    poses: &LinkPoses,
+    arms: &super::features::SeparateArms,
+    hands: &[HandContact],
+) -> Result<Vec<ContactElement>, ModelError> {
+    let mut contacts = Vec::new();
+    let cp = ContactParameters {
+        stiffness_n_per_m: arms.hand_stiffness_n_per_m,
+        damping_n_s_per_m: arms.hand_damping_n_s_per_m,
+        shear_stiffness_n_per_m: arms.hand_shear_stiffness_n_per_m,
+        shear_damping_n_s_per_m: arms.hand_shear_damping_n_s_per_m,
+        friction_coefficient: arms.hand_friction_coefficient,
+        preload_n: 0.0,
+    };
+    for h in hands {
+        // The thigh's surface, in the thigh's link frame, under the hand where the nominal posture
+        // puts it (the relaxed arm then settles onto it at equilibrium).
+        let (link, point_m) = place(&model.topology, &format!("contact.{}", h.name), &h.hand_body, h.point_m)?;
+        let thigh = model.topology.body(&h.thigh_body).expect("thigh");
+        let nominal = poses.point(link, Vec3(point_m));
+        let local = poses.local(thigh.link, nominal).0;
+        let direction = |d: [f64; 3]| mat_vec(&thigh.rotation, d);
+        contacts.push(ContactElement {
+            name: h.name.clone(),
+            surface: Surface::Body,
+            link,
+            surface_link: Some(thigh.link),
+            point_m,
+            normal: direction(h.normal),
+            tangents: h.tangents.map(direction),
+            surface_point_m: local,
+            anchor_m: local,
+            stiffness_n_per_m: cp.stiffness_n_per_m,
+            damping_n_s_per_m: cp.damping_n_s_per_m,
+            shear: shear_law(params.shear_mode, &cp),
+            foam: Default::default(),
+            bonded: false,
+        });
     }
     Ok(contacts)
 }

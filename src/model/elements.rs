@@ -60,15 +60,30 @@ pub struct ContactElement {
     pub bonded: bool,
 }
 
+/// A contact without a shear law: normal force only.
+pub const LAW_NONE: u32 = 0;
+/// A contact with a shear restraint (`ShearLaw::Restraint`).
+pub const LAW_RESTRAINT: u32 = 1;
+/// A contact with stick-slip friction (`ShearLaw::Friction`).
+pub const LAW_FRICTION: u32 = 2;
+/// A bonded element (tension and compression, shear in both tangents).
+pub const LAW_BONDED: u32 = 3;
+/// The laws by the names the kernel's generated preamble gives them.
+pub const CONTACT_LAWS: [(&str, u32); 4] = [
+    ("LAW_NONE", LAW_NONE),
+    ("LAW_RESTRAINT", LAW_RESTRAINT),
+    ("LAW_FRICTION", LAW_FRICTION),
+    ("LAW_BONDED", LAW_BONDED),
+];
+
 impl ContactElement {
-    /// The element's law as one number, as the kernel's topology carries it: 0 no shear, 1 shear
-    /// restraint, 2 stick-slip friction, 3 bonded.
+    /// The element's law as one number, as the kernel's topology carries it (`CONTACT_LAWS`).
     pub fn law_code(&self) -> u32 {
         match (self.bonded, &self.shear) {
-            (true, _) => 3,
-            (false, ShearLaw::None) => 0,
-            (false, ShearLaw::Restraint { .. }) => 1,
-            (false, ShearLaw::Friction { .. }) => 2,
+            (true, _) => LAW_BONDED,
+            (false, ShearLaw::None) => LAW_NONE,
+            (false, ShearLaw::Restraint { .. }) => LAW_RESTRAINT,
+            (false, ShearLaw::Friction { .. }) => LAW_FRICTION,
         }
     }
 }

@@ -20,7 +20,9 @@ pub mod topology;
 
 pub use assemble::assemble_ehm;
 pub use ehm_parameters::{ContactParameters, EhmParameters, JointGains, ShearMode};
-pub use elements::{ContactElement, FoamLaw, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface};
+pub use elements::{
+    CONTACT_LAWS, ContactElement, FoamLaw, HeadInSpaceLoop, JointController, Sensor, ShearLaw, Surface,
+};
 pub use error::ModelError;
 pub use features::Features;
 pub use posture::{BackSupport, Posture};

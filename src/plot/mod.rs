@@ -58,6 +58,145 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
+/// The data extent of a chart and how it maps onto the plot area (SVG pixels).
+struct Frame {
+    x: [f64; 2],
+    y: [f64; 2],
+    x_log: bool,
+    y_log: bool,
+}
+
+impl Frame {
+    fn unit(v: f64, [lo, hi]: [f64; 2], log: bool) -> f64 {
+        if log { (v.ln() - lo.ln()) / (hi.ln() - lo.ln()) } else { (v - lo) / (hi - lo) }
+    }
+
+    fn px(&self, x: f64) -> f64 {
+        LEFT + Self::unit(x, self.x, self.x_log) * (W - LEFT - RIGHT)
+    }
+
+    fn py(&self, y: f64) -> f64 {
+        H - BOTTOM - Self::unit(y, self.y, self.y_log) * (H - TOP - BOTTOM)
+    }
+
+    /// Whether the point can be drawn (finite, and positive on a log axis).
+    fn ok(&self, x: f64, y: f64) -> bool {
+        x.is_finite() && y.is_finite() && (!self.x_log || x > 0.0) && (!self.y_log || y > 0.0)
+    }
+
+    /// Draws `layer`; returns its legend entry (text, colour, kind).
+    fn draw(&self, layer: &Layer, s: &mut String) -> (String, String, &'static str) {
+        match layer {
+            Layer::Band { x, lower, upper, colour, label } => {
+                let mut path = String::new();
+                let edge = |ys: &[f64]| -> Vec<(f64, f64)> {
+                    x.iter()
+                        .zip(ys)
+                        .filter(|(x, y)| self.ok(**x, **y))
+                        .map(|(x, y)| (self.px(*x), self.py(*y)))
+                        .collect()
+                };
+                let (fwd, back) = (edge(upper), edge(lower));
+                for (i, (a, b)) in fwd.iter().chain(back.iter().rev()).enumerate() {
+                    let _ = write!(path, "{}{a:.1},{b:.1} ", if i == 0 { "M" } else { "L" });
+                }
+                let _ = writeln!(s, r#"<path d="{path}Z" fill="{colour}" fill-opacity="0.25" stroke="none"/>"#);
+                (label.clone(), colour.clone(), "band")
+            }
+            Layer::Line { points, colour, label, dashed } => {
+                let pts: Vec<String> = points
+                    .iter()
+                    .filter(|(x, y)| self.ok(*x, *y))
+                    .map(|(x, y)| format!("{:.1},{:.1}", self.px(*x), self.py(*y)))
+                    .collect();
+                let dash = if *dashed { r#" stroke-dasharray="5,4""# } else { "" };
+                let _ = writeln!(
+                    s,
+                    r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8"{dash}/>"#,
+                    pts.join(" ")
+                );
+                (label.clone(), colour.clone(), "line")
+            }
+            Layer::Scatter { points, values, colour, label } => {
+                self.scatter(points, values.as_deref(), colour, label, s)
+            }
+            Layer::Bars { bins, colour, label } => {
+                for (a, b, h) in bins {
+                    let (xa, xb, yt, yb) = (self.px(*a), self.px(*b), self.py(*h), self.py(self.y[0].max(0.0)));
+                    let _ = writeln!(
+                        s,
+                        r#"<rect x="{xa:.1}" y="{yt:.1}" width="{:.1}" height="{:.1}" fill="{colour}" fill-opacity="0.7" stroke="white"/>"#,
+                        (xb - xa).max(0.5),
+                        (yb - yt).max(0.0)
+                    );
+                }
+                (label.clone(), colour.clone(), "band")
+            }
+        }
+    }
+
+    /// Dots, coloured by `values` on a blue-to-red scale where given.
+    fn scatter(
+        &self,
+        points: &[(f64, f64)],
+        values: Option<&[f64]>,
+        colour: &str,
+        label: &str,
+        s: &mut String,
+    ) -> (String, String, &'static str) {
+        let (vlo, vhi) = values.map_or((0.0, 1.0), |v| {
+            v.iter()
+                .filter(|x| x.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)))
+        });
+        for (i, (x, y)) in points.iter().enumerate().filter(|(_, (x, y))| self.ok(*x, *y)) {
+            let fill = match values {
+                Some(v) => heat((v[i] - vlo) / (vhi - vlo).max(1e-300)),
+                None => colour.to_string(),
+            };
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{fill}" fill-opacity="0.85"/>"#,
+                self.px(*x),
+                self.py(*y)
+            );
+        }
+        match values {
+            Some(_) => {
+                (format!("{label}: {} (blue) to {} (red)", self::label(vlo), self::label(vhi)), heat(1.0), "dot")
+            }
+            None => (label.to_string(), colour.to_string(), "dot"),
+        }
+    }
+}
+
+/// The legend, one entry per layer, right of the plot area.
+fn write_legend(legend: &[(String, String, &str)], s: &mut String) {
+    for (i, (text, colour, kind)) in legend.iter().enumerate() {
+        let (x, y) = (W - RIGHT + 12.0, TOP + 14.0 + 18.0 * i as f64);
+        match *kind {
+            "line" => {
+                let _ = writeln!(
+                    s,
+                    r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{colour}" stroke-width="2"/>"#,
+                    x + 18.0
+                );
+            }
+            "dot" => {
+                let _ = writeln!(s, r#"<circle cx="{}" cy="{y}" r="4" fill="{colour}"/>"#, x + 9.0);
+            }
+            _ => {
+                let _ = writeln!(
+                    s,
+                    r#"<rect x="{x}" y="{}" width="18" height="10" fill="{colour}" fill-opacity="0.4"/>"#,
+                    y - 5.0
+                );
+            }
+        }
+        let _ = writeln!(s, r#"<text x="{}" y="{}" font-size="11">{}</text>"#, x + 24.0, y + 4.0, escape(text));
+    }
+}
+
 /// Round tick values covering `[lo, hi]`.
 fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
     if log {
@@ -160,13 +299,7 @@ impl Chart {
     /// The chart as an SVG document.
     pub fn to_svg(&self) -> String {
         let ([x0, x1], [y0, y1]) = self.extent();
-        let map = |v: f64, lo: f64, hi: f64, log: bool| {
-            if log { (v.ln() - lo.ln()) / (hi.ln() - lo.ln()) } else { (v - lo) / (hi - lo) }
-        };
-        let px = |x: f64| LEFT + map(x, x0, x1, self.x_log) * (W - LEFT - RIGHT);
-        let py = |y: f64| H - BOTTOM - map(y, y0, y1, self.y_log) * (H - TOP - BOTTOM);
-        let ok =
-            |x: f64, y: f64| x.is_finite() && y.is_finite() && (!self.x_log || x > 0.0) && (!self.y_log || y > 0.0);
+        let frame = Frame { x: [x0, x1], y: [y0, y1], x_log: self.x_log, y_log: self.y_log };
         let mut s = String::new();
         let _ = writeln!(
             s,
@@ -179,19 +312,28 @@ impl Chart {
             (W - RIGHT + LEFT) / 2.0,
             escape(&self.title)
         );
+        self.axes(&frame, &mut s);
+        let legend: Vec<(String, String, &str)> = self.layers.iter().map(|layer| frame.draw(layer, &mut s)).collect();
+        write_legend(&legend, &mut s);
+        s.push_str("</svg>\n");
+        s
+    }
+
+    /// The plot area, the grid with its tick labels, and the axis labels.
+    fn axes(&self, frame: &Frame, s: &mut String) {
         let (plot_w, plot_h) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
         let _ = writeln!(
             s,
             r##"<rect x="{LEFT}" y="{TOP}" width="{plot_w}" height="{plot_h}" fill="none" stroke="#444"/>"##
         );
-        for t in ticks(x0, x1, self.x_log) {
-            let x = px(t);
+        for t in ticks(frame.x[0], frame.x[1], self.x_log) {
+            let x = frame.px(t);
             let _ = writeln!(s, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{}" stroke="#ddd"/>"##, H - BOTTOM);
             let _ =
                 writeln!(s, r#"<text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"#, H - BOTTOM + 16.0, label(t));
         }
-        for t in ticks(y0, y1, self.y_log) {
-            let y = py(t);
+        for t in ticks(frame.y[0], frame.y[1], self.y_log) {
+            let y = frame.py(t);
             let _ = writeln!(s, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/>"##, W - RIGHT);
             let _ = writeln!(s, r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#, LEFT - 6.0, y + 4.0, label(t));
         }
@@ -208,102 +350,6 @@ impl Chart {
             TOP + plot_h / 2.0,
             escape(&self.y_label)
         );
-        let mut legend = Vec::new();
-        for layer in &self.layers {
-            match layer {
-                Layer::Band { x, lower, upper, colour, label } => {
-                    let mut path = String::new();
-                    let fwd: Vec<(f64, f64)> =
-                        x.iter().zip(upper).filter(|(x, y)| ok(**x, **y)).map(|(x, y)| (px(*x), py(*y))).collect();
-                    let back: Vec<(f64, f64)> =
-                        x.iter().zip(lower).filter(|(x, y)| ok(**x, **y)).map(|(x, y)| (px(*x), py(*y))).collect();
-                    for (i, (a, b)) in fwd.iter().chain(back.iter().rev()).enumerate() {
-                        let _ = write!(path, "{}{a:.1},{b:.1} ", if i == 0 { "M" } else { "L" });
-                    }
-                    let _ = writeln!(s, r#"<path d="{path}Z" fill="{colour}" fill-opacity="0.25" stroke="none"/>"#);
-                    legend.push((label.clone(), colour.clone(), "band"));
-                }
-                Layer::Line { points, colour, label, dashed } => {
-                    let pts: Vec<String> = points
-                        .iter()
-                        .filter(|(x, y)| ok(*x, *y))
-                        .map(|(x, y)| format!("{:.1},{:.1}", px(*x), py(*y)))
-                        .collect();
-                    let dash = if *dashed { r#" stroke-dasharray="5,4""# } else { "" };
-                    let _ = writeln!(
-                        s,
-                        r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8"{dash}/>"#,
-                        pts.join(" ")
-                    );
-                    legend.push((label.clone(), colour.clone(), "line"));
-                }
-                Layer::Scatter { points, values, colour, label } => {
-                    let (vlo, vhi) = values.as_ref().map_or((0.0, 1.0), |v| {
-                        v.iter()
-                            .filter(|x| x.is_finite())
-                            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)))
-                    });
-                    for (i, (x, y)) in points.iter().enumerate().filter(|(_, (x, y))| ok(*x, *y)) {
-                        let fill = match values {
-                            Some(v) => heat((v[i] - vlo) / (vhi - vlo).max(1e-300)),
-                            None => colour.clone(),
-                        };
-                        let _ = writeln!(
-                            s,
-                            r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{fill}" fill-opacity="0.85"/>"#,
-                            px(*x),
-                            py(*y)
-                        );
-                    }
-                    if values.is_some() {
-                        legend.push((
-                            format!("{label}: {} (blue) to {} (red)", self::label(vlo), self::label(vhi)),
-                            heat(1.0),
-                            "dot",
-                        ));
-                    } else {
-                        legend.push((label.clone(), colour.clone(), "dot"));
-                    }
-                }
-                Layer::Bars { bins, colour, label } => {
-                    for (a, b, h) in bins {
-                        let (xa, xb, yt, yb) = (px(*a), px(*b), py(*h), py(y0.max(0.0)));
-                        let _ = writeln!(
-                            s,
-                            r#"<rect x="{xa:.1}" y="{yt:.1}" width="{:.1}" height="{:.1}" fill="{colour}" fill-opacity="0.7" stroke="white"/>"#,
-                            (xb - xa).max(0.5),
-                            (yb - yt).max(0.0)
-                        );
-                    }
-                    legend.push((label.clone(), colour.clone(), "band"));
-                }
-            }
-        }
-        for (i, (text, colour, kind)) in legend.iter().enumerate() {
-            let (x, y) = (W - RIGHT + 12.0, TOP + 14.0 + 18.0 * i as f64);
-            match *kind {
-                "line" => {
-                    let _ = writeln!(
-                        s,
-                        r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{colour}" stroke-width="2"/>"#,
-                        x + 18.0
-                    );
-                }
-                "dot" => {
-                    let _ = writeln!(s, r#"<circle cx="{}" cy="{y}" r="4" fill="{colour}"/>"#, x + 9.0);
-                }
-                _ => {
-                    let _ = writeln!(
-                        s,
-                        r#"<rect x="{x}" y="{}" width="18" height="10" fill="{colour}" fill-opacity="0.4"/>"#,
-                        y - 5.0
-                    );
-                }
-            }
-            let _ = writeln!(s, r#"<text x="{}" y="{}" font-size="11">{}</text>"#, x + 24.0, y + 4.0, escape(text));
-        }
-        s.push_str("</svg>\n");
-        s
     }
 
     /// Writes the chart to `path` (through a temporary name).

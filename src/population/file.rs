@@ -141,11 +141,47 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
     let spec: PopulationSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     let ansur = AnsurDerived::built_in();
     let mut problems = Vec::new();
-    let mut subjects = Vec::new();
     if spec.schema_version != SCHEMA_VERSION {
         problems.push(format!("schema_version = {} is not supported; valid: {SCHEMA_VERSION}", spec.schema_version));
     }
-    for (k, s) in spec.subjects.iter().enumerate() {
+    let mut subjects = listed_subjects(&spec.subjects, &mut problems);
+    for (k, label) in spec.percentiles.iter().enumerate() {
+        match parse_label(label).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
+            Ok(s) => subjects.push(s),
+            Err(e) => problems.push(format!("percentiles[{k}]: {e}")),
+        }
+    }
+    if let Some(sample) = &spec.sample {
+        let given = check_sample(sample, &mut problems);
+        let range = stature_range(sample, &ansur, &mut problems);
+        if problems.is_empty() {
+            let range = range.expect("checked");
+            subjects.extend(draw_sample(sample, &ansur, &given, range, &mut problems));
+        }
+    }
+    if problems.is_empty() && subjects.is_empty() {
+        problems.push("the population is empty: give subjects, percentiles or a sample".into());
+    }
+    if !spec.features.is_empty() {
+        match crate::model::Features::from_names(&spec.features) {
+            Ok(_) => subjects.iter_mut().for_each(|s| s.features = spec.features.clone()),
+            Err(e) => problems.push(format!("features: {e}")),
+        }
+    }
+    if let Some(rules) = &spec.scaling {
+        problems.extend(rules.problems("scaling"));
+        subjects.iter_mut().for_each(|s| s.scaling = rules.clone());
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+    }
+    Ok(subjects)
+}
+
+/// `[[subjects]]`: each subject as given, its measures checked against plausible adult ranges.
+fn listed_subjects(listed: &[SubjectSpec], problems: &mut Vec<String>) -> Vec<Subject> {
+    let mut subjects = Vec::new();
+    for (k, s) in listed.iter().enumerate() {
         let key = format!("subjects[{k}]");
         let sex = parse_sex(&s.sex);
         if sex.is_none() {
@@ -178,139 +214,137 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
             });
         }
     }
-    for (k, label) in spec.percentiles.iter().enumerate() {
-        match parse_label(label).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
-            Ok(s) => subjects.push(s),
-            Err(e) => problems.push(format!("percentiles[{k}]: {e}")),
-        }
+    subjects
+}
+
+/// Checks `[sample]`'s keys; returns the given normal distributions (female, male) of a `normal` source.
+fn check_sample(sample: &SampleSpec, problems: &mut Vec<String>) -> [Option<MultivariateNormal<3>>; 2] {
+    if !["ansur2", "ansur2_rows", "nhanes", "normal"].contains(&sample.source.as_str()) {
+        problems.push(format!(
+            "sample.source = \"{}\" is not valid; valid: ansur2, ansur2_rows, nhanes, normal",
+            sample.source
+        ));
     }
-    if let Some(sample) = &spec.sample {
-        if !["ansur2", "ansur2_rows", "nhanes", "normal"].contains(&sample.source.as_str()) {
-            problems.push(format!(
-                "sample.source = \"{}\" is not valid; valid: ansur2, ansur2_rows, nhanes, normal",
-                sample.source
-            ));
-        }
-        let mut given = [None, None];
-        if sample.source == "normal" {
-            for (k, (name, spec)) in [("female", &sample.female), ("male", &sample.male)].into_iter().enumerate() {
-                match spec {
-                    Some(n) => match n.resolve(&format!("sample.{name}")) {
-                        Ok(mvn) => given[k] = Some(mvn),
-                        Err(p) => problems.extend(p),
-                    },
-                    None => problems.push(format!(
-                        "sample.{name} is missing: source = \"normal\" needs mean, sd and correlation per sex"
-                    )),
-                }
-            }
-        }
-        if !["ansur2", "normal"].contains(&sample.source.as_str()) && sample.path.is_none() {
-            problems.push(format!(
-                "sample.path is missing: source = \"{}\" needs its data file (for example ../shared/data/nhanes/nhanes_p_demo_bmx_2020.csv or ../shared/data/ansur2/ANSUR_II_MALE_Public.csv)",
-                sample.source
-            ));
-        }
-        if sample.count == 0 {
-            problems.push("sample.count = 0 is not valid; valid: 1 or more".into());
-        }
-        if !(0.0..=1.0).contains(&sample.female_fraction) {
-            problems.push(format!("sample.female_fraction = {} is not valid; valid: 0–1", sample.female_fraction));
-        }
-        if !DESIGNS.contains(&sample.design.as_str()) {
-            problems.push(format!("sample.design = \"{}\" is not valid; valid: {}", sample.design, DESIGNS.join(", ")));
-        }
-        if let Some(b) = sample.bands {
-            if sample.design != "stratified" {
-                problems.push(format!("sample.bands is for design = \"stratified\", not \"{}\"", sample.design));
-            } else if !(1..=100).contains(&b) || b > sample.count.max(1) {
-                problems.push(format!("sample.bands = {b} is not valid; valid: 1–100 and at most sample.count"));
-            }
-        }
-        let range = match &sample.truncate {
-            None => Some((f64::NEG_INFINITY, f64::INFINITY)),
-            Some([lo, hi]) => {
-                let mut get =
-                    |k: usize, l: &str| match parse_label(l).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
-                        Ok(s) => Some(s.stature_m),
-                        Err(e) => {
-                            problems.push(format!("sample.truncate[{k}]: {e}"));
-                            None
-                        }
-                    };
-                match (get(0, lo), get(1, hi)) {
-                    (Some(a), Some(b)) => Some((a, b)),
-                    _ => None,
-                }
-            }
-        };
-        if problems.is_empty() {
-            if sample.source == "ansur2_rows" {
-                let path = sample.path.as_deref().expect("checked");
-                let sex = if path.to_uppercase().contains("FEMALE") { Sex::Female } else { Sex::Male };
-                match super::ansur::read_ansur(std::path::Path::new(path)) {
-                    Ok(rows) => {
-                        let rows: Vec<_> = rows
-                            .into_iter()
-                            .filter(|r| {
-                                r.stature_m >= range.expect("checked").0 && r.stature_m <= range.expect("checked").1
-                            })
-                            .collect();
-                        let mut rng = ChaCha8Rng::seed_from_u64(sample.seed);
-                        if rows.is_empty() {
-                            problems.push(format!("sample.truncate leaves no row of {path} to draw from"));
-                        }
-                        for k in 0..if rows.is_empty() { 0 } else { sample.count } {
-                            let r = rows[rng.random_range(0..rows.len())];
-                            subjects.push(Subject {
-                                label: format!("{}{k:05}", if sex == Sex::Female { "f" } else { "m" }),
-                                sex,
-                                stature_m: r.stature_m,
-                                mass_kg: r.mass_kg,
-                                sitting_height_m: r.sitting_height_m,
-                                scaling: Default::default(),
-                                features: Vec::new(),
-                            });
-                        }
-                    }
-                    Err(e) => problems.push(format!("sample.path = \"{path}\": {e}")),
-                }
-            } else if sample.source == "nhanes" {
-                let path = sample.path.as_deref().expect("checked");
-                match super::nhanes::read_nhanes(std::path::Path::new(path)) {
-                    Ok(adults) => subjects.extend(sample_nhanes(&adults, &ansur, sample, range.expect("checked"))),
-                    Err(e) => problems.push(format!("sample.path = \"{path}\": {e}")),
-                }
-            } else {
-                let of = |sex: Sex, k: usize| {
-                    given[k].clone().unwrap_or_else(|| {
-                        let st = ansur.for_sex(sex);
-                        MultivariateNormal::new(st.mean, st.covariance)
-                            .expect("the derived covariance is positive definite")
-                    })
-                };
-                let mvns = [of(Sex::Female, 0), of(Sex::Male, 1)];
-                subjects.extend(sample_normal(&mvns, sample, range.expect("checked")));
+    let mut given = [None, None];
+    if sample.source == "normal" {
+        for (k, (name, spec)) in [("female", &sample.female), ("male", &sample.male)].into_iter().enumerate() {
+            match spec {
+                Some(n) => match n.resolve(&format!("sample.{name}")) {
+                    Ok(mvn) => given[k] = Some(mvn),
+                    Err(p) => problems.extend(p),
+                },
+                None => problems.push(format!(
+                    "sample.{name} is missing: source = \"normal\" needs mean, sd and correlation per sex"
+                )),
             }
         }
     }
-    if problems.is_empty() && subjects.is_empty() {
-        problems.push("the population is empty: give subjects, percentiles or a sample".into());
+    if !["ansur2", "normal"].contains(&sample.source.as_str()) && sample.path.is_none() {
+        problems.push(format!(
+            "sample.path is missing: source = \"{}\" needs its data file (for example ../shared/data/nhanes/nhanes_p_demo_bmx_2020.csv or ../shared/data/ansur2/ANSUR_II_MALE_Public.csv)",
+            sample.source
+        ));
     }
-    if !spec.features.is_empty() {
-        match crate::model::Features::from_names(&spec.features) {
-            Ok(_) => subjects.iter_mut().for_each(|s| s.features = spec.features.clone()),
-            Err(e) => problems.push(format!("features: {e}")),
+    if sample.count == 0 {
+        problems.push("sample.count = 0 is not valid; valid: 1 or more".into());
+    }
+    if !(0.0..=1.0).contains(&sample.female_fraction) {
+        problems.push(format!("sample.female_fraction = {} is not valid; valid: 0–1", sample.female_fraction));
+    }
+    if !DESIGNS.contains(&sample.design.as_str()) {
+        problems.push(format!("sample.design = \"{}\" is not valid; valid: {}", sample.design, DESIGNS.join(", ")));
+    }
+    if let Some(b) = sample.bands {
+        if sample.design != "stratified" {
+            problems.push(format!("sample.bands is for design = \"stratified\", not \"{}\"", sample.design));
+        } else if !(1..=100).contains(&b) || b > sample.count.max(1) {
+            problems.push(format!("sample.bands = {b} is not valid; valid: 1–100 and at most sample.count"));
         }
     }
-    if let Some(rules) = &spec.scaling {
-        problems.extend(rules.problems("scaling"));
-        subjects.iter_mut().for_each(|s| s.scaling = rules.clone());
+    given
+}
+
+/// `sample.truncate`: the stature range (m) between two percentile labels, or every stature.
+fn stature_range(sample: &SampleSpec, ansur: &AnsurDerived, problems: &mut Vec<String>) -> Option<(f64, f64)> {
+    let Some([lo, hi]) = &sample.truncate else { return Some((f64::NEG_INFINITY, f64::INFINITY)) };
+    let mut get = |k: usize, l: &str| match parse_label(l).and_then(|(sex, p)| percentile_subject(ansur, sex, p)) {
+        Ok(s) => Some(s.stature_m),
+        Err(e) => {
+            problems.push(format!("sample.truncate[{k}]: {e}"));
+            None
+        }
+    };
+    match (get(0, lo), get(1, hi)) {
+        (Some(a), Some(b)) => Some((a, b)),
+        _ => None,
     }
-    if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+}
+
+/// Draws the `[sample]` inside the stature `range`, from its source.
+fn draw_sample(
+    sample: &SampleSpec,
+    ansur: &AnsurDerived,
+    given: &[Option<MultivariateNormal<3>>; 2],
+    range: (f64, f64),
+    problems: &mut Vec<String>,
+) -> Vec<Subject> {
+    match sample.source.as_str() {
+        "ansur2_rows" => sample_ansur_rows(sample, range, problems),
+        "nhanes" => {
+            let path = sample.path.as_deref().expect("checked");
+            match super::nhanes::read_nhanes(std::path::Path::new(path)) {
+                Ok(adults) => sample_nhanes(&adults, ansur, sample, range),
+                Err(e) => {
+                    problems.push(format!("sample.path = \"{path}\": {e}"));
+                    Vec::new()
+                }
+            }
+        }
+        _ => {
+            let of = |sex: Sex, k: usize| {
+                given[k].clone().unwrap_or_else(|| {
+                    let st = ansur.for_sex(sex);
+                    MultivariateNormal::new(st.mean, st.covariance)
+                        .expect("the derived covariance is positive definite")
+                })
+            };
+            let mvns = [of(Sex::Female, 0), of(Sex::Male, 1)];
+            sample_normal(&mvns, sample, range)
+        }
     }
-    Ok(subjects)
+}
+
+/// Draws `count` rows (with replacement, seeded) of an ANSUR II file inside the stature `range`; the
+/// file's name says the sex.
+fn sample_ansur_rows(sample: &SampleSpec, range: (f64, f64), problems: &mut Vec<String>) -> Vec<Subject> {
+    let path = sample.path.as_deref().expect("checked");
+    let sex = if path.to_uppercase().contains("FEMALE") { Sex::Female } else { Sex::Male };
+    let rows = match super::ansur::read_ansur(std::path::Path::new(path)) {
+        Ok(rows) => rows,
+        Err(e) => {
+            problems.push(format!("sample.path = \"{path}\": {e}"));
+            return Vec::new();
+        }
+    };
+    let rows: Vec<_> = rows.into_iter().filter(|r| r.stature_m >= range.0 && r.stature_m <= range.1).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(sample.seed);
+    if rows.is_empty() {
+        problems.push(format!("sample.truncate leaves no row of {path} to draw from"));
+    }
+    (0..if rows.is_empty() { 0 } else { sample.count })
+        .map(|k| {
+            let r = rows[rng.random_range(0..rows.len())];
+            Subject {
+                label: format!("{}{k:05}", if sex == Sex::Female { "f" } else { "m" }),
+                sex,
+                stature_m: r.stature_m,
+                mass_kg: r.mass_kg,
+                sitting_height_m: r.sitting_height_m,
+                scaling: Default::default(),
+                features: Vec::new(),
+            }
+        })
+        .collect()
 }
 
 /// Draws `count` NHANES adults (each sex's share) by weighted bootstrap, inside the stature range.

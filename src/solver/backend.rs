@@ -1,4 +1,7 @@
-//! Backend choice: the CPU solver, a real GPU, or the kernels on the software Vulkan adapter.
+//! The solver interface and the backend choice. A [`BatchRequest`] is one batch's work; a
+//! [`BatchSolver`] runs it: the CPU stepper ([`CpuSolver`], in f32 or f64) or the WGSL kernel
+//! (`GpuContext`, f32). One conformance suite (`tests/conformance.rs`) holds every solver to the same
+//! reference problems. [`Runner`] resolves `--backend` into one of them.
 
 use super::batch::{Precision, run_batch};
 use super::dynamics::BaseMotion;
@@ -7,6 +10,70 @@ use super::integrate::Recording;
 use super::state::State;
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
+
+/// One batch's work: every variant (model and initial state) through the same seat motion `base`
+/// (at the solver rate, one sample per step boundary) with `time_step_s`, recording every
+/// `decimation`-th step, and weighting and accumulating the signals of `stream` as it records.
+#[derive(Clone, Copy)]
+pub struct BatchRequest<'a> {
+    pub variants: &'a [(Model, State<f64>)],
+    pub base: &'a [BaseMotion<f64>],
+    /// The integration step (s), at most the model's limit (`LinearModel::check_time_step`).
+    pub time_step_s: f64,
+    /// Steps per recorded sample (≥ 1).
+    pub decimation: usize,
+    /// The signals to weight and accumulate as the solver runs (`metrics::streaming`).
+    pub stream: Option<&'a StreamPlan>,
+}
+
+/// A solver of batches. Recordings come back in the variants' order, one each; an unstable variant
+/// is flagged in its own recording and the others go on.
+pub trait BatchSolver {
+    /// A name for logs and manifests: `cpu F64`, or the adapter's name.
+    fn name(&self) -> String;
+
+    /// Runs `request`. A solver that reduces in its kernel fills `Recording::streamed` for the
+    /// request's `stream`; one that does not ([`BatchSolver::streams`] false) leaves the signals to
+    /// be evaluated from the recording.
+    fn run_batch(&self, request: &BatchRequest) -> Result<Vec<Recording>, GpuError>;
+
+    /// Whether the solver weights and accumulates `BatchRequest::stream` itself.
+    fn streams(&self) -> bool;
+}
+
+/// The CPU stepper (`solver::batch`) in `precision`, on rayon's threads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CpuSolver {
+    pub precision: Precision,
+}
+
+impl BatchSolver for CpuSolver {
+    fn name(&self) -> String {
+        format!("cpu {:?}", self.precision)
+    }
+
+    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+        Ok(run_batch(r.variants, r.base, r.time_step_s, r.decimation, self.precision))
+    }
+
+    fn streams(&self) -> bool {
+        false
+    }
+}
+
+impl BatchSolver for GpuContext {
+    fn name(&self) -> String {
+        self.info.name.clone()
+    }
+
+    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+        self.run(r.variants, r.base, r.time_step_s, r.decimation, r.stream)
+    }
+
+    fn streams(&self) -> bool {
+        true
+    }
+}
 
 /// `--backend`: `auto` takes a real GPU adapter when there is one, else the CPU solver; `gpu` insists
 /// on a real GPU (refusing a CPU-type adapter); `cpu` is the CPU solver; `software-gpu` runs the WGSL
@@ -71,21 +138,28 @@ impl Runner {
         }
     }
 
-    /// Runs a batch; the GPU always runs in f32 (DESIGN §5), the CPU in `precision`. A GPU weights and
-    /// accumulates the signals of `stream` in its kernel (`Recording::streamed`); the CPU leaves them to
-    /// be evaluated from the recording.
-    pub fn run(
-        &self,
-        variants: &[(Model, State<f64>)],
-        base: &[BaseMotion<f64>],
-        time_step_s: f64,
-        decimation: usize,
-        precision: Precision,
-        stream: Option<&StreamPlan>,
-    ) -> Result<Vec<Recording>, GpuError> {
+    /// The solver to run batches on: the GPU always runs in f32 (DESIGN §5), the CPU in `precision`.
+    pub fn solver(&self, precision: Precision) -> Box<dyn BatchSolver + '_> {
         match self {
-            Runner::Cpu => Ok(run_batch(variants, base, time_step_s, decimation, precision)),
-            Runner::Gpu(ctx) => ctx.run(variants, base, time_step_s, decimation, stream),
+            Runner::Cpu => Box::new(CpuSolver { precision }),
+            Runner::Gpu(ctx) => Box::new(GpuRef(ctx)),
         }
+    }
+}
+
+/// A borrowed GPU context as a solver.
+struct GpuRef<'a>(&'a GpuContext);
+
+impl BatchSolver for GpuRef<'_> {
+    fn name(&self) -> String {
+        self.0.name()
+    }
+
+    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+        self.0.run_batch(r)
+    }
+
+    fn streams(&self) -> bool {
+        true
     }
 }

@@ -1,7 +1,7 @@
 //! Many variants at once on the CPU: one rayon task per variant, results in input order (so a batch's
 //! results do not depend on the thread count or scheduling).
 
-use super::dynamics::{BaseMotion, Dynamics, structure_of};
+use super::dynamics::{BaseMotion, Dynamics, group_by_structure};
 use super::integrate::{Recording, run_lanes, run_variant};
 use super::state::State;
 use crate::math::Real;
@@ -39,17 +39,11 @@ fn run_grouped<T: Real, S: Real>(
     h: f64,
     decimation: usize,
 ) -> Vec<Recording> {
-    // Variants of equal structure share registers: sort by structure (stably), chunk, run, unsort.
-    let keys: Vec<_> = variants.iter().map(|(m, _)| structure_of(m)).collect();
-    let mut order: Vec<usize> = (0..variants.len()).collect();
-    order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for &i in &order {
-        match groups.last_mut() {
-            Some(g) if g.len() < T::LANES && keys[g[0]] == keys[i] => g.push(i),
-            _ => groups.push(vec![i]),
-        }
-    }
+    // Variants of equal structure share registers: grouped by structure, chunked, run, unsorted.
+    let groups: Vec<Vec<usize>> = group_by_structure(variants.iter().map(|(m, _)| m))
+        .iter()
+        .flat_map(|g| g.chunks(T::LANES).map(<[usize]>::to_vec).collect::<Vec<_>>())
+        .collect();
     let results: Vec<(usize, Recording)> = groups
         .par_iter()
         .flat_map_iter(|g| {

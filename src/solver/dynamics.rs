@@ -215,6 +215,101 @@ pub fn structure_of(m: &Model) -> [Vec<(usize, usize, usize)>; 5] {
     [links, contacts, controllers, loops, sensors]
 }
 
+/// The variants `models` in groups of equal structure (`structure_of`), each group in input order and
+/// the groups in the order of their structures: what both backends batch together.
+pub fn group_by_structure<'a>(models: impl Iterator<Item = &'a Model>) -> Vec<Vec<usize>> {
+    let keys: Vec<_> = models.map(structure_of).collect();
+    let mut order: Vec<usize> = (0..keys.len()).collect();
+    order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
+    order.chunk_by(|&a, &b| keys[a] == keys[b]).map(<[usize]>::to_vec).collect()
+}
+
+/// A value per lane: `g` of each lane's model.
+fn lanes<T: Real>(models: &[&Model], g: &dyn Fn(&Model) -> f64) -> T {
+    T::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>())
+}
+
+/// A 3-vector per lane.
+fn vec_lanes<T: Real>(models: &[&Model], g: &dyn Fn(&Model) -> [f64; 3]) -> Vec3<T> {
+    Vec3::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>())
+}
+
+/// The link table of lane models of one structure: the tree shared, masses, axes and origins per lane.
+fn lane_links<T: Real>(models: &[&Model]) -> Vec<LinkConst<T>> {
+    let m0 = models[0];
+    let f = |g: &dyn Fn(&Model) -> f64| lanes::<T>(models, g);
+    let v = |g: &dyn Fn(&Model) -> [f64; 3]| vec_lanes::<T>(models, g);
+    let m3 = |g: &dyn Fn(&Model) -> [[f64; 3]; 3]| Mat3::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
+    (0..m0.topology.links.len())
+        .map(|i| {
+            let l = &m0.topology.links[i];
+            let mass = f(&|m| m.topology.links[i].mass.mass_kg);
+            let com = v(&|m| m.topology.links[i].mass.com_m);
+            LinkConst {
+                parent: l.parent,
+                prismatic: l.kind == crate::model::JointKind::Prismatic,
+                pure_rotation: l.kind == crate::model::JointKind::Revolute
+                    && models.iter().all(|m| m.topology.links[i].origin_in_parent_m == [0.0; 3]),
+                axis: v(&|m| m.topology.links[i].axis),
+                origin: v(&|m| m.topology.links[i].origin_in_parent_m),
+                inertia: ArticulatedInertia::rigid_body(mass, com, m3(&|m| m.topology.links[i].mass.inertia_com_kgm2)),
+                mass_kg: mass,
+                com_m: com,
+            }
+        })
+        .collect()
+}
+
+/// The contact table of lane models of one structure: the laws shared, coefficients per lane.
+fn lane_contacts<T: Real>(models: &[&Model]) -> Vec<ContactConst<T>> {
+    let m0 = models[0];
+    let f = |g: &dyn Fn(&Model) -> f64| lanes::<T>(models, g);
+    let v = |g: &dyn Fn(&Model) -> [f64; 3]| vec_lanes::<T>(models, g);
+    (0..m0.contacts.len())
+        .map(|k| {
+            let c = &m0.contacts[k];
+            let shear_value = |field: usize| {
+                f(&|m| match m.contacts[k].shear {
+                    ShearLaw::None => 0.0,
+                    ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m, slip_coefficient } => {
+                        [stiffness_n_per_m, damping_n_s_per_m, slip_coefficient][field]
+                    }
+                    ShearLaw::Friction { coefficient, ramp_velocity_mps } => {
+                        [coefficient, ramp_velocity_mps, 0.0][field]
+                    }
+                })
+            };
+            ContactConst {
+                link: c.link,
+                surface_link: c.surface_link,
+                point: v(&|m| m.contacts[k].point_m),
+                normal: v(&|m| m.contacts[k].normal),
+                tangents: [v(&|m| m.contacts[k].tangents[0]), v(&|m| m.contacts[k].tangents[1])],
+                surface_point: v(&|m| m.contacts[k].surface_point_m),
+                stiffness: f(&|m| m.contacts[k].stiffness_n_per_m),
+                damping: f(&|m| m.contacts[k].damping_n_s_per_m),
+                stiffening: f(&|m| m.contacts[k].foam.stiffening_per_m2),
+                hysteresis: f(&|m| m.contacts[k].foam.hysteresis),
+                inv_hysteresis_velocity: f(&|m| 1.0 / m.contacts[k].foam.hysteresis_velocity_mps),
+                shear: match c.shear {
+                    ShearLaw::None => ShearConst::None,
+                    ShearLaw::Restraint { .. } => ShearConst::Restraint {
+                        stiffness: shear_value(0),
+                        damping: shear_value(1),
+                        slip_coefficient: shear_value(2),
+                    },
+                    ShearLaw::Friction { .. } => {
+                        ShearConst::Friction { coefficient: shear_value(0), ramp_velocity: shear_value(1) }
+                    }
+                },
+                surface: c.surface,
+                bonded: c.bonded,
+                law_code: c.law_code(),
+            }
+        })
+        .collect()
+}
+
 impl<T: Real> Dynamics<T> {
     /// Converts one model's tables (f64, SI) into the stepper's scalar type, the same in every lane.
     pub fn new(model: &Model) -> Self {
@@ -234,75 +329,10 @@ impl<T: Real> Dynamics<T> {
             }
         }
         let m0 = models[0];
-        let f = |g: &dyn Fn(&Model) -> f64| T::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
-        let v = |g: &dyn Fn(&Model) -> [f64; 3]| Vec3::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
-        let m3 =
-            |g: &dyn Fn(&Model) -> [[f64; 3]; 3]| Mat3::from_lanes(&models.iter().map(|m| g(m)).collect::<Vec<_>>());
-        let links = (0..m0.topology.links.len())
-            .map(|i| {
-                let l = &m0.topology.links[i];
-                let mass = f(&|m| m.topology.links[i].mass.mass_kg);
-                let com = v(&|m| m.topology.links[i].mass.com_m);
-                LinkConst {
-                    parent: l.parent,
-                    prismatic: l.kind == crate::model::JointKind::Prismatic,
-                    pure_rotation: l.kind == crate::model::JointKind::Revolute
-                        && models.iter().all(|m| m.topology.links[i].origin_in_parent_m == [0.0; 3]),
-                    axis: v(&|m| m.topology.links[i].axis),
-                    origin: v(&|m| m.topology.links[i].origin_in_parent_m),
-                    inertia: ArticulatedInertia::rigid_body(
-                        mass,
-                        com,
-                        m3(&|m| m.topology.links[i].mass.inertia_com_kgm2),
-                    ),
-                    mass_kg: mass,
-                    com_m: com,
-                }
-            })
-            .collect();
-        let contacts = (0..m0.contacts.len())
-            .map(|k| {
-                let c = &m0.contacts[k];
-                let shear_value = |field: usize| {
-                    f(&|m| match m.contacts[k].shear {
-                        ShearLaw::None => 0.0,
-                        ShearLaw::Restraint { stiffness_n_per_m, damping_n_s_per_m, slip_coefficient } => {
-                            [stiffness_n_per_m, damping_n_s_per_m, slip_coefficient][field]
-                        }
-                        ShearLaw::Friction { coefficient, ramp_velocity_mps } => {
-                            [coefficient, ramp_velocity_mps, 0.0][field]
-                        }
-                    })
-                };
-                ContactConst {
-                    link: c.link,
-                    surface_link: c.surface_link,
-                    point: v(&|m| m.contacts[k].point_m),
-                    normal: v(&|m| m.contacts[k].normal),
-                    tangents: [v(&|m| m.contacts[k].tangents[0]), v(&|m| m.contacts[k].tangents[1])],
-                    surface_point: v(&|m| m.contacts[k].surface_point_m),
-                    stiffness: f(&|m| m.contacts[k].stiffness_n_per_m),
-                    damping: f(&|m| m.contacts[k].damping_n_s_per_m),
-                    stiffening: f(&|m| m.contacts[k].foam.stiffening_per_m2),
-                    hysteresis: f(&|m| m.contacts[k].foam.hysteresis),
-                    inv_hysteresis_velocity: f(&|m| 1.0 / m.contacts[k].foam.hysteresis_velocity_mps),
-                    shear: match c.shear {
-                        ShearLaw::None => ShearConst::None,
-                        ShearLaw::Restraint { .. } => ShearConst::Restraint {
-                            stiffness: shear_value(0),
-                            damping: shear_value(1),
-                            slip_coefficient: shear_value(2),
-                        },
-                        ShearLaw::Friction { .. } => {
-                            ShearConst::Friction { coefficient: shear_value(0), ramp_velocity: shear_value(1) }
-                        }
-                    },
-                    surface: c.surface,
-                    bonded: c.bonded,
-                    law_code: c.law_code(),
-                }
-            })
-            .collect();
+        let f = |g: &dyn Fn(&Model) -> f64| lanes::<T>(models, g);
+        let v = |g: &dyn Fn(&Model) -> [f64; 3]| vec_lanes::<T>(models, g);
+        let links = lane_links(models);
+        let contacts = lane_contacts(models);
         Ok(Dynamics {
             channel_controllers: m0.channel_controllers(),
             links,

@@ -99,30 +99,66 @@ fn newton(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> 
     (r, iterations)
 }
 
+/// Stick-slip friction (seed 001 §4.1) has no force at zero slip velocity, so a seated body has no
+/// static equilibrium on it (seed 001: "may lead to drift in prolonged simulations"). The pose is
+/// solved with the contacts stuck (a stiff restraint at the same friction limit); a run with the
+/// friction law then starts there and creeps as the paper describes. None when no contact has it.
+fn with_friction_stuck(model: &Model) -> Option<Model> {
+    if !model.contacts.iter().any(|c| matches!(c.shear, ShearLaw::Friction { .. })) {
+        return None;
+    }
+    let mut m = model.clone();
+    for c in &mut m.contacts {
+        if let ShearLaw::Friction { coefficient, .. } = c.shear {
+            c.shear =
+                ShearLaw::Restraint { stiffness_n_per_m: 1e5, damping_n_s_per_m: 0.0, slip_coefficient: coefficient };
+        }
+    }
+    Some(m)
+}
+
+/// Seating, after a first solution `x`: the shear anchors are moved where the body came to rest and
+/// where a restraint has slipped, and the pose solved again each time; returns the Newton iterations.
+fn settle_anchors(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> usize {
+    let mut iterations = 0;
+    // Seating: the occupant sinks into the cushion and slides down the backrest before the tissues'
+    // shear settles, so the shear anchors are taken where the body points came to rest and the pose is
+    // solved again (the shear restraints then carry only what the new balance needs).
+    {
+        let s = problem.state_of(x);
+        problem.dynamics.kinematics(&mut problem.ws, &s.q, &s.qd, Vec3::zero());
+        for (k, c) in problem.dynamics.contacts.iter().enumerate() {
+            let p = problem.dynamics.point_state(&problem.ws, c.link, c.point, Vec3::zero()).0;
+            problem.template.anchors[k] = problem.dynamics.to_surface(&problem.ws, c, p);
+        }
+        let (_, it2) = newton(problem, x, tolerance);
+        iterations += it2;
+    }
+    // A shear restraint whose deflection at the solution exceeds its slip limit has slipped while the
+    // occupant sank into the seat (typically the backrest pads, which the back slides down): move its
+    // anchor to the limit, as the stepper's slip does, and solve again. The restraint force is then the
+    // same whether it is read as clamped or elastic, so the start is an equilibrium of both.
+    for _ in 0..5 {
+        let mut s = problem.state_of(x);
+        let before = s.anchors.clone();
+        let (q, qd, z) = (s.q.clone(), s.qd.clone(), s.z.clone());
+        problem.dynamics.kinematics(&mut problem.ws, &q, &qd, Vec3::zero());
+        problem.dynamics.forces(&mut problem.ws, &q, &qd, &z, &mut s.anchors, Vec3::zero(), true);
+        if s.anchors == before {
+            break;
+        }
+        problem.template.anchors = s.anchors;
+        let (_, it2) = newton(problem, x, tolerance);
+        iterations += it2;
+    }
+    iterations
+}
+
 /// Solves the static equilibrium of `model` on a level seat at rest by Newton's method with a
 /// finite-difference Jacobian, to a largest residual acceleration of 1e-10.
 pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError> {
-    // Stick-slip friction (seed 001 §4.1) has no force at zero slip velocity, so a seated body has no
-    // static equilibrium on it (seed 001: "may lead to drift in prolonged simulations"). The pose is
-    // solved with the contacts stuck (a stiff restraint at the same friction limit); a run with the
-    // friction law then starts there and creeps as the paper describes.
-    let stuck;
-    let model = if model.contacts.iter().any(|c| matches!(c.shear, ShearLaw::Friction { .. })) {
-        let mut m = model.clone();
-        for c in &mut m.contacts {
-            if let ShearLaw::Friction { coefficient, .. } = c.shear {
-                c.shear = ShearLaw::Restraint {
-                    stiffness_n_per_m: 1e5,
-                    damping_n_s_per_m: 0.0,
-                    slip_coefficient: coefficient,
-                };
-            }
-        }
-        stuck = m;
-        &stuck
-    } else {
-        model
-    };
+    let stuck = with_friction_stuck(model);
+    let model = stuck.as_ref().unwrap_or(model);
     let dynamics = Dynamics::<f64>::new(model);
     let ws = Workspace::new(&dynamics);
     let n = model.dof_count();
@@ -153,36 +189,7 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
     );
     let tolerance = 1e-10;
     let (_, mut iterations) = newton(&mut problem, &mut x, tolerance);
-    // Seating: the occupant sinks into the cushion and slides down the backrest before the tissues'
-    // shear settles, so the shear anchors are taken where the body points came to rest and the pose is
-    // solved again (the shear restraints then carry only what the new balance needs).
-    {
-        let s = problem.state_of(&x);
-        problem.dynamics.kinematics(&mut problem.ws, &s.q, &s.qd, Vec3::zero());
-        for (k, c) in problem.dynamics.contacts.iter().enumerate() {
-            let p = problem.dynamics.point_state(&problem.ws, c.link, c.point, Vec3::zero()).0;
-            problem.template.anchors[k] = problem.dynamics.to_surface(&problem.ws, c, p);
-        }
-        let (_, it2) = newton(&mut problem, &mut x, tolerance);
-        iterations += it2;
-    }
-    // A shear restraint whose deflection at the solution exceeds its slip limit has slipped while the
-    // occupant sank into the seat (typically the backrest pads, which the back slides down): move its
-    // anchor to the limit, as the stepper's slip does, and solve again. The restraint force is then the
-    // same whether it is read as clamped or elastic, so the start is an equilibrium of both.
-    for _ in 0..5 {
-        let mut s = problem.state_of(&x);
-        let before = s.anchors.clone();
-        let (q, qd, z) = (s.q.clone(), s.qd.clone(), s.z.clone());
-        problem.dynamics.kinematics(&mut problem.ws, &q, &qd, Vec3::zero());
-        problem.dynamics.forces(&mut problem.ws, &q, &qd, &z, &mut s.anchors, Vec3::zero(), true);
-        if s.anchors == before {
-            break;
-        }
-        problem.template.anchors = s.anchors;
-        let (_, it2) = newton(&mut problem, &mut x, tolerance);
-        iterations += it2;
-    }
+    iterations += settle_anchors(&mut problem, &mut x, tolerance);
     let residual = problem.residual(&x).amax();
     if residual.is_nan() || residual > tolerance * 100.0 {
         return Err(EquilibriumError {

@@ -13,7 +13,7 @@ use crate::output::parquet::{ColumnData, write_parquet};
 use crate::plot::{Chart, Layer, PALETTE};
 use crate::population::percentile;
 use crate::population::percentile::normal_cdf;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Stature percentile bands (lower, upper), in percent.
 pub const BANDS: [(f64, f64); 6] = [(0.0, 5.0), (5.0, 25.0), (25.0, 50.0), (50.0, 75.0), (75.0, 95.0), (95.0, 100.0)];
@@ -47,16 +47,32 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
         Some(m) => m.to_string(),
         None => run.first_metric(&DEFAULT_METRICS)?,
     };
-    let values = run.metric(&metric)?;
     let sexes = run.variant_str("sex")?;
     let statures = run.variant_f64("stature_m")?;
-    let masses = run.variant_f64("mass_kg")?;
     let bands: Vec<String> =
         sexes.iter().zip(&statures).map(|(s, h)| band_label(stature_percentile(s, h.unwrap_or(f64::NAN)))).collect();
+    let data = ComfortData { values: run.metric(&metric)?, metric, sexes, statures, bands };
     let dir = run.study_dir("comfort")?;
     let mut written = Vec::new();
+    distribution(&data, &dir, &mut written)?;
+    comfort_classes(&data, &dir, &mut written)?;
+    worst_off(run, &data, &dir, &mut written)?;
+    Ok(written)
+}
 
-    // Distribution by sex and band (and overall).
+/// The metric's values per variant, with the attributes the study groups them by.
+struct ComfortData {
+    metric: String,
+    values: Vec<Option<f64>>,
+    sexes: Vec<String>,
+    statures: Vec<Option<f64>>,
+    /// Each variant's stature percentile band (`P5–P25`).
+    bands: Vec<String>,
+}
+
+/// The metric's distribution by sex and band (and overall): `distribution.parquet` and its chart.
+fn distribution(data: &ComfortData, dir: &Path, written: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+    let ComfortData { metric, values, sexes, bands, .. } = data;
     let (mut g_sex, mut g_band, mut n, mut mean, mut p5, mut p50, mut p95, mut max) =
         (vec![], vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut groups: Vec<(String, String)> = vec![("all".into(), "all".into())];
@@ -103,7 +119,7 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
     let mut chart = Chart::new(
         &format!("{metric} by stature band (ANSUR II percentile)"),
         "stature percentile band (index: P0–5 … P95–100)",
-        &metric,
+        metric,
     );
     for (k, sex) in ["female", "male"].iter().enumerate() {
         let rows: Vec<usize> = chart_rows.iter().copied().filter(|&i| g_sex[i] == *sex).collect();
@@ -129,7 +145,13 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
     chart.write(&path)?;
     written.push(path);
 
-    // Share at or above each comfort reaction's lower bound.
+    Ok(())
+}
+
+/// The share of the population at or above each ISO 2631-1 Annex C comfort reaction's lower bound:
+/// `comfort_classes.parquet` and its chart.
+fn comfort_classes(data: &ComfortData, dir: &Path, written: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+    let ComfortData { metric, values, sexes, .. } = data;
     let (mut c_sex, mut c_class, mut c_lower, mut c_share) = (vec![], vec![], vec![], vec![]);
     for sex in ["all", "female", "male"] {
         let v: Vec<f64> =
@@ -176,7 +198,14 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
     chart.write(&path)?;
     written.push(path);
 
-    // The worst-off tenth against the rest.
+    Ok(())
+}
+
+/// The worst-off tenth against the rest, attribute by attribute: `worst_off.parquet` and the worst-off
+/// variants' ids.
+fn worst_off(run: &RunTables, data: &ComfortData, dir: &Path, written: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+    let ComfortData { metric, values, sexes, statures, .. } = data;
+    let masses = run.variant_f64("mass_kg")?;
     let mut ranked: Vec<usize> = (0..values.len()).filter(|&i| values[i].is_some()).collect();
     ranked.sort_by(|&a, &b| values[b].partial_cmp(&values[a]).expect("finite"));
     let worst_n = ranked.len().div_ceil(10).max(1).min(ranked.len());
@@ -240,5 +269,5 @@ pub fn comfort_study(run: &RunTables, metric: Option<&str>) -> anyhow::Result<Ve
         &dir.join("worst_off_variants.txt"),
         format!("# the worst-off tenth by {metric} (variant ids, worst first)\n{}\n", worst_ids.join("\n")).as_bytes(),
     )?;
-    Ok(written)
+    Ok(())
 }

@@ -9,7 +9,7 @@ use crate::output::parquet::{ColumnData, write_parquet};
 use crate::plot::{Chart, Layer, PALETTE};
 use crate::population::percentile;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub const DEFAULT_METRICS: [&str; 2] = ["pelvis_vibration_total_value_mps2", "head_vibration_total_value_mps2"];
 
@@ -35,52 +35,97 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
             metrics.len()
         );
     }
-    let variables = run.seat_variables();
-    if variables.is_empty() {
-        anyhow::bail!(
-            "{}: the run has no seat design variables; give the sweep a [seat.design] (or [seat.values])",
-            run.dir.display()
-        );
-    }
-    let point = run.variant_u64("design_point")?;
-    let columns: Vec<Vec<Option<f64>>> = metrics.iter().map(|m| run.metric(m)).collect::<anyhow::Result<_>>()?;
-    let seat_values: Vec<Vec<Option<f64>>> = variables
-        .iter()
-        .map(|v| run.variant_f64(&crate::model::seat::seat_column(v)))
-        .collect::<anyhow::Result<_>>()?;
-    let sexes = run.variant_str("sex")?;
-    let statures = run.variant_f64("stature_m")?;
-    let bands: Vec<String> = sexes
-        .iter()
-        .zip(&statures)
-        .map(|(s, h)| format!("{s} {}", band_label(stature_percentile(s, h.unwrap_or(f64::NAN)))))
-        .collect();
-    let mut rows_of: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
-    for (i, p) in point.iter().enumerate() {
-        rows_of.entry(*p).or_default().push(i);
-    }
+    let data = DesignData::read(run, metrics)?;
     let dir = run.study_dir("design")?;
-    let mut written = Vec::new();
-    let points: Vec<u64> = rows_of.keys().copied().collect();
-    let stat = |m: usize, rows: &[usize], q: f64| {
-        let v: Vec<f64> = rows.iter().filter_map(|&i| columns[m][i]).collect();
+    let (path, pareto) = design_points(&data, &dir)?;
+    let mut written = vec![path];
+    let path = dir.join("pareto.svg");
+    pareto_chart(&data.metrics, &pareto.pairs, &pareto.front).write(&path)?;
+    written.push(path);
+    written.push(best_by_band(&data, &dir)?);
+    Ok(written)
+}
+
+/// A run's design points with the rows seated on each, the two metrics, the seat values and each
+/// variant's sex and stature band.
+struct DesignData {
+    metrics: Vec<String>,
+    variables: Vec<String>,
+    columns: Vec<Vec<Option<f64>>>,
+    seat_values: Vec<Vec<Option<f64>>>,
+    /// `sex P5–P25` per variant.
+    bands: Vec<String>,
+    rows_of: BTreeMap<u64, Vec<usize>>,
+    points: Vec<u64>,
+}
+
+impl DesignData {
+    fn read(run: &RunTables, metrics: Vec<String>) -> anyhow::Result<DesignData> {
+        let variables = run.seat_variables();
+        if variables.is_empty() {
+            anyhow::bail!(
+                "{}: the run has no seat design variables; give the sweep a [seat.design] (or [seat.values])",
+                run.dir.display()
+            );
+        }
+        let point = run.variant_u64("design_point")?;
+        let columns: Vec<Vec<Option<f64>>> = metrics.iter().map(|m| run.metric(m)).collect::<anyhow::Result<_>>()?;
+        let seat_values: Vec<Vec<Option<f64>>> = variables
+            .iter()
+            .map(|v| run.variant_f64(&crate::model::seat::seat_column(v)))
+            .collect::<anyhow::Result<_>>()?;
+        let sexes = run.variant_str("sex")?;
+        let statures = run.variant_f64("stature_m")?;
+        let bands: Vec<String> = sexes
+            .iter()
+            .zip(&statures)
+            .map(|(s, h)| format!("{s} {}", band_label(stature_percentile(s, h.unwrap_or(f64::NAN)))))
+            .collect();
+        let mut rows_of: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+        for (i, p) in point.iter().enumerate() {
+            rows_of.entry(*p).or_default().push(i);
+        }
+        let points: Vec<u64> = rows_of.keys().copied().collect();
+        Ok(DesignData { metrics, variables, columns, seat_values, bands, rows_of, points })
+    }
+
+    /// The `q`-th percentile of metric `m` over `rows` (NaN when none has a value).
+    fn stat(&self, m: usize, rows: &[usize], q: f64) -> f64 {
+        let v: Vec<f64> = rows.iter().filter_map(|&i| self.columns[m][i]).collect();
         if v.is_empty() { f64::NAN } else { percentile(&v, q) }
-    };
+    }
+
+    /// Design point `p`'s value of seat variable `k`.
+    fn seat_value(&self, k: usize, p: u64) -> Option<f64> {
+        self.seat_values[k][self.rows_of[&p][0]]
+    }
+}
+
+/// Each design point's population P95 of the two metrics, and the indices of the non-dominated ones.
+struct ParetoFront {
+    pairs: Vec<(f64, f64)>,
+    front: Vec<usize>,
+}
+
+/// `design_points.parquet`: per design point its seat values, the metrics' population P50 and P95,
+/// and whether it is on the Pareto front of the P95s; returns the path, the P95 pairs and the front.
+fn design_points(data: &DesignData, dir: &Path) -> anyhow::Result<(PathBuf, ParetoFront)> {
+    let points = &data.points;
     let mut table: Vec<(String, ColumnData)> = vec![("design_point".into(), ColumnData::U64(points.clone()))];
-    for (k, v) in variables.iter().enumerate() {
+    for (k, v) in data.variables.iter().enumerate() {
         table.push((
             crate::model::seat::seat_column(v),
-            ColumnData::OptF64(points.iter().map(|p| seat_values[k][rows_of[p][0]]).collect()),
+            ColumnData::OptF64(points.iter().map(|p| data.seat_value(k, *p)).collect()),
         ));
     }
-    table.push(("variants".into(), ColumnData::U64(points.iter().map(|p| rows_of[p].len() as u64).collect())));
+    table.push(("variants".into(), ColumnData::U64(points.iter().map(|p| data.rows_of[p].len() as u64).collect())));
     let mut p95 = vec![vec![]; 2];
-    for (m, name) in metrics.iter().enumerate() {
+    for (m, name) in data.metrics.iter().enumerate() {
         table.push((
             format!("{name}_p50"),
-            ColumnData::F64(points.iter().map(|p| stat(m, &rows_of[p], 50.0)).collect()),
+            ColumnData::F64(points.iter().map(|p| data.stat(m, &data.rows_of[p], 50.0)).collect()),
         ));
-        p95[m] = points.iter().map(|p| stat(m, &rows_of[p], 95.0)).collect::<Vec<f64>>();
+        p95[m] = points.iter().map(|p| data.stat(m, &data.rows_of[p], 95.0)).collect::<Vec<f64>>();
         table.push((format!("{name}_p95"), ColumnData::F64(p95[m].clone())));
     }
     let pairs: Vec<(f64, f64)> = p95[0].iter().copied().zip(p95[1].iter().copied()).collect();
@@ -93,15 +138,18 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     ));
     let path = dir.join("design_points.parquet");
     write_parquet(&path, table)?;
-    written.push(path);
+    Ok((path, ParetoFront { pairs, front }))
+}
 
+/// The design points' population P95s with the non-dominated ones joined.
+fn pareto_chart(metrics: &[String], pairs: &[(f64, f64)], front: &[usize]) -> Chart {
     let mut chart = Chart::new(
         "Pareto front over the seat designs (population P95)",
         &format!("{} P95", metrics[0]),
         &format!("{} P95", metrics[1]),
     );
     chart.layers.push(Layer::Scatter {
-        points: pairs.clone(),
+        points: pairs.to_vec(),
         values: None,
         colour: "#999999".into(),
         label: "design points".into(),
@@ -120,20 +168,20 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
         colour: PALETTE[1].into(),
         label: "non-dominated".into(),
     });
-    let path = dir.join("pareto.svg");
-    chart.write(&path)?;
-    written.push(path);
+    chart
+}
 
-    // The best design (lowest P50 of the first metric) per sex and stature band.
-    let mut band_names: Vec<String> = bands.clone();
+/// `best_by_band.parquet`: the best design (lowest P50 of the first metric) per sex and stature band.
+fn best_by_band(data: &DesignData, dir: &Path) -> anyhow::Result<PathBuf> {
+    let mut band_names: Vec<String> = data.bands.clone();
     band_names.sort();
     band_names.dedup();
     let (mut b_name, mut b_point, mut b_value, mut b_n) = (vec![], vec![], vec![], vec![]);
     for band in &band_names {
         let mut best = (f64::INFINITY, 0u64, 0u64);
-        for p in &points {
-            let rows: Vec<usize> = rows_of[p].iter().copied().filter(|&i| &bands[i] == band).collect();
-            let v = stat(0, &rows, 50.0);
+        for p in &data.points {
+            let rows: Vec<usize> = data.rows_of[p].iter().copied().filter(|&i| &data.bands[i] == band).collect();
+            let v = data.stat(0, &rows, 50.0);
             if v < best.0 {
                 best = (v, *p, rows.len() as u64);
             }
@@ -148,18 +196,18 @@ pub fn design_study(run: &RunTables, metrics: &[String]) -> anyhow::Result<Vec<P
     let mut table: Vec<(String, ColumnData)> = vec![
         ("band".into(), ColumnData::Str(b_name)),
         ("best_design_point".into(), ColumnData::U64(b_point.clone())),
-        (format!("{}_p50", metrics[0]), ColumnData::F64(b_value)),
+        (format!("{}_p50", data.metrics[0]), ColumnData::F64(b_value)),
         ("variants_in_band".into(), ColumnData::U64(b_n)),
     ];
-    for (k, v) in variables.iter().enumerate() {
-        let index: BTreeMap<u64, Option<f64>> = points.iter().map(|p| (*p, seat_values[k][rows_of[p][0]])).collect();
-        table
-            .push((crate::model::seat::seat_column(v), ColumnData::OptF64(b_point.iter().map(|p| index[p]).collect())));
+    for (k, v) in data.variables.iter().enumerate() {
+        table.push((
+            crate::model::seat::seat_column(v),
+            ColumnData::OptF64(b_point.iter().map(|p| data.seat_value(k, *p)).collect()),
+        ));
     }
     let path = dir.join("best_by_band.parquet");
     write_parquet(&path, table)?;
-    written.push(path);
-    Ok(written)
+    Ok(path)
 }
 
 #[cfg(test)]

@@ -109,7 +109,6 @@ impl SeatDesign {
 /// Validates `[seat.design]` and expands it; every problem is returned (each naming its key).
 pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
     let mut problems = Vec::new();
-    let key = |name: &str| format!("seat.design.variables.{name}");
     if !DESIGN_KINDS.contains(&spec.kind.as_str()) {
         problems.push(format!("seat.design.kind = \"{}\" is not valid; valid: {}", spec.kind, DESIGN_KINDS.join(", ")));
     }
@@ -120,60 +119,9 @@ pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
     let mut ranges = Vec::new();
     let mut grid_levels: Vec<Vec<f64>> = Vec::new();
     for (name, v) in &spec.variables {
-        let variable = match seat_variable(name) {
-            Ok(v) => v,
-            Err(e) => {
-                problems.push(format!("{}: {e}", key(name)));
-                continue;
-            }
-        };
-        let (lo, hi) = variable.range;
-        let in_range = |x: f64| x.is_finite() && x >= lo && x <= hi;
-        let log = match v.scale.as_deref() {
-            None | Some("linear") => false,
-            Some("log") => true,
-            Some(other) => {
-                problems.push(format!("{}.scale = \"{other}\" is not valid; valid: linear, log", key(name)));
-                false
-            }
-        };
-        if let Some(values) = &v.values {
-            if !grid {
-                problems.push(format!("{}.values: explicit values are for a grid; give min and max", key(name)));
-            }
-            if values.is_empty() {
-                problems.push(format!("{}.values is empty", key(name)));
-            }
-            for x in values.iter().filter(|x| !in_range(**x)) {
-                problems.push(format!("{}.values: {x} is outside the plausible range {lo}–{hi}", key(name)));
-            }
-            grid_levels.push(values.clone());
-            ranges.push(UnitRange {
-                min: values.iter().copied().fold(f64::INFINITY, f64::min),
-                max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                log,
-            });
-            continue;
-        }
-        match (v.min, v.max) {
-            (Some(a), Some(b)) => {
-                for (which, x) in [("min", a), ("max", b)] {
-                    if !in_range(x) {
-                        problems.push(format!("{}.{which} = {x} is outside the plausible range {lo}–{hi}", key(name)));
-                    }
-                }
-                if a >= b {
-                    problems.push(format!("{}: min = {a} must be below max = {b}", key(name)));
-                }
-                if log && a <= 0.0 {
-                    problems.push(format!("{}: a log scale needs min > 0", key(name)));
-                }
-                let range = UnitRange { min: a, max: b, log };
-                let levels = spec.levels.unwrap_or(3).max(2);
-                grid_levels.push((0..levels).map(|i| range.value(i as f64 / (levels - 1) as f64)).collect());
-                ranges.push(range);
-            }
-            _ => problems.push(format!("{}: give min and max (or values, for a grid)", key(name))),
+        if let Some((levels, range)) = variable_range(spec, name, v, &mut problems) {
+            grid_levels.push(levels);
+            ranges.push(range);
         }
     }
     let mut design = SeatDesign {
@@ -218,6 +166,70 @@ pub fn expand_design(spec: &DesignSpec) -> Result<SeatDesign, Vec<String>> {
         .map(|(index, row)| SeatDesignPoint { index, values: design.variables.iter().cloned().zip(row).collect() })
         .collect();
     Ok(design)
+}
+
+/// One variable of `[seat.design.variables]`: its grid levels (explicit values, or `levels` evenly
+/// spaced over its range) and the range its unit interval maps onto; none where the variable is
+/// unknown or gives neither values nor a range.
+fn variable_range(
+    spec: &DesignSpec,
+    name: &str,
+    v: &VariableSpec,
+    problems: &mut Vec<String>,
+) -> Option<(Vec<f64>, UnitRange)> {
+    let key = format!("seat.design.variables.{name}");
+    let variable = match seat_variable(name) {
+        Ok(v) => v,
+        Err(e) => {
+            problems.push(format!("{key}: {e}"));
+            return None;
+        }
+    };
+    let (lo, hi) = variable.range;
+    let in_range = |x: f64| x.is_finite() && x >= lo && x <= hi;
+    let log = match v.scale.as_deref() {
+        None | Some("linear") => false,
+        Some("log") => true,
+        Some(other) => {
+            problems.push(format!("{key}.scale = \"{other}\" is not valid; valid: linear, log"));
+            false
+        }
+    };
+    if let Some(values) = &v.values {
+        if spec.kind != "grid" {
+            problems.push(format!("{key}.values: explicit values are for a grid; give min and max"));
+        }
+        if values.is_empty() {
+            problems.push(format!("{key}.values is empty"));
+        }
+        for x in values.iter().filter(|x| !in_range(**x)) {
+            problems.push(format!("{key}.values: {x} is outside the plausible range {lo}–{hi}"));
+        }
+        let range = UnitRange {
+            min: values.iter().copied().fold(f64::INFINITY, f64::min),
+            max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            log,
+        };
+        return Some((values.clone(), range));
+    }
+    let (Some(a), Some(b)) = (v.min, v.max) else {
+        problems.push(format!("{key}: give min and max (or values, for a grid)"));
+        return None;
+    };
+    for (which, x) in [("min", a), ("max", b)] {
+        if !in_range(x) {
+            problems.push(format!("{key}.{which} = {x} is outside the plausible range {lo}–{hi}"));
+        }
+    }
+    if a >= b {
+        problems.push(format!("{key}: min = {a} must be below max = {b}"));
+    }
+    if log && a <= 0.0 {
+        problems.push(format!("{key}: a log scale needs min > 0"));
+    }
+    let range = UnitRange { min: a, max: b, log };
+    let levels = spec.levels.unwrap_or(3).max(2);
+    Some(((0..levels).map(|i| range.value(i as f64 / (levels - 1) as f64)).collect(), range))
 }
 
 /// Validates `[seat.values]` (fixed values for every variant).

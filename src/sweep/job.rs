@@ -9,7 +9,7 @@ use super::variant::{Variant, VariantKey, build_variant, expand};
 use crate::model::{EhmParameters, Model, assemble_ehm};
 use crate::output::atomic::write_atomically;
 use crate::output::parquet::{column_str, column_u64, read_parquet};
-use crate::solver::backend::{Backend, Runner};
+use crate::solver::backend::{Backend, BatchRequest, Runner};
 use crate::solver::{OutputLayout, Recording, State};
 use rayon::prelude::*;
 use std::path::Path;
@@ -128,38 +128,80 @@ pub fn run_job(
     options: &RunOptions,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<JobSummary> {
-    let shard = options.shard;
-    let out_dir = &match shard {
+    let started = Started { at: Instant::now(), unix_s: unix_now() };
+    let out_dir = &match options.shard {
         Some(s) => out_dir.join(s.folder()),
         None => out_dir.to_path_buf(),
     };
-    let started = Instant::now();
-    let started_utc = unix_now();
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
+    if options.resume && !out_dir.join(".parts").exists() && out_dir.join("manifest.json").exists() {
+        log(&format!("{}: the run is already complete; nothing to resume", out_dir.display()));
+        return completed_summary(plan, out_dir, &started);
+    }
+    let job = prepare(plan, sweep_text, out_dir, options, log)?;
+    run_batches(plan, &job, options, log)?;
+    finish(plan, job, out_dir, options, &started, log)
+}
+
+/// When a run started: for its wall time and its manifest.
+struct Started {
+    at: Instant,
+    unix_s: u64,
+}
+
+/// A run's plan in batches, its backend and its part store.
+struct PreparedJob {
+    keys: Vec<VariantKey>,
+    batches: Vec<std::ops::Range<usize>>,
+    batch_variants: usize,
+    sweep_hash: String,
+    runner: Runner,
+    parts: PartStore,
+    /// Variants already done by an earlier, interrupted run.
+    already: usize,
+    /// The seat design and fixed variables, sorted: the variants table's seat columns.
+    seat_variables: Vec<String>,
+}
+
+impl PreparedJob {
+    fn on_cpu(&self) -> bool {
+        matches!(self.runner, Runner::Cpu)
+    }
+}
+
+/// The summary of a run that is already complete, from its manifest.
+fn completed_summary(plan: &SweepPlan, out_dir: &Path, started: &Started) -> anyhow::Result<JobSummary> {
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json"))?)?;
+    let count = |k: &str| manifest["status_counts"][k].as_u64().unwrap_or(0) as usize;
+    Ok(JobSummary {
+        variants: count("ok") + count("unstable"),
+        ok: count("ok"),
+        unstable: count("unstable"),
+        simulated_s_per_variant: plan.max_duration_s(),
+        wall_s: started.at.elapsed().as_secs_f64(),
+    })
+}
+
+/// Expands the plan into this shard's batches, opens the backend and the part store (resuming where
+/// asked), and says what will run.
+fn prepare(
+    plan: &SweepPlan,
+    sweep_text: &str,
+    out_dir: &Path,
+    options: &RunOptions,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<PreparedJob> {
     let keys = expand(plan);
-    let selected = shard.map_or(0..keys.len(), |s| s.range(keys.len()));
+    let selected = options.shard.map_or(0..keys.len(), |s| s.range(keys.len()));
     let size = batch_size(plan)?;
     let batches = batches(&keys, selected.clone(), size);
     let sweep_hash = format!("{:016x}", fnv1a(sweep_text.as_bytes()));
-    if options.resume && !out_dir.join(".parts").exists() && out_dir.join("manifest.json").exists() {
-        log(&format!("{}: the run is already complete; nothing to resume", out_dir.display()));
-        let manifest: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json"))?)?;
-        let count = |k: &str| manifest["status_counts"][k].as_u64().unwrap_or(0) as usize;
-        return Ok(JobSummary {
-            variants: count("ok") + count("unstable"),
-            ok: count("ok"),
-            unstable: count("unstable"),
-            simulated_s_per_variant: plan.max_duration_s(),
-            wall_s: started.elapsed().as_secs_f64(),
-        });
-    }
     let runner = Runner::new(options.backend, log)?;
     let on_cpu = matches!(runner, Runner::Cpu);
     let identity = RunIdentity {
         sweep_file_fnv1a64: sweep_hash.clone(),
-        shard: shard.map(|s| format!("{}/{}", s.index, s.count)),
+        shard: options.shard.map(|s| format!("{}/{}", s.index, s.count)),
         variants: selected.len(),
         batches: batches.len(),
         batch_variants: size,
@@ -167,31 +209,43 @@ pub fn run_job(
     };
     let parts = PartStore::open(out_dir, &identity, options.resume)?;
     let already: usize = batches.iter().enumerate().filter(|(b, _)| parts.is_done(*b)).map(|(_, r)| r.len()).sum();
-    log(&format!(
+    let mut seat_variables: Vec<String> =
+        plan.seats.iter().flat_map(|s| s.values.iter().map(|(k, _)| k.clone())).collect();
+    seat_variables.sort();
+    seat_variables.dedup();
+    let job = PreparedJob { keys, batches, batch_variants: size, sweep_hash, runner, parts, already, seat_variables };
+    let line = format!(
         "{}: {} variant(s) in {} batch(es) of up to {size}, {} excitation(s), {} s step{}",
         if on_cpu {
             format!("backend cpu ({} threads, {:?})", rayon::current_num_threads(), plan.precision)
         } else {
-            format!("backend gpu ({}, F32)", runner.name())
+            format!("backend gpu ({}, F32)", job.runner.name())
         },
         selected.len(),
-        batches.len(),
+        job.batches.len(),
         plan.excitations.len(),
         plan.time_step_s,
         if already > 0 { format!("; resuming: {already} variant(s) already done") } else { String::new() }
-    ));
-    let seat_variables: Vec<String> = {
-        let mut names: Vec<String> = plan.seats.iter().flat_map(|s| s.values.iter().map(|(k, _)| k.clone())).collect();
-        names.sort();
-        names.dedup();
-        names
-    };
-    let mut progress = Progress::new(selected.len(), already, options.progress);
+    );
+    log(&line);
+    Ok(job)
+}
+
+/// Runs every batch not yet done: assembles its variants, steps them and writes its part tables.
+fn run_batches(
+    plan: &SweepPlan,
+    job: &PreparedJob,
+    options: &RunOptions,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<()> {
+    let (keys, parts) = (&job.keys, &job.parts);
+    let total: usize = job.batches.iter().map(|r| r.len()).sum();
+    let mut progress = Progress::new(total, job.already, options.progress);
     let mut run_s = 0.0;
     // Fault injection for the resume tests: abort (as a kill would) after this many batches.
     let abort_after: Option<usize> = std::env::var("RIDESWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
     let mut batches_run = 0;
-    for (b, range) in batches.iter().enumerate() {
+    for (b, range) in job.batches.iter().enumerate() {
         if parts.is_done(b) {
             continue;
         }
@@ -207,9 +261,16 @@ pub fn run_job(
         let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
         let t_run = Instant::now();
         let stream = super::metrics_table::stream_plan(plan, &motion);
-        let recordings = runner.run(&batch, &base, plan.time_step_s, plan.decimation, plan.precision, Some(&stream))?;
+        let request = BatchRequest {
+            variants: &batch,
+            base: &base,
+            time_step_s: plan.time_step_s,
+            decimation: plan.decimation,
+            stream: Some(&stream),
+        };
+        let recordings = job.runner.solver(plan.precision).run_batch(&request)?;
         run_s += t_run.elapsed().as_secs_f64();
-        write_batch(plan, &parts, b, excitation, &motion, &variants, &recordings, &seat_variables)?;
+        write_batch(plan, parts, b, excitation, &motion, &variants, &recordings, &job.seat_variables)?;
         parts.mark_done(b)?;
         progress.advance(variants.len(), excitation.total_duration_s());
         batches_run += 1;
@@ -218,18 +279,33 @@ pub fn run_job(
         }
     }
     if run_s > 0.0 {
-        let simulated: f64 = batches
+        let simulated: f64 = job
+            .batches
             .iter()
             .flat_map(|r| r.clone())
             .map(|id| plan.excitations[keys[id].excitation].1.total_duration_s())
             .sum();
         log(&format!("stepping: {run_s:.2} s wall ({:.1} occupant-s/s over the batches run now)", simulated / run_s));
     }
+    Ok(())
+}
+
+/// Merges the parts into the run's tables, writes the summary, the manifest and the plots, and the
+/// rerun recording where asked.
+fn finish(
+    plan: &SweepPlan,
+    job: PreparedJob,
+    out_dir: &Path,
+    options: &RunOptions,
+    started: &Started,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<JobSummary> {
+    let parts = &job.parts;
     for table in TABLES {
-        parts.merge(table, batches.len(), &out_dir.join(format!("{table}.parquet")))?;
+        parts.merge(table, job.batches.len(), &out_dir.join(format!("{table}.parquet")))?;
     }
     let series: Vec<std::path::PathBuf> =
-        (0..batches.len()).map(|b| parts.part("timeseries", b)).filter(|p| p.exists()).collect();
+        (0..job.batches.len()).map(|b| parts.part("timeseries", b)).filter(|p| p.exists()).collect();
     if !series.is_empty() {
         let folder = out_dir.join("timeseries");
         std::fs::create_dir_all(&folder)?;
@@ -248,43 +324,14 @@ pub fn run_job(
         ok,
         unstable: ids.len() - ok,
         simulated_s_per_variant: plan.max_duration_s(),
-        wall_s: started.elapsed().as_secs_f64(),
+        wall_s: started.at.elapsed().as_secs_f64(),
     };
     let sex_refs: Vec<&str> = sexes.iter().map(String::as_str).collect();
     let population = super::summary::summarize(&ids, &sex_refs, &super::summary::main_metrics(&metric_table));
     write_atomically(&out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?.as_bytes())?;
-    let first = &plan.excitations[0].1;
-    let manifest = serde_json::json!({
-        "ridesweep_version": env!("CARGO_PKG_VERSION"),
-        "git_revision": env!("RIDESWEEP_GIT_REV"),
-        "sweep_name": plan.name,
-        "sweep_file_fnv1a64": sweep_hash,
-        "seed": first.seed(),
-        "shard": shard.map(|s| format!("{}/{}", s.index, s.count)),
-        "variants_in_sweep": keys.len(),
-        "excitation": serde_json::to_value(first)?,
-        "excitations": plan.excitations.iter().enumerate().map(|(i, (label, e))| serde_json::json!({
-            "excitation_id": i, "label": label, "excitation": e,
-        })).collect::<Vec<_>>(),
-        "seat_design": plan.design,
-        "batches": batches.len(),
-        "batch_variants": size,
-        "iso2631_valid_to_hz": (0.2 / (plan.time_step_s * plan.decimation as f64)).min(100.0),
-        "backend": if on_cpu { "cpu" } else { "gpu" },
-        "adapter": runner.name(),
-        "precision": if on_cpu { format!("{:?}", plan.precision) } else { "F32".to_string() },
-        "threads": rayon::current_num_threads(),
-        "time_step_s": plan.time_step_s,
-        "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
-        "start_unix_s": started_utc,
-        "end_unix_s": unix_now(),
-        "wall_s": summary.wall_s,
-        "resumed": already > 0,
-        "peak_resident_memory_bytes": peak_resident_memory_bytes(),
-        "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
-    });
+    let manifest = manifest(plan, &job, options, started, &summary)?;
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
-    parts.remove()?;
+    job.parts.remove()?;
     let plots = super::plots::write_run_plots(out_dir, &variant_table, &metric_table)?;
     log(&format!("{} plot(s) in {}", plots.len(), out_dir.join("plots").display()));
     if !population.is_empty() {
@@ -297,9 +344,50 @@ pub fn run_job(
         } else {
             options.rerun_variants.clone()
         };
-        crate::sweep::rerun::record(plan, &keys, &chosen, out_dir, target, log)?;
+        crate::sweep::rerun::record(plan, &job.keys, &chosen, out_dir, target, log)?;
     }
     Ok(summary)
+}
+
+/// The run's `manifest.json`: what ran, on what, how long, and how it ended.
+fn manifest(
+    plan: &SweepPlan,
+    job: &PreparedJob,
+    options: &RunOptions,
+    started: &Started,
+    summary: &JobSummary,
+) -> anyhow::Result<serde_json::Value> {
+    let first = &plan.excitations[0].1;
+    let on_cpu = job.on_cpu();
+    Ok(serde_json::json!({
+        "ridesweep_version": env!("CARGO_PKG_VERSION"),
+        "git_revision": env!("RIDESWEEP_GIT_REV"),
+        "sweep_name": plan.name,
+        "sweep_file_fnv1a64": job.sweep_hash,
+        "seed": first.seed(),
+        "shard": options.shard.map(|s| format!("{}/{}", s.index, s.count)),
+        "variants_in_sweep": job.keys.len(),
+        "excitation": serde_json::to_value(first)?,
+        "excitations": plan.excitations.iter().enumerate().map(|(i, (label, e))| serde_json::json!({
+            "excitation_id": i, "label": label, "excitation": e,
+        })).collect::<Vec<_>>(),
+        "seat_design": plan.design,
+        "batches": job.batches.len(),
+        "batch_variants": job.batch_variants,
+        "iso2631_valid_to_hz": (0.2 / (plan.time_step_s * plan.decimation as f64)).min(100.0),
+        "backend": if on_cpu { "cpu" } else { "gpu" },
+        "adapter": job.runner.name(),
+        "precision": if on_cpu { format!("{:?}", plan.precision) } else { "F32".to_string() },
+        "threads": rayon::current_num_threads(),
+        "time_step_s": plan.time_step_s,
+        "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
+        "start_unix_s": started.unix_s,
+        "end_unix_s": unix_now(),
+        "wall_s": summary.wall_s,
+        "resumed": job.already > 0,
+        "peak_resident_memory_bytes": peak_resident_memory_bytes(),
+        "status_counts": { "ok": summary.ok, "unstable": summary.unstable },
+    }))
 }
 
 /// Writes one batch's part tables.

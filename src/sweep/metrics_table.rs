@@ -9,7 +9,7 @@
 use super::spec::SweepPlan;
 use crate::excitation::{Excitation, SampledMotion};
 use crate::metrics::effort::effort;
-use crate::metrics::iso2631::{AXES, Point, WeightedChannel, comfort_weighting, evaluate_point};
+use crate::metrics::iso2631::{AXES, Point, PointReport, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
@@ -81,10 +81,9 @@ pub fn write_metrics(
     let std::ops::Range { start, end } = analysis_samples(plan, motion);
     let fs = 1.0 / (plan.time_step_s * decimation as f64);
     let mut cols = Columns::default();
-    let (mut effort_vid, mut effort_dof, mut effort_sq, mut effort_work, mut effort_rms) =
-        (vec![], vec![], vec![], vec![], vec![]);
+    let mut efforts = EffortRows::default();
     let dwell = excitation.dwell_frequency_hz().is_some();
-    let mut seat_report: Option<crate::metrics::iso2631::PointReport> = None;
+    let mut seat_report: Option<PointReport> = None;
     for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
         let end = end.min(r.frames.len());
         if r.status != VariantStatus::Ok || end <= start + 1 {
@@ -104,50 +103,8 @@ pub fn write_metrics(
                 seat_report = Some(evaluate_point(Point::Seat, fs, &axes).map_err(anyhow::Error::msg)?);
             }
             let report = seat_report.as_ref().expect("evaluated");
-            for a in &report.axes {
-                let unit = if a.axis.starts_with('r') { ("radps2", "radps175") } else { ("mps2", "mps175") };
-                cols.set(row, &format!("seat_aw_{}_{}", a.axis, unit.0), a.stats.rms);
-                cols.set(row, &format!("seat_mtvv_{}_{}", a.axis, unit.0), a.stats.mtvv);
-                cols.set(row, &format!("seat_vdv_{}_{}", a.axis, unit.1), a.stats.vdv);
-                cols.set(row, &format!("seat_crest_factor_{}", a.axis), a.stats.crest_factor);
-            }
-            cols.set(row, "seat_vibration_total_value_mps2", report.total_mps2);
-            cols.set(row, "seat_vdv_total_mps175", report.total_vdv);
-            if let Some(v) = report.msdv_z {
-                cols.set(row, "seat_msdv_z_mps15", v);
-            }
-            if let Some(v) = report.health_aw {
-                cols.set(row, "seat_health_aw_mps2", v);
-            }
-            // Occupant response in the seat's weightings (Wd, Wd, Wk): head and pelvis, and SEAT from
-            // the base to the pelvis.
-            for sensor in WEIGHTED_SENSORS {
-                // ISO 2631-1 §8.2.3 vibration total value with the comfort factors of the seat
-                // surface's translations (k = 1), on the occupant's side of the seat.
-                let mut total_sq = 0.0;
-                for (k, axis) in AXES[..3].iter().enumerate() {
-                    let (w, _) = comfort_weighting(Point::Seat, k).expect("seat translations are weighted");
-                    let Some(ch) = layout.find(sensor, Quantity::Accel, k) else { continue };
-                    // A GPU kernel weighted it as it ran (the same recurrences in f32, checked in
-                    // tests/gpu_parity.rs); otherwise it is weighted here from the recording.
-                    let (rms, vdv) = match r.streamed.iter().find(|s| s.sensor == sensor && s.axis == k) {
-                        Some(s) => (s.stats.rms, s.stats.vdv),
-                        None => {
-                            let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
-                            (stats.rms, stats.vdv)
-                        }
-                    };
-                    cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), rms);
-                    total_sq += rms * rms;
-                    cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), vdv);
-                    if sensor == "pelvis"
-                        && let Some(base) = report.axes.iter().find(|a| a.axis == *axis)
-                    {
-                        cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), rms / base.stats.rms);
-                    }
-                }
-                cols.set(row, &format!("{sensor}_vibration_total_value_mps2"), total_sq.sqrt());
-            }
+            seat_metrics(&mut cols, row, report);
+            occupant_metrics(&mut cols, row, report, &layout, r, &series, fs)?;
         }
         if dwell {
             for (k, axis) in ["x", "y", "z"].iter().enumerate() {
@@ -159,33 +116,9 @@ pub fn write_metrics(
             }
         }
         if let Some(ch) = layout.index("seat_pan.force_z_n") {
-            let f = series(ch);
-            let mean = f.iter().sum::<f64>() / f.len() as f64;
-            cols.set(row, "seat_pan_force_z_mean_n", mean);
-            cols.set(
-                row,
-                "seat_pan_force_z_dynamic_rms_n",
-                (f.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / f.len() as f64).sqrt(),
-            );
-            cols.set(row, "seat_pan_force_z_min_n", f.iter().copied().fold(f64::INFINITY, f64::min));
+            seat_pan_force(&mut cols, row, &series(ch));
         }
-        let (mut total_sq, mut total_work) = (0.0, 0.0);
-        for (i, c) in layout.channels.iter().enumerate().filter(|(_, c)| c.quantity == Quantity::Torque) {
-            let Some(rate) = layout.find(&c.source, Quantity::JointRate, 0) else { continue };
-            let e = effort(&series(i), &series(rate), 1.0 / fs);
-            // ∫τ² sums N²·m²·s over the rotational DOFs only (the spinal prismatic DOF's is in N²·s).
-            if layout.channels[rate].name.ends_with("_radps") {
-                total_sq += e.torque_sq_integral;
-            }
-            total_work += e.absolute_work_j;
-            effort_vid.push(ids[row]);
-            effort_dof.push(c.source.clone());
-            effort_sq.push(e.torque_sq_integral);
-            effort_work.push(e.absolute_work_j);
-            effort_rms.push(e.torque_rms);
-        }
-        cols.set(row, "muscle_effort_torque_sq_integral_n2m2s", total_sq);
-        cols.set(row, "muscle_effort_absolute_work_j", total_work);
+        muscle_effort(&mut cols, &mut efforts, row, ids[row], &layout, &series, fs);
     }
     let rows = recordings.len();
     let mut table: Vec<(String, ColumnData)> = vec![
@@ -198,11 +131,121 @@ pub fn write_metrics(
     write_parquet(
         effort_path,
         vec![
-            ("variant_id", ColumnData::U64(effort_vid)),
-            ("dof", ColumnData::Str(effort_dof)),
-            ("torque_sq_integral_n2m2s", ColumnData::F64(effort_sq)),
-            ("absolute_work_j", ColumnData::F64(effort_work)),
-            ("torque_rms_nm", ColumnData::F64(effort_rms)),
+            ("variant_id", ColumnData::U64(efforts.variant_id)),
+            ("dof", ColumnData::Str(efforts.dof)),
+            ("torque_sq_integral_n2m2s", ColumnData::F64(efforts.torque_sq_integral)),
+            ("absolute_work_j", ColumnData::F64(efforts.absolute_work)),
+            ("torque_rms_nm", ColumnData::F64(efforts.torque_rms)),
         ],
     )
+}
+
+/// The rows of `effort.parquet`: one per variant and controlled DOF.
+#[derive(Default)]
+struct EffortRows {
+    variant_id: Vec<u64>,
+    dof: Vec<String>,
+    torque_sq_integral: Vec<f64>,
+    absolute_work: Vec<f64>,
+    torque_rms: Vec<f64>,
+}
+
+/// The seat surface's ISO 2631-1 statistics per axis and in total (the same for every variant).
+fn seat_metrics(cols: &mut Columns, row: usize, report: &PointReport) {
+    for a in &report.axes {
+        let unit = if a.axis.starts_with('r') { ("radps2", "radps175") } else { ("mps2", "mps175") };
+        cols.set(row, &format!("seat_aw_{}_{}", a.axis, unit.0), a.stats.rms);
+        cols.set(row, &format!("seat_mtvv_{}_{}", a.axis, unit.0), a.stats.mtvv);
+        cols.set(row, &format!("seat_vdv_{}_{}", a.axis, unit.1), a.stats.vdv);
+        cols.set(row, &format!("seat_crest_factor_{}", a.axis), a.stats.crest_factor);
+    }
+    cols.set(row, "seat_vibration_total_value_mps2", report.total_mps2);
+    cols.set(row, "seat_vdv_total_mps175", report.total_vdv);
+    if let Some(v) = report.msdv_z {
+        cols.set(row, "seat_msdv_z_mps15", v);
+    }
+    if let Some(v) = report.health_aw {
+        cols.set(row, "seat_health_aw_mps2", v);
+    }
+}
+
+/// The occupant's response in the seat's weightings (Wd, Wd, Wk): head and pelvis a_w and VDV per
+/// axis, their ISO 2631-1 §8.2.3 vibration total values (the seat surface's comfort factors, k = 1, on
+/// the occupant's side of the seat), and SEAT from the base to the pelvis.
+fn occupant_metrics(
+    cols: &mut Columns,
+    row: usize,
+    report: &PointReport,
+    layout: &OutputLayout,
+    r: &Recording,
+    series: &dyn Fn(usize) -> Vec<f64>,
+    fs: f64,
+) -> anyhow::Result<()> {
+    for sensor in WEIGHTED_SENSORS {
+        let mut total_sq = 0.0;
+        for (k, axis) in AXES[..3].iter().enumerate() {
+            let (w, _) = comfort_weighting(Point::Seat, k).expect("seat translations are weighted");
+            let Some(ch) = layout.find(sensor, Quantity::Accel, k) else { continue };
+            // A GPU kernel weighted it as it ran (the same recurrences in f32, checked in
+            // tests/gpu_parity.rs); otherwise it is weighted here from the recording.
+            let (rms, vdv) = match r.streamed.iter().find(|s| s.sensor == sensor && s.axis == k) {
+                Some(s) => (s.stats.rms, s.stats.vdv),
+                None => {
+                    let stats = WeightedChannel::evaluate(w, fs, &series(ch)).map_err(anyhow::Error::msg)?;
+                    (stats.rms, stats.vdv)
+                }
+            };
+            cols.set(row, &format!("{sensor}_aw_{axis}_mps2"), rms);
+            total_sq += rms * rms;
+            cols.set(row, &format!("{sensor}_vdv_{axis}_mps175"), vdv);
+            if sensor == "pelvis"
+                && let Some(base) = report.axes.iter().find(|a| a.axis == *axis)
+            {
+                cols.set(row, &format!("seat_transmissibility_{axis}_pelvis"), rms / base.stats.rms);
+            }
+        }
+        cols.set(row, &format!("{sensor}_vibration_total_value_mps2"), total_sq.sqrt());
+    }
+    Ok(())
+}
+
+/// The seat pan's vertical force (N): its mean, dynamic r.m.s. and minimum.
+fn seat_pan_force(cols: &mut Columns, row: usize, f: &[f64]) {
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    cols.set(row, "seat_pan_force_z_mean_n", mean);
+    cols.set(
+        row,
+        "seat_pan_force_z_dynamic_rms_n",
+        (f.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / f.len() as f64).sqrt(),
+    );
+    cols.set(row, "seat_pan_force_z_min_n", f.iter().copied().fold(f64::INFINITY, f64::min));
+}
+
+/// Muscle effort per controlled DOF (`effort.parquet` rows) and in total (metrics columns).
+fn muscle_effort(
+    cols: &mut Columns,
+    efforts: &mut EffortRows,
+    row: usize,
+    id: u64,
+    layout: &OutputLayout,
+    series: &dyn Fn(usize) -> Vec<f64>,
+    fs: f64,
+) {
+    let (mut total_sq, mut total_work) = (0.0, 0.0);
+    for (i, c) in layout.channels.iter().enumerate().filter(|(_, c)| c.quantity == Quantity::Torque) {
+        let Some(rate) = layout.find(&c.source, Quantity::JointRate, 0) else { continue };
+        let e = effort(&series(i), &series(rate), 1.0 / fs);
+        // ∫τ² sums N²·m²·s over the rotational DOFs only (the spinal prismatic DOF's is in N²·s).
+        if layout.channels[rate].name.ends_with("_radps") {
+            total_sq += e.torque_sq_integral;
+        }
+        total_work += e.absolute_work_j;
+        efforts.variant_id.push(id);
+        efforts.dof.push(c.source.clone());
+        efforts.torque_sq_integral.push(e.torque_sq_integral);
+        efforts.absolute_work.push(e.absolute_work_j);
+        efforts.torque_rms.push(e.torque_rms);
+    }
+    cols.set(row, "muscle_effort_torque_sq_integral_n2m2s", total_sq);
+    cols.set(row, "muscle_effort_absolute_work_j", total_work);
 }

@@ -18,65 +18,7 @@ pub fn write_run_plots(
 ) -> anyhow::Result<Vec<PathBuf>> {
     let folder = out_dir.join("plots");
     std::fs::create_dir_all(&folder).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", folder.display()))?;
-    let mut written = Vec::new();
-    {
-        let excitation_of: BTreeMap<u64, u64> =
-            column_u64(variants, "variant_id")?.into_iter().zip(column_u64(variants, "excitation_id")?).collect();
-        let labels = column_str(variants, "excitation")?;
-        let label_of: BTreeMap<u64, String> = column_u64(variants, "excitation_id")?.into_iter().zip(labels).collect();
-        // excitation → method → frequency (mHz) → gains over the variants.
-        let mut curves: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
-        let mut axis_of: BTreeMap<u64, String> = BTreeMap::new();
-        super::batch_tables::SpectraColumns::scan(&out_dir.join("spectra.parquet"), &mut |sp| {
-            for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i)) {
-                let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
-                let e = excitation_of.get(&sp.variant_id[i]).copied().unwrap_or(0);
-                axis_of.insert(e, sp.input_axis[i].clone());
-                curves
-                    .entry(e)
-                    .or_default()
-                    .entry(sp.method[i].clone())
-                    .or_default()
-                    .entry((f * 1000.0).round() as i64)
-                    .or_default()
-                    .push(g);
-            }
-            Ok(())
-        })?;
-        for (e, by_method) in &curves {
-            let axis = &axis_of[e];
-            let mut chart = Chart::new(
-                &format!("Head transmissibility, {axis} to {axis} ({})", label_of.get(e).map_or("", |s| s.as_str())),
-                "frequency (Hz)",
-                &format!("head accel {axis} / seat accel {axis}"),
-            );
-            chart.x_log = true;
-            for (k, (m, by_f)) in by_method.iter().enumerate() {
-                let x: Vec<f64> = by_f.keys().map(|f| *f as f64 / 1000.0).collect();
-                let p = |q: f64| by_f.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
-                let colour = PALETTE[k % PALETTE.len()].to_string();
-                let n = by_f.values().next().map_or(0, |g| g.len());
-                if n > 1 {
-                    chart.layers.push(Layer::Band {
-                        x: x.clone(),
-                        lower: p(5.0),
-                        upper: p(95.0),
-                        colour: colour.clone(),
-                        label: format!("{m} P5–P95"),
-                    });
-                }
-                chart.layers.push(Layer::Line {
-                    points: x.iter().copied().zip(p(50.0)).collect(),
-                    colour,
-                    label: format!("{m} P50 (n = {n})"),
-                    dashed: m == "linearised",
-                });
-            }
-            let path = folder.join(format!("transmissibility_head_{axis}_excitation_{e}.svg"));
-            chart.write(&path)?;
-            written.push(path);
-        }
-    }
+    let mut written = transmissibility_plots(out_dir, &folder, variants)?;
     let sexes = column_str(variants, "sex")?;
     for name in super::summary::MAIN_METRICS {
         let Ok(values) = column_f64(metrics, name) else { continue };
@@ -99,6 +41,73 @@ pub fn write_run_plots(
         written.push(path);
     }
     if let Some(path) = design_space_map(&folder, variants, metrics)? {
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// Per excitation, the head's transmissibility along the excitation axis: the population's P50 and
+/// P5–P95 band per method (Welch H1, linearised), from the spectra scanned in slices.
+fn transmissibility_plots(
+    out_dir: &Path,
+    folder: &Path,
+    variants: &polars::prelude::DataFrame,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    let excitation_of: BTreeMap<u64, u64> =
+        column_u64(variants, "variant_id")?.into_iter().zip(column_u64(variants, "excitation_id")?).collect();
+    let labels = column_str(variants, "excitation")?;
+    let label_of: BTreeMap<u64, String> = column_u64(variants, "excitation_id")?.into_iter().zip(labels).collect();
+    // excitation → method → frequency (mHz) → gains over the variants.
+    let mut curves: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
+    let mut axis_of: BTreeMap<u64, String> = BTreeMap::new();
+    super::batch_tables::SpectraColumns::scan(&out_dir.join("spectra.parquet"), &mut |sp| {
+        for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i)) {
+            let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
+            let e = excitation_of.get(&sp.variant_id[i]).copied().unwrap_or(0);
+            axis_of.insert(e, sp.input_axis[i].clone());
+            curves
+                .entry(e)
+                .or_default()
+                .entry(sp.method[i].clone())
+                .or_default()
+                .entry((f * 1000.0).round() as i64)
+                .or_default()
+                .push(g);
+        }
+        Ok(())
+    })?;
+    for (e, by_method) in &curves {
+        let axis = &axis_of[e];
+        let mut chart = Chart::new(
+            &format!("Head transmissibility, {axis} to {axis} ({})", label_of.get(e).map_or("", |s| s.as_str())),
+            "frequency (Hz)",
+            &format!("head accel {axis} / seat accel {axis}"),
+        );
+        chart.x_log = true;
+        for (k, (m, by_f)) in by_method.iter().enumerate() {
+            let x: Vec<f64> = by_f.keys().map(|f| *f as f64 / 1000.0).collect();
+            let p = |q: f64| by_f.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
+            let colour = PALETTE[k % PALETTE.len()].to_string();
+            let n = by_f.values().next().map_or(0, |g| g.len());
+            if n > 1 {
+                chart.layers.push(Layer::Band {
+                    x: x.clone(),
+                    lower: p(5.0),
+                    upper: p(95.0),
+                    colour: colour.clone(),
+                    label: format!("{m} P5–P95"),
+                });
+            }
+            chart.layers.push(Layer::Line {
+                points: x.iter().copied().zip(p(50.0)).collect(),
+                colour,
+                label: format!("{m} P50 (n = {n})"),
+                dashed: m == "linearised",
+            });
+        }
+        let path = folder.join(format!("transmissibility_head_{axis}_excitation_{e}.svg"));
+        chart.write(&path)?;
         written.push(path);
     }
     Ok(written)

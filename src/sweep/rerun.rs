@@ -9,7 +9,7 @@
 //! same plan, so the recording shows exactly the variant of the tables.
 
 use super::spec::SweepPlan;
-use super::variant::{VariantKey, build_variant};
+use super::variant::{Variant, VariantKey, build_variant};
 use crate::solver::state::Quantity;
 use crate::solver::{OutputLayout, run_observed};
 use std::path::{Path, PathBuf};
@@ -44,13 +44,7 @@ pub fn record(
     target: &RerunTarget,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<()> {
-    let builder = rerun::RecordingStreamBuilder::new("ridesweep");
-    let rec = match target {
-        RerunTarget::File(path) => builder.save(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
-        RerunTarget::Spawn => builder.spawn().map_err(|e| {
-            anyhow::anyhow!("--spawn: cannot start or reach a rerun viewer: {e}; install it (pip install rerun-sdk==0.36.3) or use --rerun FILE.rrd")
-        })?,
-    };
+    let rec = open_stream(target)?;
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     let spectra = out_dir.join("spectra.parquet");
     for (slot, &id) in chosen.iter().enumerate() {
@@ -58,111 +52,10 @@ pub fn record(
             anyhow::bail!("--rerun-variants: {id} is not a variant of this sweep (it has {})", keys.len());
         };
         let variant = build_variant(plan, id, key)?;
-        let excitation = &plan.excitations[key.excitation].1;
-        let motion = excitation.sample(plan.time_step_s);
-        let base = motion.base_motion(variant.model.gravity_mps2);
         let root = format!("world/variant_{id}");
-        let seat = format!("{root}/seat");
-        // The bodies: one ellipsoid per massive link, logged once; their poses move.
-        let links: Vec<(usize, String, [f64; 3])> = variant
-            .model
-            .topology
-            .links
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| l.mass.mass_kg > 0.0)
-            .map(|(i, l)| {
-                let name = l.body.clone().unwrap_or_else(|| l.name.clone());
-                let inertia = [0, 1, 2].map(|k| l.mass.inertia_com_kgm2[k][k]);
-                (i, name, equivalent_ellipsoid(l.mass.mass_kg, inertia))
-            })
-            .collect();
-        for (i, name, semi) in &links {
-            let com = variant.model.topology.links[*i].mass.com_m;
-            let entity = format!("{seat}/bodies/{name}");
-            rec.log_static(
-                format!("{entity}/shape"),
-                &rerun::Ellipsoids3D::from_centers_and_half_sizes(
-                    [[com[0] as f32, com[1] as f32, com[2] as f32]],
-                    [[semi[0] as f32, semi[1] as f32, semi[2] as f32]],
-                )
-                .with_fill_mode(rerun::FillMode::Solid),
-            )?;
-        }
-        rec.log_static(
-            format!("{root}/label"),
-            &rerun::TextDocument::new(format!(
-                "variant {id}: {} ({}, {:.2} m, {:.1} kg), posture {}, seat point {}, {}",
-                variant.model.subject.label,
-                variant.model.subject.sex.label(),
-                variant.model.subject.stature_m,
-                variant.model.total_mass_kg(),
-                variant.model.posture.name,
-                variant.seat.index,
-                variant.excitation_label
-            )),
-        )?;
-        let layout = OutputLayout::new(&variant.model);
-        let traces: Vec<(usize, String)> = ["head", "chest", "pelvis"]
-            .iter()
-            .flat_map(|s| (0..3).map(move |k| (*s, k)))
-            .filter_map(|(s, k)| layout.find(s, Quantity::Accel, k).map(|ch| (ch, layout.channels[ch].name.clone())))
-            .collect();
-        let every = ((1.0 / POSE_RATE_HZ) / plan.time_step_s).round().max(1.0) as usize;
-        let mut frame = vec![Vec::new()];
-        let mut surfaces: Option<Vec<Option<usize>>> = None;
-        let mut failure: Option<anyhow::Error> = None;
-        let unstable = run_observed(
-            &variant.model,
-            &variant.initial,
-            &base,
-            plan.time_step_s,
-            every,
-            &mut |n, dynamics, ws, state| {
-                if failure.is_some() {
-                    return;
-                }
-                let t = n as f64 * plan.time_step_s;
-                rec.set_duration_secs("sim_time", t);
-                let mut go = || -> anyhow::Result<()> {
-                    let d = |k: usize| motion.axis(k).map_or(0.0, |m| m.displacement[n]) as f32;
-                    rec.log(
-                        seat.as_str(),
-                        &rerun::Transform3D::from_translation([d(0), d(1) + slot as f32 * SEAT_SPACING_M, d(2)]),
-                    )?;
-                    for (i, name, _) in &links {
-                        let (r, p) = (ws.rot[*i].0, ws.pos[*i].0);
-                        let m = rerun::datatypes::Mat3x3::from([
-                            [r[0][0] as f32, r[1][0] as f32, r[2][0] as f32],
-                            [r[0][1] as f32, r[1][1] as f32, r[2][1] as f32],
-                            [r[0][2] as f32, r[1][2] as f32, r[2][2] as f32],
-                        ]);
-                        rec.log(
-                            format!("{seat}/bodies/{name}"),
-                            &rerun::Transform3D::from_translation_mat3x3([p[0] as f32, p[1] as f32, p[2] as f32], m),
-                        )?;
-                    }
-                    let surfaces = surfaces.get_or_insert_with(|| dynamics.contact_surfaces());
-                    dynamics.write_frames(ws, &state.qd, &base[n], surfaces, &mut frame);
-                    for (ch, name) in &traces {
-                        rec.log(format!("{root}/sensors/{name}"), &rerun::Scalars::single(frame[0][*ch]))?;
-                    }
-                    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                        rec.log(
-                            format!("{root}/seat_input/accel_{axis}_mps2"),
-                            &rerun::Scalars::single(base[n].accel_mps2.0[k]),
-                        )?;
-                    }
-                    Ok(())
-                };
-                if let Err(e) = go() {
-                    failure = Some(e);
-                }
-            },
-        );
-        if let Some(e) = failure {
-            return Err(e);
-        }
+        let links = log_bodies(&rec, &variant, &format!("{root}/seat"))?;
+        log_label(&rec, &root, id, &variant)?;
+        let unstable = log_motion(&rec, plan, &variant, slot, &root, &links)?;
         if let Some(step) = unstable {
             log(&format!(
                 "rerun: variant {id} went unstable at {:.3} s; recorded until then",
@@ -178,6 +71,148 @@ pub fn record(
         log(&format!("rerun recording of {} variant(s): {}", chosen.len(), path.display()));
     }
     Ok(())
+}
+
+/// The recording stream: a file, or a viewer spawned (or already listening).
+fn open_stream(target: &RerunTarget) -> anyhow::Result<rerun::RecordingStream> {
+    let builder = rerun::RecordingStreamBuilder::new("ridesweep");
+    Ok(match target {
+        RerunTarget::File(path) => builder.save(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+        RerunTarget::Spawn => builder.spawn().map_err(|e| {
+            anyhow::anyhow!("--spawn: cannot start or reach a rerun viewer: {e}; install it (pip install rerun-sdk==0.36.3) or use --rerun FILE.rrd")
+        })?,
+    })
+}
+
+/// The bodies of `variant` under `seat`: one ellipsoid per massive link, logged once (their poses
+/// move); returns each one's link, entity name and semi-axes (m).
+fn log_bodies(
+    rec: &rerun::RecordingStream,
+    variant: &Variant,
+    seat: &str,
+) -> anyhow::Result<Vec<(usize, String, [f64; 3])>> {
+    let links: Vec<(usize, String, [f64; 3])> = variant
+        .model
+        .topology
+        .links
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.mass.mass_kg > 0.0)
+        .map(|(i, l)| {
+            let name = l.body.clone().unwrap_or_else(|| l.name.clone());
+            let inertia = [0, 1, 2].map(|k| l.mass.inertia_com_kgm2[k][k]);
+            (i, name, equivalent_ellipsoid(l.mass.mass_kg, inertia))
+        })
+        .collect();
+    for (i, name, semi) in &links {
+        let com = variant.model.topology.links[*i].mass.com_m;
+        rec.log_static(
+            format!("{seat}/bodies/{name}/shape"),
+            &rerun::Ellipsoids3D::from_centers_and_half_sizes(
+                [[com[0] as f32, com[1] as f32, com[2] as f32]],
+                [[semi[0] as f32, semi[1] as f32, semi[2] as f32]],
+            )
+            .with_fill_mode(rerun::FillMode::Solid),
+        )?;
+    }
+    Ok(links)
+}
+
+/// What the variant is, in words, beside it in the scene.
+fn log_label(rec: &rerun::RecordingStream, root: &str, id: u64, variant: &Variant) -> anyhow::Result<()> {
+    let m = &variant.model;
+    rec.log_static(
+        format!("{root}/label"),
+        &rerun::TextDocument::new(format!(
+            "variant {id}: {} ({}, {:.2} m, {:.1} kg), posture {}, seat point {}, {}",
+            m.subject.label,
+            m.subject.sex.label(),
+            m.subject.stature_m,
+            m.total_mass_kg(),
+            m.posture.name,
+            variant.seat.index,
+            variant.excitation_label
+        )),
+    )?;
+    Ok(())
+}
+
+/// Re-simulates `variant` (CPU, f64) and logs at `POSE_RATE_HZ` the seat's displacement, the bodies'
+/// poses, the head, chest and pelvis accelerations and the seat input; returns the step at which it
+/// went unstable, if it did.
+fn log_motion(
+    rec: &rerun::RecordingStream,
+    plan: &SweepPlan,
+    variant: &Variant,
+    slot: usize,
+    root: &str,
+    links: &[(usize, String, [f64; 3])],
+) -> anyhow::Result<Option<usize>> {
+    let seat = format!("{root}/seat");
+    let motion = plan.excitations[variant.key.excitation].1.sample(plan.time_step_s);
+    let base = motion.base_motion(variant.model.gravity_mps2);
+    let layout = OutputLayout::new(&variant.model);
+    let traces: Vec<(usize, String)> = ["head", "chest", "pelvis"]
+        .iter()
+        .flat_map(|s| (0..3).map(move |k| (*s, k)))
+        .filter_map(|(s, k)| layout.find(s, Quantity::Accel, k).map(|ch| (ch, layout.channels[ch].name.clone())))
+        .collect();
+    let every = ((1.0 / POSE_RATE_HZ) / plan.time_step_s).round().max(1.0) as usize;
+    let mut frame = vec![Vec::new()];
+    let mut surfaces: Option<Vec<Option<usize>>> = None;
+    let mut failure: Option<anyhow::Error> = None;
+    let unstable = run_observed(
+        &variant.model,
+        &variant.initial,
+        &base,
+        plan.time_step_s,
+        every,
+        &mut |n, dynamics, ws, state| {
+            if failure.is_some() {
+                return;
+            }
+            let t = n as f64 * plan.time_step_s;
+            rec.set_duration_secs("sim_time", t);
+            let mut go = || -> anyhow::Result<()> {
+                let d = |k: usize| motion.axis(k).map_or(0.0, |m| m.displacement[n]) as f32;
+                rec.log(
+                    seat.as_str(),
+                    &rerun::Transform3D::from_translation([d(0), d(1) + slot as f32 * SEAT_SPACING_M, d(2)]),
+                )?;
+                for (i, name, _) in links.iter() {
+                    let (r, p) = (ws.rot[*i].0, ws.pos[*i].0);
+                    let m = rerun::datatypes::Mat3x3::from([
+                        [r[0][0] as f32, r[1][0] as f32, r[2][0] as f32],
+                        [r[0][1] as f32, r[1][1] as f32, r[2][1] as f32],
+                        [r[0][2] as f32, r[1][2] as f32, r[2][2] as f32],
+                    ]);
+                    rec.log(
+                        format!("{seat}/bodies/{name}"),
+                        &rerun::Transform3D::from_translation_mat3x3([p[0] as f32, p[1] as f32, p[2] as f32], m),
+                    )?;
+                }
+                let surfaces = surfaces.get_or_insert_with(|| dynamics.contact_surfaces());
+                dynamics.write_frames(ws, &state.qd, &base[n], surfaces, &mut frame);
+                for (ch, name) in &traces {
+                    rec.log(format!("{root}/sensors/{name}"), &rerun::Scalars::single(frame[0][*ch]))?;
+                }
+                for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                    rec.log(
+                        format!("{root}/seat_input/accel_{axis}_mps2"),
+                        &rerun::Scalars::single(base[n].accel_mps2.0[k]),
+                    )?;
+                }
+                Ok(())
+            };
+            if let Err(e) = go() {
+                failure = Some(e);
+            }
+        },
+    );
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(unstable),
+    }
 }
 
 /// The Welch H1 gains of variant `id` from `spectra.parquet`, one series per sensor, quantity and axis.

@@ -2,6 +2,7 @@
 //! every problem reported together, each naming the file, the key, the value and what would be valid.
 
 use crate::excitation::Excitation;
+use crate::model::seat::SeatDesignPoint;
 use crate::model::{Posture, Subject};
 use crate::solver::batch::Precision;
 use serde::Deserialize;
@@ -203,7 +204,7 @@ pub struct SweepPlan {
     /// The feature sets; every subject × posture runs with each.
     pub feature_sets: Vec<crate::model::Features>,
     /// The seats: the design's points with the fixed values, or the one reference seat.
-    pub seats: Vec<crate::model::seat::SeatDesignPoint>,
+    pub seats: Vec<SeatDesignPoint>,
     pub design: Option<super::design::SeatDesign>,
     /// The excitations with their labels; the first is `[excitation]` itself when nothing is swept.
     pub excitations: Vec<(String, Excitation)>,
@@ -306,175 +307,27 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     if spec.schema_version != SCHEMA_VERSION {
         problems.push(format!("schema_version = {} is not supported; valid: {SCHEMA_VERSION}", spec.schema_version));
     }
-    let ansur = crate::population::AnsurDerived::built_in();
-    let subjects: Vec<Subject> = spec
-        .population
-        .subjects
-        .iter()
-        .filter_map(|s| match crate::population::named_subject(&ansur, s) {
-            Some(subject) => Some(subject),
-            None => {
-                problems.push(format!(
-                    "population.subjects: \"{s}\" is not a known subject; valid: M50 (seed 001's model), or ansur_F05, ansur_M95 … (an ANSUR II percentile, 01–99)"
-                ));
-                None
-            }
-        })
-        .collect();
-    let mut subjects = subjects;
-    if let Some(name) = &spec.population.file {
-        let path = Path::new(file).parent().unwrap_or(Path::new("")).join(name);
-        match std::fs::read_to_string(&path) {
-            Ok(text) => match crate::population::load_population(&path.display().to_string(), &text) {
-                Ok(more) => subjects.extend(more),
-                Err(e) => problems.push(format!("population.file: {e}")),
-            },
-            Err(e) => problems.push(format!("population.file = \"{name}\": cannot read {}: {e}", path.display())),
-        }
-    }
-    let postures: Vec<Posture> = spec
-        .seat
-        .postures
-        .iter()
-        .filter_map(|p| {
-            Posture::by_name(p).or_else(|| {
-                problems.push(format!(
-                    "seat.postures: \"{p}\" is not a known posture; valid: {}",
-                    Posture::BUILT_IN.join(", ")
-                ));
-                None
-            })
-        })
-        .collect();
+    let folder = Path::new(file).parent().unwrap_or(Path::new(""));
+    let subjects = resolve_population(&spec.population, folder, &mut problems);
+    let postures = resolve_postures(&spec.seat, &mut problems);
     if subjects.is_empty() && problems.is_empty() {
         problems.push("population.subjects is empty; name at least one subject (M50, ansur_F05 …)".into());
     }
     if postures.is_empty() && problems.is_empty() {
         problems.push("seat.postures is empty; name at least one posture".into());
     }
-    let h = spec.solver.time_step_s;
-    if !(h.is_finite() && h > 0.0 && h <= 0.01) {
-        problems.push(format!("solver.time_step_s = {h} is not valid: need 0 < time_step_s ≤ 0.01 s"));
-    }
-    let precision = match spec.solver.precision.as_str() {
-        "f32" => Precision::F32,
-        "f64" => Precision::F64,
-        other => {
-            problems.push(format!("solver.precision = \"{other}\" is not valid; valid: f32, f64"));
-            Precision::F64
-        }
-    };
+    let (h, precision) = resolve_solver(&spec.solver, &mut problems);
     let feature_sets = spec.model.feature_sets().unwrap_or_else(|p| {
         problems.extend(p);
         vec![]
     });
-    let folder = Path::new(file).parent().unwrap_or(Path::new(""));
-    let excitations = match expand_excitations(&spec.excitation, &spec.excitation_sweep) {
-        Ok(list) => list,
-        Err(p) => {
-            problems.extend(p);
-            vec![]
-        }
-    };
-    let mut loaded = Vec::new();
-    for (label, mut excitation) in excitations {
-        let key =
-            if spec.excitation_sweep.is_empty() { "excitation".to_string() } else { format!("excitation ({label})") };
-        match excitation.load(folder) {
-            Err(e) => problems.push(format!("{key}: {e}")),
-            Ok(()) => {
-                if h > 0.0
-                    && let Err(e) = excitation.validate(h)
-                {
-                    problems.push(if spec.excitation_sweep.is_empty() {
-                        format!("excitation.{e}")
-                    } else {
-                        format!("{key}: {e}")
-                    });
-                }
-            }
-        }
-        loaded.push((label, excitation));
-    }
-    let excitations = loaded;
-    let fixed = super::design::fixed_values(&spec.seat.values).unwrap_or_else(|p| {
-        problems.extend(p);
-        vec![]
-    });
-    let design =
-        spec.seat.design.as_ref().and_then(|d| super::design::expand_design(d).map_err(|p| problems.extend(p)).ok());
-    let seats: Vec<crate::model::seat::SeatDesignPoint> = match &design {
-        Some(d) => d
-            .points
-            .iter()
-            .map(|p| {
-                let mut point = p.clone();
-                point.values.extend(fixed.iter().filter(|(k, _)| !d.variables.contains(k)).cloned());
-                point
-            })
-            .collect(),
-        None => vec![crate::model::seat::SeatDesignPoint { index: 0, values: fixed.clone() }],
-    };
-    if let Some(d) = &design
-        && d.pairing == super::design::Pairing::Joint
-        && d.points.len() != subjects.len()
-        && problems.is_empty()
-    {
-        problems.push(format!(
-            "seat.design.pairing = \"joint\" pairs subject i with design point i: the design has {} points and the population {} subjects; give as many of each, or pairing = \"crossed\"",
-            d.points.len(),
-            subjects.len()
-        ));
-    }
-    let parameter_set = match &spec.model.parameters {
-        None => {
-            if spec.model.parameters_condition.is_some() {
-                problems.push("model.parameters_condition: give model.parameters (the parameter set file) too".into());
-            }
-            None
-        }
-        Some(name) => {
-            let path = folder.join(name);
-            match crate::model::parameters::ParameterSet::load(&path) {
-                Ok(set) => {
-                    if let Some(c) = &spec.model.parameters_condition
-                        && !set.conditions.contains_key(c)
-                    {
-                        problems.push(format!(
-                            "model.parameters_condition = \"{c}\": {} has no such condition; it has {:?}",
-                            path.display(),
-                            set.conditions.keys().collect::<Vec<_>>()
-                        ));
-                    }
-                    Some((set, spec.model.parameters_condition.clone()))
-                }
-                Err(e) => {
-                    problems.push(format!("model.parameters: {e}"));
-                    None
-                }
-            }
-        }
-    };
+    let excitations = resolve_excitations(&spec, folder, h, &mut problems);
+    let (seats, design) = resolve_seats(&spec.seat, subjects.len(), &mut problems);
+    let parameter_set = resolve_parameter_set(&spec.model, folder, &mut problems);
     if spec.solver.batch_variants == Some(0) {
         problems.push("solver.batch_variants = 0 is not valid: give at least 1 (or leave it out)".into());
     }
-    let shortest_s = excitations.iter().map(|(_, e)| e.total_duration_s()).fold(f64::INFINITY, f64::min);
-    let rate = spec.output.sample_rate_hz;
-    let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };
-    if decimation == 0 || ((decimation as f64) * h * rate - 1.0).abs() > 1e-9 {
-        problems.push(format!(
-            "output.sample_rate_hz = {rate} is not valid: it must divide the solver rate {} Hz (for example {} Hz)",
-            1.0 / h,
-            1.0 / (h * 5.0)
-        ));
-    }
-    let welch_segment_len = (spec.output.welch_segment_s * rate).round() as usize;
-    if welch_segment_len < 16 || spec.output.welch_segment_s > shortest_s {
-        problems.push(format!(
-            "output.welch_segment_s = {} is not valid: need at least 16 samples and at most the excitation's {} s",
-            spec.output.welch_segment_s, shortest_s
-        ));
-    }
+    let (decimation, welch_segment_len) = resolve_output(&spec.output, h, &excitations, &mut problems);
     if !problems.is_empty() {
         anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
@@ -499,6 +352,203 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         parameter_set,
     };
     Ok((spec, plan))
+}
+
+/// `[population]`: the named subjects, then those of the population file (relative to `folder`).
+fn resolve_population(population: &PopulationSpec, folder: &Path, problems: &mut Vec<String>) -> Vec<Subject> {
+    let ansur = crate::population::AnsurDerived::built_in();
+    let mut subjects: Vec<Subject> = population
+        .subjects
+        .iter()
+        .filter_map(|s| match crate::population::named_subject(&ansur, s) {
+            Some(subject) => Some(subject),
+            None => {
+                problems.push(format!(
+                    "population.subjects: \"{s}\" is not a known subject; valid: M50 (seed 001's model), or ansur_F05, ansur_M95 … (an ANSUR II percentile, 01–99)"
+                ));
+                None
+            }
+        })
+        .collect();
+    if let Some(name) = &population.file {
+        let path = folder.join(name);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => match crate::population::load_population(&path.display().to_string(), &text) {
+                Ok(more) => subjects.extend(more),
+                Err(e) => problems.push(format!("population.file: {e}")),
+            },
+            Err(e) => problems.push(format!("population.file = \"{name}\": cannot read {}: {e}", path.display())),
+        }
+    }
+    subjects
+}
+
+/// `seat.postures`, by name.
+fn resolve_postures(seat: &SeatSpec, problems: &mut Vec<String>) -> Vec<Posture> {
+    seat.postures
+        .iter()
+        .filter_map(|p| {
+            Posture::by_name(p).or_else(|| {
+                problems.push(format!(
+                    "seat.postures: \"{p}\" is not a known posture; valid: {}",
+                    Posture::BUILT_IN.join(", ")
+                ));
+                None
+            })
+        })
+        .collect()
+}
+
+/// `[solver]`: the time step (s) and the precision.
+fn resolve_solver(solver: &SolverSpec, problems: &mut Vec<String>) -> (f64, Precision) {
+    let h = solver.time_step_s;
+    if !(h.is_finite() && h > 0.0 && h <= 0.01) {
+        problems.push(format!("solver.time_step_s = {h} is not valid: need 0 < time_step_s ≤ 0.01 s"));
+    }
+    let precision = match solver.precision.as_str() {
+        "f32" => Precision::F32,
+        "f64" => Precision::F64,
+        other => {
+            problems.push(format!("solver.precision = \"{other}\" is not valid; valid: f32, f64"));
+            Precision::F64
+        }
+    };
+    (h, precision)
+}
+
+/// `[excitation]` and `[[excitation_sweep]]`: each excitation labelled, its files loaded (relative to
+/// `folder`) and validated at time step `h`.
+fn resolve_excitations(
+    spec: &SweepSpec,
+    folder: &Path,
+    h: f64,
+    problems: &mut Vec<String>,
+) -> Vec<(String, Excitation)> {
+    let excitations = expand_excitations(&spec.excitation, &spec.excitation_sweep).unwrap_or_else(|p| {
+        problems.extend(p);
+        vec![]
+    });
+    let mut loaded = Vec::new();
+    for (label, mut excitation) in excitations {
+        let key =
+            if spec.excitation_sweep.is_empty() { "excitation".to_string() } else { format!("excitation ({label})") };
+        match excitation.load(folder) {
+            Err(e) => problems.push(format!("{key}: {e}")),
+            Ok(()) => {
+                if h > 0.0
+                    && let Err(e) = excitation.validate(h)
+                {
+                    problems.push(if spec.excitation_sweep.is_empty() {
+                        format!("excitation.{e}")
+                    } else {
+                        format!("{key}: {e}")
+                    });
+                }
+            }
+        }
+        loaded.push((label, excitation));
+    }
+    loaded
+}
+
+/// `[seat.values]` and `[seat.design]`: the seats (design points with the fixed values added) and the
+/// design; a joint design needs as many points as there are `subjects`.
+fn resolve_seats(
+    seat: &SeatSpec,
+    subjects: usize,
+    problems: &mut Vec<String>,
+) -> (Vec<SeatDesignPoint>, Option<super::design::SeatDesign>) {
+    let fixed = super::design::fixed_values(&seat.values).unwrap_or_else(|p| {
+        problems.extend(p);
+        vec![]
+    });
+    let design =
+        seat.design.as_ref().and_then(|d| super::design::expand_design(d).map_err(|p| problems.extend(p)).ok());
+    let seats: Vec<SeatDesignPoint> = match &design {
+        Some(d) => d
+            .points
+            .iter()
+            .map(|p| {
+                let mut point = p.clone();
+                point.values.extend(fixed.iter().filter(|(k, _)| !d.variables.contains(k)).cloned());
+                point
+            })
+            .collect(),
+        None => vec![SeatDesignPoint { index: 0, values: fixed.clone() }],
+    };
+    if let Some(d) = &design
+        && d.pairing == super::design::Pairing::Joint
+        && d.points.len() != subjects
+        && problems.is_empty()
+    {
+        problems.push(format!(
+            "seat.design.pairing = \"joint\" pairs subject i with design point i: the design has {} points and the population {} subjects; give as many of each, or pairing = \"crossed\"",
+            d.points.len(),
+            subjects
+        ));
+    }
+    (seats, design)
+}
+
+/// `model.parameters` (a parameter set file relative to `folder`) and `model.parameters_condition`.
+fn resolve_parameter_set(
+    model: &ModelSpec,
+    folder: &Path,
+    problems: &mut Vec<String>,
+) -> Option<(crate::model::parameters::ParameterSet, Option<String>)> {
+    let Some(name) = &model.parameters else {
+        if model.parameters_condition.is_some() {
+            problems.push("model.parameters_condition: give model.parameters (the parameter set file) too".into());
+        }
+        return None;
+    };
+    let path = folder.join(name);
+    match crate::model::parameters::ParameterSet::load(&path) {
+        Ok(set) => {
+            if let Some(c) = &model.parameters_condition
+                && !set.conditions.contains_key(c)
+            {
+                problems.push(format!(
+                    "model.parameters_condition = \"{c}\": {} has no such condition; it has {:?}",
+                    path.display(),
+                    set.conditions.keys().collect::<Vec<_>>()
+                ));
+            }
+            Some((set, model.parameters_condition.clone()))
+        }
+        Err(e) => {
+            problems.push(format!("model.parameters: {e}"));
+            None
+        }
+    }
+}
+
+/// `[output]`: the recording's decimation of the solver rate `1/h`, and the Welch segment (samples),
+/// which must fit the shortest of `excitations`.
+fn resolve_output(
+    output: &OutputSpec,
+    h: f64,
+    excitations: &[(String, Excitation)],
+    problems: &mut Vec<String>,
+) -> (usize, usize) {
+    let shortest_s = excitations.iter().map(|(_, e)| e.total_duration_s()).fold(f64::INFINITY, f64::min);
+    let rate = output.sample_rate_hz;
+    let decimation = if h > 0.0 && rate > 0.0 { (1.0 / (h * rate)).round() as usize } else { 0 };
+    if decimation == 0 || ((decimation as f64) * h * rate - 1.0).abs() > 1e-9 {
+        problems.push(format!(
+            "output.sample_rate_hz = {rate} is not valid: it must divide the solver rate {} Hz (for example {} Hz)",
+            1.0 / h,
+            1.0 / (h * 5.0)
+        ));
+    }
+    let welch_segment_len = (output.welch_segment_s * rate).round() as usize;
+    if welch_segment_len < 16 || output.welch_segment_s > shortest_s {
+        problems.push(format!(
+            "output.welch_segment_s = {} is not valid: need at least 16 samples and at most the excitation's {} s",
+            output.welch_segment_s, shortest_s
+        ));
+    }
+    (decimation, welch_segment_len)
 }
 
 #[cfg(test)]

@@ -145,3 +145,18 @@ timeseries = false
 "#
     )
 }
+
+/// Edits of fixture text (a shipped sweep or calibration file) that fail unless their target occurs
+/// exactly once: a test that derives its input from a shipped file breaks loudly when the file
+/// changes, instead of silently testing the unedited text.
+pub trait ReplaceOnce {
+    fn replace_once(&self, from: &str, to: &str) -> String;
+}
+
+impl ReplaceOnce for str {
+    fn replace_once(&self, from: &str, to: &str) -> String {
+        let count = self.matches(from).count();
+        assert_eq!(count, 1, "the fixture text has {count} occurrences of {from:?}; expected exactly one");
+        self.replacen(from, to, 1)
+    }
+}

@@ -1,18 +1,28 @@
 //! One chunk of a GPU batch, in named steps: the signals the kernel accumulates
 //! ([`streamed_signals`]), the device buffers and bind groups ([`BatchBuffers::new`]), the dispatches
 //! of the time steps with the host reading one dispatch's samples while the device runs the next
-//! ([`GpuContext::dispatch_all`], [`GpuContext::collect`]), and the final state, streamed statistics
-//! and recordings out of the device layout ([`GpuContext::unpack`]).
+//! ([`ChunkDevice::dispatch_all`], `collect`), and the final state, streamed statistics and
+//! recordings out of the device layout ([`ChunkDevice::unpack`]).
 
-use super::context::{GpuContext, GpuError};
-use super::layout::{self, BASE_FLOATS, PackedBatch, ReducedSignal, STATUS_FLOATS};
+use super::device::{GpuError, read_buffer};
+use super::layout::{self, BASE_FLOATS, PackedBatch, ReducedSignal, STATUS_FLOATS, StateLayout, binding};
 use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
 use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamSignal, StreamStats, StreamedStats, pack_coefficients};
 use crate::metrics::weighting::WeightingFilter;
 use crate::solver::dynamics::{BaseMotion, Dynamics};
 use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
-use crate::solver::state::State;
 use wgpu::util::DeviceExt;
+
+/// What a chunk runs on: the device, its queue and the stepping pipeline (borrowed from `GpuContext`).
+pub(super) struct ChunkDevice<'a> {
+    pub device: &'a wgpu::Device,
+    pub queue: &'a wgpu::Queue,
+    pub pipeline: &'a wgpu::ComputePipeline,
+    /// Invocations (variants) per workgroup.
+    pub workgroup_size: u32,
+    /// Whether the frames are recorded and read back.
+    pub record_frames: bool,
+}
 
 /// The sizes and rates every dispatch of a chunk shares.
 pub(super) struct ChunkShape {
@@ -21,6 +31,8 @@ pub(super) struct ChunkShape {
     pub n_links: usize,
     pub n_contacts: usize,
     pub n_controllers: usize,
+    /// Where a variant's state lives in the state buffer.
+    pub state: StateLayout,
     pub decimation: usize,
     pub time_step_s: f64,
     pub sample_interval_s: f64,
@@ -83,26 +95,16 @@ impl BatchBuffers {
     /// Allocates and binds the buffers of `packed` for a chunk of `shape` with `n_reduced` streamed
     /// signals; an allocation the device refuses is an error, not a panic.
     pub fn new(
-        ctx: &GpuContext,
+        ctx: &ChunkDevice,
         packed: &PackedBatch,
         shape: &ChunkShape,
         n_reduced: usize,
     ) -> Result<BatchBuffers, GpuError> {
-        let d = &ctx.device;
+        let d = ctx.device;
         let nv = shape.n_variants;
         let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = d.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        // Buffer sizes are rounded up to whole 16-byte blocks plus one: a precaution taken while chasing
-        // lavapipe's unwritten frames, whose cause turned out to be the steps per dispatch (see `new`).
-        let storage = |label: &str, bytes: &[u8], extra: wgpu::BufferUsages| {
-            let mut contents = bytes.to_vec();
-            contents.resize(bytes.len().div_ceil(16) * 16 + 16, 0);
-            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: &contents,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
-            })
-        };
+        let storage = |label: &str, bytes: &[u8], extra| storage_buffer(d, label, bytes, extra);
         let none = wgpu::BufferUsages::empty();
         let header = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("header"),
@@ -129,33 +131,25 @@ impl BatchBuffers {
         let frames = [0, 1].map(|_| storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC));
         let status_bytes = 4 * STATUS_FLOATS * nv;
         let status = storage("status", &vec![0u8; status_bytes], wgpu::BufferUsages::COPY_SRC);
-        let read_buf = |label: &str, size: u64| {
-            d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        };
+        let read_buf = |label: &str, size: u64| readback_buffer(d, label, size);
         let frames_reads = [0, 1].map(|_| read_buf("frames readback", 4 * frame_floats as u64));
         let status_reads = [0, 1].map(|_| read_buf("status readback", status_bytes as u64));
         let state_read = read_buf("state readback", 4 * packed.state.len() as u64);
         let reduced_read = read_buf("streamed readback", reduced_bytes.max(16));
         let binds = [0, 1].map(|k| {
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("step"),
-                layout: &ctx.pipeline.get_bind_group_layout(0),
-                entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: header.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: topology.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 2, resource: params.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 3, resource: base.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 4, resource: state.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 5, resource: frames[k].as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 6, resource: status.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 7, resource: work.as_entire_binding() },
+            bind_group(
+                ctx,
+                [
+                    ("header", &header),
+                    ("topology", &topology),
+                    ("params", &params),
+                    ("base", &base),
+                    ("state", &state),
+                    ("frames", &frames[k]),
+                    ("status", &status),
+                    ("work", &work),
                 ],
-            })
+            )
         });
         if let Some(e) = pollster::block_on(oom.pop()) {
             return Err(GpuError::Run { message: format!("out of memory allocating the batch of {nv} variants: {e}") });
@@ -182,6 +176,42 @@ impl BatchBuffers {
             reduced_bytes,
         })
     }
+}
+
+/// A storage buffer holding `bytes`, rounded up to whole 16-byte blocks plus one: a precaution taken
+/// while chasing lavapipe's unwritten frames, whose cause turned out to be the steps per dispatch
+/// (`GpuContext::with_workgroup_size`).
+fn storage_buffer(d: &wgpu::Device, label: &str, bytes: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
+    let mut contents = bytes.to_vec();
+    contents.resize(bytes.len().div_ceil(16) * 16 + 16, 0);
+    d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: &contents,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
+    })
+}
+
+/// A buffer the host maps to read `size` bytes back.
+fn readback_buffer(d: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
+    d.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// The stepping kernel's bind group over `buffers`, each bound where `BINDINGS` names it.
+fn bind_group(ctx: &ChunkDevice, buffers: [(&str, &wgpu::Buffer); 8]) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .map(|(name, buffer)| wgpu::BindGroupEntry { binding: binding(name), resource: buffer.as_entire_binding() })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("step"),
+        layout: &ctx.pipeline.get_bind_group_layout(0),
+        entries: &entries,
+    })
 }
 
 /// A dispatch whose samples are still to be read.
@@ -211,7 +241,7 @@ fn base_samples(base: &[BaseMotion<f64>]) -> Vec<f32> {
         .collect()
 }
 
-impl GpuContext {
+impl ChunkDevice<'_> {
     /// Runs every dispatch of the chunk through the seat motion `base`, reading each one's samples
     /// while the next runs.
     pub(super) fn dispatch_all(
@@ -284,7 +314,7 @@ impl GpuContext {
         {
             let mut pass = encoder
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(self.pipeline);
             pass.set_bind_group(0, &bufs.binds[set], &[]);
             pass.dispatch_workgroups((nv as u32).div_ceil(self.workgroup_size), 1, 1);
         }
@@ -347,6 +377,10 @@ impl GpuContext {
         })
     }
 
+    fn read(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex) -> Result<Vec<f32>, GpuError> {
+        read_buffer(self.device, buffer, submission)
+    }
+
     /// Reads the final states and the streamed accumulators back, and assembles each variant's
     /// recording.
     pub(super) fn unpack(
@@ -399,29 +433,11 @@ impl GpuContext {
                             reason: "the state became non-finite or left the plausible range (GPU)".into(),
                         },
                     },
-                    final_state: final_state(&state, shape, v),
+                    final_state: shape.state.unpack(&state, nv, v),
                     streamed,
                 }
             })
             .collect())
-    }
-}
-
-/// Variant `v`'s final state out of the device's state buffer (`state[slot * n_variants + v]`: q, qd,
-/// z, anchors; `layout::pack`'s order).
-fn final_state(state: &[f32], shape: &ChunkShape, v: usize) -> State<f64> {
-    let (n, nk, nc, nv) = (shape.n_links, shape.n_contacts, shape.n_controllers, shape.n_variants);
-    let get = |slot: usize| state[slot * nv + v] as f64;
-    State {
-        q: (0..n).map(get).collect(),
-        qd: (0..n).map(|i| get(n + i)).collect(),
-        z: (0..nc).map(|k| get(2 * n + k)).collect(),
-        anchors: (0..nk)
-            .map(|k| {
-                let o = 2 * n + nc + 3 * k;
-                crate::math::Vec3([get(o), get(o + 1), get(o + 2)])
-            })
-            .collect(),
     }
 }
 
@@ -443,6 +459,7 @@ pub(super) fn chunk_shape(
         n_links: d0.links.len(),
         n_contacts: d0.contacts.len(),
         n_controllers: d0.controllers.len(),
+        state: StateLayout { links: d0.links.len(), controllers: d0.controllers.len(), contacts: d0.contacts.len() },
         decimation,
         time_step_s,
         sample_interval_s: time_step_s * decimation as f64,

@@ -1,14 +1,14 @@
 //! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
 //! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
 
-use super::chunk::{BatchBuffers, chunk_shape, streamed_signals};
-use super::layout::{self, LayoutError};
+use super::chunk::{BatchBuffers, ChunkDevice, chunk_shape, streamed_signals};
+use super::device::GpuError;
+use super::layout;
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
-use crate::solver::dynamics::{BaseMotion, Dynamics, structure_of};
+use crate::solver::dynamics::{BaseMotion, Dynamics, group_by_structure};
 use crate::solver::integrate::Recording;
 use crate::solver::state::State;
-use std::sync::mpsc;
 
 /// Which adapter a GPU run asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -18,28 +18,6 @@ pub enum AdapterChoice {
     Gpu,
     /// The software Vulkan adapter (Mesa lavapipe): the kernels on the CPU, for tests.
     Software,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum GpuError {
-    #[error(
-        "no Vulkan adapter found{detail}; install a GPU driver (or `apt-get install mesa-vulkan-drivers` for --backend software-gpu), or run with --backend cpu"
-    )]
-    NoAdapter { detail: String },
-    #[error(
-        "--backend gpu refuses adapter \"{name}\" ({device_type}): it is a CPU (software) adapter, usually because the NVIDIA Vulkan driver is missing from the container; use --backend software-gpu to run the kernels on it, or --backend cpu"
-    )]
-    CpuAdapterRefused { name: String, device_type: String },
-    #[error("cannot open adapter \"{name}\": {message}; try --backend cpu")]
-    Device { name: String, message: String },
-    #[error("{0}")]
-    Layout(#[from] LayoutError),
-    #[error("the GPU reported an error while running the batch: {message}; try a smaller batch, or --backend cpu")]
-    Run { message: String },
-    #[error(
-        "the kernel left {count} sample(s) unwritten for variant {variant} at step {step}: the GPU result is not trustworthy; run with --backend cpu and report this"
-    )]
-    Unwritten { variant: usize, step: usize, count: usize },
 }
 
 /// One adapter as `ridesweep info` lists it.
@@ -149,9 +127,9 @@ fn compile(
 
 /// An open device with the stepping pipeline.
 pub struct GpuContext {
-    pub(super) device: wgpu::Device,
-    pub(super) queue: wgpu::Queue,
-    pub(super) pipeline: wgpu::ComputePipeline,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::ComputePipeline,
     /// Invocations (variants) per workgroup.
     pub workgroup_size: u32,
     pub info: wgpu::AdapterInfo,
@@ -219,11 +197,8 @@ impl GpuContext {
     ) -> Result<Vec<Recording>, GpuError> {
         // Variants of one structure share a batch (the kernel reads one topology); results come back
         // in input order.
-        let keys: Vec<_> = variants.iter().map(|(m, _)| structure_of(m)).collect();
-        let mut order: Vec<usize> = (0..variants.len()).collect();
-        order.sort_by(|&a, &b| keys[a].cmp(&keys[b]));
         let mut out: Vec<Option<Recording>> = (0..variants.len()).map(|_| None).collect();
-        for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
+        for group in group_by_structure(variants.iter().map(|(m, _)| m)) {
             let members: Vec<(Model, State<f64>)> = group.iter().map(|&i| variants[i].clone()).collect();
             let chunk = self.variants_per_chunk(&members, decimation);
             let mut results = Vec::with_capacity(members.len());
@@ -286,37 +261,15 @@ impl GpuContext {
         let steps = (steps_total, steps_per_dispatch.min(steps_total.max(1)));
         let window = stream.map_or(0..0, |p| p.samples.clone());
         let shape = chunk_shape(&dynamics[0], variants.len(), &packed, steps, h, decimation, window);
-        let bufs = BatchBuffers::new(self, &packed, &shape, reduced.len())?;
-        let collected = self.dispatch_all(&packed, &bufs, &shape, base)?;
-        self.unpack(&bufs, &shape, &streamed, collected)
+        let device = ChunkDevice {
+            device: &self.device,
+            queue: &self.queue,
+            pipeline: &self.pipeline,
+            workgroup_size: self.workgroup_size,
+            record_frames: self.record_frames,
+        };
+        let bufs = BatchBuffers::new(&device, &packed, &shape, reduced.len())?;
+        let collected = device.dispatch_all(&packed, &bufs, &shape, base)?;
+        device.unpack(&bufs, &shape, &streamed, collected)
     }
-
-    pub(super) fn read(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex) -> Result<Vec<f32>, GpuError> {
-        read_buffer(&self.device, buffer, submission)
-    }
-}
-
-/// Maps a readback buffer once `submission` has completed (later submissions may still run) and copies
-/// it out as f32.
-pub fn read_buffer(
-    device: &wgpu::Device,
-    buffer: &wgpu::Buffer,
-    submission: wgpu::SubmissionIndex,
-) -> Result<Vec<f32>, GpuError> {
-    let (tx, rx) = mpsc::channel();
-    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::Wait { submission_index: Some(submission), timeout: None })
-        .map_err(|e| GpuError::Run { message: format!("waiting for the device: {e}") })?;
-    rx.recv()
-        .map_err(|e| GpuError::Run { message: e.to_string() })?
-        .map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
-    let data = {
-        let view = buffer.get_mapped_range(..).map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
-        bytemuck::cast_slice::<u8, f32>(&view).to_vec()
-    };
-    buffer.unmap();
-    Ok(data)
 }

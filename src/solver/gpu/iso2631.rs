@@ -1,20 +1,37 @@
 //! The host runner of `kernels/iso2631.wgsl`: weights and accumulates many host signals at once, a
 //! chunk of samples per dispatch, in the layouts of `metrics::streaming`.
 
-use super::{AdapterChoice, GpuError, open_device, read_buffer};
+use super::context::{AdapterChoice, open_device};
+use super::device::{GpuError, read_buffer};
+use super::layout::{binding_in, bindings_wgsl};
 use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
-use crate::metrics::streaming::{ACC_FLOATS, CHUNK_SAMPLES, StreamStats, kernel_source, pack_coefficients};
+use crate::metrics::streaming::{ACC_FLOATS, CHUNK_SAMPLES, StreamStats, pack_coefficients, weighting_source};
 use crate::metrics::weighting::WeightingFilter;
 use wgpu::util::DeviceExt;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Params {
-    n_signals: u32,
-    n_samples: u32,
-    decay: f32,
-    /// A uniform's size is a multiple of 16 bytes.
-    pad: u32,
+super::layout::uniform_struct! {
+    /// The uniform of `kernels/iso2631.wgsl`: this chunk's signals and samples, and the running r.m.s.
+    /// decay exp(−dt/τ) (ISO 2631-1 Eq. (5)); a uniform's size is a multiple of 16 bytes.
+    Params {
+        n_signals: u32,
+        n_samples: u32,
+        decay: f32,
+        pad: u32,
+    }
+}
+
+/// The kernel's bindings (group 0), in order: name, address space and access, WGSL type.
+pub const BINDINGS: [(&str, &str, &str); 4] = [
+    ("params", "uniform", "Params"),
+    ("coefficients", "storage, read", "array<f32>"), // COEFF_FLOATS per signal (`pack_coefficients`)
+    ("signals", "storage, read", "array<f32>"),      // [sample * n_signals + signal], this chunk's samples
+    ("state", "storage, read_write", "array<f32>"),  // [slot * n_signals + signal], ACC_FLOATS per signal
+];
+
+/// The host-signal kernel with its generated preamble: the weighting constants and code, the `Params`
+/// struct and the bindings.
+pub fn kernel_source() -> String {
+    weighting_source() + &Params::wgsl() + &bindings_wgsl(&BINDINGS) + include_str!("../../../kernels/iso2631.wgsl")
 }
 
 /// Weights and accumulates `signals` (equal lengths, sampled at the filters' common rate), each with its
@@ -63,10 +80,13 @@ pub fn evaluate_on_gpu(
         label: Some("iso2631"),
         layout: &pipeline.get_bind_group_layout(0),
         entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: coeff_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 2, resource: chunk_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 3, resource: state_buf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: binding_in(&BINDINGS, "params"), resource: params_buf.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: binding_in(&BINDINGS, "coefficients"),
+                resource: coeff_buf.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry { binding: binding_in(&BINDINGS, "signals"), resource: chunk_buf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: binding_in(&BINDINGS, "state"), resource: state_buf.as_entire_binding() },
         ],
     });
     if let Some(e) = pollster::block_on(scope.pop()) {
@@ -101,4 +121,22 @@ pub fn evaluate_on_gpu(
     let index = queue.submit([encoder.finish()]);
     let state = read_buffer(&device, &read_buf, index)?;
     Ok((0..n).map(|s| StreamStats::from_slots(|k| state[k * n + s] as f64, len, dt)).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kernel parses and validates, its `Params` has the Rust struct's layout, and every binding is
+    /// where the table puts it.
+    #[test]
+    fn the_kernel_matches_its_generated_layout() {
+        let source = kernel_source();
+        let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            .validate(&module)
+            .expect("WGSL validates");
+        super::super::layout::tests::assert_struct_layout::<Params>(&module, "Params", Params::FIELDS);
+        super::super::layout::tests::assert_bindings(&module, &BINDINGS);
+    }
 }

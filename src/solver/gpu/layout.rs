@@ -6,7 +6,6 @@
 use crate::metrics::streaming::{ACC_FLOATS, COEFF_FLOATS};
 use crate::solver::dynamics::{Dynamics, ShearConst};
 use crate::solver::state::State;
-use bytemuck::{Pod, Zeroable};
 
 /// The kernel's workspace (binding `work`, one f32 per slot and variant, `[slot * n_variants + v]`): a
 /// record per link, then one per contact, then one per controller. `(WGSL constant, floats)` in order;
@@ -78,19 +77,65 @@ pub struct ReducedSignal {
     pub coefficients: [f32; COEFF_FLOATS],
 }
 
-/// Floats per link in the parameter vector: axis (3), origin (3), spatial inertia blocks a, b, c (27,
-/// row-major).
-pub const LINK_FLOATS: usize = 33;
-/// Floats per contact: point, normal, tangent 1, tangent 2, surface point (15), stiffness, damping,
-/// three shear-law values (restraint: stiffness, damping, slip coefficient; friction: μ, ramp velocity),
-/// the foam law's stiffening, hysteresis and inverse hysteresis velocity.
-pub const CONTACT_FLOATS: usize = 23;
-/// Words per contact in the topology: link, seat surface (its index in `SURFACES`, or past them for a
-/// body–body contact), law (0 none, 1 restraint, 2 friction shear; 3 bonded), surface link (`NO_PARENT` for a seat
-/// surface).
-pub const TOPO_CONTACT_WORDS: usize = 4;
-/// Floats per controller: reference, kp, ki, kd, leak.
-pub const CONTROLLER_FLOATS: usize = 5;
+/// The parameter vector's records (binding `params`, `[slot * n_variants + v]`): one per link, then
+/// one per contact, then one per controller; `(WGSL constant, floats)` in order, the constant being
+/// the field's offset in its record. `pack` writes through these tables and the kernel reads by the
+/// generated names.
+pub const LINK_PARAMS: &[(&str, usize)] = &[
+    ("LP_AXIS", 3),      // joint axis in the parent's frame
+    ("LP_ORIGIN", 3),    // joint origin in the parent's frame (m)
+    ("LP_INERTIA_A", 9), // spatial inertia blocks a, b, c, row-major
+    ("LP_INERTIA_B", 9),
+    ("LP_INERTIA_C", 9),
+];
+pub const CONTACT_PARAMS: &[(&str, usize)] = &[
+    ("CP_POINT", 3),     // contact point in its link's frame (m)
+    ("CP_NORMAL", 3),    // surface normal
+    ("CP_TANGENT_1", 3), // surface tangents
+    ("CP_TANGENT_2", 3),
+    ("CP_SURFACE_POINT", 3), // the surface's point (m)
+    ("CP_STIFFNESS", 1),     // normal stiffness (N/m)
+    ("CP_DAMPING", 1),       // normal damping (N·s/m)
+    // The shear law's values: restraint (stiffness N/m, damping N·s/m, slip coefficient); friction
+    // (coefficient, ramp velocity m/s, unused).
+    ("CP_SHEAR_A", 1),
+    ("CP_SHEAR_B", 1),
+    ("CP_SHEAR_C", 1),
+    ("CP_STIFFENING", 1),              // foam law: stiffening s (1/m²)
+    ("CP_HYSTERESIS", 1),              // foam law: hysteresis h
+    ("CP_INV_HYSTERESIS_VELOCITY", 1), // foam law: 1/v_h (s/m)
+];
+pub const CONTROLLER_PARAMS: &[(&str, usize)] = &[
+    ("CTL_REFERENCE", 1), // reference angle (rad) or position (m)
+    ("CTL_KP", 1),
+    ("CTL_KI", 1),
+    ("CTL_KD", 1),
+    ("CTL_LEAK", 1), // the integral's leak rate (1/s)
+];
+/// The topology's records (binding `topology`, shared by the batch): per link, per contact, per
+/// streamed signal.
+pub const TOPO_LINK: &[(&str, usize)] = &[
+    ("TL_PARENT", 1),    // parent link, NO_PARENT at the seat
+    ("TL_PRISMATIC", 1), // 1 for a prismatic joint
+];
+pub const TOPO_CONTACT: &[(&str, usize)] = &[
+    ("TC_LINK", 1),         // the body's link
+    ("TC_SURFACE", 1),      // seat surface index in `SURFACES`, or past them for a body–body contact
+    ("TC_LAW", 1),          // the contact law (`model::CONTACT_LAWS`)
+    ("TC_SURFACE_LINK", 1), // the surface's link, NO_PARENT for a seat surface
+];
+pub const TOPO_REDUCED: &[(&str, usize)] = &[
+    ("TR_SENSOR", 1), // the sensor's index
+    ("TR_AXIS", 1),   // its acceleration axis (0–2)
+];
+/// Floats per link, contact and controller in the parameter vector; words per link, contact and
+/// streamed signal in the topology.
+pub const LINK_FLOATS: usize = record_floats(LINK_PARAMS);
+pub const CONTACT_FLOATS: usize = record_floats(CONTACT_PARAMS);
+pub const CONTROLLER_FLOATS: usize = record_floats(CONTROLLER_PARAMS);
+pub const TOPO_LINK_WORDS: usize = record_floats(TOPO_LINK);
+pub const TOPO_CONTACT_WORDS: usize = record_floats(TOPO_CONTACT);
+pub const TOPO_REDUCED_WORDS: usize = record_floats(TOPO_REDUCED);
 /// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
 pub const BASE_FLOATS: usize = 12;
 /// Invocations per workgroup (one variant each) unless a context asks for another size
@@ -101,25 +146,156 @@ pub const STATUS_FLOATS: usize = 3;
 /// `parent` of a link attached to the seat.
 pub const NO_PARENT: u32 = u32::MAX;
 
-macro_rules! header {
-    ($($field:ident : $t:ident),* $(,)?) => {
-        /// The kernel's uniform: counts, offsets into the topology and parameter vectors, the chunk's
-        /// steps and the plausibility limits. Every member is a 4-byte scalar, so the WGSL layout is the
-        /// C layout; a test checks it with naga's reflection.
+/// The stepping kernel's bindings (group 0) in binding order: name, address space and access, WGSL
+/// type. The kernel's declarations are generated from this table (with a `BIND_<NAME>` constant each)
+/// and the host binds its buffers by the same names.
+pub const BINDINGS: [(&str, &str, &str); 8] = [
+    ("header", "uniform", "Header"),                 // counts, offsets, the chunk's steps
+    ("topology", "storage, read", "array<u32>"),     // structure shared by the batch (TL_, TC_, TR_ records)
+    ("params", "storage, read", "array<f32>"),       // per-variant values (LP_, CP_, CTL_ records)
+    ("base", "storage, read", "array<f32>"),         // seat motion samples, BASE_FLOATS each
+    ("state", "storage, read_write", "array<f32>"),  // q, qd, z, anchors (`StateLayout`)
+    ("frames", "storage, read_write", "array<f32>"), // recorded channels
+    ("status", "storage, read_write", "array<f32>"), // STATUS_FLOATS per variant
+    ("work", "storage, read_write", "array<f32>"),   // the workspace records, then the accumulators
+];
+
+/// The binding of the stepping kernel's buffer `name` (one of `BINDINGS`).
+pub fn binding(name: &str) -> u32 {
+    binding_in(&BINDINGS, name)
+}
+
+/// Where a variant's state lives in the state buffer (`[slot * n_variants + v]`): q, then qd, then the
+/// controllers' integrals z, then each contact's anchor (x, y, z). The kernel reads the offsets from
+/// the header (`state_qd`, `state_z`, `state_anchors`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StateLayout {
+    pub links: usize,
+    pub controllers: usize,
+    pub contacts: usize,
+}
+
+impl StateLayout {
+    pub const Q: usize = 0;
+    pub fn qd(&self) -> usize {
+        self.links
+    }
+    pub fn z(&self) -> usize {
+        2 * self.links
+    }
+    pub fn anchors(&self) -> usize {
+        2 * self.links + self.controllers
+    }
+    pub fn slots(&self) -> usize {
+        self.anchors() + 3 * self.contacts
+    }
+
+    /// `state` as the layout's slots (f32).
+    pub fn pack(&self, state: &State<f64>) -> Vec<f32> {
+        let flat =
+            state.q.iter().chain(&state.qd).chain(&state.z).copied().chain(state.anchors.iter().flat_map(|a| a.0));
+        let out: Vec<f32> = flat.map(|x| x as f32).collect();
+        debug_assert_eq!(out.len(), self.slots(), "a state of this structure");
+        out
+    }
+
+    /// Variant `v`'s state out of a state buffer of `n_variants` variants.
+    pub fn unpack(&self, buffer: &[f32], n_variants: usize, v: usize) -> State<f64> {
+        let get = |slot: usize| buffer[slot * n_variants + v] as f64;
+        State {
+            q: (0..self.links).map(|i| get(Self::Q + i)).collect(),
+            qd: (0..self.links).map(|i| get(self.qd() + i)).collect(),
+            z: (0..self.controllers).map(|k| get(self.z() + k)).collect(),
+            anchors: (0..self.contacts)
+                .map(|k| {
+                    let o = self.anchors() + 3 * k;
+                    crate::math::Vec3([get(o), get(o + 1), get(o + 2)])
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Appends the fields of one record of `record`, checking that they come in the table's order and
+/// sizes: the packing cannot drift from the names the kernel reads.
+struct RecordWriter<'a, T> {
+    record: &'static [(&'static str, usize)],
+    out: &'a mut Vec<T>,
+    start: usize,
+    field: usize,
+}
+
+impl<'a, T: Copy> RecordWriter<'a, T> {
+    fn new(record: &'static [(&'static str, usize)], out: &'a mut Vec<T>) -> Self {
+        let start = out.len();
+        RecordWriter { record, out, start, field: 0 }
+    }
+
+    /// The next field, `name`, with its values.
+    fn put(&mut self, name: &str, values: impl IntoIterator<Item = T>) -> &mut Self {
+        let (expected, floats) = self.record[self.field];
+        assert_eq!(name, expected, "record field {} out of order", self.field);
+        let before = self.out.len();
+        self.out.extend(values);
+        assert_eq!(self.out.len() - before, floats, "{name}: {floats} values");
+        self.field += 1;
+        self
+    }
+
+    /// Checks that every field was written.
+    fn done(&mut self) {
+        assert_eq!(self.field, self.record.len(), "every field of the record");
+        assert_eq!(self.out.len() - self.start, record_floats(self.record));
+    }
+}
+
+/// A uniform struct whose WGSL declaration is generated from the same field list: every member a
+/// 4-byte scalar, so the WGSL layout is the C layout (a test checks it with naga's reflection).
+macro_rules! uniform_struct {
+    ($(#[$meta:meta])* $name:ident { $($field:ident : $t:ident),* $(,)? }) => {
+        $(#[$meta])*
         #[repr(C)]
-        #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-        pub struct Header {
+        #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+        pub struct $name {
             $(pub $field: $t,)*
         }
 
-        impl Header {
+        impl $name {
             /// `(name, WGSL type)` of every member, in order.
             pub const FIELDS: &'static [(&'static str, &'static str)] = &[$((stringify!($field), stringify!($t)),)*];
+
+            /// The struct's WGSL declaration.
+            pub fn wgsl() -> String {
+                let mut s = format!("struct {} {{\n", stringify!($name));
+                for (name, t) in Self::FIELDS {
+                    s.push_str(&format!("    {name}: {t},\n"));
+                }
+                s + "}\n"
+            }
         }
     };
 }
+pub(crate) use uniform_struct;
 
-header! {
+/// The WGSL declarations of `bindings` (group 0, in order), each with a `BIND_<NAME>` constant.
+pub fn bindings_wgsl(bindings: &[(&str, &str, &str)]) -> String {
+    let mut s = String::new();
+    for (k, (name, space, ty)) in bindings.iter().enumerate() {
+        s.push_str(&format!("const BIND_{}: u32 = {k}u;\n", name.to_uppercase()));
+        s.push_str(&format!("@group(0) @binding({k}) var<{space}> {name}: {ty};\n"));
+    }
+    s
+}
+
+/// The binding of buffer `name` in `bindings`.
+pub fn binding_in(bindings: &[(&str, &str, &str)], name: &str) -> u32 {
+    bindings.iter().position(|(n, _, _)| *n == name).unwrap_or_else(|| panic!("no binding \"{name}\"")) as u32
+}
+
+uniform_struct! {
+    /// The kernel's uniform: counts, offsets into the topology, parameter and state vectors, the
+    /// chunk's steps and the plausibility limits.
+    Header {
     n_variants: u32,
     n_links: u32,
     n_contacts: u32,
@@ -154,9 +330,28 @@ header! {
     reduce_end_sample: u32,
     reduce_decay: f32,
     write_frames: u32,
+    state_qd: u32,
+    state_z: u32,
+    state_anchors: u32,
+    pad1: u32,
     pad2: u32,
     pad3: u32,
 }
+}
+
+/// Every record the kernel reads by field name: the workspace's, the parameter vector's and the
+/// topology's.
+pub const RECORDS: [&[(&str, usize)]; 9] = [
+    LINK_WORK,
+    CONTACT_WORK,
+    CONTROLLER_WORK,
+    LINK_PARAMS,
+    CONTACT_PARAMS,
+    CONTROLLER_PARAMS,
+    TOPO_LINK,
+    TOPO_CONTACT,
+    TOPO_REDUCED,
+];
 
 /// The WGSL source of the kernel with its generated preamble: the `Header` struct, the sizing constants
 /// and the workspace record offsets.
@@ -167,15 +362,18 @@ pub fn kernel_source() -> String {
 /// The kernel with `workgroup_size` invocations per workgroup.
 pub fn kernel_source_for(workgroup_size: u32) -> String {
     let mut s = crate::metrics::streaming::weighting_source();
-    s.push_str("// Generated from src/solver/gpu/layout.rs — do not edit here.\nstruct Header {\n");
-    for (name, t) in Header::FIELDS {
-        s.push_str(&format!("    {name}: {t},\n"));
+    s.push_str("// Generated from src/solver/gpu/layout.rs — do not edit here.\n");
+    s.push_str(&Header::wgsl());
+    s.push_str(&bindings_wgsl(&BINDINGS));
+    for (name, code) in crate::model::CONTACT_LAWS {
+        s.push_str(&format!("const {name}: u32 = {code}u;\n"));
     }
-    s.push_str("}\n");
     for (name, value) in [
         ("LINK_FLOATS", LINK_FLOATS),
         ("CONTACT_FLOATS", CONTACT_FLOATS),
+        ("TOPO_LINK_WORDS", TOPO_LINK_WORDS),
         ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS),
+        ("TOPO_REDUCED_WORDS", TOPO_REDUCED_WORDS),
         ("CONTROLLER_FLOATS", CONTROLLER_FLOATS),
         ("BASE_FLOATS", BASE_FLOATS),
         ("STATUS_FLOATS", STATUS_FLOATS),
@@ -187,7 +385,7 @@ pub fn kernel_source_for(workgroup_size: u32) -> String {
     ] {
         s.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }
-    for record in [LINK_WORK, CONTACT_WORK, CONTROLLER_WORK] {
+    for record in RECORDS {
         let mut offset = 0;
         for (name, floats) in record {
             s.push_str(&format!("const {name}: u32 = {offset}u;\n"));
@@ -229,88 +427,19 @@ pub fn pack(
     let d0 = &dynamics[0];
     let n = d0.links.len();
     let (nk, nc, nh, ns) = (d0.contacts.len(), d0.controllers.len(), d0.head_in_space.len(), d0.sensors.len());
-    let structure = |d: &Dynamics<f32>| -> Vec<u32> {
-        let mut t = Vec::new();
-        for l in &d.links {
-            t.push(l.parent.map_or(NO_PARENT, |p| p as u32));
-            t.push(u32::from(l.prismatic));
-        }
-        for c in &d.contacts {
-            // A body–body contact has no seat surface: its index is past the seat surfaces'.
-            let surfaces = &crate::solver::state::SURFACES;
-            let surface = surfaces.iter().position(|(s, _)| *s == c.surface).unwrap_or(surfaces.len());
-            let surface_link = c.surface_link.map_or(NO_PARENT, |l| l as u32);
-            t.extend([c.link as u32, surface as u32, c.law_code, surface_link]);
-        }
-        t.extend(d.controllers.iter().map(|c| c.dof as u32));
-        t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
-        t.extend(d.sensors.iter().map(|(link, _)| *link as u32));
-        t.push(d.head_link as u32);
-        t.extend(reduced.iter().flat_map(|r| [r.sensor as u32, r.axis as u32]));
-        t
-    };
-    let topology = structure(d0);
+    let topology = structure_words(d0, reduced);
     for (variant, d) in dynamics.iter().enumerate().skip(1) {
-        if structure(d) != topology {
+        if structure_words(d, reduced) != topology {
             return Err(LayoutError::Structure { variant, what: "tree, elements or sensors" });
         }
     }
-    let values = |d: &Dynamics<f32>, nominal: &[f64]| -> Vec<f32> {
-        let mut p = Vec::new();
-        let m3 = |m: &crate::math::Mat3<f32>, p: &mut Vec<f32>| p.extend(m.0.iter().flatten());
-        for l in &d.links {
-            p.extend(l.axis.0);
-            p.extend(l.origin.0);
-            m3(&l.inertia.a, &mut p);
-            m3(&l.inertia.b, &mut p);
-            m3(&l.inertia.c, &mut p);
-        }
-        for c in &d.contacts {
-            p.extend(c.point.0);
-            p.extend(c.normal.0);
-            p.extend(c.tangents[0].0);
-            p.extend(c.tangents[1].0);
-            p.extend(c.surface_point.0);
-            p.extend([c.stiffness, c.damping]);
-            p.extend(match c.shear {
-                ShearConst::None => [0.0; 3],
-                ShearConst::Restraint { stiffness, damping, slip_coefficient } => {
-                    [stiffness, damping, slip_coefficient]
-                }
-                ShearConst::Friction { coefficient, ramp_velocity } => [coefficient, ramp_velocity, 0.0],
-            });
-            p.extend([c.stiffening, c.hysteresis, c.inv_hysteresis_velocity]);
-        }
-        for c in &d.controllers {
-            p.extend([c.reference, c.kp, c.ki, c.kd, c.leak]);
-        }
-        p.extend(d.head_in_space.iter().map(|(_, g)| *g));
-        for (_, point) in &d.sensors {
-            p.extend(point.0);
-        }
-        p.extend(nominal.iter().map(|v| *v as f32));
-        p.extend(reduced.iter().flat_map(|r| r.coefficients));
-        p
-    };
     let nv = dynamics.len();
-    let per_variant: Vec<Vec<f32>> = dynamics.iter().zip(nominals).map(|(d, nom)| values(d, nom)).collect();
-    let slots = per_variant[0].len();
-    let mut params = vec![0.0f32; slots * nv];
-    for (v, vals) in per_variant.iter().enumerate() {
-        for (k, x) in vals.iter().enumerate() {
-            params[k * nv + v] = *x;
-        }
-    }
-    let state_slots = 2 * n + nc + 3 * nk;
-    let mut state = vec![0.0f32; state_slots * nv];
-    for (v, s) in initials.iter().enumerate() {
-        let flat: Vec<f64> =
-            s.q.iter().chain(&s.qd).chain(&s.z).copied().chain(s.anchors.iter().flat_map(|a| a.0)).collect();
-        for (k, x) in flat.iter().enumerate() {
-            state[k * nv + v] = *x as f32;
-        }
-    }
-    let topo_contacts = 2 * n;
+    let per_variant: Vec<Vec<f32>> =
+        dynamics.iter().zip(nominals).map(|(d, nom)| parameter_values(d, nom, reduced)).collect();
+    let params = interleave(&per_variant);
+    let state_layout = StateLayout { links: n, controllers: nc, contacts: nk };
+    let state = interleave(&initials.iter().map(|s| state_layout.pack(s)).collect::<Vec<_>>());
+    let topo_contacts = TOPO_LINK_WORDS * n;
     let topo_controllers = topo_contacts + TOPO_CONTACT_WORDS * nk;
     let topo_his = topo_controllers + nc;
     let topo_sensors = topo_his + nh;
@@ -345,14 +474,152 @@ pub fn pack(
         n_reduced: reduced.len() as u32,
         topo_reduced: topo_reduced as u32,
         param_reduced: param_reduced as u32,
+        state_qd: state_layout.qd() as u32,
+        state_z: state_layout.z() as u32,
+        state_anchors: state_layout.anchors() as u32,
         ..Header::default()
     };
-    Ok(PackedBatch { header, topology, params, state, state_slots })
+    Ok(PackedBatch { header, topology, params, state, state_slots: state_layout.slots() })
+}
+
+/// Per-variant values as structure of arrays: `[slot * n_variants + v]`.
+fn interleave(per_variant: &[Vec<f32>]) -> Vec<f32> {
+    let nv = per_variant.len();
+    let slots = per_variant.first().map_or(0, Vec::len);
+    let mut out = vec![0.0f32; slots * nv];
+    for (v, vals) in per_variant.iter().enumerate() {
+        for (k, x) in vals.iter().enumerate() {
+            out[k * nv + v] = *x;
+        }
+    }
+    out
+}
+
+/// The topology words of a structure: the link, contact and streamed-signal records, the
+/// controllers', head-in-space loops' and sensors' links, and the head's link.
+fn structure_words(d: &Dynamics<f32>, reduced: &[ReducedSignal]) -> Vec<u32> {
+    let mut t = Vec::new();
+    for l in &d.links {
+        RecordWriter::new(TOPO_LINK, &mut t)
+            .put("TL_PARENT", [l.parent.map_or(NO_PARENT, |p| p as u32)])
+            .put("TL_PRISMATIC", [u32::from(l.prismatic)])
+            .done();
+    }
+    for c in &d.contacts {
+        // A body–body contact has no seat surface: its index is past the seat surfaces'.
+        let surfaces = &crate::solver::state::SURFACES;
+        let surface = surfaces.iter().position(|(s, _)| *s == c.surface).unwrap_or(surfaces.len());
+        RecordWriter::new(TOPO_CONTACT, &mut t)
+            .put("TC_LINK", [c.link as u32])
+            .put("TC_SURFACE", [surface as u32])
+            .put("TC_LAW", [c.law_code])
+            .put("TC_SURFACE_LINK", [c.surface_link.map_or(NO_PARENT, |l| l as u32)])
+            .done();
+    }
+    t.extend(d.controllers.iter().map(|c| c.dof as u32));
+    t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
+    t.extend(d.sensors.iter().map(|(link, _)| *link as u32));
+    t.push(d.head_link as u32);
+    for r in reduced {
+        RecordWriter::new(TOPO_REDUCED, &mut t)
+            .put("TR_SENSOR", [r.sensor as u32])
+            .put("TR_AXIS", [r.axis as u32])
+            .done();
+    }
+    t
+}
+
+/// One variant's parameter vector: the link, contact and controller records, the head-in-space gains,
+/// the sensor points, the nominal posture and the streamed signals' filter coefficients.
+fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal]) -> Vec<f32> {
+    let mut p = Vec::new();
+    let flat = |m: &crate::math::Mat3<f32>| m.0.into_iter().flatten();
+    for l in &d.links {
+        RecordWriter::new(LINK_PARAMS, &mut p)
+            .put("LP_AXIS", l.axis.0)
+            .put("LP_ORIGIN", l.origin.0)
+            .put("LP_INERTIA_A", flat(&l.inertia.a))
+            .put("LP_INERTIA_B", flat(&l.inertia.b))
+            .put("LP_INERTIA_C", flat(&l.inertia.c))
+            .done();
+    }
+    for c in &d.contacts {
+        let shear = match c.shear {
+            ShearConst::None => [0.0; 3],
+            ShearConst::Restraint { stiffness, damping, slip_coefficient } => [stiffness, damping, slip_coefficient],
+            ShearConst::Friction { coefficient, ramp_velocity } => [coefficient, ramp_velocity, 0.0],
+        };
+        RecordWriter::new(CONTACT_PARAMS, &mut p)
+            .put("CP_POINT", c.point.0)
+            .put("CP_NORMAL", c.normal.0)
+            .put("CP_TANGENT_1", c.tangents[0].0)
+            .put("CP_TANGENT_2", c.tangents[1].0)
+            .put("CP_SURFACE_POINT", c.surface_point.0)
+            .put("CP_STIFFNESS", [c.stiffness])
+            .put("CP_DAMPING", [c.damping])
+            .put("CP_SHEAR_A", [shear[0]])
+            .put("CP_SHEAR_B", [shear[1]])
+            .put("CP_SHEAR_C", [shear[2]])
+            .put("CP_STIFFENING", [c.stiffening])
+            .put("CP_HYSTERESIS", [c.hysteresis])
+            .put("CP_INV_HYSTERESIS_VELOCITY", [c.inv_hysteresis_velocity])
+            .done();
+    }
+    for c in &d.controllers {
+        RecordWriter::new(CONTROLLER_PARAMS, &mut p)
+            .put("CTL_REFERENCE", [c.reference])
+            .put("CTL_KP", [c.kp])
+            .put("CTL_KI", [c.ki])
+            .put("CTL_KD", [c.kd])
+            .put("CTL_LEAK", [c.leak])
+            .done();
+    }
+    p.extend(d.head_in_space.iter().map(|(_, g)| *g));
+    for (_, point) in &d.sensors {
+        p.extend(point.0);
+    }
+    p.extend(nominal.iter().map(|v| *v as f32));
+    p.extend(reduced.iter().flat_map(|r| r.coefficients));
+    p
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
+
+    /// naga's reflection of WGSL struct `name` against the Rust struct `T` with `fields`: every member
+    /// at the same offset and the same total size, so a uniform reads back what the host wrote.
+    pub fn assert_struct_layout<T>(module: &naga::Module, name: &str, fields: &[(&str, &str)]) {
+        let (_, ty) =
+            module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("{name}"));
+        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("{name} is not a struct") };
+        assert_eq!(*span as usize, std::mem::size_of::<T>(), "size of {name}");
+        assert_eq!(members.len(), fields.len());
+        for (k, (m, (field, _))) in members.iter().zip(fields).enumerate() {
+            assert_eq!(m.name.as_deref(), Some(*field));
+            assert_eq!(m.offset as usize, 4 * k, "offset of {name}.{field}");
+        }
+        assert_eq!(std::mem::size_of::<T>() % 16, 0, "a uniform's size is a multiple of 16 bytes");
+    }
+
+    /// Every (group, binding) of the module is the table's: name, binding and address space.
+    pub fn assert_bindings(module: &naga::Module, bindings: &[(&str, &str, &str)]) {
+        let mut seen = 0;
+        for (_, var) in module.global_variables.iter() {
+            let Some(b) = &var.binding else { continue };
+            let name = var.name.as_deref().unwrap_or("");
+            assert_eq!(b.group, 0, "{name}");
+            let (expected, space, _) = bindings[b.binding as usize];
+            assert_eq!(name, expected, "binding {}", b.binding);
+            let uniform = matches!(var.space, naga::AddressSpace::Uniform);
+            assert_eq!(uniform, space == "uniform", "{name}: address space");
+            if let naga::AddressSpace::Storage { access } = var.space {
+                assert_eq!(access.contains(naga::StorageAccess::STORE), space.contains("read_write"), "{name}: access");
+            }
+            seen += 1;
+        }
+        assert_eq!(seen, bindings.len(), "every binding declared once");
+    }
 
     fn module() -> naga::Module {
         naga::front::wgsl::parse_str(&kernel_source())
@@ -368,34 +635,68 @@ mod tests {
             .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
     }
 
-    /// Every workspace field is a constant of the kernel at its offset in the record, and the records
-    /// do not overlap: the slots a field spans are its own.
     #[test]
-    fn the_workspace_records_are_generated_in_order() {
+    fn the_wgsl_header_and_bindings_match_the_rust_tables() {
+        let module = module();
+        assert_struct_layout::<Header>(&module, "Header", Header::FIELDS);
+        assert_bindings(&module, &BINDINGS);
+    }
+
+    /// Every record the kernel reads by field name is generated at its offset, and the kernel reads
+    /// no buffer at a bare numeric offset: `param(… + 15u)`, `topology[… + 2u]` would be a field that
+    /// only `pack`'s push order names. (Consecutive components of one vector field, `slot + 1u` inside
+    /// the `param3`/`w3` helpers, are the helpers' own.)
+    #[test]
+    fn the_kernel_reads_buffers_by_generated_names_only() {
         let source = kernel_source();
-        for record in [LINK_WORK, CONTACT_WORK, CONTROLLER_WORK] {
+        for record in RECORDS {
             let mut offset = 0;
             for (name, floats) in record {
                 assert!(source.contains(&format!("const {name}: u32 = {offset}u;")), "{name} at {offset}");
                 offset += floats;
             }
         }
-    }
-
-    /// naga's reflection of the WGSL `Header` against the Rust struct: every member at the same offset
-    /// and the same total size, so the uniform reads back what the host wrote.
-    #[test]
-    fn the_wgsl_header_layout_matches_the_rust_struct() {
-        let module = module();
-        let (_, ty) =
-            module.types.iter().find(|(_, t)| t.name.as_deref() == Some("Header")).expect("Header in the kernel");
-        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("Header is not a struct") };
-        assert_eq!(*span as usize, std::mem::size_of::<Header>(), "size");
-        assert_eq!(members.len(), Header::FIELDS.len());
-        for (k, (m, (name, _))) in members.iter().zip(Header::FIELDS).enumerate() {
-            assert_eq!(m.name.as_deref(), Some(*name));
-            assert_eq!(m.offset as usize, 4 * k, "offset of {name}");
+        let kernel = include_str!("../../../kernels/step.wgsl");
+        let helpers = [
+            "fn param3(",
+            "fn param_mat(",
+            "fn w3(",
+            "fn set3(",
+            "fn wmat(",
+            "fn set_mat(",
+            "fn wmotion(",
+            "fn set_motion(",
+            "fn wforce(",
+            "fn set_force(",
+            "fn winertia(",
+            "fn set_inertia(",
+            "fn state3(",
+            "state[st(slot",
+        ];
+        for (line_no, line) in kernel.lines().enumerate() {
+            if helpers.iter().any(|h| line.contains(h)) || line.trim_start().starts_with("//") {
+                continue;
+            }
+            for reader in ["param(", "param3(", "topology["] {
+                let mut rest = line;
+                while let Some(k) = rest.find(reader) {
+                    let inner = &rest[k + reader.len()..];
+                    let end = inner.find([')', ']']).unwrap_or(inner.len());
+                    let index = &inner[..end];
+                    let bare = index.split('+').skip(1).any(|term| {
+                        let term = term.trim();
+                        term.ends_with('u')
+                            && term[..term.len() - 1].chars().all(|c| c.is_ascii_digit())
+                            && term.len() > 1
+                    });
+                    assert!(
+                        !bare,
+                        "step.wgsl line {}: {reader}{index}…: a bare offset; name it in layout.rs",
+                        line_no + 1
+                    );
+                    rest = &inner[end..];
+                }
+            }
         }
-        assert_eq!(std::mem::size_of::<Header>() % 16, 0, "a uniform's size is a multiple of 16 bytes");
     }
 }

@@ -3,7 +3,9 @@
 
 mod chunk;
 pub mod context;
+pub mod device;
 pub mod iso2631;
 pub mod layout;
 
-pub use context::{AdapterChoice, GpuContext, GpuError, list_adapters, open_device, read_buffer};
+pub use context::{AdapterChoice, GpuContext, list_adapters, open_device};
+pub use device::{GpuError, read_buffer};
