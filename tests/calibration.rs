@@ -204,3 +204,27 @@ fn nonlinear_and_linearised_evaluations_agree_at_small_amplitude() {
         assert!((lin - non).abs() < 0.01 * linear.values[z], "{}: linearised {lin} vs nonlinear {non}", p.axis);
     }
 }
+
+/// Two conditions under one id (one fitted to the other's data) and a parameter named twice (the last
+/// value winning) are refused, each naming the earlier entry.
+#[test]
+fn duplicate_condition_ids_and_parameter_names_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("tf.csv"),
+        "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz,head,accel,z,2.0,1.1,0.1\n",
+    )
+    .unwrap();
+    let params = "[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 10000.0\nmax = 90000.0\n\n[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 20000.0\nmax = 50000.0\n";
+    let text = calibration_text("tf.csv", "log_gain", params).replace_once(
+        "[[conditions]]\nid = \"z\"\nexcitation",
+        "[[conditions]]\nid = \"z\"\nexcitation = { kind = \"random_wideband\", axis = \"z\", band_hz = [0.5, 20.0], rms_mps2 = 0.5, settling_s = 0.0, phase_in_s = 1.0, duration_s = 10.0, seed = 2 }\n\n[[conditions]]\nid = \"z\"\nexcitation",
+    );
+    let file = dir.path().join("dup.toml");
+    let err = parse_calibration(file.to_str().unwrap(), &text).unwrap_err().to_string();
+    assert!(err.contains("conditions[1] (id z).id: \"z\" is already the id of conditions[0]"), "{err}");
+    assert!(
+        err.contains("parameters[1] (seat.buttock_stiffness_n_per_m).name: \"seat.buttock_stiffness_n_per_m\" is already parameters[0]"),
+        "{err}"
+    );
+}

@@ -256,3 +256,19 @@ fn a_run_writes_plots_and_a_rerun_recording() {
     assert_eq!(column_u64(&v, "variant_id").unwrap(), vec![0, 1]);
     assert_eq!(column_str(&v, "excitation").unwrap(), vec!["random_wideband"; 2]);
 }
+
+/// A sweep that would run and write nothing is refused, saying why: no feature set (zero variants),
+/// and time histories asked of variants the sweep does not have.
+#[test]
+fn a_sweep_that_would_do_nothing_is_refused() {
+    let empty = short_sweep(r#""M50""#, "", "") + "\n[model]\nfeature_sets = []\n";
+    let err = parse_sweep("s.toml", &empty).unwrap_err().to_string();
+    assert!(err.contains("the sweep has no variants to run: model.feature_sets = []"), "{err}");
+    let missing = short_sweep(r#""M50", "ansur_F05""#, "", "") + "timeseries_variants = [1, 5]\n";
+    let err = parse_sweep("s.toml", &missing).unwrap_err().to_string();
+    assert!(
+        err.contains("output.timeseries_variants: variant 5 does not exist; the sweep has 2 variant(s) (ids 0–1)"),
+        "{err}"
+    );
+    assert!(!err.contains("variant 1 does not exist"), "{err}");
+}

@@ -247,6 +247,13 @@ fn resolve_conditions(
     let mut conditions = Vec::new();
     for (i, c) in spec.conditions.iter().enumerate() {
         let key = format!("conditions[{i}] (id {})", c.id);
+        // Two conditions under one id would each be fitted to both's data.
+        if let Some(j) = spec.conditions[..i].iter().position(|o| o.id == c.id) {
+            problems.push(format!(
+                "{key}.id: \"{}\" is already the id of conditions[{j}]; give every condition its own id",
+                c.id
+            ));
+        }
         let subject = crate::population::named_subject(&ansur, &c.subject);
         if subject.is_none() {
             problems.push(format!(
@@ -304,6 +311,10 @@ fn resolve_parameters(specs: &[ParameterSpec], problems: &mut Vec<String>) -> Ve
     let mut parameters = Vec::new();
     for (i, p) in specs.iter().enumerate() {
         let key = format!("parameters[{i}] ({})", p.name);
+        // A parameter named twice would be fitted twice, the last value winning.
+        if let Some(j) = specs[..i].iter().position(|o| o.name == p.name) {
+            problems.push(format!("{key}.name: \"{}\" is already parameters[{j}]; name each parameter once", p.name));
+        }
         if let Err(e) = crate::model::parameters::check_name(&p.name) {
             problems.push(format!("{key}.name: {e}"));
         }

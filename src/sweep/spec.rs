@@ -328,6 +328,12 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         problems.push("solver.batch_variants = 0 is not valid: give at least 1 (or leave it out)".into());
     }
     let (decimation, welch_segment_len) = resolve_output(&spec.output, h, &excitations, &mut problems);
+    if problems.is_empty() {
+        let joint = design.as_ref().is_some_and(|d| d.pairing == super::design::Pairing::Joint);
+        let seats_per_subject = if joint { 1 } else { seats.len() };
+        let variants = excitations.len() * subjects.len() * seats_per_subject * postures.len() * feature_sets.len();
+        check_variant_count(&spec, variants, &mut problems);
+    }
     if !problems.is_empty() {
         anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
@@ -352,6 +358,27 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         parameter_set,
     };
     Ok((spec, plan))
+}
+
+/// A sweep that expands to no variant, or asks for the time histories of variants it does not have,
+/// would run and write nothing: refused, saying why.
+fn check_variant_count(spec: &SweepSpec, variants: usize, problems: &mut Vec<String>) {
+    if variants == 0 {
+        let empty = if spec.model.feature_sets.as_ref().is_some_and(|f| f.is_empty()) {
+            "model.feature_sets = [] lists no feature set; give at least one ([] inside it is the reference model)"
+        } else {
+            "no excitation, subject, seat, posture or feature set"
+        };
+        problems.push(format!("the sweep has no variants to run: {empty}"));
+    }
+    if let Some(ids) = &spec.output.timeseries_variants {
+        for id in ids.iter().filter(|id| **id as usize >= variants) {
+            problems.push(format!(
+                "output.timeseries_variants: variant {id} does not exist; the sweep has {variants} variant(s) (ids 0–{})",
+                variants.saturating_sub(1)
+            ));
+        }
+    }
 }
 
 /// `[population]`: the named subjects, then those of the population file (relative to `folder`).
