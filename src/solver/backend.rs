@@ -75,6 +75,21 @@ impl BatchSolver for GpuContext {
     }
 }
 
+/// A borrowed solver is a solver.
+impl<S: BatchSolver + ?Sized> BatchSolver for &S {
+    fn name(&self) -> String {
+        (**self).name()
+    }
+
+    fn run_batch(&self, request: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+        (**self).run_batch(request)
+    }
+
+    fn streams(&self) -> bool {
+        (**self).streams()
+    }
+}
+
 /// `--backend`: `auto` takes a real GPU adapter when there is one, else the CPU solver; `gpu` insists
 /// on a real GPU (refusing a CPU-type adapter); `cpu` is the CPU solver; `software-gpu` runs the WGSL
 /// kernels on Mesa lavapipe.
@@ -142,24 +157,7 @@ impl Runner {
     pub fn solver(&self, precision: Precision) -> Box<dyn BatchSolver + '_> {
         match self {
             Runner::Cpu => Box::new(CpuSolver { precision }),
-            Runner::Gpu(ctx) => Box::new(GpuRef(ctx)),
+            Runner::Gpu(ctx) => Box::new(ctx.as_ref()),
         }
-    }
-}
-
-/// A borrowed GPU context as a solver.
-struct GpuRef<'a>(&'a GpuContext);
-
-impl BatchSolver for GpuRef<'_> {
-    fn name(&self) -> String {
-        self.0.name()
-    }
-
-    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
-        self.0.run_batch(r)
-    }
-
-    fn streams(&self) -> bool {
-        true
     }
 }

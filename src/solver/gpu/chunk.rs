@@ -28,9 +28,6 @@ pub(super) struct ChunkDevice<'a> {
 pub(super) struct ChunkShape {
     pub n_variants: usize,
     pub n_channels: usize,
-    pub n_links: usize,
-    pub n_contacts: usize,
-    pub n_controllers: usize,
     /// Where a variant's state lives in the state buffer.
     pub state: StateLayout,
     pub decimation: usize,
@@ -117,7 +114,7 @@ impl BatchBuffers {
         let base = storage("base", &vec![0u8; 4 * BASE_FLOATS * (shape.steps_per_dispatch + 1)], none);
         let state = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
         // The kernel writes every workspace slot before it reads it; wgpu zero-fills the buffer.
-        let (n, nk, nc) = (shape.n_links, shape.n_contacts, shape.n_controllers);
+        let (n, nk, nc) = (shape.state.links, shape.state.contacts, shape.state.controllers);
         let work = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("work"),
             size: (4 * layout::work_slots(n, nk, nc, n_reduced) * nv).max(16) as u64,
@@ -456,9 +453,6 @@ pub(super) fn chunk_shape(
     ChunkShape {
         n_variants,
         n_channels: packed.header.n_channels as usize,
-        n_links: d0.links.len(),
-        n_contacts: d0.contacts.len(),
-        n_controllers: d0.controllers.len(),
         state: StateLayout { links: d0.links.len(), controllers: d0.controllers.len(), contacts: d0.contacts.len() },
         decimation,
         time_step_s,

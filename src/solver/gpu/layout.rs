@@ -413,7 +413,6 @@ pub struct PackedBatch {
     pub params: Vec<f32>,
     /// `state[slot * n_variants + v]`: q, qd, z, anchors (x, y, z per contact).
     pub state: Vec<f32>,
-    pub state_slots: usize,
 }
 
 /// Packs variants (one `Dynamics<f32>` each, so that the GPU reads exactly the f32 constants the CPU
@@ -479,7 +478,7 @@ pub fn pack(
         state_anchors: state_layout.anchors() as u32,
         ..Header::default()
     };
-    Ok(PackedBatch { header, topology, params, state, state_slots: state_layout.slots() })
+    Ok(PackedBatch { header, topology, params, state })
 }
 
 /// Per-variant values as structure of arrays: `[slot * n_variants + v]`.
