@@ -229,7 +229,7 @@ fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
     let run = |backend: Backend| {
         let out = dir.path().join(format!("{backend:?}"));
         let options = ridesweep::sweep::RunOptions { backend, ..ridesweep::sweep::RunOptions::cpu() };
-        ridesweep::sweep::run_job(&plan, &text, &out, &options, &mut |_| {}).unwrap();
+        ridesweep::sweep::run_job(&plan, &out, &options, &mut |_| {}).unwrap();
         read_parquet(&out.join("metrics.parquet")).unwrap()
     };
     let gpu_backend = match gpu_choice() {

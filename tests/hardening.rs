@@ -117,8 +117,7 @@ fn sobol_and_saltelli_designs_take_many_variables() {
     let text = short_sweep(r#""M50""#, &seat, "").replace_once("duration_s = 4.0", "duration_s = 2.0");
     let (_, plan) = ridesweep::sweep::spec::parse_sweep("design.toml", &text).unwrap();
     let out = dir.path().join("sobol9");
-    let summary =
-        ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+    let summary = ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
     assert_eq!((summary.variants, summary.ok), (16, 16));
 }
 

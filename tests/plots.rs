@@ -29,7 +29,7 @@ fn the_run_plots_render_with_groups_by_sex_and_stature() {
     let text = short_sweep(r#""ansur_F05", "ansur_F95", "M50", "ansur_M95""#, "", "");
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
     let out = dir.path().join("r");
-    ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+    ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
     let plots = out.join("plots");
     let grouped = svg(&plots.join("transmissibility_head_z_by_group_excitation_0.svg"));
     for group in ["female P0–P5", "female P95–P100", "male P50–P75", "male P95–P100"] {
@@ -67,14 +67,14 @@ fn a_twelve_input_saltelli_study_over_seat_model_and_subject_parameters() {
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
     assert_eq!(plan.seats.len(), 16 * 14);
     let out = dir.path().join("s");
-    ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+    ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
     let v = read_parquet(&out.join("variants.parquet")).unwrap();
     let (mass, design_mass) =
         (column_f64(&v, "mass_kg").unwrap(), column_f64(&v, "seat_design_subject.mass_kg").unwrap());
     for (m, d) in mass.iter().zip(&design_mass) {
         assert!((m.unwrap() - d.unwrap()).abs() < 1e-6, "model mass {m:?} for subject.mass_kg {d:?}");
     }
-    let run = ridesweep::study::RunTables::open(&out).unwrap();
+    let run = ridesweep::study::RunTables::open(&out, false, &mut |_| {}).unwrap();
     let written =
         ridesweep::study::sensitivity_study::sensitivity_study(&run, &["head_aw_z_mps2".to_string()]).unwrap();
     let study = out.join("study_sensitivity");

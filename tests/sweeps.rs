@@ -60,20 +60,15 @@ fn a_killed_run_resumes_without_losing_or_duplicating_rows() {
     assert!(stderr.contains("resuming: 2 variant(s) already done"), "{stderr}");
     assert_same_tables(&whole, &killed, &["variants.parquet", "metrics.parquet", "effort.parquet", "spectra.parquet"]);
     assert!(!killed.join(".parts").exists());
-    // Resuming a finished run changes nothing; resuming with another sweep file is refused.
+    // Resuming a finished run changes nothing; resuming it with an edited sweep file is refused, naming it.
     let o =
         run_bin(&["run", sweep.to_str().unwrap(), "--out", killed.to_str().unwrap(), "--backend", "cpu", "--resume"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("already complete"));
-    std::fs::create_dir_all(killed.join(".parts")).unwrap();
-    std::fs::write(
-        killed.join(".parts/run.json"),
-        r#"{"sweep_file_fnv1a64":"0","shard":null,"variants":4,"batches":4,"batch_variants":1,"backend":"cpu F64"}"#,
-    )
-    .unwrap();
+    std::fs::write(&sweep, format!("{text}\n# edited\n")).unwrap();
     let o =
         run_bin(&["run", sweep.to_str().unwrap(), "--out", killed.to_str().unwrap(), "--backend", "cpu", "--resume"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && stderr.contains("is not this one"), "{stderr}");
+    assert!(!o.status.success() && stderr.contains("s.toml (sweep) changed since the finished run"), "{stderr}");
 }
 
 /// Results do not depend on the batch size (bit-identical on the CPU).
@@ -84,7 +79,7 @@ fn batch_size_does_not_change_results() {
         let text = short_sweep(r#""ansur_F05", "M50", "ansur_M95""#, "", &format!("batch_variants = {batch}"));
         let (_, plan) = parse_sweep("s.toml", &text).unwrap();
         let out = dir.path().join(format!("b{batch}"));
-        ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+        ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
         out
     };
     let (one, three) = (run(1), run(3));
@@ -180,8 +175,8 @@ fn sensitivity_study_ranks_an_inert_seat_variable_last() {
     .replace_once("postures = [\"erect_high\"]", "postures = [\"erect_low\"]");
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
     let out = dir.path().join("morris");
-    ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
-    let run = ridesweep::study::RunTables::open(&out).unwrap();
+    ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+    let run = ridesweep::study::RunTables::open(&out, false, &mut |_| {}).unwrap();
     ridesweep::study::sensitivity_study::sensitivity_study(&run, &["head_aw_z_mps2".to_string()]).unwrap();
     let s = read_parquet(&out.join("study_sensitivity/sensitivity.parquet")).unwrap();
     let (metric, input, mu_star) =
@@ -209,8 +204,8 @@ fn comfort_study_counts_the_population_above_each_class() {
     let text = short_sweep(r#""ansur_F05", "ansur_F50", "M50", "ansur_M95""#, "", "");
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
     let out = dir.path().join("comfort");
-    ridesweep::sweep::run_job(&plan, &text, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
-    let run = ridesweep::study::RunTables::open(&out).unwrap();
+    ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+    let run = ridesweep::study::RunTables::open(&out, false, &mut |_| {}).unwrap();
     ridesweep::study::comfort::comfort_study(&run, Some("head_aw_z_mps2")).unwrap();
     let values: Vec<f64> = run.metric("head_aw_z_mps2").unwrap().into_iter().flatten().collect();
     let c = read_parquet(&out.join("study_comfort/comfort_classes.parquet")).unwrap();
@@ -242,7 +237,7 @@ fn a_run_writes_plots_and_a_rerun_recording() {
     let mut options = ridesweep::sweep::RunOptions::cpu();
     options.rerun = Some(ridesweep::sweep::rerun::RerunTarget::File(rrd.clone()));
     options.rerun_variants = vec![1];
-    ridesweep::sweep::run_job(&plan, &text, &out, &options, &mut |_| {}).unwrap();
+    ridesweep::sweep::run_job(&plan, &out, &options, &mut |_| {}).unwrap();
     let svg = std::fs::read_to_string(out.join("plots/transmissibility_head_z_excitation_0.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("welch_h1 P5–P95"));
     assert!(out.join("plots/distribution_head_aw_z_mps2.svg").exists());

@@ -54,12 +54,7 @@ pub fn shards(out: &Path, sweep: &str) -> anyhow::Result<()> {
     let (count, states) = states(out).map_err(anyhow::Error::msg)?;
     let mut not_done = Vec::new();
     for (i, state) in states.iter().enumerate() {
-        let text = match state {
-            ShardState::Done => "done".to_string(),
-            ShardState::Partial { batches } => format!("partial: {batches} batch(es) finished"),
-            ShardState::Missing => "missing".to_string(),
-        };
-        println!("shard {}/{count}: {text}", i + 1);
+        println!("shard {}/{count}: {state}", i + 1);
         if *state != ShardState::Done {
             not_done.push(i + 1);
         }
@@ -74,6 +69,20 @@ pub fn shards(out: &Path, sweep: &str) -> anyhow::Result<()> {
             out.display()
         );
     }
+    Ok(())
+}
+
+/// `ridesweep merge OUT`.
+pub fn merge(out: &Path) -> anyhow::Result<()> {
+    let merged = crate::sweep::merge::merge(out, &mut |line| log(line))?;
+    println!(
+        "merged {} shard(s): {} variant(s), {} ok, {} spectra row(s); wrote {}",
+        merged.shards,
+        merged.variants,
+        merged.ok,
+        merged.spectra_rows,
+        out.display()
+    );
     Ok(())
 }
 
@@ -108,11 +117,11 @@ pub fn info() -> anyhow::Result<()> {
 
 /// `ridesweep run [SWEEP] --out OUT …`: the sweep file, or the built-in quickstart.
 pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions) -> anyhow::Result<()> {
-    let (text, plan) = match sweep {
-        Some(path) => load_sweep(path)?,
-        None => (QUICKSTART.to_string(), parse_sweep("built-in quickstart", QUICKSTART)?.1),
+    let plan = match sweep {
+        Some(path) => load_sweep(path)?.1,
+        None => parse_sweep("built-in quickstart", QUICKSTART)?.1,
     };
-    let summary = run_job(&plan, &text, out, options, &mut |line| log(line))?;
+    let summary = run_job(&plan, out, options, &mut |line| log(line))?;
     log(&format!(
         "{} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
         summary.variants,
@@ -173,15 +182,16 @@ pub fn calibrate(file: &Path, out: &Path, backend: Backend) -> anyhow::Result<()
 /// `ridesweep study comfort|design|sensitivity …` over a finished run.
 pub fn study(command: StudyCommand) -> anyhow::Result<()> {
     use crate::study::RunTables;
+    let open = |out: &Path, allow_partial: bool| RunTables::open(out, allow_partial, &mut |line| log(line));
     let written = match command {
-        StudyCommand::Comfort { out, metric } => {
-            crate::study::comfort::comfort_study(&RunTables::open(&out)?, metric.as_deref())?
+        StudyCommand::Comfort { out, metric, allow_partial } => {
+            crate::study::comfort::comfort_study(&open(&out, allow_partial)?, metric.as_deref())?
         }
-        StudyCommand::Design { out, metrics } => {
-            crate::study::design_space::design_study(&RunTables::open(&out)?, &metrics)?
+        StudyCommand::Design { out, metrics, allow_partial } => {
+            crate::study::design_space::design_study(&open(&out, allow_partial)?, &metrics)?
         }
-        StudyCommand::Sensitivity { out, metrics } => {
-            crate::study::sensitivity_study::sensitivity_study(&RunTables::open(&out)?, &metrics)?
+        StudyCommand::Sensitivity { out, metrics, allow_partial } => {
+            crate::study::sensitivity_study::sensitivity_study(&open(&out, allow_partial)?, &metrics)?
         }
     };
     for path in written {

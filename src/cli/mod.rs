@@ -66,6 +66,13 @@ pub enum Command {
         #[arg(long, default_value = "SWEEP.toml")]
         sweep: String,
     },
+    /// Merge a sharded run's shards into one run in the same folder: its tables (streamed, in variant
+    /// order), summary, plots and one manifest listing the shards; shards of different sweeps or inputs
+    /// are refused, naming what differs.
+    Merge {
+        /// The sharded run's output folder (the one holding shard-I-of-N/).
+        out: PathBuf,
+    },
     /// Expand a population file and print it: body dimensions, the model's body masses and the static
     /// seat load of each subject (in the erect posture with high support); `--out` writes Parquet.
     Population {
@@ -157,29 +164,38 @@ pub enum StudyCommand {
     /// Population comfort statistics: a metric by sex and stature band, the share above each ISO 2631-1
     /// comfort reaction, and what the worst-off tenth have in common.
     Comfort {
-        /// The run's output folder.
+        /// The run's output folder: a finished run, a merged one, or the folder of a sharded one.
         out: PathBuf,
         /// The metric (a metrics.parquet column); default the occupant-side vibration total value.
         #[arg(long)]
         metric: Option<String>,
+        /// Study one shard of a sharded run, or the done shards of one whose others are not done.
+        #[arg(long)]
+        allow_partial: bool,
     },
     /// Seat design-space exploration: P50 and P95 per design point, the Pareto front between two
     /// metrics, the best design per sex and stature band.
     Design {
-        /// The finished run's output folder (or a shard of it).
+        /// The run's output folder: a finished run, a merged one, or the folder of a sharded one.
         out: PathBuf,
         /// Two metrics to trade off (comma-separated).
         #[arg(long, value_delimiter = ',')]
         metrics: Vec<String>,
+        /// Study one shard of a sharded run, or the done shards of one whose others are not done.
+        #[arg(long)]
+        allow_partial: bool,
     },
     /// Monte-Carlo sensitivity over a morris or saltelli seat design: Morris μ*, σ or Sobol indices
     /// with bootstrap intervals, per metric and per octave band of the head's transmissibility.
     Sensitivity {
-        /// The finished run's output folder (or a shard of it).
+        /// The run's output folder: a finished run, a merged one, or the folder of a sharded one.
         out: PathBuf,
         /// Metrics (comma-separated); default the main metrics the run has.
         #[arg(long, value_delimiter = ',')]
         metrics: Vec<String>,
+        /// Study one shard of a sharded run, or the done shards of one whose others are not done.
+        #[arg(long)]
+        allow_partial: bool,
     },
 }
 
@@ -255,6 +271,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Info => commands::info(),
         Command::Shards { out, sweep } => commands::shards(&out, &sweep),
+        Command::Merge { out } => commands::merge(&out),
         Command::Run { sweep, out, backend, shard, resume, rerun, spawn, rerun_variants } => {
             let rerun = match (spawn, rerun) {
                 (true, _) => Some(crate::sweep::rerun::RerunTarget::Spawn),

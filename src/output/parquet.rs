@@ -66,11 +66,11 @@ pub fn column_str(df: &DataFrame, name: &str) -> anyhow::Result<Vec<String>> {
 /// Rows per slice of [`for_each_slice`].
 pub const SLICE_ROWS: usize = 1 << 20;
 
-/// Calls `f` on successive slices (at most [`SLICE_ROWS`] rows, only `columns`) of a Parquet file,
+/// Calls `f` on successive slices (at most [`SLICE_ROWS`] rows, only `columns` where given) of a Parquet file,
 /// so that a table larger than memory (a big run's spectra) can be reduced.
 pub fn for_each_slice(
     path: &Path,
-    columns: &[&str],
+    columns: Option<&[&str]>,
     f: &mut dyn FnMut(&DataFrame) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
     let open = || std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()));
@@ -78,7 +78,7 @@ pub fn for_each_slice(
     let mut offset = 0;
     while offset < rows {
         let df = ParquetReader::new(open()?)
-            .with_columns(Some(columns.iter().map(|c| c.to_string()).collect()))
+            .with_columns(columns.map(|c| c.iter().map(|c| c.to_string()).collect()))
             .with_slice(Some((offset, SLICE_ROWS)))
             .finish()
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -86,4 +86,45 @@ pub fn for_each_slice(
         offset += SLICE_ROWS;
     }
     Ok(())
+}
+
+/// The union of the files' columns, in the order first seen (from their footers: no data read).
+pub fn union_schema(files: &[std::path::PathBuf]) -> anyhow::Result<Schema> {
+    let mut schema = Schema::default();
+    for p in files {
+        let file = std::fs::File::open(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        let arrow = ParquetReader::new(file).schema().map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        for (name, dtype) in Schema::from_arrow_schema(&arrow).iter() {
+            if schema.get(name).is_none() {
+                schema.with_column(name.clone(), dtype.clone());
+            }
+        }
+    }
+    Ok(schema)
+}
+
+/// `df` with exactly `schema`'s columns in its order: cast where the type differs, null where `df`
+/// lacks one (`source` names it in messages).
+pub fn conform(df: &DataFrame, schema: &Schema, source: &Path) -> anyhow::Result<DataFrame> {
+    let height = df.height();
+    let columns: Vec<Column> = schema
+        .iter()
+        .map(|(name, dtype)| match df.column(name) {
+            Ok(c) => c.cast(dtype).map_err(|e| anyhow::anyhow!("{}: column {name}: {e}", source.display())),
+            Err(_) => Ok(Column::full_null(name.clone(), height, dtype)),
+        })
+        .collect::<anyhow::Result<_>>()?;
+    DataFrame::new(height, columns).map_err(|e| anyhow::anyhow!("{}: {e}", source.display()))
+}
+
+/// The Parquet files read and stacked in order, with the union of their columns (null where a file
+/// lacks one).
+pub fn read_concatenated(files: &[std::path::PathBuf]) -> anyhow::Result<DataFrame> {
+    let schema = union_schema(files)?;
+    let mut out = DataFrame::empty_with_schema(&schema);
+    for p in files {
+        let df = conform(&read_parquet(p)?, &schema, p)?;
+        out.vstack_mut(&df).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+    }
+    Ok(out)
 }

@@ -1,8 +1,10 @@
 //! A finished run's tables, read back for a study: `variants.parquet` and `metrics.parquet` (row for
 //! row the same variants) and `manifest.json`; `spectra.parquet` is scanned in slices where needed
-//! (`sweep::batch_tables::SpectraColumns::scan`).
+//! (`sweep::batch_tables::SpectraColumns::scan`). A sharded run is read directly, its shards' tables
+//! stacked in order (the same rows as the unsharded run); one shard alone, or a run with shards not
+//! done, is refused unless the study is told `--allow-partial`.
 
-use crate::output::parquet::{column_f64, column_str, column_u64, read_parquet};
+use crate::output::parquet::{column_f64, column_str, column_u64, read_concatenated, read_parquet};
 use polars::prelude::DataFrame;
 use std::path::{Path, PathBuf};
 
@@ -12,10 +14,14 @@ pub struct RunTables {
     pub metrics: DataFrame,
     pub manifest: serde_json::Value,
     pub ids: Vec<u64>,
+    /// The spectra tables, in variant order: one, or one per shard.
+    pub spectra: Vec<PathBuf>,
 }
 
 impl RunTables {
-    pub fn open(dir: &Path) -> anyhow::Result<RunTables> {
+    /// Opens the finished run (or merged, or sharded run) in `dir`; `allow_partial` lets a study read
+    /// one shard, or the done shards of a run whose others are not, warning through `log`.
+    pub fn open(dir: &Path, allow_partial: bool, log: &mut dyn FnMut(&str)) -> anyhow::Result<RunTables> {
         if dir.join(".parts").exists() {
             anyhow::bail!(
                 "{}: the run is not finished (it has .parts/); finish it with `ridesweep run … --resume` first",
@@ -23,13 +29,43 @@ impl RunTables {
             );
         }
         let manifest_path = dir.join("manifest.json");
+        if !manifest_path.exists() && crate::sweep::shards::states(dir).is_ok() {
+            return Self::open_sharded(dir, allow_partial, log);
+        }
         let text = std::fs::read_to_string(&manifest_path).map_err(|e| {
             anyhow::anyhow!("{}: {e}; give the output folder of a finished `ridesweep run`", manifest_path.display())
         })?;
         let manifest: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", manifest_path.display()))?;
+        if let Some(shard) = manifest["shard"].as_str() {
+            let what = format!("{}: this is shard {shard} of a sharded run", dir.display());
+            if !allow_partial {
+                anyhow::bail!(
+                    "{what}, so its population statistics would be a slice's; give the run's folder (the one holding the shards), merge it (`ridesweep merge`), or give --allow-partial"
+                );
+            }
+            log(&format!("warning: {what}: studying this slice only (--allow-partial)"));
+        }
         let variants = read_parquet(&dir.join("variants.parquet"))?;
         let metrics = read_parquet(&dir.join("metrics.parquet"))?;
+        Self::new(dir, variants, metrics, manifest, vec![dir.join("spectra.parquet")])
+    }
+
+    /// The shards of the run in `dir`, stacked.
+    fn open_sharded(dir: &Path, allow_partial: bool, log: &mut dyn FnMut(&str)) -> anyhow::Result<RunTables> {
+        let run = crate::sweep::merge::ShardedRun::open(dir, allow_partial, log)?;
+        let variants = read_concatenated(&run.table_paths("variants"))?;
+        let metrics = read_concatenated(&run.table_paths("metrics"))?;
+        Self::new(dir, variants, metrics, run.manifest(), run.table_paths("spectra"))
+    }
+
+    fn new(
+        dir: &Path,
+        variants: DataFrame,
+        metrics: DataFrame,
+        manifest: serde_json::Value,
+        spectra: Vec<PathBuf>,
+    ) -> anyhow::Result<RunTables> {
         let ids = column_u64(&variants, "variant_id")?;
         if column_u64(&metrics, "variant_id")? != ids {
             anyhow::bail!(
@@ -37,7 +73,7 @@ impl RunTables {
                 dir.display()
             );
         }
-        Ok(RunTables { dir: dir.to_path_buf(), variants, metrics, manifest, ids })
+        Ok(RunTables { dir: dir.to_path_buf(), variants, metrics, manifest, ids, spectra })
     }
 
     /// A metric column (by name), or an error listing the metrics the run has.

@@ -206,21 +206,23 @@ type BandColumn = ((f64, f64), Vec<Option<f64>>);
 fn head_band_means(run: &RunTables) -> anyhow::Result<Vec<BandColumn>> {
     let row_of: BTreeMap<u64, usize> = run.ids.iter().enumerate().map(|(i, id)| (*id, i)).collect();
     let mut sums = vec![vec![(0.0, 0usize); run.ids.len()]; OCTAVE_BANDS_HZ.len()];
-    crate::sweep::batch_tables::SpectraColumns::scan(&run.dir.join("spectra.parquet"), &mut |sp| {
-        for i in 0..sp.len() {
-            if !(sp.is_head_transmissibility(i) && sp.method[i] == "welch_h1") {
-                continue;
+    for spectra in &run.spectra {
+        crate::sweep::batch_tables::SpectraColumns::scan(spectra, &mut |sp| {
+            for i in 0..sp.len() {
+                if !(sp.is_head_transmissibility(i) && sp.method[i] == "welch_h1") {
+                    continue;
+                }
+                let (Some(f), Some(g), Some(&r)) = (sp.freq_hz[i], sp.gain[i], row_of.get(&sp.variant_id[i])) else {
+                    continue;
+                };
+                if let Some(b) = OCTAVE_BANDS_HZ.iter().position(|(lo, hi)| f >= *lo && f < *hi) {
+                    sums[b][r].0 += g;
+                    sums[b][r].1 += 1;
+                }
             }
-            let (Some(f), Some(g), Some(&r)) = (sp.freq_hz[i], sp.gain[i], row_of.get(&sp.variant_id[i])) else {
-                continue;
-            };
-            if let Some(b) = OCTAVE_BANDS_HZ.iter().position(|(lo, hi)| f >= *lo && f < *hi) {
-                sums[b][r].0 += g;
-                sums[b][r].1 += 1;
-            }
-        }
-        Ok(())
-    })?;
+            Ok(())
+        })?;
+    }
     Ok(OCTAVE_BANDS_HZ
         .iter()
         .zip(&sums)

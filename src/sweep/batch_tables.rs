@@ -217,7 +217,7 @@ impl SpectraColumns {
 
     /// Calls `f` on the rows of `path` (a spectra.parquet) slice by slice, keeping memory bounded.
     pub fn scan(path: &Path, f: &mut dyn FnMut(&SpectraColumns) -> anyhow::Result<()>) -> anyhow::Result<()> {
-        crate::output::parquet::for_each_slice(path, &Self::NAMES, &mut |df| f(&SpectraColumns::from_frame(df)?))
+        crate::output::parquet::for_each_slice(path, Some(&Self::NAMES), &mut |df| f(&SpectraColumns::from_frame(df)?))
     }
 
     pub fn from_frame(df: &polars::prelude::DataFrame) -> anyhow::Result<SpectraColumns> {

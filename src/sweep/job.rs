@@ -123,7 +123,6 @@ fn batches(keys: &[VariantKey], selected: std::ops::Range<usize>, size: usize) -
 /// run. `log` receives progress lines.
 pub fn run_job(
     plan: &SweepPlan,
-    sweep_text: &str,
     out_dir: &Path,
     options: &RunOptions,
     log: &mut dyn FnMut(&str),
@@ -136,11 +135,12 @@ pub fn run_job(
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
     if options.resume && !out_dir.join(".parts").exists() && out_dir.join("manifest.json").exists() {
+        check_inputs_unchanged(plan, out_dir)?;
         complete_derived_outputs(out_dir, log)?;
         log(&format!("{}: the run is already complete; nothing to resume", out_dir.display()));
         return completed_summary(plan, out_dir, &started);
     }
-    let job = prepare(plan, sweep_text, out_dir, options, log)?;
+    let job = prepare(plan, out_dir, options, log)?;
     run_batches(plan, &job, options, log)?;
     finish(plan, job, out_dir, options, &started, log)
 }
@@ -156,7 +156,6 @@ struct PreparedJob {
     keys: Vec<VariantKey>,
     batches: Vec<std::ops::Range<usize>>,
     batch_variants: usize,
-    sweep_hash: String,
     runner: Runner,
     parts: PartStore,
     /// Variants already done by an earlier, interrupted run.
@@ -172,7 +171,7 @@ impl PreparedJob {
 }
 
 /// The files a finished run promises, relative to its folder: the tables, the summary and `plots`.
-fn promised_outputs(out_dir: &Path, plots: &[std::path::PathBuf]) -> Vec<String> {
+pub(super) fn promised_outputs(out_dir: &Path, plots: &[std::path::PathBuf]) -> Vec<String> {
     let fixed = TABLES.iter().map(|t| format!("{t}.parquet")).chain(["summary.json".to_string()]);
     let drawn = plots.iter().filter_map(|p| p.strip_prefix(out_dir).ok()).map(|p| p.display().to_string());
     fixed.chain(drawn).collect()
@@ -205,6 +204,22 @@ fn complete_derived_outputs(out_dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow
     Ok(())
 }
 
+/// A finished run resumed with inputs that differ from those its manifest records is refused, naming
+/// the file: its tables are not this sweep's.
+fn check_inputs_unchanged(plan: &SweepPlan, out_dir: &Path) -> anyhow::Result<()> {
+    let path = out_dir.join("manifest.json");
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let recorded = super::inputs::RunInputs::from_manifest(&manifest);
+    if let Some(why) = recorded.and_then(|r| plan.inputs.mismatch(&r, "the finished run")) {
+        anyhow::bail!(
+            "{}: {why}; its tables are not this sweep's: run without --resume to compute them again",
+            out_dir.display()
+        );
+    }
+    Ok(())
+}
+
 /// The summary of a run that is already complete, from its manifest.
 fn completed_summary(plan: &SweepPlan, out_dir: &Path, started: &Started) -> anyhow::Result<JobSummary> {
     let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json"))?)?;
@@ -222,7 +237,6 @@ fn completed_summary(plan: &SweepPlan, out_dir: &Path, started: &Started) -> any
 /// asked), and says what will run.
 fn prepare(
     plan: &SweepPlan,
-    sweep_text: &str,
     out_dir: &Path,
     options: &RunOptions,
     log: &mut dyn FnMut(&str),
@@ -231,11 +245,10 @@ fn prepare(
     let selected = options.shard.map_or(0..keys.len(), |s| s.range(keys.len()));
     let size = batch_size(plan)?;
     let batches = batches(&keys, selected.clone(), size);
-    let sweep_hash = format!("{:016x}", fnv1a(sweep_text.as_bytes()));
     let runner = Runner::new(options.backend, log)?;
     let on_cpu = matches!(runner, Runner::Cpu);
     let identity = RunIdentity {
-        sweep_file_fnv1a64: sweep_hash.clone(),
+        inputs: plan.inputs.clone(),
         shard: options.shard.map(|s| format!("{}/{}", s.index, s.count)),
         variants: selected.len(),
         batches: batches.len(),
@@ -248,7 +261,7 @@ fn prepare(
         plan.seats.iter().flat_map(|s| s.values.iter().map(|(k, _)| k.clone())).collect();
     seat_variables.sort();
     seat_variables.dedup();
-    let job = PreparedJob { keys, batches, batch_variants: size, sweep_hash, runner, parts, already, seat_variables };
+    let job = PreparedJob { keys, batches, batch_variants: size, runner, parts, already, seat_variables };
     let line = format!(
         "{}: {} variant(s) in {} batch(es) of up to {size}, {} excitation(s), {} s step{}",
         if on_cpu {
@@ -348,43 +361,59 @@ fn finish(
             std::fs::rename(p, folder.join(p.file_name().expect("part name")))?;
         }
     }
-    let variant_table = read_parquet(&out_dir.join("variants.parquet"))?;
-    let metric_table = read_parquet(&out_dir.join("metrics.parquet"))?;
-    let ids = column_u64(&variant_table, "variant_id")?;
-    let sexes = column_str(&variant_table, "sex")?;
-    let statuses = column_str(&variant_table, "status")?;
-    let ok = statuses.iter().filter(|s| *s == "ok").count();
+    let derived = write_derived(out_dir, log)?;
     let summary = JobSummary {
-        variants: ids.len(),
-        ok,
-        unstable: ids.len() - ok,
+        variants: derived.variants,
+        ok: derived.ok,
+        unstable: derived.variants - derived.ok,
         simulated_s_per_variant: plan.max_duration_s(),
         wall_s: started.at.elapsed().as_secs_f64(),
     };
-    let sex_refs: Vec<&str> = sexes.iter().map(String::as_str).collect();
-    let population = super::summary::summarize(&ids, &sex_refs, &super::summary::main_metrics(&metric_table));
-    write_atomically(&out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?.as_bytes())?;
-    let plots = super::plots::write_run_plots(out_dir, &variant_table, &metric_table)?;
-    log(&format!("{} plot(s) in {}", plots.len(), out_dir.join("plots").display()));
+    let (population, plots) = (&derived.population, &derived.plots);
     // The manifest, which marks the run complete, comes once every output it lists is in place; a run
     // killed before it resumes here (its parts are all done).
     let mut manifest = manifest(plan, &job, options, started, &summary)?;
-    manifest["outputs"] = promised_outputs(out_dir, &plots).into();
+    manifest["outputs"] = promised_outputs(out_dir, plots).into();
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     job.parts.remove()?;
     if !population.is_empty() {
         log("the main metrics over the variants (summary.json):");
-        super::summary::table(&population).iter().for_each(|l| log(l));
+        super::summary::table(population).iter().for_each(|l| log(l));
     }
     if let Some(target) = &options.rerun {
         let chosen: Vec<u64> = if options.rerun_variants.is_empty() {
-            ids.iter().copied().take(3).collect()
+            derived.ids.iter().copied().take(3).collect()
         } else {
             options.rerun_variants.clone()
         };
         crate::sweep::rerun::record(plan, &job.keys, &chosen, out_dir, target, log)?;
     }
     Ok(summary)
+}
+
+/// What a run folder's tables give once they are in place: its variant and ok counts, the
+/// population summary (written as `summary.json`) and the plots (drawn into `plots/`).
+pub(super) struct Derived {
+    pub variants: usize,
+    pub ok: usize,
+    pub ids: Vec<u64>,
+    pub population: Vec<super::summary::MetricSummary>,
+    pub plots: Vec<std::path::PathBuf>,
+}
+
+/// Writes `summary.json` and the plots of the run in `out_dir` from its tables.
+pub(super) fn write_derived(out_dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<Derived> {
+    let variant_table = read_parquet(&out_dir.join("variants.parquet"))?;
+    let metric_table = read_parquet(&out_dir.join("metrics.parquet"))?;
+    let ids = column_u64(&variant_table, "variant_id")?;
+    let sexes = column_str(&variant_table, "sex")?;
+    let ok = column_str(&variant_table, "status")?.iter().filter(|s| *s == "ok").count();
+    let sex_refs: Vec<&str> = sexes.iter().map(String::as_str).collect();
+    let population = super::summary::summarize(&ids, &sex_refs, &super::summary::main_metrics(&metric_table));
+    write_atomically(&out_dir.join("summary.json"), serde_json::to_string_pretty(&population)?.as_bytes())?;
+    let plots = super::plots::write_run_plots(out_dir, &variant_table, &metric_table)?;
+    log(&format!("{} plot(s) in {}", plots.len(), out_dir.join("plots").display()));
+    Ok(Derived { variants: ids.len(), ok, ids, population, plots })
 }
 
 /// The run's `manifest.json`: what ran, on what, how long, and how it ended.
@@ -401,7 +430,8 @@ fn manifest(
         "ridesweep_version": env!("CARGO_PKG_VERSION"),
         "git_revision": env!("RIDESWEEP_GIT_REV"),
         "sweep_name": plan.name,
-        "sweep_file_fnv1a64": job.sweep_hash,
+        "sweep_file_fnv1a64": plan.inputs.files.first().map(|f| f.fnv1a64.clone()),
+        "inputs": plan.inputs,
         "seed": first.seed(),
         "shard": options.shard.map(|s| format!("{}/{}", s.index, s.count)),
         "variants_in_sweep": job.keys.len(),
@@ -476,8 +506,4 @@ pub fn peak_resident_memory_bytes() -> Option<u64> {
 
 fn unix_now() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf29ce484222325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100000001b3))
 }

@@ -3,7 +3,9 @@
 
 pub mod batch_tables;
 pub mod design;
+pub mod inputs;
 pub mod job;
+pub mod merge;
 pub mod metrics_table;
 pub mod parts;
 pub mod plots;

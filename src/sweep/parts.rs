@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 /// What a part folder belongs to: a resume must match it exactly.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunIdentity {
-    pub sweep_file_fnv1a64: String,
+    pub inputs: super::inputs::RunInputs,
     pub shard: Option<String>,
     pub variants: usize,
     pub batches: usize,
@@ -44,6 +44,12 @@ impl PartStore {
             })?;
             let found: RunIdentity =
                 serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", id_path.display()))?;
+            if let Some(why) = identity.inputs.mismatch(&found.inputs, "the interrupted run") {
+                anyhow::bail!(
+                    "{}: {why}; a resumed run must read the same inputs: put the file back, or run without --resume to start again",
+                    out_dir.display()
+                );
+            }
             if &found != identity {
                 anyhow::bail!(
                     "{}: the interrupted run in {} is not this one (it was {}; this is {}); run without --resume to start again, or give another --out",
@@ -96,38 +102,23 @@ impl PartStore {
     }
 }
 
-/// Streams Parquet files into one (`out`, via a temporary name), one row group per input file.
+/// Streams Parquet files into one (`out`, via a temporary name), slice by slice (at most
+/// `output::parquet::SLICE_ROWS` rows in memory, one row group each); columns are the union over the
+/// files. Returns the number of rows.
 pub fn merge_parquet(parts: &[PathBuf], out: &Path) -> anyhow::Result<usize> {
-    let read = |p: &Path| crate::output::parquet::read_parquet(p);
-    // The union schema from the files' footers (no data read).
-    let mut schema = Schema::default();
-    for p in parts {
-        let file = std::fs::File::open(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
-        let arrow = ParquetReader::new(file).schema().map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
-        for (name, dtype) in Schema::from_arrow_schema(&arrow).iter() {
-            if schema.get(name).is_none() {
-                schema.with_column(name.clone(), dtype.clone());
-            }
-        }
-    }
+    let schema = crate::output::parquet::union_schema(parts)?;
     let tmp = temporary(out);
     let file = std::fs::File::create(&tmp).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", tmp.display()))?;
     let mut writer =
         ParquetWriter::new(file).batched(&schema).map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
     let mut rows = 0;
     for p in parts {
-        let df = read(p)?;
-        let height = df.height();
-        let columns: Vec<Column> = schema
-            .iter()
-            .map(|(name, dtype)| match df.column(name) {
-                Ok(c) => c.cast(dtype).map_err(|e| anyhow::anyhow!("{}: column {name}: {e}", p.display())),
-                Err(_) => Ok(Column::full_null(name.clone(), height, dtype)),
-            })
-            .collect::<anyhow::Result<_>>()?;
-        let df = DataFrame::new(height, columns).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
-        writer.write_batch(&df).map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
-        rows += height;
+        crate::output::parquet::for_each_slice(p, None, &mut |df| {
+            rows += df.height();
+            writer
+                .write_batch(&crate::output::parquet::conform(df, &schema, p)?)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))
+        })?;
     }
     writer.finish().map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
     std::fs::rename(&tmp, out).map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", out.display()))?;

@@ -57,6 +57,16 @@ pub enum ShardState {
     Missing,
 }
 
+impl std::fmt::Display for ShardState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ShardState::Done => write!(f, "done"),
+            ShardState::Partial { batches } => write!(f, "partial: {batches} batch(es) finished"),
+            ShardState::Missing => write!(f, "missing"),
+        }
+    }
+}
+
 /// The state of shards 1 … N of the run in `out` (N from its `shard-I-of-N` folders).
 pub fn states(out: &Path) -> Result<(usize, Vec<ShardState>), String> {
     let entries = std::fs::read_dir(out).map_err(|e| format!("{}: cannot read: {e}", out.display()))?;

@@ -293,6 +293,8 @@ pub struct SweepPlan {
     pub batch_variants: Option<usize>,
     /// A parameter set applied to every variant, and the condition whose values it adds.
     pub parameter_set: Option<(crate::model::parameters::ParameterSet, Option<String>)>,
+    /// The files the sweep read, hashed, and the binary that read them.
+    pub inputs: super::inputs::RunInputs,
 }
 
 /// Which variants' time histories are written.
@@ -421,6 +423,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         ]);
         check_variant_count(&spec, variants, &mut problems);
     }
+    let inputs = input_files(file, text, &spec, &excitations, folder);
     if !problems.is_empty() {
         anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
@@ -444,8 +447,36 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         },
         batch_variants: spec.solver.batch_variants,
         parameter_set,
+        inputs,
     };
     Ok((spec, plan))
+}
+
+/// The files the sweep `file` (with `text`) reads, hashed: itself, its population file, parameter set,
+/// SALib problem and measured records (relative to `folder`).
+fn input_files(
+    file: &str,
+    text: &str,
+    spec: &SweepSpec,
+    excitations: &[(String, crate::excitation::Excitation)],
+    folder: &Path,
+) -> super::inputs::RunInputs {
+    use super::inputs::{InputFile, excitation_files, fnv1a64, hash_file};
+    let mut files = vec![InputFile { role: "sweep".into(), path: file.to_string(), fnv1a64: fnv1a64(text.as_bytes()) }];
+    let named = [
+        ("population.file", spec.population.file.as_ref()),
+        ("model.parameters", spec.model.parameters.as_ref()),
+        ("seat.design.salib_problem", spec.seat.design.as_ref().and_then(|d| d.salib_problem.as_ref())),
+    ];
+    for (role, name) in named {
+        files.extend(name.and_then(|n| hash_file(role, &folder.join(n))));
+    }
+    for (label, excitation) in excitations {
+        for (k, path) in excitation_files(excitation, folder).iter().enumerate() {
+            files.extend(hash_file(&format!("excitation {label}: file {k}"), path));
+        }
+    }
+    super::inputs::RunInputs::new(files)
 }
 
 /// Bytes of one expanded variant in the plan (its subject, seat, features and key), about: sizes the
