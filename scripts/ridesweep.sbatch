@@ -7,7 +7,9 @@
 # of shards (default: the array's task count; give it when rerunning some shards, for example the line
 # `ridesweep shards OUT` prints). A task that is requeued (preempted, or after a node failure) resumes
 # its finished batches. Threads follow the CPUs Slurm gives the task; for a GPU node, submit with
-# `--gres=gpu:1` and set RIDESWEEP_BACKEND=gpu (each task then sees only its own card).
+# `--gres=gpu:1` and set RIDESWEEP_BACKEND=gpu: each task opens the card Slurm bound it to (its
+# CUDA_VISIBLE_DEVICES; `ridesweep info` says which), so the shards spread over the node's cards.
+# When done: `ridesweep merge OUT` (or point a study at OUT directly).
 #SBATCH --job-name=ridesweep
 #SBATCH --cpus-per-task=4
 #SBATCH --mem-per-cpu=2G

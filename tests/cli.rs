@@ -379,6 +379,10 @@ fn slurm_array_tasks_run_their_shards_and_shards_lists_what_is_left() {
     assert!(stdout.contains("sbatch --array=1 scripts/ridesweep.sbatch sweeps/quickstart.toml"), "{stdout}");
     let o = ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shard", "auto"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a task of a Slurm job array"));
+    // An adapter asked for and not there is an error that lists the adapters, not a silent fallback.
+    let o = ridesweep(&["--adapter", "9", "run", "--out", out.to_str().unwrap(), "--backend", "auto"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("--adapter 9: no adapter 9;"), "{stderr}");
 }
 
 #[test]

@@ -92,10 +92,11 @@ pub fn info() -> anyhow::Result<()> {
     if adapters.is_empty() {
         println!("no Vulkan adapters (install a GPU driver, or mesa-vulkan-drivers for --backend software-gpu)");
     }
-    for a in &adapters {
+    for (i, a) in adapters.iter().enumerate() {
         println!(
-            "{} — {:?}, {:?}, driver {}; max storage binding {} MiB, max workgroups per dimension {}",
+            "{i}: {}{} — {:?}, {:?}, driver {}; max storage binding {} MiB, max workgroups per dimension {}",
             a.name,
+            if a.pci_bus_id.is_empty() { String::new() } else { format!(" at {}", a.pci_bus_id) },
             a.device_type,
             a.backend,
             a.driver.trim(),
@@ -103,10 +104,24 @@ pub fn info() -> anyhow::Result<()> {
             a.max_compute_workgroups_per_dimension
         );
     }
-    let real = adapters.iter().find(|a| a.device_type != wgpu::DeviceType::Cpu);
-    match real {
-        Some(a) => println!("--backend auto would run on the GPU \"{}\"", a.name),
-        None => println!(
+    use crate::solver::gpu::select::{AdapterFacts, request, select};
+    let facts: Vec<AdapterFacts> = adapters
+        .iter()
+        .map(|a| AdapterFacts {
+            name: a.name.clone(),
+            cpu: a.device_type == wgpu::DeviceType::Cpu,
+            pci_bus_id: a.pci_bus_id.clone(),
+        })
+        .collect();
+    let visible = std::env::var("CUDA_VISIBLE_DEVICES").ok();
+    match select(&facts, false, request().as_deref(), visible.as_deref()) {
+        Ok((i, why)) if !facts[i].cpu => println!(
+            "--backend auto would run on adapter {i}, the GPU \"{}\"{}",
+            facts[i].name,
+            why.map_or(String::new(), |w| format!(" ({w})"))
+        ),
+        Err(message) if !message.is_empty() => println!("--backend gpu would fail: {message}"),
+        _ => println!(
             "--backend auto would run the CPU solver ({} threads){}",
             rayon::current_num_threads(),
             if adapters.is_empty() { "" } else { "; --backend software-gpu runs the kernels on the software adapter" }

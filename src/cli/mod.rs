@@ -22,6 +22,11 @@ pub struct Cli {
     /// No progress bar or log lines on standard error: only results (standard output) and errors.
     #[arg(long, global = true)]
     pub quiet: bool,
+    /// The GPU adapter for --backend gpu, auto or software-gpu: its index as `ridesweep info` lists
+    /// them, or part of its name or PCI bus id (default: the card CUDA_VISIBLE_DEVICES binds, else the
+    /// first that fits).
+    #[arg(long, global = true, value_name = "INDEX|NAME")]
+    pub adapter: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -263,6 +268,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("--threads {n}: {e}"))?;
     }
     commands::set_quiet(cli.quiet);
+    crate::solver::gpu::select::set_request(cli.adapter.clone());
     match cli.command {
         Command::Population { path, out } => commands::population(&path, out.as_deref()),
         Command::Iso2631 { files, point, json, exposure_h, unit } => {

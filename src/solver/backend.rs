@@ -118,6 +118,8 @@ impl Runner {
             Backend::SoftwareGpu => open(AdapterChoice::Software)?,
             Backend::Auto => match open(AdapterChoice::Gpu) {
                 Ok(r) => r,
+                // An adapter asked for and not there is the user's mistake, not a reason to fall back.
+                Err(e @ GpuError::Selection { .. }) => return Err(e),
                 Err(e) => {
                     let why = match e {
                         GpuError::CpuAdapterRefused { name, .. } => format!("only the software adapter \"{name}\""),

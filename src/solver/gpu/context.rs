@@ -4,6 +4,7 @@
 use super::chunk::{BatchBuffers, ChunkDevice, chunk_shape, streamed_signals};
 use super::device::GpuError;
 use super::layout;
+use super::select;
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 use crate::solver::dynamics::{BaseMotion, Dynamics, group_by_structure};
@@ -27,6 +28,8 @@ pub struct AdapterSummary {
     pub device_type: wgpu::DeviceType,
     pub backend: wgpu::Backend,
     pub driver: String,
+    /// `bus:device.function`, or empty where the driver does not say.
+    pub pci_bus_id: String,
     pub max_storage_buffer_binding_size: u64,
     pub max_compute_workgroups_per_dimension: u32,
 }
@@ -51,6 +54,7 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
                 device_type: info.device_type,
                 backend: info.backend,
                 driver: format!("{} {}", info.driver, info.driver_info),
+                pci_bus_id: info.device_pci_bus_id,
                 max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
                 max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
             }
@@ -58,33 +62,53 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
         .collect()
 }
 
-/// Opens the first adapter that fits `choice`: its description, limits, device and queue.
+/// Opens the adapter that fits `choice` (the first, or the one `--adapter` or the scheduler's
+/// `CUDA_VISIBLE_DEVICES` names: `select`): its description, limits, device and queue.
 pub fn open_device(
     choice: AdapterChoice,
 ) -> Result<(wgpu::AdapterInfo, wgpu::Limits, wgpu::Device, wgpu::Queue), GpuError> {
     let adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN));
-    let is_cpu = |a: &wgpu::Adapter| a.get_info().device_type == wgpu::DeviceType::Cpu;
-    let adapter = match choice {
-        AdapterChoice::Software => adapters
-            .into_iter()
-            .find(is_cpu)
-            .ok_or_else(|| GpuError::NoAdapter { detail: " of CPU type (Mesa lavapipe)".into() })?,
-        AdapterChoice::Gpu => {
-            let (cpu, real): (Vec<_>, Vec<_>) = adapters.into_iter().partition(is_cpu);
-            match real.into_iter().next() {
-                Some(a) => a,
-                None => {
-                    return Err(match cpu.first() {
-                        Some(a) => GpuError::CpuAdapterRefused {
-                            name: a.get_info().name,
-                            device_type: format!("{:?}", a.get_info().device_type),
-                        },
-                        None => GpuError::NoAdapter { detail: String::new() },
-                    });
-                }
+    let facts: Vec<select::AdapterFacts> = adapters
+        .iter()
+        .map(|a| {
+            let info = a.get_info();
+            select::AdapterFacts {
+                name: info.name,
+                cpu: info.device_type == wgpu::DeviceType::Cpu,
+                pci_bus_id: info.device_pci_bus_id,
             }
+        })
+        .collect();
+    let software = choice == AdapterChoice::Software;
+    let cuda_visible = std::env::var("CUDA_VISIBLE_DEVICES").ok();
+    let (index, why) = match select::select(&facts, software, select::request().as_deref(), cuda_visible.as_deref()) {
+        Ok(found) => found,
+        Err(message) if !message.is_empty() => return Err(GpuError::Selection { message }),
+        Err(_) => {
+            return Err(match facts.iter().find(|a| a.cpu) {
+                Some(a) if !software => GpuError::CpuAdapterRefused { name: a.name.clone(), device_type: "Cpu".into() },
+                _ if software => GpuError::NoAdapter { detail: " of CPU type (Mesa lavapipe)".into() },
+                _ => GpuError::NoAdapter { detail: String::new() },
+            });
         }
     };
+    let picked = &facts[index];
+    if picked.cpu != software {
+        return Err(match software {
+            false => GpuError::CpuAdapterRefused { name: picked.name.clone(), device_type: "Cpu".into() },
+            true => GpuError::Selection {
+                message: format!(
+                    "--backend software-gpu runs on a CPU adapter, and \"{}\" is a GPU; give --backend gpu",
+                    picked.name
+                ),
+            },
+        });
+    }
+    if let Some(why) = why {
+        let bus = if picked.pci_bus_id.is_empty() { String::new() } else { format!(" at {}", picked.pci_bus_id) };
+        eprintln!("adapter {index}: {}{bus}, from {why}", picked.name);
+    }
+    let adapter = adapters.into_iter().nth(index).expect("selected among them");
     let info = adapter.get_info();
     let limits = adapter.limits();
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {

@@ -13,6 +13,8 @@ pub enum GpuError {
         "--backend gpu refuses adapter \"{name}\" ({device_type}): it is a CPU (software) adapter, usually because the NVIDIA Vulkan driver is missing from the container; use --backend software-gpu to run the kernels on it, or --backend cpu"
     )]
     CpuAdapterRefused { name: String, device_type: String },
+    #[error("{message}")]
+    Selection { message: String },
     #[error("cannot open adapter \"{name}\": {message}; try --backend cpu")]
     Device { name: String, message: String },
     #[error("{0}")]

@@ -6,6 +6,7 @@ pub mod context;
 pub mod device;
 pub mod iso2631;
 pub mod layout;
+pub mod select;
 
 pub use context::{AdapterChoice, GpuContext, list_adapters, open_device};
 pub use device::{GpuError, read_buffer};
