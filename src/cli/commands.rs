@@ -76,11 +76,13 @@ pub fn shards(out: &Path, sweep: &str) -> anyhow::Result<()> {
 pub fn merge(out: &Path) -> anyhow::Result<()> {
     let merged = crate::sweep::merge::merge(out, &mut |line| log(line))?;
     println!(
-        "merged {} shard(s): {} variant(s), {} ok, {} spectra row(s); wrote {}",
+        "merged {} shard(s): {} variant(s), {} ok, {} spectra row(s); tables {:.1} s, summary and plots {:.1} s; wrote {}",
         merged.shards,
         merged.variants,
         merged.ok,
         merged.spectra_rows,
+        merged.tables_s,
+        merged.derived_s,
         out.display()
     );
     Ok(())

@@ -141,6 +141,9 @@ pub struct MergeSummary {
     pub variants: usize,
     pub ok: usize,
     pub spectra_rows: usize,
+    /// Wall time of copying the tables, and of the summary and plots (s).
+    pub tables_s: f64,
+    pub derived_s: f64,
 }
 
 /// `ridesweep merge OUT`: the shards of the run in `out` into one run in `out` itself (its tables,
@@ -148,6 +151,7 @@ pub struct MergeSummary {
 /// manifest listing the shards). The shard folders stay; the manifest is written last.
 pub fn merge(out: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<MergeSummary> {
     let run = ShardedRun::open(out, false, log)?;
+    let started = std::time::Instant::now();
     let mut spectra_rows = 0;
     for table in TABLES {
         let rows = super::parts::merge_parquet(&run.table_paths(table), &out.join(format!("{table}.parquet")))?;
@@ -156,13 +160,22 @@ pub fn merge(out: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<MergeSumma
         }
     }
     link_timeseries(&run)?;
+    let tables_s = started.elapsed().as_secs_f64();
     let derived = super::job::write_derived(out, log)?;
+    let derived_s = started.elapsed().as_secs_f64() - tables_s;
     let mut manifest = run.manifest();
     manifest["merged_unix_s"] =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()).into();
     manifest["outputs"] = super::job::promised_outputs(out, &derived.plots).into();
     write_atomically(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
-    Ok(MergeSummary { shards: run.shards.len(), variants: derived.variants, ok: derived.ok, spectra_rows })
+    Ok(MergeSummary {
+        shards: run.shards.len(),
+        variants: derived.variants,
+        ok: derived.ok,
+        spectra_rows,
+        tables_s,
+        derived_s,
+    })
 }
 
 /// Each shard's time histories into `OUT/timeseries/`, as `shard-I-of-N_<file>` (hard links where the

@@ -64,13 +64,14 @@ fn transmissibility_plots(
     let labels = column_str(variants, "excitation")?;
     let label_of: BTreeMap<u64, String> = column_u64(variants, "excitation_id")?.into_iter().zip(labels).collect();
     let group_of = groups_by_sex_and_stature(variants)?;
-    // excitation → method → frequency (mHz) → gains over the variants.
+    let sampled = PlotSample::new(variants.height());
+    // excitation → method → frequency (mHz) → gains over the (sampled) variants.
     let mut curves: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
     // excitation → sex and stature band → frequency (mHz) → Welch H1 gains.
     let mut grouped: BTreeMap<u64, BTreeMap<String, BTreeMap<i64, Vec<f64>>>> = BTreeMap::new();
     let mut axis_of: BTreeMap<u64, String> = BTreeMap::new();
     super::batch_tables::SpectraColumns::scan(&out_dir.join("spectra.parquet"), &mut |sp| {
-        for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i)) {
+        for i in (0..sp.len()).filter(|&i| sp.is_head_transmissibility(i) && sampled.keeps(sp.variant_id[i])) {
             let (Some(f), Some(g)) = (sp.freq_hz[i], sp.gain[i]) else { continue };
             let e = excitation_of.get(&sp.variant_id[i]).copied().unwrap_or(0);
             axis_of.insert(e, sp.input_axis[i].clone());
@@ -116,7 +117,7 @@ fn transmissibility_plots(
             chart.layers.push(Layer::Line {
                 points: x.iter().copied().zip(p(50.0)).collect(),
                 colour,
-                label: format!("{m} P50 (n = {n})"),
+                label: format!("{m} P50 (n = {n}{})", sampled.note()),
                 dashed: m == "linearised",
             });
         }
@@ -130,6 +131,43 @@ fn transmissibility_plots(
         }
     }
     Ok(written)
+}
+
+/// The variants whose curves the transmissibility plots hold: all of a run of up to
+/// [`PlotSample::MAX_VARIANTS`], else a deterministic sample of about that many (by a hash of the
+/// variant id), so that drawing a run of 10⁶ variants holds 2·10⁴ curves, not 10⁶. Percentiles of a
+/// 2·10⁴ sample are within ±0.3 percentile points (binomial, 95 %) at P5 and P95.
+struct PlotSample {
+    /// Kept where the id's hash is below this (all kept at `u64::MAX`).
+    threshold: u64,
+    variants: usize,
+}
+
+impl PlotSample {
+    const MAX_VARIANTS: usize = 20_000;
+
+    fn new(variants: usize) -> PlotSample {
+        let fraction = (Self::MAX_VARIANTS as f64 / variants.max(1) as f64).min(1.0);
+        let threshold = if fraction >= 1.0 { u64::MAX } else { (fraction * u64::MAX as f64) as u64 };
+        PlotSample { threshold, variants }
+    }
+
+    fn keeps(&self, variant_id: u64) -> bool {
+        self.threshold == u64::MAX || splitmix64(variant_id) < self.threshold
+    }
+
+    /// What the legend adds where the curves are a sample.
+    fn note(&self) -> String {
+        if self.threshold == u64::MAX { String::new() } else { format!(", a sample of {} variants", self.variants) }
+    }
+}
+
+/// SplitMix64's finaliser (Steele, Lea & Flood 2014): a well-mixed hash of an id.
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e3779b97f4a7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
 }
 
 /// Each variant's group: its sex and ANSUR II stature percentile band (`female P5–P25`), as the
@@ -218,4 +256,20 @@ fn design_space_map(
     let path = folder.join("design_space.svg");
     chart.write(&path)?;
     Ok(Some(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PlotSample;
+
+    #[test]
+    fn plots_of_a_large_run_hold_a_bounded_sample() {
+        let small = PlotSample::new(500);
+        assert!((0..500).all(|id| small.keeps(id)) && small.note().is_empty());
+        let large = PlotSample::new(1_000_000);
+        let kept = (0..1_000_000u64).filter(|&id| large.keeps(id)).count();
+        // Binomial: 20,000 ± 4σ (σ ≈ 140): the hash spreads consecutive ids evenly.
+        assert!((19_440..=20_560).contains(&kept), "{kept} kept");
+        assert!(large.note().contains("a sample of 1000000 variants"));
+    }
 }
