@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod cli;
 pub mod diagnose;
 pub mod excitation;
+pub mod export;
 pub mod gapbench;
 pub mod input;
 pub mod math;

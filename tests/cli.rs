@@ -674,3 +674,20 @@ fn threads_and_quiet_are_options_of_every_command() {
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("--threads") && stderr.contains("1..=4096"), "{stderr}");
 }
+
+/// `export --mjcf` writes the variant as a MuJoCo model (one joint per DOF, a keyframe at its
+/// equilibrium), names what it drops, and refuses a variant the sweep lacks.
+#[test]
+fn a_variant_exports_as_a_mujoco_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = dir.path().join("occupant.xml");
+    let o = ridesweep(&["export", "sweeps/quickstart.toml", "--variant", "1", "--mjcf", xml.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&xml).unwrap();
+    assert!(text.starts_with("<mujoco model=\"quickstart variant 1 (M50)\">"), "{}", &text[..80]);
+    assert_eq!(text.matches("<joint ").count(), 26);
+    assert!(text.contains("<key name=\"equilibrium\" qpos=\""));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("warning: head_in_space"));
+    let o = ridesweep(&["export", "sweeps/quickstart.toml", "--variant", "3", "--mjcf", xml.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--variant 3: the sweep has variants 0–2"));
+}

@@ -72,6 +72,27 @@ pub fn shards(out: &Path, sweep: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `ridesweep export [SWEEP] --variant ID --mjcf FILE`.
+pub fn export_mjcf(sweep: Option<&Path>, variant: u64, mjcf: &Path) -> anyhow::Result<()> {
+    let plan = match sweep {
+        Some(path) => load_sweep(path)?.1,
+        None => parse_sweep("built-in quickstart", QUICKSTART)?.1,
+    };
+    let keys = crate::sweep::variant::expand(&plan);
+    let Some(key) = keys.get(variant as usize) else {
+        anyhow::bail!("--variant {variant}: the sweep has variants 0–{}", keys.len().saturating_sub(1));
+    };
+    let v = crate::sweep::variant::build_variant(&plan, variant, *key)?;
+    let name = format!("{} variant {variant} ({})", plan.name, v.model.subject.label);
+    let exported = crate::export::mjcf::export(&v.model, &v.initial, plan.time_step_s, &name)?;
+    for w in &exported.warnings {
+        log(&format!("warning: {w}"));
+    }
+    crate::output::atomic::write_atomically(mjcf, exported.xml.as_bytes())?;
+    println!("wrote {} ({} warning(s))", mjcf.display(), exported.warnings.len());
+    Ok(())
+}
+
 /// `ridesweep merge OUT`.
 pub fn merge(out: &Path) -> anyhow::Result<()> {
     let merged = crate::sweep::merge::merge(out, &mut |line| log(line))?;

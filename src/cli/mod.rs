@@ -152,6 +152,19 @@ pub enum Command {
         #[arg(long)]
         only: Option<String>,
     },
+    /// Export one variant of a sweep (its subject, posture, seat and features, at its static
+    /// equilibrium) as a MuJoCo model; what MuJoCo cannot express is refused or replaced by its linear
+    /// equivalent, each named on standard error.
+    Export {
+        /// The sweep file (TOML); without one, the built-in quickstart.
+        sweep: Option<PathBuf>,
+        /// The variant id (its row in variants.parquet).
+        #[arg(long, default_value_t = 0)]
+        variant: u64,
+        /// The MJCF file to write.
+        #[arg(long)]
+        mjcf: PathBuf,
+    },
     /// Studies over a finished run's tables, written into OUT/study_<name>/ (Parquet and SVG).
     Study {
         #[command(subcommand)]
@@ -295,6 +308,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Gapbench { file, out, only } => commands::gapbench(&file, &out, only.as_deref()),
         Command::Calibrate { file, out, backend } => commands::calibrate(&file, &out, backend),
         Command::Study { command } => commands::study(command),
+        Command::Export { sweep, variant, mjcf } => commands::export_mjcf(sweep.as_deref(), variant, &mjcf),
         Command::Validate { sweep } => commands::validate(&sweep),
         Command::Model { command: ModelCommand::Show { posture, features, subject, json } } => {
             commands::model_show(&posture, &features, &subject, json)

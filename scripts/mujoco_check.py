@@ -1,0 +1,211 @@
+"""The exported occupant in MuJoCo against ridesweep (issue 17): the two engines check each other.
+
+ridesweep runs seed 001's M50 (erect, high back support) without head-in-space feedback and without
+integral action (the linear variant both engines can express) under 60 s of vertical random vibration
+(0.5-20 Hz, 0.1 m/s^2 r.m.s.: the linear regime), recording the seat input and every sensor at the solver rate; `ridesweep
+export` writes the same variant as MJCF. MuJoCo (development tool: `pip install mujoco`, never a
+dependency of the binary) steps the exported model with RK4 at the same 1 ms step under the same seat
+acceleration, applied as gravity g - a_seat(t) in the seat's frame; the absolute acceleration of each
+sensor site is R * accelerometer + g. Both records go through the same Welch H1 estimator (scipy's
+defaults: periodic Hann, 50 % overlap, mean removed, 10.24 s segments) over the same analysis window;
+the head, chest and pelvis transmissibility of the two engines must agree within 2 % over 0.5-20 Hz.
+(Measured 2026-12-21: 0.14 % at most. At 0.5 m/s^2 the largest difference is 4.6 %, at 19.5 Hz on the
+head, where ridesweep's own time-domain response departs by as much from its linearisation, which
+MuJoCo's linear export follows: that is the nonlinearity of ridesweep's contacts, not a difference of
+the engines.)
+
+    python3 scripts/mujoco_check.py RIDESWEEP_BINARY [--bench]
+
+With --bench it also prints the side-by-side throughput at the step both engines agree at (RK4, 1 ms):
+MuJoCo's `rollout` over 64 copies of the exported occupant on two threads, and ridesweep's batch of 64
+ANSUR II men (its "stepping" figure, set-up excluded), both on two threads of this machine.
+"""
+
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pyarrow.parquet as pq
+from scipy import signal
+
+TOLERANCE = 0.02
+BAND_HZ = (0.5, 20.0)
+SENSORS = ["head", "chest", "pelvis"]
+
+SWEEP = """schema_version = 1
+name = "mujoco_check"
+
+[population]
+subjects = ["M50"]
+
+[seat]
+postures = ["erect_high"]
+
+[model]
+features = ["no_head_in_space"]
+parameters = "no_integral.toml"
+
+[excitation]
+kind = "random_wideband"
+axis = "z"
+band_hz = [0.5, 20.0]
+rms_mps2 = 0.1
+settling_s = 2.0
+phase_in_s = 2.0
+duration_s = 60.0
+seed = 7
+
+[solver]
+time_step_s = 0.001
+precision = "f64"
+
+[output]
+sample_rate_hz = 1000.0
+welch_segment_s = 10.24
+timeseries = true
+
+[output.spectra]
+sensors = ["head", "chest", "pelvis"]
+methods = ["welch_h1"]
+"""
+ANALYSIS_START_S = 4.0
+SEGMENT = 10240
+
+
+def run_ridesweep(binary: str, folder: Path) -> None:
+    (folder / "no_integral.toml").write_text(
+        'source = "mujoco check: integral action off"\n[parameters]\nintegral_rate_per_s = 0.0\n'
+    )
+    (folder / "sweep.toml").write_text(SWEEP)
+    for args in (
+        ["run", "sweep.toml", "--out", "run", "--backend", "cpu"],
+        ["export", "sweep.toml", "--variant", "0", "--mjcf", "occupant.xml"],
+    ):
+        done = subprocess.run([binary, "--quiet", *args], cwd=folder, capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.exit(f"ridesweep {' '.join(args)} failed:\n{done.stderr}")
+
+
+def run_mujoco(xml: Path, seat_accel: np.ndarray) -> dict[str, np.ndarray]:
+    """Absolute accelerations (seat axes) of each sensor site, one row per step."""
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    g = model.opt.gravity.copy()
+    sites = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSORS}
+    sensors = {s: model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{s}_accel")] for s in SENSORS}
+    out = {s: np.empty((len(seat_accel), 3)) for s in SENSORS}
+    for k, a in enumerate(seat_accel):
+        model.opt.gravity[:] = g - a
+        mujoco.mj_step(model, data)
+        for s in SENSORS:
+            rot = data.site_xmat[sites[s]].reshape(3, 3)
+            out[s][k] = rot @ data.sensordata[sensors[s] : sensors[s] + 3] + g
+    return out
+
+
+BENCH_POPULATION = """schema_version = 1
+name = "bench_men"
+[sample]
+source = "ansur2"
+count = 64
+female_fraction = 0.0
+design = "latin_hypercube"
+seed = 3
+truncate = ["M05", "M95"]
+"""
+
+
+def ridesweep_throughput(binary: str, folder: Path, precision: str) -> float:
+    """ridesweep's stepping throughput (occupant-s/s, two threads) over 64 men and 5 s of input."""
+    (folder / "men.toml").write_text(BENCH_POPULATION)
+    sweep = (
+        SWEEP.replace('subjects = ["M50"]', 'file = "men.toml"')
+        .replace("settling_s = 2.0", "settling_s = 0.0")
+        .replace("phase_in_s = 2.0", "phase_in_s = 0.5")
+        .replace("duration_s = 60.0", "duration_s = 5.0")
+        .replace('precision = "f64"', f'precision = "{precision}"')
+        .replace("sample_rate_hz = 1000.0", "sample_rate_hz = 200.0")
+        .replace("welch_segment_s = 10.24", "welch_segment_s = 2.56")
+        .replace("timeseries = true", "timeseries = false")
+    )
+    (folder / "bench.toml").write_text(sweep)
+    done = subprocess.run(
+        [binary, "--threads", "2", "run", "bench.toml", "--out", f"bench_{precision}", "--backend", "cpu"],
+        cwd=folder, capture_output=True, text=True,
+    )
+    found = re.search(r"\(([0-9.]+) occupant-s/s", done.stderr)
+    if done.returncode != 0 or not found:
+        sys.exit(f"ridesweep bench failed:\n{done.stderr}")
+    return float(found.group(1))
+
+
+def mujoco_throughput(xml: Path, batch: int = 64, seconds: float = 5.0) -> float:
+    """MuJoCo's rollout throughput (occupant-s/s, two threads) from the equilibrium, slightly disturbed."""
+    from mujoco import rollout
+
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    datas = [mujoco.MjData(model) for _ in range(2)]
+    mujoco.mj_resetDataKeyframe(model, datas[0], 0)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, datas[0], state0, spec)
+    rng = np.random.default_rng(1)
+    initial = np.tile(state0, (batch, 1))
+    initial[:, 1 + model.nq : 1 + model.nq + model.nv] += 0.01 * rng.standard_normal((batch, model.nv))
+    nstep = int(round(seconds / model.opt.timestep))
+    started = time.perf_counter()
+    rollout.rollout(model, datas, initial, nstep=nstep)
+    return batch * seconds / (time.perf_counter() - started)
+
+
+def h1(x: np.ndarray, y: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    f, pxy = signal.csd(x, y, fs=rate_hz, nperseg=SEGMENT)
+    _, pxx = signal.welch(x, fs=rate_hz, nperseg=SEGMENT)
+    return f, np.abs(pxy / pxx)
+
+
+def main() -> int:
+    binary = str(Path(sys.argv[1]).resolve()) if len(sys.argv) > 1 else "ridesweep"
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        run_ridesweep(binary, folder)
+        series = pq.read_table(next((folder / "run" / "timeseries").glob("*.parquet")))
+        time_s = np.asarray(series.column("time_s"))
+        rate = 1.0 / (time_s[1] - time_s[0])
+        seat = np.stack([np.asarray(series.column(f"seat.accel_{a}_mps2")) for a in "xyz"], axis=1)
+        mj = run_mujoco(folder / "occupant.xml", seat)
+        start = int(round(ANALYSIS_START_S * rate))
+        worst = 0.0
+        print(f"{'sensor':<8} {'f (Hz)':>7} {'ridesweep':>10} {'MuJoCo':>10} {'diff %':>7}")
+        for s in SENSORS:
+            rs_out = np.asarray(series.column(f"{s}.accel_z_mps2"))
+            f, t_rs = h1(seat[start:, 2], rs_out[start:], rate)
+            _, t_mj = h1(seat[start:, 2], mj[s][start:, 2], rate)
+            band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
+            diff = np.abs(t_mj[band] / t_rs[band] - 1.0)
+            worst = max(worst, diff.max())
+            for target in (0.5, 1.0, 2.0, 4.0, 5.0, 8.0, 12.0, 20.0):
+                i = np.argmin(np.abs(f - target))
+                print(f"{s:<8} {f[i]:7.2f} {t_rs[i]:10.4f} {t_mj[i]:10.4f} {100 * (t_mj[i] / t_rs[i] - 1):7.2f}")
+            print(f"{s}: largest difference {100 * diff.max():.2f} % at {f[band][np.argmax(diff)]:.2f} Hz")
+        ok = worst <= TOLERANCE
+        print(f"MuJoCo {mujoco.__version__} against ridesweep: largest difference {100 * worst:.2f} % "
+              f"({'within' if ok else 'outside'} {100 * TOLERANCE:.0f} %)")
+        if "--bench" in sys.argv:
+            mj = mujoco_throughput(folder / "occupant.xml")
+            print(f"{'engine':<24} {'occupant-s/s':>12} {'ratio':>7}   (RK4, 1 ms, 2 threads, batch 64)")
+            print(f"{'MuJoCo ' + mujoco.__version__:<24} {mj:12.1f} {1.0:7.2f}")
+            for precision in ("f64", "f32"):
+                rs = ridesweep_throughput(binary, folder, precision)
+                print(f"{'ridesweep cpu ' + precision:<24} {rs:12.1f} {rs / mj:7.2f}")
+        return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
