@@ -25,6 +25,14 @@ def test_the_quickstart_runs_and_its_tables_open(tmp_path):
     assert run["manifest"]["variants_in_sweep"] == 3
     reopened = ridesweep.open_run(tmp_path / "q")
     assert reopened["metrics"].equals(metrics)
+    # The same sweep in three shards: open_run asks for the merge, which gives the same tables.
+    for i in (1, 2, 3):
+        ridesweep.cli("--quiet", "run", str(ROOT / "sweeps" / "quickstart.toml"), "--out", str(tmp_path / "s"),
+                      "--backend", "cpu", "--shard", f"{i}/3")
+    with pytest.raises(RuntimeError, match="a sharded run, not merged"):
+        ridesweep.open_run(tmp_path / "s")
+    merged = ridesweep.merge(tmp_path / "s")
+    assert merged["metrics"].equals(metrics) and len(merged["manifest"]["shards"]) == 3
 
 
 def test_iso2631_of_a_sine_is_the_weighting_factor(tmp_path):

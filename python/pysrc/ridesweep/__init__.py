@@ -16,7 +16,7 @@ import polars as pl
 from . import _ridesweep
 
 __version__ = _ridesweep.__version__
-__all__ = ["run", "open_run", "iso2631", "population", "model", "diagnose", "cli"]
+__all__ = ["run", "open_run", "merge", "iso2631", "population", "model", "diagnose", "cli"]
 
 PathLike = Union[str, os.PathLike]
 
@@ -47,6 +47,8 @@ def open_run(out: PathLike) -> dict[str, object]:
     that did not finish)."""
     folder = pathlib.Path(out)
     manifest_path = folder / "manifest.json"
+    if not manifest_path.exists() and any(folder.glob("shard-*-of-*")):
+        raise RuntimeError(f"{folder}: a sharded run, not merged: merge(out) (ridesweep merge) writes it as one run")
     if not manifest_path.exists():
         raise RuntimeError(f"{folder}: no manifest.json: not a finished run (resume it with run(..., resume=True))")
     tables: dict[str, object] = {}
@@ -59,6 +61,13 @@ def open_run(out: PathLike) -> dict[str, object]:
     if summary.exists():
         tables["summary"] = json.loads(summary.read_text())
     return tables
+
+
+def merge(out: PathLike) -> dict[str, object]:
+    """Merges the shards of the sharded run in ``out`` into one run there (``ridesweep merge``: refuses
+    shards not done or of different inputs) and returns its tables (see :func:`open_run`)."""
+    cli("--quiet", "merge", str(out))
+    return open_run(out)
 
 
 def iso2631(samples: Union[Sequence[float], Mapping[str, Sequence[float]]], rate_hz: float, *,
