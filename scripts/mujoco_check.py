@@ -16,9 +16,11 @@ the engines.)
 
     python3 scripts/mujoco_check.py RIDESWEEP_BINARY [--bench]
 
-With --bench it also prints the side-by-side throughput at the step both engines agree at (RK4, 1 ms):
-MuJoCo's `rollout` over 64 copies of the exported occupant on two threads, and ridesweep's batch of 64
-ANSUR II men (its "stepping" figure, set-up excluded), both on two threads of this machine.
+With --bench it also finds MuJoCo's largest step (RK4 or implicitfast, 0.5-8 ms) whose head, chest and
+pelvis transmissibility stays within 1 % of MuJoCo's own converged reference (RK4 at 0.25 ms), and
+prints the side-by-side throughput: MuJoCo's `rollout` over 64 copies of the exported occupant at that
+step, and ridesweep's batch of 64 ANSUR II men at its 1 ms RK4 step (its "stepping" figure, set-up
+excluded; 0.14 % from MuJoCo), both on two threads of this machine.
 """
 
 import re
@@ -91,9 +93,14 @@ def run_ridesweep(binary: str, folder: Path) -> None:
             sys.exit(f"ridesweep {' '.join(args)} failed:\n{done.stderr}")
 
 
-def run_mujoco(xml: Path, seat_accel: np.ndarray) -> dict[str, np.ndarray]:
-    """Absolute accelerations (seat axes) of each sensor site, one row per step."""
+def run_mujoco(xml: Path, seat_accel: np.ndarray, step_s: float | None = None,
+               integrator: str = "RK4") -> dict[str, np.ndarray]:
+    """Absolute accelerations (seat axes) of each sensor site, one row per step of `seat_accel` (at the
+    model's step, or at `step_s` with `integrator`)."""
     model = mujoco.MjModel.from_xml_path(str(xml))
+    if step_s is not None:
+        model.opt.timestep = step_s
+        model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     g = model.opt.gravity.copy()
@@ -145,11 +152,13 @@ def ridesweep_throughput(binary: str, folder: Path, precision: str) -> float:
     return float(found.group(1))
 
 
-def mujoco_throughput(xml: Path, batch: int = 64, seconds: float = 5.0) -> float:
+def mujoco_throughput(xml: Path, step_s: float, integrator: str, batch: int = 64, seconds: float = 5.0) -> float:
     """MuJoCo's rollout throughput (occupant-s/s, two threads) from the equilibrium, slightly disturbed."""
     from mujoco import rollout
 
     model = mujoco.MjModel.from_xml_path(str(xml))
+    model.opt.timestep = step_s
+    model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     datas = [mujoco.MjData(model) for _ in range(2)]
     mujoco.mj_resetDataKeyframe(model, datas[0], 0)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -162,6 +171,42 @@ def mujoco_throughput(xml: Path, batch: int = 64, seconds: float = 5.0) -> float
     started = time.perf_counter()
     rollout.rollout(model, datas, initial, nstep=nstep)
     return batch * seconds / (time.perf_counter() - started)
+
+
+def resampled(x: np.ndarray, rate_hz: float, step_s: float) -> np.ndarray:
+    """`x` (sampled at `rate_hz`) at every `step_s`, linearly interpolated (the input holds nothing above
+    20 Hz: the error is below 0.1 % there at a 1 ms grid)."""
+    t = np.arange(len(x)) / rate_hz
+    t_new = np.arange(0.0, t[-1], step_s)
+    return np.stack([np.interp(t_new, t, x[:, a]) for a in range(x.shape[1])], axis=1)
+
+
+def mujoco_step_search(xml: Path, seat: np.ndarray, rate_hz: float) -> list[tuple[str, float, float]]:
+    """For RK4 and implicitfast at steps 0.5-8 ms: the largest difference of the head, chest and pelvis
+    transmissibility from MuJoCo's own converged reference (RK4 at 0.25 ms), or inf where it is unstable."""
+    def response(step_s: float, integrator: str) -> dict[str, np.ndarray] | None:
+        x = resampled(seat, rate_hz, step_s)
+        out = run_mujoco(xml, x, step_s, integrator)
+        start = int(round(ANALYSIS_START_S / step_s))
+        segment = int(round(SEGMENT / rate_hz / step_s))
+        curves = {}
+        for s in SENSORS:
+            if not np.all(np.isfinite(out[s])):
+                return None
+            f, pxy = signal.csd(x[start:, 2], out[s][start:, 2], fs=1 / step_s, nperseg=segment)
+            _, pxx = signal.welch(x[start:, 2], fs=1 / step_s, nperseg=segment)
+            band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
+            curves[s] = np.abs(pxy / pxx)[band]
+        return curves
+
+    reference = response(0.00025, "RK4")
+    rows = []
+    for integrator in ("RK4", "implicitfast"):
+        for step_s in (0.0005, 0.001, 0.002, 0.004, 0.008):
+            got = response(step_s, integrator)
+            error = np.inf if got is None else max(np.abs(got[s] / reference[s] - 1).max() for s in SENSORS)
+            rows.append((integrator, step_s, error))
+    return rows
 
 
 def h1(x: np.ndarray, y: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -198,12 +243,19 @@ def main() -> int:
         print(f"MuJoCo {mujoco.__version__} against ridesweep: largest difference {100 * worst:.2f} % "
               f"({'within' if ok else 'outside'} {100 * TOLERANCE:.0f} %)")
         if "--bench" in sys.argv:
-            mj = mujoco_throughput(folder / "occupant.xml")
-            print(f"{'engine':<24} {'occupant-s/s':>12} {'ratio':>7}   (RK4, 1 ms, 2 threads, batch 64)")
-            print(f"{'MuJoCo ' + mujoco.__version__:<24} {mj:12.1f} {1.0:7.2f}")
+            rows = mujoco_step_search(folder / "occupant.xml", seat, rate)
+            print("MuJoCo's step against its own converged reference (RK4, 0.25 ms), largest difference:")
+            for integrator, step_s, error in rows:
+                shown = "unstable (diverges)" if not error <= 1.0 else f"{100 * error:.2f} %"
+                print(f"  {integrator:<13} {1000 * step_s:4.1f} ms  {shown}")
+            fine = [r for r in rows if r[2] <= 0.01]
+            integrator, step_s, _ = max(fine, key=lambda r: r[1])
+            mj = mujoco_throughput(folder / "occupant.xml", step_s, integrator)
+            print(f"{'engine':<34} {'occupant-s/s':>12} {'ratio':>7}   (2 threads, batch 64)")
+            print(f"{f'MuJoCo {mujoco.__version__}, {integrator} {1000 * step_s:g} ms':<34} {mj:12.1f} {1.0:7.2f}")
             for precision in ("f64", "f32"):
                 rs = ridesweep_throughput(binary, folder, precision)
-                print(f"{'ridesweep cpu ' + precision:<24} {rs:12.1f} {rs / mj:7.2f}")
+                print(f"{f'ridesweep cpu {precision}, RK4 1 ms':<34} {rs:12.1f} {rs / mj:7.2f}")
         return 0 if ok else 1
 
 
