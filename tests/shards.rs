@@ -168,6 +168,9 @@ fn merged_and_sharded_runs_equal_the_unsharded_run_and_changed_inputs_are_named(
     ok(&ridesweep(&["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3"], &[]));
     let why = refused(&ridesweep(&["merge", sharded_s], &[]));
     assert!(why.contains("shard-2-of-3") && why.contains("pop.toml (population.file) changed"), "{why}");
+    // The merged tables are older than shard 2 now: a study refuses them.
+    let why = refused(&ridesweep(&["study", "comfort", sharded_s], &[]));
+    assert!(why.contains("shard 2 of 3 was run again after the merge"), "{why}");
     // A finished shard resumed with other inputs is refused too.
     let why =
         refused(&ridesweep(&["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "1/3", "--resume"], &[]));
