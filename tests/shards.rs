@@ -160,6 +160,19 @@ fn merged_and_sharded_runs_equal_the_unsharded_run_and_changed_inputs_are_named(
         &[("RIDESWEEP_ABORT_AFTER_BATCHES", "1")],
     );
     assert!(!killed.status.success());
+    // Resumed from another working folder, through relative paths: the same files, so it resumes.
+    let o = Command::new(env!("CARGO_BIN_EXE_ridesweep"))
+        .args(["run", "s.toml", "--out", "sharded", "--backend", "cpu", "--shard", "2/3", "--resume"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && stderr.contains("resuming: 1 variant(s) already done"), "{stderr}");
+    let killed = ridesweep(
+        &["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3"],
+        &[("RIDESWEEP_ABORT_AFTER_BATCHES", "1")],
+    );
+    assert!(!killed.status.success());
     let pop = dir.path().join("pop.toml");
     std::fs::write(&pop, std::fs::read_to_string(&pop).unwrap().replace("M95", "M50")).unwrap();
     let why =

@@ -151,6 +151,12 @@ pub struct MergeSummary {
 /// manifest listing the shards). The shard folders stay; the manifest is written last.
 pub fn merge(out: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<MergeSummary> {
     let run = ShardedRun::open(out, false, log)?;
+    // An earlier merge's manifest goes first: a merge killed midway then leaves no manifest, and
+    // studies read the shards themselves rather than a half-replaced set of tables.
+    let old = out.join("manifest.json");
+    if old.exists() {
+        std::fs::remove_file(&old).map_err(|e| anyhow::anyhow!("{}: cannot replace: {e}", old.display()))?;
+    }
     let started = std::time::Instant::now();
     let mut spectra_rows = 0;
     for table in TABLES {

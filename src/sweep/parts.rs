@@ -42,14 +42,21 @@ impl PartStore {
                     id_path.display()
                 )
             })?;
-            let found: RunIdentity =
-                serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", id_path.display()))?;
+            let mut found: RunIdentity = serde_json::from_str(&text).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: {e}: written by an earlier version, or damaged; run again without --resume",
+                    id_path.display()
+                )
+            })?;
             if let Some(why) = identity.inputs.mismatch(&found.inputs, "the interrupted run") {
                 anyhow::bail!(
                     "{}: {why}; a resumed run must read the same inputs: put the file back, or run without --resume to start again",
                     out_dir.display()
                 );
             }
+            // The files are the same (by content); where they were read from may differ (another
+            // working folder) and does not matter.
+            found.inputs.files.iter_mut().zip(&identity.inputs.files).for_each(|(f, now)| f.path.clone_from(&now.path));
             if &found != identity {
                 anyhow::bail!(
                     "{}: the interrupted run in {} is not this one (it was {}; this is {}); run without --resume to start again, or give another --out",
