@@ -60,7 +60,7 @@ pub fn shards(out: &Path, sweep: &str) -> anyhow::Result<()> {
         }
     }
     if not_done.is_empty() {
-        println!("all {count} shards are done");
+        println!("all {count} shards are done; merge them with: ridesweep merge {}", out.display());
     } else {
         println!(
             "{} of {count} not done; rerun them (each resumes its finished batches):\nsbatch --array={} scripts/ridesweep.sbatch {sweep} {} {count}",

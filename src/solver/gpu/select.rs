@@ -86,6 +86,9 @@ fn by_request(adapters: &[AdapterFacts], request: &str) -> Result<usize, String>
             .collect();
         if lines.is_empty() { "there is none".to_string() } else { format!("there are {}", lines.join("; ")) }
     };
+    if request.trim().is_empty() {
+        return Err(format!("--adapter is empty; give an index or part of a name or PCI bus id: {}", listing()));
+    }
     if let Ok(index) = request.trim().parse::<usize>() {
         return if index < adapters.len() {
             Ok(index)
@@ -126,6 +129,7 @@ mod tests {
         let why = select(&adapters, false, Some("7"), None).unwrap_err();
         assert!(why.contains("no adapter 7") && why.contains("2: NVIDIA H100 80GB HBM3 (0000:41:00.0)"), "{why}");
         assert!(select(&adapters, false, Some("radeon"), None).unwrap_err().contains("contains it"));
+        assert!(select(&adapters, false, Some(" "), None).unwrap_err().contains("--adapter is empty"));
     }
 
     #[test]
