@@ -230,6 +230,17 @@ fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
         let out = dir.path().join(format!("{backend:?}"));
         let options = ridesweep::sweep::RunOptions { backend, ..ridesweep::sweep::RunOptions::cpu() };
         ridesweep::sweep::run_job(&plan, &out, &options, &mut |_| {}).unwrap();
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+        if backend != Backend::Cpu {
+            // Every frame comes back today (about 5 s × 200 frames/s × ≥ 40 channels × 4 bytes a
+            // variant): the figure issue 18 will make independent of the record length.
+            let bytes = manifest["device_readback_bytes"].as_u64().expect("a GPU run counts its readback");
+            assert_eq!(manifest["device_readback_variants"], 3);
+            assert!(bytes >= 3 * 1000 * 40 * 4, "{bytes} bytes read back");
+        } else {
+            assert!(manifest.get("device_readback_bytes").is_none());
+        }
         read_parquet(&out.join("metrics.parquet")).unwrap()
     };
     let gpu_backend = match gpu_choice() {

@@ -141,8 +141,8 @@ pub fn run_job(
         return completed_summary(plan, out_dir, &started);
     }
     let job = prepare(plan, out_dir, options, log)?;
-    run_batches(plan, &job, options, log)?;
-    finish(plan, job, out_dir, options, &started, log)
+    let readback = run_batches(plan, &job, options, log)?;
+    finish(plan, job, out_dir, options, &started, &readback, log)
 }
 
 /// When a run started: for its wall time and its manifest.
@@ -279,13 +279,23 @@ fn prepare(
     Ok(job)
 }
 
-/// Runs every batch not yet done: assembles its variants, steps them and writes its part tables.
+/// What the batches run by this process read back from the device: bytes and variants (zero on the CPU).
+#[derive(Default)]
+struct Readback {
+    bytes: u64,
+    variants: usize,
+}
+
+/// Runs every batch not yet done: assembles its variants, steps them and writes its part tables;
+/// returns what the device read back over them.
 fn run_batches(
     plan: &SweepPlan,
     job: &PreparedJob,
     options: &RunOptions,
     log: &mut dyn FnMut(&str),
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Readback> {
+    let readback_before = crate::solver::gpu::device::readback_bytes();
+    let mut variants_run = 0;
     let (keys, parts) = (&job.keys, &job.parts);
     let total: usize = job.batches.iter().map(|r| r.len()).sum();
     let mut progress = Progress::new(total, job.already, options.progress);
@@ -320,6 +330,7 @@ fn run_batches(
         run_s += t_run.elapsed().as_secs_f64();
         write_batch(plan, parts, b, excitation, &motion, &variants, &recordings, &job.seat_variables)?;
         parts.mark_done(b)?;
+        variants_run += variants.len();
         progress.advance(variants.len(), excitation.total_duration_s());
         batches_run += 1;
         if abort_after == Some(batches_run) {
@@ -335,7 +346,7 @@ fn run_batches(
             .sum();
         log(&format!("stepping: {run_s:.2} s wall ({:.1} occupant-s/s over the batches run now)", simulated / run_s));
     }
-    Ok(())
+    Ok(Readback { bytes: crate::solver::gpu::device::readback_bytes() - readback_before, variants: variants_run })
 }
 
 /// Merges the parts into the run's tables, writes the summary, the manifest and the plots, and the
@@ -346,6 +357,7 @@ fn finish(
     out_dir: &Path,
     options: &RunOptions,
     started: &Started,
+    readback: &Readback,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<JobSummary> {
     let parts = &job.parts;
@@ -373,6 +385,11 @@ fn finish(
     // The manifest, which marks the run complete, comes once every output it lists is in place; a run
     // killed before it resumes here (its parts are all done).
     let mut manifest = manifest(plan, &job, options, started, &summary)?;
+    if !job.on_cpu() {
+        // Over the batches this process ran (a resumed run's earlier batches are not in it).
+        manifest["device_readback_bytes"] = readback.bytes.into();
+        manifest["device_readback_variants"] = readback.variants.into();
+    }
     manifest["outputs"] = promised_outputs(out_dir, plots).into();
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     job.parts.remove()?;

@@ -27,6 +27,15 @@ pub enum GpuError {
     Unwritten { variant: usize, step: usize, count: usize },
 }
 
+/// Bytes this process has read back from devices (every readback goes through [`read_buffer`]); a run
+/// records the difference over its batches as its manifest's `device_readback_bytes`.
+static READBACK_BYTES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// The bytes read back from devices by this process so far.
+pub fn readback_bytes() -> u64 {
+    READBACK_BYTES.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Maps a readback buffer once `submission` has completed (later submissions may still run) and copies
 /// it out as f32.
 pub fn read_buffer(
@@ -46,6 +55,7 @@ pub fn read_buffer(
         .map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
     let data = {
         let view = buffer.get_mapped_range(..).map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
+        READBACK_BYTES.fetch_add(view.len() as u64, std::sync::atomic::Ordering::Relaxed);
         bytemuck::cast_slice::<u8, f32>(&view).to_vec()
     };
     buffer.unmap();
