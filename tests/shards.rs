@@ -2,6 +2,9 @@
 //! run's tables and studies; a single shard is studied only when asked; a changed input file (the
 //! population file here) is refused by name by `--resume` and by `merge`.
 
+mod common;
+
+use common::ReplaceOnce;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -65,15 +68,7 @@ fn assert_same_study(a: &Path, b: &Path) -> usize {
 fn sweep_with_population(dir: &Path) -> PathBuf {
     std::fs::write(dir.join("pop.toml"), "schema_version = 1\nname = \"two\"\npercentiles = [\"F05\", \"M95\"]\n")
         .unwrap();
-    let text = r#"schema_version = 1
-name = "sharded"
-
-[population]
-file = "pop.toml"
-
-[seat]
-postures = ["erect_high"]
-
+    let design = r#"
 [seat.design]
 kind = "morris"
 trajectories = 2
@@ -83,27 +78,9 @@ seed = 3
 [seat.design.variables]
 buttock_stiffness_n_per_m = { min = 20000.0, max = 80000.0, scale = "log" }
 backrest_angle_deg = { min = 6.0, max = 20.0 }
-
-[excitation]
-kind = "random_wideband"
-axis = "z"
-band_hz = [0.5, 20.0]
-rms_mps2 = 1.0
-settling_s = 0.0
-phase_in_s = 1.0
-duration_s = 4.0
-seed = 5
-
-[solver]
-time_step_s = 0.001
-precision = "f64"
-batch_variants = 1
-
-[output]
-sample_rate_hz = 200.0
-welch_segment_s = 2.0
-timeseries = false
 "#;
+    let text =
+        common::short_sweep("", design, "batch_variants = 1").replace_once("subjects = []", "file = \"pop.toml\"");
     let sweep = dir.join("s.toml");
     std::fs::write(&sweep, text).unwrap();
     sweep

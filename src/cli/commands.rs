@@ -119,7 +119,7 @@ pub fn info() -> anyhow::Result<()> {
         println!(
             "{i}: {}{} — {:?}, {:?}, driver {}; max storage binding {} MiB, max workgroups per dimension {}",
             a.name,
-            if a.pci_bus_id.is_empty() { String::new() } else { format!(" at {}", a.pci_bus_id) },
+            if a.facts.pci_bus_id.is_empty() { String::new() } else { format!(" at {}", a.facts.pci_bus_id) },
             a.device_type,
             a.backend,
             a.driver.trim(),
@@ -127,23 +127,14 @@ pub fn info() -> anyhow::Result<()> {
             a.max_compute_workgroups_per_dimension
         );
     }
-    use crate::solver::gpu::select::{AdapterFacts, request, select};
-    let facts: Vec<AdapterFacts> = adapters
-        .iter()
-        .map(|a| AdapterFacts {
-            name: a.name.clone(),
-            cpu: a.device_type == wgpu::DeviceType::Cpu,
-            pci_bus_id: a.pci_bus_id.clone(),
-        })
-        .collect();
-    let visible = std::env::var("CUDA_VISIBLE_DEVICES").ok();
-    match select(&facts, false, request().as_deref(), visible.as_deref()) {
-        Ok((i, why)) if !facts[i].cpu => println!(
+    let facts: Vec<_> = adapters.iter().map(|a| a.facts.clone()).collect();
+    match crate::solver::gpu::select::choose(&facts, false) {
+        Ok(Some((i, why))) if !facts[i].cpu => println!(
             "--backend auto would run on adapter {i}, the GPU \"{}\"{}",
             facts[i].name,
             why.map_or(String::new(), |w| format!(" ({w})"))
         ),
-        Err(message) if !message.is_empty() => println!("--backend gpu would fail: {message}"),
+        Err(message) => println!("--backend gpu would fail: {message}"),
         _ => println!(
             "--backend auto would run the CPU solver ({} threads){}",
             rayon::current_num_threads(),

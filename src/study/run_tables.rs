@@ -37,9 +37,7 @@ impl RunTables {
         })?;
         let manifest: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", manifest_path.display()))?;
-        if manifest["merged_unix_s"].is_u64() {
-            Self::check_merge_current(dir, &manifest)?;
-        }
+        crate::sweep::merge::check_merge_current(dir, &manifest)?;
         if let Some(shard) = manifest["shard"].as_str() {
             let what = format!("{}: this is shard {shard} of a sharded run", dir.display());
             if !allow_partial {
@@ -52,28 +50,6 @@ impl RunTables {
         let variants = read_parquet(&dir.join("variants.parquet"))?;
         let metrics = read_parquet(&dir.join("metrics.parquet"))?;
         Self::new(dir, variants, metrics, manifest, vec![dir.join("spectra.parquet")])
-    }
-
-    /// A merged run whose shards were run again after the merge is stale: refused, saying so. Each
-    /// shard's manifest is compared with what the merge recorded of it (its end time and wall time).
-    fn check_merge_current(dir: &Path, merged: &serde_json::Value) -> anyhow::Result<()> {
-        let Some(recorded) = merged["shards"].as_array() else { return Ok(()) };
-        let count = merged["shard_count"].as_u64().unwrap_or(recorded.len() as u64) as usize;
-        for then in recorded {
-            let Some((index, _)) = then["shard"].as_str().and_then(|s| s.split_once('/')) else { continue };
-            let Ok(index) = index.parse::<usize>() else { continue };
-            let folder = dir.join(crate::sweep::job::Shard { index, count }.folder());
-            let Ok(text) = std::fs::read_to_string(folder.join("manifest.json")) else { continue };
-            let now: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-            if now["end_unix_s"] != then["end_unix_s"] || now["wall_s"] != then["wall_s"] {
-                anyhow::bail!(
-                    "{}: shard {index} of {count} was run again after the merge, so the merged tables are stale; run `ridesweep merge {}` again",
-                    dir.display(),
-                    dir.display()
-                );
-            }
-        }
-        Ok(())
     }
 
     /// The shards of the run in `dir`, stacked.

@@ -135,10 +135,11 @@ pub fn run_job(
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the output folder: {e}", out_dir.display()))?;
     if options.resume && !out_dir.join(".parts").exists() && out_dir.join("manifest.json").exists() {
-        check_inputs_unchanged(plan, out_dir)?;
-        complete_derived_outputs(out_dir, log)?;
+        let manifest = read_manifest(out_dir)?;
+        check_inputs_unchanged(plan, out_dir, &manifest)?;
+        complete_derived_outputs(out_dir, &manifest, log)?;
         log(&format!("{}: the run is already complete; nothing to resume", out_dir.display()));
-        return completed_summary(plan, out_dir, &started);
+        return Ok(completed_summary(plan, &manifest, &started));
     }
     let job = prepare(plan, out_dir, options, log)?;
     let readback = run_batches(plan, &job, options, log)?;
@@ -180,9 +181,11 @@ pub(super) fn promised_outputs(out_dir: &Path, plots: &[std::path::PathBuf]) -> 
 /// A complete run whose plots are missing (deleted, or killed while they were drawn by a version that
 /// wrote the manifest first) has them redrawn from its tables; a missing table or summary is an error
 /// that says how to get it back.
-fn complete_derived_outputs(out_dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<()> {
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json"))?)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", out_dir.join("manifest.json").display()))?;
+fn complete_derived_outputs(
+    out_dir: &Path,
+    manifest: &serde_json::Value,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<()> {
     let listed: Vec<String> = match manifest["outputs"].as_array() {
         Some(list) => list.iter().filter_map(|v| v.as_str().map(str::to_string)).collect(),
         None => promised_outputs(out_dir, &[]),
@@ -204,13 +207,17 @@ fn complete_derived_outputs(out_dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow
     Ok(())
 }
 
+/// The `manifest.json` of the run in `folder`.
+pub(super) fn read_manifest(folder: &Path) -> anyhow::Result<serde_json::Value> {
+    let path = folder.join("manifest.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
 /// A finished run resumed with inputs that differ from those its manifest records is refused, naming
 /// the file: its tables are not this sweep's.
-fn check_inputs_unchanged(plan: &SweepPlan, out_dir: &Path) -> anyhow::Result<()> {
-    let path = out_dir.join("manifest.json");
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    let recorded = super::inputs::RunInputs::from_manifest(&manifest);
+fn check_inputs_unchanged(plan: &SweepPlan, out_dir: &Path, manifest: &serde_json::Value) -> anyhow::Result<()> {
+    let recorded = super::inputs::RunInputs::from_manifest(manifest);
     if let Some(why) = recorded.and_then(|r| plan.inputs.mismatch(&r, "the finished run")) {
         anyhow::bail!(
             "{}: {why}; its tables are not this sweep's: run without --resume to compute them again",
@@ -221,16 +228,15 @@ fn check_inputs_unchanged(plan: &SweepPlan, out_dir: &Path) -> anyhow::Result<()
 }
 
 /// The summary of a run that is already complete, from its manifest.
-fn completed_summary(plan: &SweepPlan, out_dir: &Path, started: &Started) -> anyhow::Result<JobSummary> {
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json"))?)?;
+fn completed_summary(plan: &SweepPlan, manifest: &serde_json::Value, started: &Started) -> JobSummary {
     let count = |k: &str| manifest["status_counts"][k].as_u64().unwrap_or(0) as usize;
-    Ok(JobSummary {
+    JobSummary {
         variants: count("ok") + count("unstable"),
         ok: count("ok"),
         unstable: count("unstable"),
         simulated_s_per_variant: plan.max_duration_s(),
         wall_s: started.at.elapsed().as_secs_f64(),
-    })
+    }
 }
 
 /// Expands the plan into this shard's batches, opens the backend and the part store (resuming where
@@ -280,7 +286,6 @@ fn prepare(
 }
 
 /// What the batches run by this process read back from the device: bytes and variants (zero on the CPU).
-#[derive(Default)]
 struct Readback {
     bytes: u64,
     variants: usize,

@@ -8,6 +8,7 @@
 
 use super::inputs::RunInputs;
 use super::job::Shard;
+use super::job::read_manifest;
 use super::parts::TABLES;
 use super::shards::ShardState;
 use crate::output::atomic::write_atomically;
@@ -129,10 +130,24 @@ impl ShardedRun {
     }
 }
 
-fn read_manifest(folder: &Path) -> anyhow::Result<serde_json::Value> {
-    let path = folder.join("manifest.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+/// A merged run (`merged`, its manifest) whose shards were run again after the merge is stale: an
+/// error saying so. Each shard's manifest is compared with what the merge recorded of it (its end and
+/// wall time).
+pub fn check_merge_current(out: &Path, merged: &serde_json::Value) -> anyhow::Result<()> {
+    let Some(recorded) = merged["shards"].as_array() else { return Ok(()) };
+    let Some(count) = merged["shard_count"].as_u64().map(|n| n as usize) else { return Ok(()) };
+    for then in recorded {
+        let Some(index) = then["shard"].as_str().and_then(|s| s.split_once('/')?.0.parse().ok()) else { continue };
+        let Ok(now) = read_manifest(&out.join(Shard { index, count }.folder())) else { continue };
+        if now["end_unix_s"] != then["end_unix_s"] || now["wall_s"] != then["wall_s"] {
+            anyhow::bail!(
+                "{}: shard {index} of {count} was run again after the merge, so the merged tables are stale; run `ridesweep merge {}` again",
+                out.display(),
+                out.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// What `merge` did.

@@ -54,9 +54,9 @@ impl PartStore {
                     out_dir.display()
                 );
             }
-            // The files are the same (by content); where they were read from may differ (another
-            // working folder) and does not matter.
-            found.inputs.files.iter_mut().zip(&identity.inputs.files).for_each(|(f, now)| f.path.clone_from(&now.path));
+            // The inputs are the same by content (where they were read from may differ: another
+            // working folder); the rest of the identity must be equal.
+            found.inputs = identity.inputs.clone();
             if &found != identity {
                 anyhow::bail!(
                     "{}: the interrupted run in {} is not this one (it was {}; this is {}); run without --resume to start again, or give another --out",

@@ -28,8 +28,8 @@ pub struct AdapterSummary {
     pub device_type: wgpu::DeviceType,
     pub backend: wgpu::Backend,
     pub driver: String,
-    /// `bus:device.function`, or empty where the driver does not say.
-    pub pci_bus_id: String,
+    /// What adapter selection reads of it (name, CPU type, PCI bus id).
+    pub facts: select::AdapterFacts,
     pub max_storage_buffer_binding_size: u64,
     pub max_compute_workgroups_per_dimension: u32,
 }
@@ -50,11 +50,11 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
             let info = a.get_info();
             let limits = a.limits();
             AdapterSummary {
+                facts: select::AdapterFacts::from(&info),
                 name: info.name,
                 device_type: info.device_type,
                 backend: info.backend,
                 driver: format!("{} {}", info.driver, info.driver_info),
-                pci_bus_id: info.device_pci_bus_id,
                 max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
                 max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
             }
@@ -68,23 +68,12 @@ pub fn open_device(
     choice: AdapterChoice,
 ) -> Result<(wgpu::AdapterInfo, wgpu::Limits, wgpu::Device, wgpu::Queue), GpuError> {
     let adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN));
-    let facts: Vec<select::AdapterFacts> = adapters
-        .iter()
-        .map(|a| {
-            let info = a.get_info();
-            select::AdapterFacts {
-                name: info.name,
-                cpu: info.device_type == wgpu::DeviceType::Cpu,
-                pci_bus_id: info.device_pci_bus_id,
-            }
-        })
-        .collect();
+    let facts: Vec<select::AdapterFacts> = adapters.iter().map(|a| select::AdapterFacts::from(&a.get_info())).collect();
     let software = choice == AdapterChoice::Software;
-    let cuda_visible = std::env::var("CUDA_VISIBLE_DEVICES").ok();
-    let (index, why) = match select::select(&facts, software, select::request().as_deref(), cuda_visible.as_deref()) {
-        Ok(found) => found,
-        Err(message) if !message.is_empty() => return Err(GpuError::Selection { message }),
-        Err(_) => {
+    let (index, why) = match select::choose(&facts, software) {
+        Ok(Some(found)) => found,
+        Err(message) => return Err(GpuError::Selection { message }),
+        Ok(None) => {
             return Err(match facts.iter().find(|a| a.cpu) {
                 Some(a) if !software => GpuError::CpuAdapterRefused { name: a.name.clone(), device_type: "Cpu".into() },
                 _ if software => GpuError::NoAdapter { detail: " of CPU type (Mesa lavapipe)".into() },

@@ -33,44 +33,62 @@ pub struct AdapterFacts {
     pub pci_bus_id: String,
 }
 
+impl From<&wgpu::AdapterInfo> for AdapterFacts {
+    fn from(info: &wgpu::AdapterInfo) -> AdapterFacts {
+        AdapterFacts {
+            name: info.name.clone(),
+            cpu: info.device_type == wgpu::DeviceType::Cpu,
+            pci_bus_id: info.device_pci_bus_id.clone(),
+        }
+    }
+}
+
+/// The adapter this process opens: [`select`] with this process's `--adapter` request and its
+/// `CUDA_VISIBLE_DEVICES`.
+pub fn choose(adapters: &[AdapterFacts], software: bool) -> Result<Option<(usize, Option<String>)>, String> {
+    let visible = std::env::var("CUDA_VISIBLE_DEVICES").ok();
+    select(adapters, software, request().as_deref(), visible.as_deref())
+}
+
 /// The adapter to open out of `adapters` (in enumeration order) for a software (`software`) or real
-/// GPU run, given the `--adapter` request and `CUDA_VISIBLE_DEVICES`; with a line saying why where the
-/// choice was not simply the first. `Err` says what was asked and what there is.
+/// GPU run, given the `--adapter` request and `CUDA_VISIBLE_DEVICES`, with a line saying why where the
+/// choice was not simply the first; `None` where no adapter of the kind is there. `Err` says what was
+/// asked and what there is.
 pub fn select(
     adapters: &[AdapterFacts],
     software: bool,
     request: Option<&str>,
     cuda_visible: Option<&str>,
-) -> Result<(usize, Option<String>), String> {
+) -> Result<Option<(usize, Option<String>)>, String> {
     if let Some(request) = request {
-        return by_request(adapters, request).map(|i| (i, Some(format!("--adapter {request}"))));
+        return by_request(adapters, request).map(|i| Some((i, Some(format!("--adapter {request}")))));
     }
     let fitting: Vec<usize> = (0..adapters.len()).filter(|&i| adapters[i].cpu == software).collect();
-    let Some(&first) = fitting.first() else { return Err(String::new()) };
+    let Some(&first) = fitting.first() else { return Ok(None) };
     let Some(visible) = cuda_visible.map(str::trim).filter(|v| !v.is_empty() && !software) else {
-        return Ok((first, None));
+        return Ok(Some((first, None)));
     };
     let listed: Vec<&str> = visible.split(',').map(str::trim).collect();
     if fitting.len() <= listed.len() {
-        return Ok((first, None));
+        return Ok(Some((first, None)));
     }
     let mut by_bus = fitting.clone();
     by_bus.sort_by(|a, b| adapters[*a].pci_bus_id.cmp(&adapters[*b].pci_bus_id));
     match listed[0].parse::<usize>() {
-        Ok(k) if k < by_bus.len() => Ok((
+        Ok(k) if k < by_bus.len() => Ok(Some((
             by_bus[k],
             Some(format!("CUDA_VISIBLE_DEVICES={visible}: GPU {k} of {} in PCI bus order", by_bus.len())),
-        )),
+        ))),
         Ok(k) => Err(format!(
             "CUDA_VISIBLE_DEVICES={visible} names GPU {k}, but Vulkan sees {} GPU(s); give --adapter",
             by_bus.len()
         )),
-        Err(_) => Ok((
+        Err(_) => Ok(Some((
             first,
             Some(format!(
                 "CUDA_VISIBLE_DEVICES={visible} names no index (a UUID cannot be matched through Vulkan): the first GPU; give --adapter to choose"
             )),
-        )),
+        ))),
     }
 }
 
@@ -123,9 +141,9 @@ mod tests {
     #[test]
     fn the_requested_adapter_wins() {
         let adapters = node();
-        assert_eq!(select(&adapters, false, Some("3"), Some("0")).unwrap().0, 3);
-        assert_eq!(select(&adapters, false, Some("81:00"), None).unwrap().0, 3);
-        assert_eq!(select(&adapters, true, Some("LLVMpipe"), None).unwrap().0, 1);
+        assert_eq!(select(&adapters, false, Some("3"), Some("0")).unwrap().unwrap().0, 3);
+        assert_eq!(select(&adapters, false, Some("81:00"), None).unwrap().unwrap().0, 3);
+        assert_eq!(select(&adapters, true, Some("LLVMpipe"), None).unwrap().unwrap().0, 1);
         let why = select(&adapters, false, Some("7"), None).unwrap_err();
         assert!(why.contains("no adapter 7") && why.contains("2: NVIDIA H100 80GB HBM3 (0000:41:00.0)"), "{why}");
         assert!(select(&adapters, false, Some("radeon"), None).unwrap_err().contains("contains it"));
@@ -136,17 +154,17 @@ mod tests {
     fn a_scheduler_binding_picks_the_card_in_pci_bus_order() {
         let adapters = node();
         // Unconfined: all three GPUs enumerate; GPU 1 in bus order is 0000:81:00.0 (adapter 3).
-        assert_eq!(select(&adapters, false, None, Some("1")).unwrap().0, 3);
-        assert_eq!(select(&adapters, false, None, Some("0,1")).unwrap().0, 2);
-        assert_eq!(select(&adapters, false, None, None).unwrap().0, 0);
+        assert_eq!(select(&adapters, false, None, Some("1")).unwrap().unwrap().0, 3);
+        assert_eq!(select(&adapters, false, None, Some("0,1")).unwrap().unwrap().0, 2);
+        assert_eq!(select(&adapters, false, None, None).unwrap().unwrap().0, 0);
         assert!(select(&adapters, false, None, Some("5")).unwrap_err().contains("names GPU 5"));
-        let (i, why) = select(&adapters, false, None, Some("GPU-8f2c")).unwrap();
+        let (i, why) = select(&adapters, false, None, Some("GPU-8f2c")).unwrap().unwrap();
         assert!(i == 0 && why.unwrap().contains("UUID"));
         // Confined by the cgroup: only the task's card enumerates, whatever its number.
         let confined = vec![node()[2].clone()];
-        assert_eq!(select(&confined, false, None, Some("2")).unwrap().0, 0);
+        assert_eq!(select(&confined, false, None, Some("2")).unwrap().unwrap().0, 0);
         // The software adapter ignores the binding.
-        assert_eq!(select(&adapters, true, None, Some("1")).unwrap().0, 1);
-        assert_eq!(select(&[], false, None, None), Err(String::new()));
+        assert_eq!(select(&adapters, true, None, Some("1")).unwrap().unwrap().0, 1);
+        assert_eq!(select(&[], false, None, None), Ok(None));
     }
 }
