@@ -1,7 +1,7 @@
 //! CPU solver throughput: occupant-seconds simulated per wall-clock second at the default time step,
 //! on 1 and 2 threads, and floating-point operations per step counted with `FlopCounter`.
 //!
-//! Run with `cargo bench --bench throughput`. Ratios measured in one run are what to compare (the
+//! Run with `cargo bench --bench throughput` (`BENCH_ONLY=readback` for the GPU readback section alone). Ratios measured in one run are what to compare (the
 //! machines are shared and noisy).
 
 use ridesweep::excitation::RandomWideband;
@@ -38,7 +38,7 @@ fn gpu_peak_f32_gflops(name: &str) -> Option<f64> {
     table.iter().find(|(key, _)| name.contains(key)).map(|(_, peak)| *peak)
 }
 
-/// Occupant-seconds per second at batch sizes 1, 64, 1,024 and 16,384 on the CPU (f32 lanes) and on every
+/// Occupant-seconds per second at batch sizes 1, 64, 1,024 and 16,384 (and 131,072 on a real GPU) on the CPU (f32 lanes) and on every
 /// GPU adapter present (the software adapter included), each batch through the same seat motion; on a
 /// real GPU at workgroup sizes 32 to 256; each GPU run with frames, with frames and the metrics'
 /// weighted signals accumulated in the kernel (what a sweep runs), and with those signals alone.
@@ -68,7 +68,9 @@ fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
     }
     println!("batch sizes (occupant-seconds per measurement fixed, so simulated time shrinks as the batch grows):");
     for (name, ctx, peak, occupant_seconds) in &mut backends {
-        for batch in [1usize, 64, 1024, 16384] {
+        // A real GPU goes on to 131,072 (issue 18's largest batch); lavapipe stops at 16,384.
+        let largest = if *occupant_seconds > 1000.0 { 131_072 } else { 16_384 };
+        for batch in [1usize, 64, 1024, 16384, 131_072].into_iter().filter(|b| *b <= largest) {
             let seconds = (*occupant_seconds / batch as f64).clamp(0.05, 10.0);
             let excitation = RandomWideband::vertical(1.0, 0.0, seconds, 1);
             let base = excitation.sample(h).base_motion(model.gravity_mps2);
@@ -117,9 +119,70 @@ fn batch_sizes(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
     println!("f32 peak of this CPU: {cpu_peak:.0} GFLOP/s");
 }
 
+/// Bytes read back per variant and throughput of a sweep's reductions (streamed ISO 2631-1 values,
+/// the seat force's and efforts' moments, Welch spectra of every spectral channel at the 40 bins of
+/// 0.5–20 Hz with 2 s segments) at records of 20 s and 120 s, without frames and with them (20 s), on
+/// every GPU adapter: without frames the readback does not grow with the record (issue 18).
+fn readback_by_record_length(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f64>) {
+    use ridesweep::metrics::streaming::{SpectraStream, StreamPlan};
+    use ridesweep::solver::gpu::{AdapterChoice, GpuContext, device::readback_bytes};
+    use ridesweep::solver::request::BatchRequest;
+    let h = DEFAULT_TIME_STEP_S;
+    let contexts: Vec<(GpuContext, usize)> = [(AdapterChoice::Gpu, 16_384), (AdapterChoice::Software, 8)]
+        .into_iter()
+        .filter_map(|(choice, batch)| GpuContext::new(choice).ok().map(|c| (c, batch)))
+        .collect();
+    println!("readback per variant with the sweep's reductions (records of 20 s and 120 s):");
+    for (ctx, batch) in &contexts {
+        let variants: Vec<_> = (0..*batch).map(|_| (model.clone(), eq.clone())).collect();
+        for (seconds, frames) in [(20.0, false), (120.0, false), (20.0, true)] {
+            let excitation = RandomWideband::vertical(1.0, 1.0, seconds - 1.0, 1);
+            let motion = excitation.sample(h);
+            let base = motion.base_motion(model.gravity_mps2);
+            let samples = motion.analysis_start / 5..(base.len() - 1).div_ceil(5);
+            let spectra = SpectraStream {
+                input_axis: 2,
+                start_sample: samples.start,
+                segment_len: 400,
+                bins: (1..=40).collect(),
+                sensors: None,
+            };
+            let plan = StreamPlan {
+                spectra: Some(spectra),
+                moments: true,
+                ..StreamPlan::seat_weighted(&["head", "pelvis"], samples)
+            };
+            let request = BatchRequest {
+                variants: &variants,
+                base: &base,
+                time_step_s: h,
+                decimation: 5,
+                stream: Some(&plan),
+                frames,
+            };
+            let before = readback_bytes();
+            let t = Instant::now();
+            let recs = ctx.run_request(&request).expect("GPU run");
+            let wall = t.elapsed().as_secs_f64();
+            assert!(recs.iter().all(|r| r.status == ridesweep::solver::VariantStatus::Ok && r.reduced.is_some()));
+            let per_variant = (readback_bytes() - before) as f64 / *batch as f64;
+            println!(
+                "  {:<40} batch {batch:>6}, {seconds:>5.0} s, frames {frames:<5}: {per_variant:>12.0} bytes per variant, {:>10.1} occupant-s/s",
+                ctx.info.name,
+                *batch as f64 * seconds / wall
+            );
+        }
+    }
+}
+
 fn main() {
     let model = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &EhmParameters::default()).unwrap();
     let eq = solve_equilibrium(&model).unwrap().state;
+    // `BENCH_ONLY=readback cargo bench --bench throughput`: the readback section alone.
+    if std::env::var("BENCH_ONLY").as_deref() == Ok("readback") {
+        readback_by_record_length(&model, &eq);
+        return;
+    }
     let h = DEFAULT_TIME_STEP_S;
     let seconds = 10.0;
     let excitation = RandomWideband::vertical(1.0, 1.0, seconds - 1.0, 1);
@@ -197,6 +260,7 @@ fn main() {
     let solo_rate = seconds / t.elapsed().as_secs_f64();
     println!("one variant, scalar f64, 1 thread: {solo_rate:.1} occupant-s/s ({:.0}× real time)", solo_rate);
     batch_sizes(&model, &eq, flops_per_step);
+    readback_by_record_length(&model, &eq);
     let r = |t, p| rates.iter().find(|((a, b), _)| *a == t && *b == p).unwrap().1;
     println!(
         "2-thread / 1-thread speed-up: f64 {:.2}×, f32 {:.2}×",

@@ -34,6 +34,8 @@
 struct Inertia { a: mat3x3<f32>, b: mat3x3<f32>, c: mat3x3<f32> }
 struct Motion { ang: vec3<f32>, lin: vec3<f32> }
 struct Force { ang: vec3<f32>, lin: vec3<f32> }
+const TAU: f32 = 6.2831853;
+
 struct Base { accel: vec3<f32>, ang_vel: vec3<f32>, ang_acc: vec3<f32>, gravity: vec3<f32> }
 
 var<private> variant: u32;
@@ -462,7 +464,7 @@ fn write_frame(sample: u32, b: Base) {
 fn weighting_coeff(s: u32, k: u32) -> f32 { return param(header.param_reduced + s * COEFF_FLOATS + k); }
 
 // Accumulator slot k of streamed signal s.
-fn rw(s: u32, k: u32) -> u32 { return kw(header.n_controllers, 0u) + s * ACC_FLOATS + k; }
+fn rw(s: u32, k: u32) -> u32 { return header.work_streamed + s * ACC_FLOATS + k; }
 
 // Weights and accumulates every streamed signal's sample of this frame; the first sample of the window
 // starts the filters and sums from zero (metrics/streaming.rs `StreamPlan`).
@@ -507,6 +509,139 @@ fn reduce(first: bool, b: Base) {
         set1(rw(s, ACC_PEAK), acc.peak);
         set1(rw(s, ACC_EXP_SQ), acc.exp_sq);
         set1(rw(s, ACC_MTVV_EXP), acc.mtvv);
+    }
+}
+
+// A recorded channel of the frame in frame slot `fs` (the dispatch's sample, or slot 0 when the
+// frames are not kept: the reductions read the frame just written).
+fn frame_value(fs: u32, ch: u32) -> f32 {
+    return frames[(fs * header.n_channels + ch) * header.n_variants + variant];
+}
+
+// The periodic Hann window's DFT at bin k of n (metrics/reduction.rs `hann_dft`).
+fn hann_dft(k: u32, n: u32) -> f32 {
+    let r = k % n;
+    if r == 0u {
+        return 0.5 * f32(n);
+    }
+    if r == 1u || r == n - 1u {
+        return -0.25 * f32(n);
+    }
+    return 0.0;
+}
+
+// Workspace slots of the spectra (solver/gpu/layout.rs `WorkLayout`): open segment a's input DFT at
+// bin j, channel c's, their sums; the power sums per bin and channel. Complex values take two slots.
+fn sx_open(a: u32, j: u32) -> u32 { return header.work_spec_open_x + 2u * (a * header.spec_bins + j); }
+fn sy_open(a: u32, c: u32, j: u32) -> u32 {
+    return header.work_spec_open_y + 2u * ((a * header.spec_channels + c) * header.spec_bins + j);
+}
+fn sx_sum(a: u32) -> u32 { return header.work_spec_sum_x + a; }
+fn sy_sum(a: u32, c: u32) -> u32 { return header.work_spec_sum_y + a * header.spec_channels + c; }
+fn s_pxx(j: u32) -> u32 { return header.work_spec_pxx + j; }
+fn s_pyy(c: u32, j: u32) -> u32 { return header.work_spec_pyy + c * header.spec_bins + j; }
+fn s_pxy(c: u32, j: u32) -> u32 { return header.work_spec_pxy + 2u * (c * header.spec_bins + j); }
+fn w2(slot: u32) -> vec2<f32> { return vec2<f32>(w1(slot), w1(slot + 1u)); }
+fn set2(slot: u32, x: vec2<f32>) { set1(slot, x.x); set1(slot + 1u, x.y); }
+
+// Closes the segment of slot a: its mean removed (x̄·W(k)), its products added to the power sums
+// (metrics/reduction.rs `SegmentSpectra::close`).
+fn close_segment(a: u32) {
+    let n = header.spec_segment_len;
+    for (var j = 0u; j < header.spec_bins; j++) {
+        let w = hann_dft(topology[header.topo_spec_bins + j], n) / f32(n);
+        let x = w2(sx_open(a, j)) - vec2<f32>(w * w1(sx_sum(a)), 0.0);
+        set1(s_pxx(j), w1(s_pxx(j)) + dot(x, x));
+        for (var c = 0u; c < header.spec_channels; c++) {
+            let y = w2(sy_open(a, c, j)) - vec2<f32>(w * w1(sy_sum(a, c)), 0.0);
+            set1(s_pyy(c, j), w1(s_pyy(c, j)) + dot(y, y));
+            set2(s_pxy(c, j), w2(s_pxy(c, j)) + vec2<f32>(x.x * y.x + x.y * y.y, x.x * y.y - x.y * y.x));
+        }
+    }
+}
+
+// Adds sample `rel` (from the first analysed sample) of the seat input and the spectral channels to
+// every Welch segment that holds it (metrics/reduction.rs `SegmentSpectra::push`).
+fn reduce_spectra(rel: u32, fs: u32, b: Base) {
+    let n = header.spec_segment_len;
+    let hop = header.spec_hop;
+    let axis = header.spec_input_axis;
+    var input = 0.0;
+    if axis < 3u {
+        input = b.accel[axis];
+    } else {
+        input = b.ang_acc[axis - 3u];
+    }
+    var first = 0u;
+    if rel + 1u > n {
+        first = (rel + 1u - n + hop - 1u) / hop;
+    }
+    let last = min(rel / hop, header.spec_segments - 1u);
+    for (var s = first; s <= last; s++) {
+        let a = s % header.spec_active;
+        let m = rel - s * hop;
+        if m == 0u {
+            for (var j = 0u; j < header.spec_bins; j++) {
+                set2(sx_open(a, j), vec2<f32>(0.0));
+                for (var c = 0u; c < header.spec_channels; c++) { set2(sy_open(a, c, j), vec2<f32>(0.0)); }
+            }
+            set1(sx_sum(a), 0.0);
+            for (var c = 0u; c < header.spec_channels; c++) { set1(sy_sum(a, c), 0.0); }
+        }
+        let w = 0.5 - 0.5 * cos(TAU * f32(m) / f32(n));
+        set1(sx_sum(a), w1(sx_sum(a)) + input);
+        for (var c = 0u; c < header.spec_channels; c++) {
+            set1(sy_sum(a, c), w1(sy_sum(a, c)) + frame_value(fs, topology[header.topo_spec_channels + c]));
+        }
+        for (var j = 0u; j < header.spec_bins; j++) {
+            // e^{-2πi·km/N} from the exact index product: no phase drift over the record.
+            let r = (topology[header.topo_spec_bins + j] * m) % n;
+            let angle = -TAU * f32(r) / f32(n);
+            let e = vec2<f32>(cos(angle), sin(angle)) * w;
+            set2(sx_open(a, j), w2(sx_open(a, j)) + e * input);
+            for (var c = 0u; c < header.spec_channels; c++) {
+                let y = frame_value(fs, topology[header.topo_spec_channels + c]);
+                set2(sy_open(a, c, j), w2(sy_open(a, c, j)) + e * y);
+            }
+        }
+        if m == n - 1u {
+            close_segment(a);
+        }
+    }
+}
+
+// Running moments of every moment signal over the analysis window: sums of g − (its first sample),
+// Kahan-compensated, the minimum and the last sample (metrics/reduction.rs `MomentSums::push`).
+fn reduce_moments(first: bool, fs: u32) {
+    for (var i = 0u; i < header.n_moments; i++) {
+        let t = header.topo_moments + TOPO_MOMENT_WORDS * i;
+        let x = frame_value(fs, topology[t + TM_A]);
+        let y = frame_value(fs, topology[t + TM_B]);
+        let op = topology[t + TM_OP];
+        var g = x;
+        if op == 1u {
+            g = x * x;
+        } else if op == 2u {
+            g = abs(x * y);
+        }
+        let slot = header.work_moments + i * MOMENT_FLOATS;
+        if first {
+            set1(slot + MS_SHIFT, g);
+            set1(slot + MS_SUM, 0.0);
+            set1(slot + MS_SUM_C, 0.0);
+            set1(slot + MS_SUM_SQ, 0.0);
+            set1(slot + MS_SUM_SQ_C, 0.0);
+            set1(slot + MS_MIN, g);
+        }
+        let d = g - w1(slot + MS_SHIFT);
+        let sum = kahan_add(w1(slot + MS_SUM), w1(slot + MS_SUM_C), d);
+        let sum_sq = kahan_add(w1(slot + MS_SUM_SQ), w1(slot + MS_SUM_SQ_C), d * d);
+        set1(slot + MS_SUM, sum.x);
+        set1(slot + MS_SUM_C, sum.y);
+        set1(slot + MS_SUM_SQ, sum_sq.x);
+        set1(slot + MS_SUM_SQ_C, sum_sq.y);
+        set1(slot + MS_MIN, min(w1(slot + MS_MIN), g));
+        set1(slot + MS_LAST, g);
     }
 }
 
@@ -567,11 +702,23 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let global_step = header.first_step + step;
         if global_step % header.decimation == 0u {
             let sample = global_step / header.decimation;
+            // Without kept frames, the frame goes to slot 0 for the reductions to read.
+            var fs = 0u;
             if header.write_frames != 0u {
-                write_frame(sample - header.first_sample, b0);
+                fs = sample - header.first_sample;
+            }
+            if header.write_frames != 0u || header.n_moments > 0u || header.spec_bins > 0u {
+                write_frame(fs, b0);
             }
             if sample >= header.reduce_first_sample && sample < header.reduce_end_sample {
                 reduce(sample == header.reduce_first_sample, b0);
+                reduce_moments(sample == header.reduce_first_sample, fs);
+            }
+            if header.spec_bins > 0u && sample >= header.spec_start_sample {
+                let rel = sample - header.spec_start_sample;
+                if rel < (header.spec_segments - 1u) * header.spec_hop + header.spec_segment_len {
+                    reduce_spectra(rel, fs, b0);
+                }
             }
         }
         for (var s = 1u; s < 4u; s++) {
@@ -619,7 +766,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // which step the dispatch reached is left stale.
     var canary = 0u;
     for (var k = 0u; k <= header.decimation; k++) { canary += 1u; }
-    if canary == header.decimation + 1u {
-        status[STATUS_FLOATS * variant + 2u] = bitcast<f32>(header.first_step + header.steps);
+    // The word moves on only from where the previous dispatch left it, so that the last dispatch's word
+    // says every dispatch ran to its end (a run without frames reads the status once, at the end).
+    let reached = STATUS_FLOATS * variant + 2u;
+    if canary == header.decimation + 1u && bitcast<u32>(status[reached]) == header.first_step {
+        status[reached] = bitcast<f32>(header.first_step + header.steps);
     }
 }

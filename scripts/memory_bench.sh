@@ -12,19 +12,7 @@ sizes=("$@")
 [ ${#sizes[@]} -eq 0 ] && sizes=(100 10000)
 first=""
 for n in "${sizes[@]}"; do
-  cat > "$work/pop$n.toml" <<POP
-schema_version = 1
-name = "memory_bench_$n"
-[sample]
-source = "ansur2"
-count = $n
-female_fraction = 0.5
-design = "latin_hypercube"
-seed = 1
-truncate = ["F05", "M95"]
-POP
-  sed -e "s|file = \"../populations/ansur_mixed.toml\"|file = \"pop$n.toml\"|" \
-      -e 's|timeseries = true|timeseries = false|' sweeps/population.toml > "$work/sweep$n.toml"
+  scripts/population_sweep.sh "$n" "$work"
   start=$(date +%s)
   "$bin" run "$work/sweep$n.toml" --out "$work/out$n" --backend cpu --quiet 2>"$work/log$n" || { cat "$work/log$n"; exit 1; }
   wall=$(( $(date +%s) - start ))

@@ -212,59 +212,138 @@ fn gpu_weights_and_accumulates_the_metric_signals_like_the_host() {
     );
 }
 
-/// A sweep on the GPU backend reports the metrics of the same sweep on the CPU in f32: its head and
-/// pelvis a_w and VDV, which the kernel accumulates as it runs, within 1 %, and the seat's own metrics
-/// (one evaluation of the shared seat motion) exactly.
+/// A sweep on the GPU backend, without frames (no time histories asked for: the kernel reduces the
+/// spectra, the ISO 2631-1 values, the seat force's moments and the efforts as it runs), reports the
+/// same sweep on the CPU in f32 with its frames: the same rows of `spectra.parquet`, the Welch H1 gains
+/// within 0.5 % wherever the CPU's coherence is 0.9 or more (on a curve that carries signal), and every column of `metrics.parquet` and
+/// `effort.parquet` within 0.5 % (of the column's largest value, for the values near zero that f32
+/// round-off of a symmetric occupant makes: lateral responses to vertical input). The bytes read back
+/// per variant do not grow with the record: a run twice as long reads back no more.
 #[test]
-fn a_sweep_on_the_gpu_reports_the_metrics_of_the_cpu() {
-    use ridesweep::output::parquet::{column_f64, read_parquet};
+fn a_gpu_sweep_without_frames_reports_the_spectra_and_metrics_of_the_cpu() {
+    use ridesweep::output::parquet::read_parquet;
     use ridesweep::solver::backend::Backend;
     if software_gpu().is_none() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let text = short_sweep(r#""ansur_F05", "M50", "ansur_M95""#, "", "")
-        .replace_once(r#"precision = "f64""#, r#"precision = "f32""#);
-    let (_, plan) = ridesweep::sweep::spec::parse_sweep("s.toml", &text).unwrap();
-    let run = |backend: Backend| {
-        let out = dir.path().join(format!("{backend:?}"));
+    let text = |duration: &str| {
+        short_sweep(r#""ansur_F05", "M50", "ansur_M95""#, "", "")
+            .replace_once(r#"precision = "f64""#, r#"precision = "f32""#)
+            .replace_once("duration_s = 4.0", duration)
+            .replace_once(
+                "timeseries = false\n",
+                "timeseries = false\n\n[output.spectra]\nsensors = [\"head\", \"pelvis\", \"seat_pan\"]\nbins = 30\n",
+            )
+    };
+    let run = |backend: Backend, duration: &str| {
+        let (_, plan) = ridesweep::sweep::spec::parse_sweep("s.toml", &text(duration)).unwrap();
+        let out = dir.path().join(format!("{backend:?}-{duration}"));
         let options = ridesweep::sweep::RunOptions { backend, ..ridesweep::sweep::RunOptions::cpu() };
         ridesweep::sweep::run_job(&plan, &out, &options, &mut |_| {}).unwrap();
         let manifest: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
-        if backend != Backend::Cpu {
-            // Every frame comes back today (about 5 s × 200 frames/s × ≥ 40 channels × 4 bytes a
-            // variant): the figure issue 18 will make independent of the record length.
-            let bytes = manifest["device_readback_bytes"].as_u64().expect("a GPU run counts its readback");
-            assert_eq!(manifest["device_readback_variants"], 3);
-            assert!(bytes >= 3 * 1000 * 40 * 4, "{bytes} bytes read back");
-        } else {
+        let per_variant = if backend == Backend::Cpu {
             assert!(manifest.get("device_readback_bytes").is_none());
-        }
-        read_parquet(&out.join("metrics.parquet")).unwrap()
+            0
+        } else {
+            assert_eq!(manifest["device_readback_variants"], 3);
+            manifest["device_readback_bytes"].as_u64().expect("a GPU run counts its readback") / 3
+        };
+        let table = |name: &str| read_parquet(&out.join(name)).unwrap();
+        (per_variant, table("spectra.parquet"), table("metrics.parquet"), table("effort.parquet"))
     };
     let gpu_backend = match gpu_choice() {
         ridesweep::solver::gpu::AdapterChoice::Gpu => Backend::Gpu,
         ridesweep::solver::gpu::AdapterChoice::Software => Backend::SoftwareGpu,
     };
-    let (gpu, cpu) = (run(gpu_backend), run(Backend::Cpu));
-    let mut worst: f64 = 0.0;
-    for sensor in ["head", "pelvis"] {
-        for name in ["aw_x_mps2", "aw_z_mps2", "vdv_x_mps175", "vdv_z_mps175"] {
-            let column = format!("{sensor}_{name}");
-            let (g, c) = (column_f64(&gpu, &column).unwrap(), column_f64(&cpu, &column).unwrap());
-            for (row, (g, c)) in g.iter().zip(&c).enumerate() {
-                let (g, c) = (g.expect("a GPU value"), c.expect("a CPU value"));
-                let d = (g - c).abs() / c;
-                assert!(d < 0.01, "row {row} {column}: GPU {g} against CPU {c}");
-                worst = worst.max(d);
-            }
+    let (bytes, gpu_spectra, gpu_metrics, gpu_effort) = run(gpu_backend, "duration_s = 4.0");
+    let (_, cpu_spectra, cpu_metrics, cpu_effort) = run(Backend::Cpu, "duration_s = 4.0");
+    let (bytes_longer, ..) = run(gpu_backend, "duration_s = 8.0");
+    println!("read back per variant: {bytes} bytes (5 s record), {bytes_longer} bytes (9 s record)");
+    assert!(bytes_longer <= bytes && bytes < 100_000, "{bytes_longer} bytes per variant against {bytes}");
+    let welch = spectra_within(&gpu_spectra, &cpu_spectra, 0.005);
+    let metrics = columns_within(&gpu_metrics, &cpu_metrics, 0.005);
+    let effort = columns_within(&gpu_effort, &cpu_effort, 0.005);
+    println!(
+        "GPU without frames against CPU f32 with frames: Welch H1 largest difference {:.2e} ({} rows with coherence ≥ 0.9), metrics {:.2e} ({}), effort {:.2e} ({})",
+        welch.0, welch.1, metrics.0, metrics.1, effort.0, effort.1
+    );
+}
+
+/// The two spectra tables have the same rows (labels and frequencies) and their Welch gains agree
+/// within `tolerance` wherever `b`'s coherence is at least 0.9 and its gain at least 1e-3 of its
+/// quantity's largest: (largest difference, rows compared).
+fn spectra_within(a: &polars::prelude::DataFrame, b: &polars::prelude::DataFrame, tolerance: f64) -> (f64, usize) {
+    use ridesweep::output::parquet::{column_f64, column_str, column_u64};
+    assert_eq!(a.height(), b.height(), "spectra rows");
+    assert_eq!(column_u64(a, "variant_id").unwrap(), column_u64(b, "variant_id").unwrap());
+    for label in ["sensor", "quantity", "output_axis", "method"] {
+        assert_eq!(column_str(a, label).unwrap(), column_str(b, label).unwrap(), "{label}");
+    }
+    assert_eq!(column_f64(a, "freq_hz").unwrap(), column_f64(b, "freq_hz").unwrap());
+    let (ga, gb) = (column_f64(a, "gain").unwrap(), column_f64(b, "gain").unwrap());
+    let coherence = column_f64(b, "coherence").unwrap();
+    // A quantity's largest gain: the round-off responses of a symmetric occupant (1e-16 of it) are
+    // coherent with the input, yet carry no signal.
+    let quantity = column_str(b, "quantity").unwrap();
+    let largest =
+        |q: &str| quantity.iter().zip(&gb).filter(|(x, _)| *x == q).fold(0.0f64, |m, (_, g)| m.max(g.unwrap()));
+    let method = column_str(b, "method").unwrap();
+    let welch_rows = method.iter().filter(|m| *m == "welch_h1").count();
+    let (mut worst, mut compared) = (0.0f64, 0);
+    for (row, ((x, y), coh)) in ga.iter().zip(&gb).zip(&coherence).enumerate() {
+        let (x, y) = (x.unwrap(), y.unwrap());
+        if method[row] == "linearised" {
+            // The host's frequency response of the same variant, whichever backend stepped it.
+            assert_eq!(x, y, "spectra row {row}: linearised");
+        } else if coh.is_some_and(|c| c >= 0.9) && y >= 1e-3 * largest(&quantity[row]) {
+            let d = (x - y).abs() / y;
+            assert!(d < tolerance, "spectra row {row}: GPU gain {x} against CPU {y}");
+            worst = worst.max(d);
+            compared += 1;
         }
     }
-    assert_eq!(column_f64(&gpu, "seat_aw_z_mps2").unwrap(), column_f64(&cpu, "seat_aw_z_mps2").unwrap());
-    println!(
-        "sweep metrics, GPU against CPU f32: largest difference {worst:.2e} (head and pelvis a_w, VDV in x and z)"
-    );
+    assert!(compared > welch_rows / 4, "only {compared} of {welch_rows} Welch rows with coherence ≥ 0.9");
+    (worst, compared)
+}
+
+/// Every numeric column of `a` is `b`'s within `tolerance` of the larger of the value and 1 % of the
+/// largest magnitude among the columns of its unit (the name's last word: `mps2`, `n`, …); nulls in the
+/// same places: (largest difference, columns compared).
+fn columns_within(a: &polars::prelude::DataFrame, b: &polars::prelude::DataFrame, tolerance: f64) -> (f64, usize) {
+    use ridesweep::output::parquet::column_f64;
+    assert_eq!(a.get_column_names(), b.get_column_names());
+    assert_eq!(a.height(), b.height());
+    let numeric: Vec<String> = b
+        .get_column_names()
+        .iter()
+        .filter(|n| b.column(n.as_str()).unwrap().dtype().is_primitive_numeric())
+        .map(|n| n.to_string())
+        .collect();
+    let unit = |name: &str| name.rsplit('_').next().unwrap_or("").to_string();
+    let largest = |u: &str| {
+        numeric
+            .iter()
+            .filter(|n| unit(n) == u)
+            .flat_map(|n| column_f64(b, n).unwrap())
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+    };
+    let (mut worst, mut compared) = (0.0f64, 0);
+    for name in &numeric {
+        let (x, y) = (column_f64(a, name).unwrap(), column_f64(b, name).unwrap());
+        let scale = largest(&unit(name));
+        for (row, (x, y)) in x.iter().zip(&y).enumerate() {
+            assert_eq!(x.is_some(), y.is_some(), "{name} row {row}: null in one run only");
+            let (Some(x), Some(y)) = (x, y) else { continue };
+            let d = (x - y).abs() / y.abs().max(0.01 * scale).max(f64::MIN_POSITIVE);
+            assert!(d < tolerance, "{name} row {row}: GPU {x} against CPU {y}");
+            worst = worst.max(d);
+        }
+        compared += 1;
+    }
+    (worst, compared)
 }
 
 /// Chunks of variants and of time steps: the state goes through the device buffers in f32, exactly.

@@ -150,7 +150,14 @@ pub fn simulate_nonlinear(
     let motion = c.excitation.sample(plan.time_step_s);
     let g = ok.first().map_or(9.81, |(m, _)| m.gravity_mps2);
     let base = motion.base_motion(g);
-    let request = BatchRequest { variants: &ok, base: &base, time_step_s: plan.time_step_s, decimation, stream: None };
+    let request = BatchRequest {
+        variants: &ok,
+        base: &base,
+        time_step_s: plan.time_step_s,
+        decimation,
+        stream: None,
+        frames: true,
+    };
     let recordings = match runner.solver(crate::solver::batch::Precision::F64).run_batch(&request) {
         Ok(r) => r,
         Err(e) => return assignments.iter().map(|_| Err(e.to_string())).collect(),

@@ -6,6 +6,7 @@ pub mod exposure;
 pub mod fit;
 pub mod iso2631;
 pub mod peaks;
+pub mod reduction;
 pub mod spectral;
 pub mod streaming;
 pub mod weighting;

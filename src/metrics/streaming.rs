@@ -87,6 +87,25 @@ pub struct StreamSignal {
 pub struct StreamPlan {
     pub samples: std::ops::Range<usize>,
     pub signals: Vec<StreamSignal>,
+    /// Welch spectra reduced as the solver runs (`metrics::reduction`), or none.
+    pub spectra: Option<SpectraStream>,
+    /// Whether the seat-pan force's moments and each actuated DOF's effort integrals are reduced over
+    /// `samples` (`solver::channels::moment_signals`).
+    pub moments: bool,
+}
+
+/// The spectra a solver reduces as it runs: every spectral channel (`solver::channels`) of the kept
+/// sensors against the seat input on `input_axis`, at DFT `bins` of `segment_len`-sample Welch
+/// segments, over the recorded samples from `start_sample` to the end of the record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpectraStream {
+    /// 0–5: x, y, z, roll, pitch, yaw of the seat input.
+    pub input_axis: usize,
+    pub start_sample: usize,
+    pub segment_len: usize,
+    pub bins: Vec<usize>,
+    /// The sensors kept; all when absent (`output.spectra.sensors`).
+    pub sensors: Option<Vec<String>>,
 }
 
 impl StreamPlan {
@@ -104,7 +123,7 @@ impl StreamPlan {
                 })
             })
             .collect();
-        StreamPlan { samples, signals }
+        StreamPlan { samples, signals, spectra: None, moments: false }
     }
 }
 

@@ -4,27 +4,9 @@
 //! reference problems. [`Runner`] resolves `--backend` into one of them.
 
 use super::batch::{Precision, run_batch};
-use super::dynamics::BaseMotion;
 use super::gpu::{AdapterChoice, GpuContext, GpuError};
 use super::integrate::Recording;
-use super::state::State;
-use crate::metrics::streaming::StreamPlan;
-use crate::model::Model;
-
-/// One batch's work: every variant (model and initial state) through the same seat motion `base`
-/// (at the solver rate, one sample per step boundary) with `time_step_s`, recording every
-/// `decimation`-th step, and weighting and accumulating the signals of `stream` as it records.
-#[derive(Clone, Copy)]
-pub struct BatchRequest<'a> {
-    pub variants: &'a [(Model, State<f64>)],
-    pub base: &'a [BaseMotion<f64>],
-    /// The integration step (s), at most the model's limit (`LinearModel::check_time_step`).
-    pub time_step_s: f64,
-    /// Steps per recorded sample (≥ 1).
-    pub decimation: usize,
-    /// The signals to weight and accumulate as the solver runs (`metrics::streaming`).
-    pub stream: Option<&'a StreamPlan>,
-}
+pub use super::request::BatchRequest;
 
 /// A solver of batches. Recordings come back in the variants' order, one each; an unstable variant
 /// is flagged in its own recording and the others go on.
@@ -67,7 +49,7 @@ impl BatchSolver for GpuContext {
     }
 
     fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
-        self.run(r.variants, r.base, r.time_step_s, r.decimation, r.stream)
+        self.run_request(r)
     }
 
     fn streams(&self) -> bool {

@@ -220,6 +220,9 @@ pub struct Recording {
     /// The signals a GPU kernel weighted and accumulated as it ran (`metrics::streaming::StreamPlan`);
     /// empty from the CPU solver and for a variant that failed.
     pub streamed: Vec<crate::metrics::streaming::StreamedStats>,
+    /// The spectra and moments a GPU kernel reduced as it ran (`solver::reduce`); none from the CPU
+    /// solver, whose frames `solver::reduce::reduce_frames` reduces by the same definitions.
+    pub reduced: Option<crate::metrics::reduction::Reduced>,
 }
 
 /// Runs one variant (every lane of `T` the same) through `base`; see [`run_lanes`].
@@ -315,6 +318,7 @@ pub fn run_lanes<T: Real>(
             status,
             final_state: good.unwrap_or_else(|| state.lane(lane)),
             streamed: Vec::new(),
+            reduced: None,
         })
         .collect()
 }

@@ -10,6 +10,8 @@ pub mod equilibrium;
 pub mod gpu;
 pub mod integrate;
 pub mod linear;
+pub mod reduce;
+pub mod request;
 pub mod state;
 
 pub use dynamics::{BaseMotion, Dynamics, Workspace};

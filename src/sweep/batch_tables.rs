@@ -3,25 +3,40 @@
 
 use super::spec::SweepPlan;
 use super::variant::Variant;
-use crate::metrics::spectral::transfer_estimate;
+use crate::metrics::streaming::SpectraStream;
 use crate::output::parquet::{ColumnData, write_parquet};
-use crate::solver::channels::spectrum_channels;
-use crate::solver::{INPUT_AXES, OutputLayout, Recording, VariantStatus};
+use crate::solver::reduce::{initial_frame, stream_spectrum_channels};
+use crate::solver::{BaseMotion, INPUT_AXES, OutputLayout, Recording, VariantStatus};
 use std::path::Path;
 
 /// `variants.parquet` rows of a batch; `seat_variables` are the design and fixed seat variables of
-/// the sweep (a column each, `seat_design_<name>`).
+/// the sweep (a column each, `seat_design_<name>`). The static forces are the first frame's, or, for
+/// a run that brought no frames back, the first frame's evaluated here at the initial state on `base`.
 pub fn write_variants(
     path: &Path,
     variants: &[Variant],
     recordings: &[Recording],
     seat_variables: &[String],
+    (base, time_step_s): (&[BaseMotion<f64>], f64),
 ) -> anyhow::Result<()> {
     let s = |f: &dyn Fn(&Variant) -> String| ColumnData::Str(variants.iter().map(f).collect());
     let x = |f: &dyn Fn(&Variant) -> f64| ColumnData::F64(variants.iter().map(f).collect());
-    let first = |r: &Recording, name: &str, v: &Variant| {
-        let layout = OutputLayout::new(&v.model);
-        layout.index(name).and_then(|k| r.frames.first().map(|f| f[k])).unwrap_or(f64::NAN)
+    let firsts: Vec<Option<Vec<f64>>> = variants
+        .iter()
+        .zip(recordings)
+        .map(|(v, r)| r.frames.first().cloned().or_else(|| initial_frame(&v.model, &v.initial, base, time_step_s)))
+        .collect();
+    let first = |name: &str| -> ColumnData {
+        ColumnData::F64(
+            variants
+                .iter()
+                .zip(&firsts)
+                .map(|(v, f)| {
+                    let k = OutputLayout::new(&v.model).index(name);
+                    k.zip(f.as_ref()).map_or(f64::NAN, |(k, f)| f[k])
+                })
+                .collect(),
+        )
     };
     let mut columns: Vec<(String, ColumnData)> = vec![
         ("variant_id".into(), ColumnData::U64(variants.iter().map(|v| v.id).collect())),
@@ -53,14 +68,8 @@ pub fn write_variants(
             ),
         ),
         ("equilibrium_residual".into(), x(&|v| v.residual)),
-        (
-            "seat_pan_static_force_n".into(),
-            ColumnData::F64(variants.iter().zip(recordings).map(|(v, r)| first(r, "seat_pan.force_z_n", v)).collect()),
-        ),
-        (
-            "backrest_static_force_x_n".into(),
-            ColumnData::F64(variants.iter().zip(recordings).map(|(v, r)| first(r, "backrest.force_x_n", v)).collect()),
-        ),
+        ("seat_pan_static_force_n".into(), first("seat_pan.force_z_n")),
+        ("backrest_static_force_x_n".into(), first("backrest.force_x_n")),
     ];
     for name in seat_variables {
         let value = |v: &Variant| v.seat.values.iter().find(|(k, _)| k == name).map(|(_, x)| *x);
@@ -69,62 +78,74 @@ pub fn write_variants(
     write_parquet(path, columns)
 }
 
-/// `spectra.parquet` rows of a batch: Welch H1 and the linearised model's response on its grid, for
-/// every spectrum channel, input along the excitation's dominant `axis`.
+/// What the solver reduces for `spectra.parquet` (`metrics::reduction`): every Welch bin of the
+/// excitation's band that `output.spectra` keeps, for the kept sensors, input along the excitation's
+/// dominant axis, over the record from the analysis window's start; none for an excitation without a
+/// band.
+pub fn spectra_stream(
+    plan: &SweepPlan,
+    excitation: &crate::excitation::Excitation,
+    motion: &crate::excitation::SampledMotion,
+) -> Option<SpectraStream> {
+    let [f_lo, f_hi] = excitation.spectral_band_hz()?;
+    let n = plan.welch_segment_len;
+    let fs = 1.0 / (plan.time_step_s * plan.decimation as f64);
+    let band: Vec<usize> = (0..=n / 2).filter(|&k| (f_lo..=f_hi).contains(&(k as f64 * fs / n as f64))).collect();
+    let freqs: Vec<f64> = band.iter().map(|&k| k as f64 * fs / n as f64).collect();
+    Some(SpectraStream {
+        input_axis: motion.dominant_axis(),
+        start_sample: motion.analysis_start / plan.decimation,
+        segment_len: n,
+        bins: plan.spectra.kept_bins(&freqs).into_iter().map(|j| band[j]).collect(),
+        sensors: plan.spectra.sensors.clone(),
+    })
+}
+
+/// `spectra.parquet` rows of a batch: the Welch H1 the solver reduced (`Recording::reduced`, for the
+/// channels `stream` names) and the linearised model's response at the same bins.
 pub fn write_spectra(
     path: &Path,
     plan: &SweepPlan,
-    axis: usize,
-    [f_lo, f_hi]: [f64; 2],
+    stream: Option<&SpectraStream>,
     variants: &[Variant],
     recordings: &[Recording],
-    analysis_start: usize,
 ) -> anyhow::Result<()> {
     let (mut vid, mut input_axis, mut sensor, mut quantity, mut output_axis, mut method) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut gain_unit = vec![];
     let keep = &plan.spectra;
+    let fs = 1.0 / (plan.time_step_s * plan.decimation as f64);
     let (mut freq, mut gain, mut phase, mut coherence) = (vec![], vec![], vec![], vec![]);
-    for (v, r) in variants.iter().zip(recordings).filter(|_| f_lo.is_finite()) {
-        let id = v.id;
-        if r.status != VariantStatus::Ok || r.frames.len() <= analysis_start + plan.welch_segment_len {
+    for (v, r) in variants.iter().zip(recordings) {
+        let (Some(s), Some(reduced)) = (stream, r.reduced.as_ref().and_then(|x| x.spectra.as_ref())) else { continue };
+        if r.status != VariantStatus::Ok || reduced.segments == 0 {
             continue;
         }
-        let channels: Vec<_> =
-            spectrum_channels(&v.model, axis).into_iter().filter(|c| keep.keeps_sensor(&c.sensor)).collect();
-        let input: Vec<f64> = r.input[analysis_start..].iter().map(|u| u[axis]).collect();
-        let fs = 1.0 / r.sample_interval_s;
+        let axis = s.input_axis;
+        let channels = stream_spectrum_channels(&v.model, s);
+        let freqs = reduced.freqs_hz(fs);
         let outputs: Vec<usize> = channels.iter().map(|c| c.channel).collect();
-        let mut first_grid = None;
+        let lin = v.linear.frequency_response(&freqs, axis, &outputs);
         for (k, ch) in channels.iter().enumerate() {
-            let output: Vec<f64> = r.frames[analysis_start..].iter().map(|f| f[ch.channel]).collect();
-            let est = transfer_estimate(&input, &output, fs, plan.welch_segment_len);
-            let band: Vec<usize> =
-                (0..est.freqs_hz.len()).filter(|&i| est.freqs_hz[i] >= f_lo && est.freqs_hz[i] <= f_hi).collect();
-            let band_freqs: Vec<f64> = band.iter().map(|&i| est.freqs_hz[i]).collect();
-            let picks: Vec<usize> = keep.kept_bins(&band_freqs).into_iter().map(|j| band[j]).collect();
-            let freqs: Vec<f64> = picks.iter().map(|&i| est.freqs_hz[i]).collect();
-            if first_grid.is_none() {
-                first_grid = Some(v.linear.frequency_response(&freqs, axis, &outputs));
-            }
-            let lin = first_grid.as_ref().expect("grid");
-            for (j, &i) in picks.iter().enumerate() {
+            for (j, &f) in freqs.iter().enumerate() {
                 let jw = if ch.differentiate {
-                    realfft::num_complex::Complex::new(0.0, std::f64::consts::TAU * est.freqs_hz[i])
+                    realfft::num_complex::Complex::new(0.0, std::f64::consts::TAU * f)
                 } else {
                     realfft::num_complex::Complex::new(1.0, 0.0)
                 };
-                let estimates =
-                    [("welch_h1", est.h1[i] * jw, Some(est.coherence[i])), ("linearised", lin[j][k] * jw, None)];
+                let estimates = [
+                    ("welch_h1", reduced.h1(k, j) * jw, Some(reduced.coherence(k, j))),
+                    ("linearised", lin[j][k] * jw, None),
+                ];
                 for (m, h, coh) in estimates.into_iter().filter(|(m, _, _)| keep.keeps_method(m)) {
-                    vid.push(id);
+                    vid.push(v.id);
                     input_axis.push(INPUT_AXES[axis].to_string());
                     sensor.push(ch.sensor.clone());
                     quantity.push(ch.quantity.to_string());
                     output_axis.push(ch.output_axis.to_string());
                     method.push(m.to_string());
                     gain_unit.push(ch.gain_unit(axis).to_string());
-                    freq.push(est.freqs_hz[i]);
+                    freq.push(f);
                     gain.push(h.norm());
                     phase.push(h.arg().to_degrees());
                     coherence.push(coh);

@@ -6,6 +6,8 @@ use super::parts::{PartStore, RunIdentity, TABLES};
 use super::progress::Progress;
 use super::spec::SweepPlan;
 use super::variant::{Variant, VariantKey, build_variant, expand};
+use crate::excitation::Excitation;
+use crate::metrics::streaming::StreamPlan;
 use crate::model::{EhmParameters, Model, assemble_ehm};
 use crate::output::atomic::write_atomically;
 use crate::output::parquet::{column_str, column_u64, read_parquet};
@@ -289,10 +291,15 @@ fn prepare(
 struct Readback {
     bytes: u64,
     variants: usize,
+    /// Variants whose frames came back (time histories asked for, or a dwell's FFT peak).
+    frame_variants: usize,
 }
 
 /// Runs every batch not yet done: assembles its variants, steps them and writes its part tables;
-/// returns what the device read back over them.
+/// returns what the device read back over them. On a GPU the host writes batch k's tables while the
+/// device runs batch k+1 (a batch is marked done once its tables are written, so an interrupted run
+/// resumes at the first unwritten one); on the CPU, where both would share the same cores, one after
+/// the other.
 fn run_batches(
     plan: &SweepPlan,
     job: &PreparedJob,
@@ -300,48 +307,48 @@ fn run_batches(
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<Readback> {
     let readback_before = crate::solver::gpu::device::readback_bytes();
-    let mut variants_run = 0;
     let (keys, parts) = (&job.keys, &job.parts);
     let total: usize = job.batches.iter().map(|r| r.len()).sum();
-    let mut progress = Progress::new(total, job.already, options.progress);
-    let mut run_s = 0.0;
-    // Fault injection for the resume tests: abort (as a kill would) after this many batches.
-    let abort_after: Option<usize> = std::env::var("RIDESWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
-    let mut batches_run = 0;
-    for (b, range) in job.batches.iter().enumerate() {
-        if parts.is_done(b) {
-            continue;
+    let mut done = Completion {
+        progress: Progress::new(total, job.already, options.progress),
+        // Fault injection for the resume tests: abort (as a kill would) after this many batches.
+        abort_after: std::env::var("RIDESWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok()),
+        batches: 0,
+        variants: 0,
+        write_s: 0.0,
+        wait_s: 0.0,
+    };
+    let (mut run_s, mut frame_variants) = (0.0, 0);
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let mut pending: Option<PendingWrite> = None;
+        for (b, range) in job.batches.iter().enumerate() {
+            if parts.is_done(b) {
+                continue;
+            }
+            let stepped = step_batch(plan, job, range.clone())?;
+            run_s += stepped.run_s;
+            frame_variants += stepped.frame_variants;
+            if let Some(p) = pending.take() {
+                done.complete(parts, p)?;
+            }
+            let (variants, duration_s) = (stepped.variants.len(), stepped.excitation.total_duration_s());
+            let seat_variables = &job.seat_variables;
+            let writer = scope.spawn(move || {
+                let t = Instant::now();
+                write_stepped(plan, parts, b, &stepped, seat_variables).map(|()| t.elapsed().as_secs_f64())
+            });
+            pending = Some(PendingWrite { batch: b, variants, duration_s, writer });
+            if job.on_cpu()
+                && let Some(p) = pending.take()
+            {
+                done.complete(parts, p)?;
+            }
         }
-        let variants: Vec<Variant> = range
-            .clone()
-            .into_par_iter()
-            .map(|id| build_variant(plan, id as u64, keys[id]))
-            .collect::<anyhow::Result<_>>()?;
-        let excitation = &plan.excitations[keys.get(range.start).map_or(0, |k| k.excitation)].1;
-        let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
-        let motion = excitation.sample(plan.time_step_s);
-        let base = motion.base_motion(g);
-        let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
-        let t_run = Instant::now();
-        let stream = super::metrics_table::stream_plan(plan, &motion);
-        let request = BatchRequest {
-            variants: &batch,
-            base: &base,
-            time_step_s: plan.time_step_s,
-            decimation: plan.decimation,
-            stream: Some(&stream),
-        };
-        let recordings = job.runner.solver(plan.precision).run_batch(&request)?;
-        run_s += t_run.elapsed().as_secs_f64();
-        write_batch(plan, parts, b, excitation, &motion, &variants, &recordings, &job.seat_variables)?;
-        parts.mark_done(b)?;
-        variants_run += variants.len();
-        progress.advance(variants.len(), excitation.total_duration_s());
-        batches_run += 1;
-        if abort_after == Some(batches_run) {
-            std::process::abort();
+        match pending.take() {
+            Some(p) => done.complete(parts, p),
+            None => Ok(()),
         }
-    }
+    })?;
     if run_s > 0.0 {
         let simulated: f64 = job
             .batches
@@ -350,8 +357,111 @@ fn run_batches(
             .map(|id| plan.excitations[keys[id].excitation].1.total_duration_s())
             .sum();
         log(&format!("stepping: {run_s:.2} s wall ({:.1} occupant-s/s over the batches run now)", simulated / run_s));
+        log(&format!(
+            "tables: {:.2} s on the host, {:.2} s of it not overlapped with stepping",
+            done.write_s, done.wait_s
+        ));
     }
-    Ok(Readback { bytes: crate::solver::gpu::device::readback_bytes() - readback_before, variants: variants_run })
+    let bytes = crate::solver::gpu::device::readback_bytes() - readback_before;
+    Ok(Readback { bytes, variants: done.variants, frame_variants })
+}
+
+/// One batch stepped: its variants, their recordings (reduced), and what its tables are written from.
+struct SteppedBatch<'p> {
+    excitation: &'p Excitation,
+    motion: crate::excitation::SampledMotion,
+    base: Vec<crate::solver::BaseMotion<f64>>,
+    stream: StreamPlan,
+    variants: Vec<Variant>,
+    recordings: Vec<Recording>,
+    /// Wall time of the solver (s), and the variants whose frames came back.
+    run_s: f64,
+    frame_variants: usize,
+}
+
+/// Assembles the variants `ids`, steps them on the job's backend and reduces what the solver did not.
+fn step_batch<'p>(
+    plan: &'p SweepPlan,
+    job: &PreparedJob,
+    ids: std::ops::Range<usize>,
+) -> anyhow::Result<SteppedBatch<'p>> {
+    let keys = &job.keys;
+    let variants: Vec<Variant> = ids
+        .clone()
+        .into_par_iter()
+        .map(|id| build_variant(plan, id as u64, keys[id]))
+        .collect::<anyhow::Result<_>>()?;
+    let excitation = &plan.excitations[keys.get(ids.start).map_or(0, |k| k.excitation)].1;
+    let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
+    let motion = excitation.sample(plan.time_step_s);
+    let base = motion.base_motion(g);
+    let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
+    let t_run = Instant::now();
+    let stream = super::metrics_table::stream_plan(plan, excitation, &motion);
+    let request = BatchRequest {
+        variants: &batch,
+        base: &base,
+        time_step_s: plan.time_step_s,
+        decimation: plan.decimation,
+        stream: Some(&stream),
+        frames: false,
+    };
+    let with_frames: Vec<bool> = variants.iter().map(|v| frames_needed(plan, excitation, v.id)).collect();
+    let mut recordings = run_split(&*job.runner.solver(plan.precision), &request, &with_frames)?;
+    let run_s = t_run.elapsed().as_secs_f64();
+    reduce_missing(&variants, &stream, &mut recordings);
+    let frame_variants = with_frames.iter().filter(|f| **f).count();
+    Ok(SteppedBatch { excitation, motion, base, stream, variants, recordings, run_s, frame_variants })
+}
+
+/// A batch whose tables a thread is writing.
+struct PendingWrite<'s> {
+    batch: usize,
+    variants: usize,
+    duration_s: f64,
+    /// The writer: its time (s) on success.
+    writer: std::thread::ScopedJoinHandle<'s, anyhow::Result<f64>>,
+}
+
+/// The batches completed so far: progress, variants, host time writing and waiting for the writers.
+struct Completion {
+    progress: Progress,
+    abort_after: Option<usize>,
+    batches: usize,
+    variants: usize,
+    write_s: f64,
+    wait_s: f64,
+}
+
+impl Completion {
+    /// Waits for `p`'s tables, then marks its batch done.
+    fn complete(&mut self, parts: &PartStore, p: PendingWrite) -> anyhow::Result<()> {
+        let t = Instant::now();
+        let written =
+            p.writer.join().map_err(|_| anyhow::anyhow!("the thread writing batch {} panicked", p.batch))??;
+        self.wait_s += t.elapsed().as_secs_f64();
+        self.write_s += written;
+        parts.mark_done(p.batch)?;
+        self.variants += p.variants;
+        self.progress.advance(p.variants, p.duration_s);
+        self.batches += 1;
+        if self.abort_after == Some(self.batches) {
+            std::process::abort();
+        }
+        Ok(())
+    }
+}
+
+/// Writes a stepped batch's part tables.
+fn write_stepped(
+    plan: &SweepPlan,
+    parts: &PartStore,
+    b: usize,
+    s: &SteppedBatch,
+    seat_variables: &[String],
+) -> anyhow::Result<()> {
+    let written = (&s.stream, s.base.as_slice());
+    write_batch(plan, parts, b, (s.excitation, &s.motion), written, &s.variants, &s.recordings, seat_variables)
 }
 
 /// Merges the parts into the run's tables, writes the summary, the manifest and the plots, and the
@@ -394,6 +504,7 @@ fn finish(
         // Over the batches this process ran (a resumed run's earlier batches are not in it).
         manifest["device_readback_bytes"] = readback.bytes.into();
         manifest["device_readback_variants"] = readback.variants.into();
+        manifest["device_frame_variants"] = readback.frame_variants.into();
     }
     manifest["outputs"] = promised_outputs(out_dir, plots).into();
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
@@ -480,20 +591,63 @@ fn manifest(
     }))
 }
 
+/// Whether a variant's recording must bring its frames back: for its time histories, or seed 000's
+/// FFT peak of a dwell (the metrics' one frame-based measure). Otherwise a GPU run reads back only
+/// what its kernel reduced; the CPU solver records frames regardless.
+fn frames_needed(plan: &SweepPlan, excitation: &Excitation, id: u64) -> bool {
+    excitation.dwell_frequency_hz().is_some() || plan.timeseries.includes(id)
+}
+
+/// Runs `request` as two: the variants whose `with_frames` is set with their frames, the others
+/// without (each variant's result is independent of its batch: `tests/conformance.rs`); recordings in
+/// the request's order.
+fn run_split(
+    solver: &dyn crate::solver::backend::BatchSolver,
+    request: &BatchRequest,
+    with_frames: &[bool],
+) -> Result<Vec<Recording>, crate::solver::gpu::GpuError> {
+    if let Some(&first) = with_frames.first()
+        && with_frames.iter().all(|f| *f == first)
+    {
+        return solver.run_batch(&BatchRequest { frames: first, ..*request });
+    }
+    let mut out: Vec<Option<Recording>> = (0..request.variants.len()).map(|_| None).collect();
+    for frames in [true, false] {
+        let picked: Vec<usize> = (0..with_frames.len()).filter(|&i| with_frames[i] == frames).collect();
+        if picked.is_empty() {
+            continue;
+        }
+        let variants: Vec<(Model, State<f64>)> = picked.iter().map(|&i| request.variants[i].clone()).collect();
+        let part = BatchRequest { variants: &variants, frames, ..*request };
+        for (i, r) in picked.into_iter().zip(solver.run_batch(&part)?) {
+            out[i] = Some(r);
+        }
+    }
+    Ok(out.into_iter().map(|r| r.expect("every variant ran")).collect())
+}
+
+/// Reduces the frames of every recording whose solver did not reduce them as it ran (the CPU's), by
+/// the same definitions (`solver::reduce`).
+fn reduce_missing(variants: &[Variant], stream: &StreamPlan, recordings: &mut [Recording]) {
+    recordings.par_iter_mut().zip(variants).filter(|(r, _)| r.reduced.is_none()).for_each(|(r, v)| {
+        r.reduced = Some(crate::solver::reduce::reduce_frames(&v.model, stream, r));
+    });
+}
+
 /// Writes one batch's part tables.
 #[allow(clippy::too_many_arguments)]
 fn write_batch(
     plan: &SweepPlan,
     parts: &PartStore,
     b: usize,
-    excitation: &crate::excitation::Excitation,
-    motion: &crate::excitation::SampledMotion,
+    (excitation, motion): (&Excitation, &crate::excitation::SampledMotion),
+    (stream, base): (&StreamPlan, &[crate::solver::BaseMotion<f64>]),
     variants: &[Variant],
     recordings: &[Recording],
     seat_variables: &[String],
 ) -> anyhow::Result<()> {
-    let analysis_start = motion.analysis_start / plan.decimation;
-    write_variants(&parts.part("variants", b), variants, recordings, seat_variables)?;
+    let first_step = (base, plan.time_step_s);
+    write_variants(&parts.part("variants", b), variants, recordings, seat_variables, first_step)?;
     let models: Vec<&Model> = variants.iter().map(|v| &v.model).collect();
     let ids: Vec<u64> = variants.iter().map(|v| v.id).collect();
     super::metrics_table::write_metrics(
@@ -505,9 +659,9 @@ fn write_batch(
         &models,
         &ids,
         recordings,
+        base,
     )?;
-    let band = excitation.spectral_band_hz().unwrap_or([f64::INFINITY, f64::INFINITY]);
-    write_spectra(&parts.part("spectra", b), plan, motion.dominant_axis(), band, variants, recordings, analysis_start)?;
+    write_spectra(&parts.part("spectra", b), plan, stream.spectra.as_ref(), variants, recordings)?;
     let picked: Vec<usize> = (0..variants.len()).filter(|&i| plan.timeseries.includes(variants[i].id)).collect();
     if !picked.is_empty() {
         let v: Vec<&Variant> = picked.iter().map(|&i| &variants[i]).collect();

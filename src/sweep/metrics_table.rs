@@ -8,14 +8,15 @@
 
 use super::spec::SweepPlan;
 use crate::excitation::{Excitation, SampledMotion};
-use crate::metrics::effort::effort;
 use crate::metrics::iso2631::{AXES, Point, PointReport, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
+use crate::metrics::reduction::MomentSums;
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 use crate::output::parquet::{ColumnData, write_parquet};
+use crate::solver::reduce::{SEAT_PAN_FORCE, effort_channels};
 use crate::solver::state::Quantity;
-use crate::solver::{OutputLayout, Recording, VariantStatus};
+use crate::solver::{BaseMotion, OutputLayout, Recording, VariantStatus};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -59,10 +60,15 @@ fn analysis_samples(plan: &SweepPlan, motion: &SampledMotion) -> std::ops::Range
 /// weightings Wd, Wd, Wk).
 const WEIGHTED_SENSORS: [&str; 2] = ["head", "pelvis"];
 
-/// What a GPU kernel weights and accumulates while it runs, for [`write_metrics`]: the weighted
-/// sensor accelerations over the analysis window.
-pub fn stream_plan(plan: &SweepPlan, motion: &SampledMotion) -> StreamPlan {
-    StreamPlan::seat_weighted(&WEIGHTED_SENSORS, analysis_samples(plan, motion))
+/// What a solver reduces while it runs, for [`write_metrics`] and `write_spectra`: the weighted
+/// sensor accelerations (a GPU kernel; the CPU weights its frames), the seat force's and the efforts'
+/// moments over the analysis window, and the spectra.
+pub fn stream_plan(plan: &SweepPlan, excitation: &Excitation, motion: &SampledMotion) -> StreamPlan {
+    StreamPlan {
+        spectra: super::batch_tables::spectra_stream(plan, excitation, motion),
+        moments: true,
+        ..StreamPlan::seat_weighted(&WEIGHTED_SENSORS, analysis_samples(plan, motion))
+    }
 }
 
 /// Writes both tables of a batch, over the excitation's analysis window.
@@ -76,6 +82,7 @@ pub fn write_metrics(
     models: &[&Model],
     ids: &[u64],
     recordings: &[Recording],
+    base: &[BaseMotion<f64>],
 ) -> anyhow::Result<()> {
     let decimation = plan.decimation;
     let std::ops::Range { start, end } = analysis_samples(plan, motion);
@@ -86,16 +93,20 @@ pub fn write_metrics(
     // Every variant sits on the same seat motion: its evaluation is made once. One that ISO 2631-1 cannot
     // evaluate (an analysis window under `MIN_RECORD_S`) leaves the comfort columns empty, not the run failed.
     let mut seat_report: Option<Result<PointReport, String>> = None;
+    // Samples recorded (a run that brought no frames back recorded them all the same).
+    let recorded = motion.len().saturating_sub(1).div_ceil(decimation);
     for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
-        let end = end.min(r.frames.len());
+        let end = end.min(if r.frames.is_empty() { recorded } else { r.frames.len() });
         if r.status != VariantStatus::Ok || end <= start + 1 {
             continue;
         }
+        let moments = r.reduced.as_ref().map_or(&[][..], |x| x.moments.as_slice());
         let layout = OutputLayout::new(model);
         let series = |ch: usize| -> Vec<f64> { r.frames[start..end].iter().map(|f| f[ch]).collect() };
-        // Seat surface: the seat pan moves with the seat base, so the base input is the seat's motion.
+        // Seat surface: the seat pan moves with the seat base, so the base input is the seat's motion
+        // (at the recorded samples: every `decimation`-th step).
         let inputs: Vec<(usize, Vec<f64>)> = (0..6)
-            .map(|k| (k, r.input[start..end].iter().map(|u| u[k]).collect::<Vec<f64>>()))
+            .map(|k| (k, (start..end).map(|i| base[i * decimation].input_row()[k]).collect::<Vec<f64>>()))
             .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
             .collect();
         if !inputs.is_empty() {
@@ -121,10 +132,15 @@ pub fn write_metrics(
                 }
             }
         }
-        if let Some(ch) = layout.index("seat_pan.force_z_n") {
-            seat_pan_force(&mut cols, row, &series(ch));
+        // The moments in `moment_signals` order: the seat force (where the model has it), then the DOFs'.
+        let (force, dofs) = match layout.index(SEAT_PAN_FORCE) {
+            Some(_) => moments.split_first().map_or((None, &[][..]), |(f, rest)| (Some(f), rest)),
+            None => (None, moments),
+        };
+        if let Some(f) = force {
+            seat_pan_force(&mut cols, row, f);
         }
-        muscle_effort(&mut cols, &mut efforts, row, ids[row], &layout, &series, fs);
+        muscle_effort(&mut cols, &mut efforts, row, ids[row], &layout, dofs, 1.0 / fs);
     }
     let rows = recordings.len();
     let mut table: Vec<(String, ColumnData)> = vec![
@@ -216,41 +232,37 @@ fn occupant_metrics(
 }
 
 /// The seat pan's vertical force (N): its mean, dynamic r.m.s. and minimum.
-fn seat_pan_force(cols: &mut Columns, row: usize, f: &[f64]) {
-    let mean = f.iter().sum::<f64>() / f.len() as f64;
-    cols.set(row, "seat_pan_force_z_mean_n", mean);
-    cols.set(
-        row,
-        "seat_pan_force_z_dynamic_rms_n",
-        (f.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / f.len() as f64).sqrt(),
-    );
-    cols.set(row, "seat_pan_force_z_min_n", f.iter().copied().fold(f64::INFINITY, f64::min));
+fn seat_pan_force(cols: &mut Columns, row: usize, f: &MomentSums) {
+    cols.set(row, "seat_pan_force_z_mean_n", f.mean());
+    cols.set(row, "seat_pan_force_z_dynamic_rms_n", f.dynamic_rms());
+    cols.set(row, "seat_pan_force_z_min_n", f.min);
 }
 
-/// Muscle effort per controlled DOF (`effort.parquet` rows) and in total (metrics columns).
+/// Muscle effort per controlled DOF (`effort.parquet` rows) and in total (metrics columns), from the
+/// DOFs' moments (τ², then |τ·q̇|, per `effort_channels` entry) at sample interval `dt_s`.
 fn muscle_effort(
     cols: &mut Columns,
     efforts: &mut EffortRows,
     row: usize,
     id: u64,
     layout: &OutputLayout,
-    series: &dyn Fn(usize) -> Vec<f64>,
-    fs: f64,
+    moments: &[MomentSums],
+    dt_s: f64,
 ) {
     let (mut total_sq, mut total_work) = (0.0, 0.0);
-    for (i, c) in layout.channels.iter().enumerate().filter(|(_, c)| c.quantity == Quantity::Torque) {
-        let Some(rate) = layout.find(&c.source, Quantity::JointRate, 0) else { continue };
-        let e = effort(&series(i), &series(rate), 1.0 / fs);
+    for (e, pair) in effort_channels(layout).iter().zip(moments.chunks_exact(2)) {
+        let sq = pair[0].trapezoid(dt_s);
+        let work = pair[1].trapezoid(dt_s);
         // ∫τ² sums N²·m²·s over the rotational DOFs only (the spinal prismatic DOF's is in N²·s).
-        if layout.channels[rate].name.ends_with("_radps") {
-            total_sq += e.torque_sq_integral;
+        if e.rotational {
+            total_sq += sq;
         }
-        total_work += e.absolute_work_j;
+        total_work += work;
         efforts.variant_id.push(id);
-        efforts.dof.push(c.source.clone());
-        efforts.torque_sq_integral.push(e.torque_sq_integral);
-        efforts.absolute_work.push(e.absolute_work_j);
-        efforts.torque_rms.push(e.torque_rms);
+        efforts.dof.push(e.dof.clone());
+        efforts.torque_sq_integral.push(sq);
+        efforts.absolute_work.push(work);
+        efforts.torque_rms.push((sq / ((pair[0].count.max(2) - 1) as f64 * dt_s)).sqrt());
     }
     cols.set(row, "muscle_effort_torque_sq_integral_n2m2s", total_sq);
     cols.set(row, "muscle_effort_absolute_work_j", total_work);

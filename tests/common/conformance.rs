@@ -25,21 +25,28 @@ fn run(
     h: f64,
     decimation: usize,
 ) -> Vec<Recording> {
-    let request = BatchRequest { variants, base, time_step_s: h, decimation, stream: None };
+    let request = BatchRequest { variants, base, time_step_s: h, decimation, stream: None, frames: true };
     solver.run_batch(&request).unwrap_or_else(|e| panic!("{}: {e}", solver.name()))
 }
 
-/// A 50 kg mass on a 5 Hz, ζ = 0.2 contact under vertical random seat motion: its transmissibility
-/// |T(f)| = |k + jωc| / |k − mω² + jωc| from a 400 s record (40 s segments), within 0.5 %, 1–15 Hz.
-pub fn sdof_transmissibility(solver: &dyn BatchSolver) {
+/// The 50 kg mass on its 5 Hz, ζ = 0.2 contact at equilibrium (model, mass kg, stiffness N/m,
+/// damping N·s/m, equilibrium) and 400 s of vertical random seat motion at the 1 ms step.
+fn sdof_record() -> (Model, f64, f64, f64, ridesweep::solver::Equilibrium, ridesweep::excitation::SampledMotion) {
     let (mass, f0, zeta) = (50.0, 5.0, 0.2);
     let w0 = std::f64::consts::TAU * f0;
     let k = mass * w0 * w0;
     let c = 2.0 * zeta * (k * mass).sqrt();
     let model = sdof_on_contact(mass, k, c);
     let eq = solve_equilibrium(&model).unwrap();
+    let motion = RandomWideband::vertical(0.5, 2.0, 400.0, 3).sample(1e-3);
+    (model, mass, k, c, eq, motion)
+}
+
+/// A 50 kg mass on a 5 Hz, ζ = 0.2 contact under vertical random seat motion: its transmissibility
+/// |T(f)| = |k + jωc| / |k − mω² + jωc| from a 400 s record (40 s segments), within 0.5 %, 1–15 Hz.
+pub fn sdof_transmissibility(solver: &dyn BatchSolver) {
+    let (model, mass, k, c, eq, motion) = sdof_record();
     let h = 1e-3;
-    let motion = RandomWideband::vertical(0.5, 2.0, 400.0, 3).sample(h);
     let base = motion.base_motion(model.gravity_mps2);
     let rec = &run(solver, &[(model.clone(), eq.state)], &base, h, 5)[0];
     assert_eq!(rec.status, VariantStatus::Ok, "{}", solver.name());
@@ -160,7 +167,8 @@ pub fn streamed_metrics(solver: &dyn BatchSolver) {
     let recorded = (base.len() - 1).div_ceil(5);
     let samples = 100..recorded;
     let plan = StreamPlan::seat_weighted(&["head"], samples.clone());
-    let request = BatchRequest { variants: &vs, base: &base, time_step_s: h, decimation: 5, stream: Some(&plan) };
+    let request =
+        BatchRequest { variants: &vs, base: &base, time_step_s: h, decimation: 5, stream: Some(&plan), frames: true };
     let recs = solver.run_batch(&request).unwrap();
     let fs = 1.0 / (5.0 * h);
     for ((m, _), r) in vs.iter().zip(&recs) {
@@ -190,9 +198,65 @@ pub fn streamed_metrics(solver: &dyn BatchSolver) {
     }
 }
 
+/// The reduced spectra (`metrics::reduction`: in the kernel on a GPU, from the frames by the same
+/// definitions on the CPU) of the 50 kg mass on its 5 Hz, ζ = 0.2 contact, with no frames asked for:
+/// the seat pan's apparent mass m·(k + jωc)/(k − mω² + jωc) within 0.5 % in modulus and 0.5° in phase
+/// at 40 bins over 0.5–20 Hz, from a 400 s record (40 s segments).
+pub fn reduced_apparent_mass(solver: &dyn BatchSolver) {
+    use ridesweep::metrics::streaming::{SpectraStream, StreamPlan};
+    use ridesweep::solver::reduce::{reduce_frames, stream_spectrum_channels};
+    let (model, mass, k, c, eq, motion) = sdof_record();
+    let (h, decimation, n) = (1e-3, 5, 8000);
+    let fs = 1.0 / (h * decimation as f64);
+    let base = motion.base_motion(model.gravity_mps2);
+    // 40 log-spaced bins from 0.5 to 20 Hz.
+    let mut bins: Vec<usize> =
+        (0..40).map(|i| (0.5 * 40f64.powf(i as f64 / 39.0) * n as f64 / fs).round() as usize).collect();
+    bins.dedup();
+    let spectra = SpectraStream {
+        input_axis: 2,
+        start_sample: motion.analysis_start / decimation,
+        segment_len: n,
+        bins,
+        sensors: None,
+    };
+    let plan = StreamPlan { samples: 0..0, signals: vec![], spectra: Some(spectra.clone()), moments: false };
+    let variants = [(model.clone(), eq.state)];
+    let request = BatchRequest {
+        variants: &variants,
+        base: &base,
+        time_step_s: h,
+        decimation,
+        stream: Some(&plan),
+        frames: false,
+    };
+    let rec = &solver.run_batch(&request).unwrap_or_else(|e| panic!("{}: {e}", solver.name()))[0];
+    assert_eq!(rec.status, VariantStatus::Ok, "{}", solver.name());
+    let reduced = rec.reduced.clone().unwrap_or_else(|| reduce_frames(&model, &plan, rec));
+    let r = reduced.spectra.expect("a record of whole segments");
+    let channel = stream_spectrum_channels(&model, &spectra).iter().position(|c| c.sensor == "seat_pan").unwrap();
+    let (mut worst_gain, mut worst_phase): (f64, f64) = (0.0, 0.0);
+    for (j, f) in r.freqs_hz(fs).iter().enumerate() {
+        let w = std::f64::consts::TAU * f;
+        let m = Complex::new(k, w * c) / Complex::new(k - mass * w * w, w * c) * mass;
+        let est = r.h1(channel, j);
+        worst_gain = worst_gain.max((est.norm() - m.norm()).abs() / m.norm());
+        worst_phase = worst_phase.max((est / m).arg().to_degrees().abs());
+    }
+    println!(
+        "{}: reduced apparent mass, largest errors {:.3} % and {:.3}° over {} bins",
+        solver.name(),
+        100.0 * worst_gain,
+        worst_phase,
+        r.bins.len()
+    );
+    assert!(worst_gain < SDOF_GAIN_TOLERANCE && worst_phase < 0.5, "{}: {worst_gain} {worst_phase}", solver.name());
+}
+
 /// Every check of the suite on `solver`.
 pub fn conformance(solver: &dyn BatchSolver) {
     sdof_transmissibility(solver);
+    reduced_apparent_mass(solver);
     pendulum_period(solver);
     batch_and_order_invariance(solver);
     unstable_variant_isolated(solver);

@@ -7,10 +7,13 @@
 use super::device::{GpuError, read_buffer};
 use super::layout::{self, BASE_FLOATS, PackedBatch, ReducedSignal, STATUS_FLOATS, StateLayout, binding};
 use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
+use crate::metrics::reduction::{MOMENT_FLOATS, MomentSums, Reduced, ReducedSpectra};
 use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamSignal, StreamStats, StreamedStats, pack_coefficients};
 use crate::metrics::weighting::WeightingFilter;
 use crate::solver::dynamics::{BaseMotion, Dynamics};
 use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
+use crate::solver::reduce;
+use realfft::num_complex::Complex;
 use wgpu::util::DeviceExt;
 
 /// What a chunk runs on: the device, its queue and the stepping pipeline (borrowed from `GpuContext`).
@@ -38,6 +41,8 @@ pub(super) struct ChunkShape {
     pub steps_per_dispatch: usize,
     /// The recorded samples the streamed signals accumulate over.
     pub window: std::ops::Range<usize>,
+    /// Where the reductions lie in the workspace.
+    pub work: layout::WorkLayout,
 }
 
 impl ChunkShape {
@@ -49,7 +54,7 @@ impl ChunkShape {
 
 /// The signals of `stream` that a structure with `sensors` has (a model without the sensor has none of
 /// its signals), and their filters in the kernel's layout at `sample_interval_s`.
-pub(super) fn streamed_signals<'a>(
+fn streamed_signals<'a>(
     stream: Option<&'a StreamPlan>,
     sensors: &[crate::model::Sensor],
     sample_interval_s: f64,
@@ -91,12 +96,7 @@ pub(super) struct BatchBuffers {
 impl BatchBuffers {
     /// Allocates and binds the buffers of `packed` for a chunk of `shape` with `n_reduced` streamed
     /// signals; an allocation the device refuses is an error, not a panic.
-    pub fn new(
-        ctx: &ChunkDevice,
-        packed: &PackedBatch,
-        shape: &ChunkShape,
-        n_reduced: usize,
-    ) -> Result<BatchBuffers, GpuError> {
+    pub fn new(ctx: &ChunkDevice, packed: &PackedBatch, shape: &ChunkShape) -> Result<BatchBuffers, GpuError> {
         let d = ctx.device;
         let nv = shape.n_variants;
         let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -114,17 +114,19 @@ impl BatchBuffers {
         let base = storage("base", &vec![0u8; 4 * BASE_FLOATS * (shape.steps_per_dispatch + 1)], none);
         let state = storage("state", bytemuck::cast_slice(&packed.state), wgpu::BufferUsages::COPY_SRC);
         // The kernel writes every workspace slot before it reads it; wgpu zero-fills the buffer.
-        let (n, nk, nc) = (shape.state.links, shape.state.contacts, shape.state.controllers);
         let work = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("work"),
-            size: (4 * layout::work_slots(n, nk, nc, n_reduced) * nv).max(16) as u64,
+            size: (4 * shape.work.total * nv).max(16) as u64,
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        // The accumulators of the streamed signals: the last slots of the workspace.
-        let reduced_offset = 4 * (layout::reduction_slot(n, nk, nc) * nv) as u64;
-        let reduced_bytes = (4 * n_reduced * ACC_FLOATS * nv) as u64;
-        let frame_floats = if ctx.record_frames { shape.max_samples() * shape.n_channels * nv } else { 4 };
+        // The accumulators: the last slots of the workspace.
+        let read_back = shape.work.read_back();
+        let reduced_offset = 4 * (read_back.start * nv) as u64;
+        let reduced_bytes = (4 * read_back.len() * nv) as u64;
+        // Without kept frames the kernel writes each sample's frame to slot 0, for its reductions.
+        let samples = if ctx.record_frames { shape.max_samples() } else { 1 };
+        let frame_floats = samples * shape.n_channels * nv;
         let frames = [0, 1].map(|_| storage("frames", &vec![0u8; 4 * frame_floats], wgpu::BufferUsages::COPY_SRC));
         let status_bytes = 4 * STATUS_FLOATS * nv;
         let status = storage("status", &vec![0u8; status_bytes], wgpu::BufferUsages::COPY_SRC);
@@ -292,8 +294,18 @@ impl ChunkDevice<'_> {
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Run { message: e.to_string() });
             }
-            if let Some(previous) = pending.replace(PendingDispatch { set, first_step, steps, samples, index }) {
-                self.collect(bufs, shape, previous, &mut out)?;
+            // Without frames only the last dispatch's status is read (the kernel's step word moves on
+            // only from the previous dispatch's), so the readback does not grow with the record; the
+            // host still waits now and then, so that queued dispatches stay bounded.
+            let last = first_step + steps == shape.steps_total;
+            if self.record_frames || last {
+                if let Some(previous) = pending.replace(PendingDispatch { set, first_step, steps, samples, index }) {
+                    self.collect(bufs, shape, previous, &mut out)?;
+                }
+            } else if dispatch % 64 == 63 {
+                self.device
+                    .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None })
+                    .map_err(|e| GpuError::Run { message: format!("waiting for the device: {e}") })?;
             }
             first_step += steps;
             dispatch += 1;
@@ -378,13 +390,12 @@ impl ChunkDevice<'_> {
         read_buffer(self.device, buffer, submission)
     }
 
-    /// Reads the final states and the streamed accumulators back, and assembles each variant's
-    /// recording.
+    /// Reads the final states and the accumulators back, and assembles each variant's recording.
     pub(super) fn unpack(
         &self,
         bufs: &BatchBuffers,
         shape: &ChunkShape,
-        streamed: &[&StreamSignal],
+        reductions: &ChunkReductions,
         mut collected: Collected,
     ) -> Result<Vec<Recording>, GpuError> {
         let nv = shape.n_variants;
@@ -396,23 +407,28 @@ impl ChunkDevice<'_> {
         let index = self.queue.submit([encoder.finish()]);
         let state = self.read(&bufs.state_read, index.clone())?;
         let accumulators = if bufs.reduced_bytes > 0 { self.read(&bufs.reduced_read, index)? } else { Vec::new() };
+        // Slot `slot` of the workspace (one of the read-back ones) of variant `v`.
+        let first = shape.work.read_back().start;
+        let get = |slot: usize, v: usize| accumulators[(slot - first) * nv + v] as f64;
         // Samples the window holds of what was recorded.
         let recorded = shape.steps_total.div_ceil(shape.decimation);
         let window_samples = shape.window.end.min(recorded).saturating_sub(shape.window.start);
         Ok((0..nv)
             .map(|v| {
                 let frames = std::mem::take(&mut collected.frames[v]);
-                let streamed = if collected.failed[v].is_some() || window_samples == 0 {
+                let ok = collected.failed[v].is_none();
+                let streamed = if !ok || window_samples == 0 {
                     Vec::new()
                 } else {
-                    streamed
+                    reductions
+                        .streamed
                         .iter()
                         .enumerate()
                         .map(|(s, signal)| StreamedStats {
                             sensor: signal.sensor.clone(),
                             axis: signal.axis,
                             stats: StreamStats::from_slots(
-                                |k| accumulators[(s * ACC_FLOATS + k) * nv + v] as f64,
+                                |k| get(shape.work.streamed + s * ACC_FLOATS + k, v),
                                 window_samples,
                                 shape.sample_interval_s,
                             ),
@@ -432,10 +448,81 @@ impl ChunkDevice<'_> {
                     },
                     final_state: shape.state.unpack(&state, nv, v),
                     streamed,
+                    reduced: (ok && reductions.asked)
+                        .then(|| unpack_reduced(&reductions.kernel, &shape.work, window_samples, &|slot| get(slot, v))),
                 }
             })
             .collect())
     }
+}
+
+/// What a chunk's kernel reduces: the streamed signals (as asked for) and the structure's spectra and
+/// moments; `asked` says whether the plan asked for spectra or moments (the recordings then carry a
+/// `Reduced`).
+pub(super) struct ChunkReductions<'a> {
+    pub streamed: Vec<&'a StreamSignal>,
+    pub kernel: layout::KernelReductions,
+    pub asked: bool,
+}
+
+/// What `stream` asks a chunk of `model`'s structure to reduce over a record of `recorded` samples
+/// at `sample_interval_s`: the streamed signals its sensors have, the spectral channels and moments
+/// resolved to its channels (`solver::reduce`).
+pub(super) fn chunk_reductions<'a>(
+    stream: Option<&'a StreamPlan>,
+    model: &crate::model::Model,
+    sample_interval_s: f64,
+    recorded: usize,
+) -> Result<ChunkReductions<'a>, GpuError> {
+    let (streamed, signals) = streamed_signals(stream, &model.sensors, sample_interval_s)?;
+    let spectra = stream.and_then(|p| p.spectra.as_ref()).and_then(|s| {
+        Some(layout::KernelSpectra {
+            input_axis: s.input_axis,
+            start_sample: s.start_sample,
+            grid: reduce::segment_grid(s, recorded)?,
+            bins: s.bins.clone(),
+            channels: reduce::stream_spectrum_channels(model, s).iter().map(|c| c.channel).collect(),
+        })
+    });
+    let moments = match stream {
+        Some(p) if p.moments => reduce::moment_signals(&crate::solver::OutputLayout::new(model)),
+        _ => Vec::new(),
+    };
+    let asked = stream.is_some_and(|p| p.moments || p.spectra.is_some());
+    Ok(ChunkReductions { streamed, kernel: layout::KernelReductions { signals, spectra, moments }, asked })
+}
+
+/// A variant's spectra and moments out of its workspace slots (`slot(k)` is slot k).
+fn unpack_reduced(
+    r: &layout::KernelReductions,
+    work: &layout::WorkLayout,
+    window_samples: usize,
+    slot: &dyn Fn(usize) -> f64,
+) -> Reduced {
+    let spectra = r.spectra.as_ref().map(|s| {
+        let (b, c) = (s.bins.len(), s.channels.len());
+        ReducedSpectra {
+            bins: s.bins.clone(),
+            segment_len: s.grid.segment_len,
+            segments: s.grid.segments,
+            pxx: (0..b).map(|j| slot(work.spec_pxx + j)).collect(),
+            pyy: (0..c).map(|k| (0..b).map(|j| slot(work.spec_pyy + k * b + j)).collect()).collect(),
+            pxy: (0..c)
+                .map(|k| {
+                    (0..b)
+                        .map(|j| {
+                            let at = work.spec_pxy + 2 * (k * b + j);
+                            Complex::new(slot(at), slot(at + 1))
+                        })
+                        .collect()
+                })
+                .collect(),
+        }
+    });
+    let moments = (0..r.moments.len())
+        .map(|i| MomentSums::from_slots(|k| slot(work.moments + i * MOMENT_FLOATS + k), window_samples))
+        .collect();
+    Reduced { spectra, moments }
 }
 
 /// The shape of a chunk of `n_variants` of the structure of `d0`, packed as `packed`; `steps` are the
@@ -447,7 +534,7 @@ pub(super) fn chunk_shape(
     steps: (usize, usize),
     time_step_s: f64,
     decimation: usize,
-    window: std::ops::Range<usize>,
+    (window, reductions): (std::ops::Range<usize>, &layout::KernelReductions),
 ) -> ChunkShape {
     let (steps_total, steps_per_dispatch) = steps;
     ChunkShape {
@@ -460,5 +547,6 @@ pub(super) fn chunk_shape(
         steps_total,
         steps_per_dispatch,
         window,
+        work: layout::WorkLayout::new(d0.links.len(), d0.contacts.len(), d0.controllers.len(), reductions.sizes()),
     }
 }

@@ -1,7 +1,7 @@
 //! wgpu context: adapters, the compute pipeline, and running a batch through the kernel in chunks of
 //! time steps (and of variants, where a batch exceeds the device's buffer or dispatch limits).
 
-use super::chunk::{BatchBuffers, ChunkDevice, chunk_shape, streamed_signals};
+use super::chunk::{BatchBuffers, ChunkDevice, chunk_reductions, chunk_shape};
 use super::device::GpuError;
 use super::layout;
 use super::select;
@@ -9,6 +9,7 @@ use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 use crate::solver::dynamics::{BaseMotion, Dynamics, group_by_structure};
 use crate::solver::integrate::Recording;
+use crate::solver::request::BatchRequest;
 use crate::solver::state::State;
 
 /// Which adapter a GPU run asks for.
@@ -208,19 +209,27 @@ impl GpuContext {
         decimation: usize,
         stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
+        self.run_request(&BatchRequest { variants, base, time_step_s, decimation, stream, frames: true })
+    }
+
+    /// Runs `request`: as [`GpuContext::run`], with the frames read back only where the request asks
+    /// for them (and `record_frames` allows), and the spectra and moments of its `stream` reduced in
+    /// the kernel (`Recording::reduced`).
+    pub fn run_request(&self, request: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+        let variants = request.variants;
         // Variants of one structure share a batch (the kernel reads one topology); results come back
         // in input order.
         let mut out: Vec<Option<Recording>> = (0..variants.len()).map(|_| None).collect();
         for group in group_by_structure(variants.iter().map(|(m, _)| m)) {
             let members: Vec<(Model, State<f64>)> = group.iter().map(|&i| variants[i].clone()).collect();
-            let chunk = self.variants_per_chunk(&members, decimation);
+            let chunk = self.variants_per_chunk(&members, request)?;
             let mut results = Vec::with_capacity(members.len());
             // Steps per dispatch that the structure's invocations finish; a chunk that needed fewer
             // passes the number on to the next.
             let mut steps = self.steps_per_dispatch;
             for part in members.chunks(chunk.max(1)) {
                 loop {
-                    match self.run_chunk(part, base, time_step_s, decimation, steps, stream) {
+                    match self.run_chunk(part, request, steps) {
                         Err(GpuError::Unwritten { .. }) if steps > 1 => steps /= 2,
                         result => {
                             results.extend(result?);
@@ -237,21 +246,26 @@ impl GpuContext {
     }
 
     /// The most variants that fit the device's largest storage binding and dispatch size.
-    fn variants_per_chunk(&self, variants: &[(Model, State<f64>)], decimation: usize) -> usize {
-        let Some((m, _)) = variants.first() else { return 1 };
+    fn variants_per_chunk(&self, variants: &[(Model, State<f64>)], request: &BatchRequest) -> Result<usize, GpuError> {
+        let Some((m, _)) = variants.first() else { return Ok(1) };
+        let decimation = request.decimation.max(1);
         let channels = crate::solver::OutputLayout::channel_count(m.sensors.len(), m.channel_controllers());
-        let samples = self.steps_per_dispatch / decimation.max(1) + 1;
+        let samples = if self.record_frames && request.frames { self.steps_per_dispatch / decimation + 1 } else { 1 };
         let params = m.dof_count() * (layout::LINK_FLOATS + 1)
             + m.contacts.len() * layout::CONTACT_FLOATS
             + m.controllers.len() * layout::CONTROLLER_FLOATS
             + m.head_in_space.len()
             + 3 * m.sensors.len();
-        let work = layout::work_slots(m.dof_count(), m.contacts.len(), m.controllers.len(), 3 * m.sensors.len());
+        let recorded = request.base.len().saturating_sub(1).div_ceil(decimation);
+        let interval = request.time_step_s * decimation as f64;
+        let reductions = chunk_reductions(request.stream, m, interval, recorded)?;
+        let sizes = reductions.kernel.sizes();
+        let work = layout::WorkLayout::new(m.dof_count(), m.contacts.len(), m.controllers.len(), sizes).total;
         // The largest per-variant share of any one binding: frames, the parameter vector or the workspace.
         let per_variant = 4 * (channels * samples).max(params).max(work) as u64;
         let by_buffer = (self.limits.max_storage_buffer_binding_size / per_variant).max(1) as usize;
         let by_dispatch = self.limits.max_compute_workgroups_per_dimension as usize * self.workgroup_size as usize;
-        variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk)
+        Ok(variants.len().min(by_buffer).min(by_dispatch).min(self.max_variants_per_chunk))
     }
 
     /// Runs one chunk (variants of one structure, within the device's limits) through `base`, with
@@ -259,30 +273,30 @@ impl GpuContext {
     fn run_chunk(
         &self,
         variants: &[(Model, State<f64>)],
-        base: &[BaseMotion<f64>],
-        h: f64,
-        decimation: usize,
+        request: &BatchRequest,
         steps_per_dispatch: usize,
-        stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
+        let BatchRequest { base, time_step_s: h, decimation, stream, .. } = *request;
         let dynamics: Vec<Dynamics<f32>> = variants.iter().map(|(m, _)| Dynamics::new(m)).collect();
         let initials: Vec<&State<f64>> = variants.iter().map(|(_, s)| s).collect();
         let nominals: Vec<&[f64]> = variants.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
-        let (streamed, reduced) = streamed_signals(stream, &variants[0].0.sensors, h * decimation as f64)?;
-        let packed = layout::pack(&dynamics, &initials, &nominals, &reduced)?;
         let steps_total = base.len().saturating_sub(1);
+        let recorded = steps_total.div_ceil(decimation);
+        let reductions = chunk_reductions(stream, &variants[0].0, h * decimation as f64, recorded)?;
+        let packed = layout::pack(&dynamics, &initials, &nominals, &reductions.kernel)?;
         let steps = (steps_total, steps_per_dispatch.min(steps_total.max(1)));
         let window = stream.map_or(0..0, |p| p.samples.clone());
-        let shape = chunk_shape(&dynamics[0], variants.len(), &packed, steps, h, decimation, window);
+        let shape =
+            chunk_shape(&dynamics[0], variants.len(), &packed, steps, h, decimation, (window, &reductions.kernel));
         let device = ChunkDevice {
             device: &self.device,
             queue: &self.queue,
             pipeline: &self.pipeline,
             workgroup_size: self.workgroup_size,
-            record_frames: self.record_frames,
+            record_frames: self.record_frames && request.frames,
         };
-        let bufs = BatchBuffers::new(&device, &packed, &shape, reduced.len())?;
+        let bufs = BatchBuffers::new(&device, &packed, &shape)?;
         let collected = device.dispatch_all(&packed, &bufs, &shape, base)?;
-        device.unpack(&bufs, &shape, &streamed, collected)
+        device.unpack(&bufs, &shape, &reductions, collected)
     }
 }

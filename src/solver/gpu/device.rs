@@ -27,13 +27,17 @@ pub enum GpuError {
     Unwritten { variant: usize, step: usize, count: usize },
 }
 
-/// Bytes this process has read back from devices (every readback goes through [`read_buffer`]); a run
-/// records the difference over its batches as its manifest's `device_readback_bytes`.
-static READBACK_BYTES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+thread_local! {
+    /// Bytes this thread has read back from devices (every readback goes through [`read_buffer`], on
+    /// the thread that runs the batch); a run records the difference over its batches as its
+    /// manifest's `device_readback_bytes`. Per thread, so that runs side by side in one process (the
+    /// test harness, a Python program) count their own.
+    static READBACK_BYTES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
 
-/// The bytes read back from devices by this process so far.
+/// The bytes read back from devices by this thread so far.
 pub fn readback_bytes() -> u64 {
-    READBACK_BYTES.load(std::sync::atomic::Ordering::Relaxed)
+    READBACK_BYTES.with(|b| b.get())
 }
 
 /// Maps a readback buffer once `submission` has completed (later submissions may still run) and copies
@@ -55,7 +59,7 @@ pub fn read_buffer(
         .map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
     let data = {
         let view = buffer.get_mapped_range(..).map_err(|e| GpuError::Run { message: format!("reading back: {e}") })?;
-        READBACK_BYTES.fetch_add(view.len() as u64, std::sync::atomic::Ordering::Relaxed);
+        READBACK_BYTES.with(|b| b.set(b.get() + view.len() as u64));
         bytemuck::cast_slice::<u8, f32>(&view).to_vec()
     };
     buffer.unmap();

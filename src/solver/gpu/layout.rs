@@ -3,8 +3,10 @@
 //! and the packing of the model tables (structure shared by the batch, values per variant as structure
 //! of arrays) and of the state. `kernels/step.wgsl` reads exactly this.
 
+use crate::metrics::reduction::{MOMENT_FLOATS, MOMENT_SLOTS, SegmentGrid};
 use crate::metrics::streaming::{ACC_FLOATS, COEFF_FLOATS};
 use crate::solver::dynamics::{Dynamics, ShearConst};
+use crate::solver::reduce::MomentSignal;
 use crate::solver::state::State;
 
 /// The kernel's workspace (binding `work`, one f32 per slot and variant, `[slot * n_variants + v]`): a
@@ -57,15 +59,101 @@ pub const LINK_WORK_FLOATS: usize = record_floats(LINK_WORK);
 pub const CONTACT_WORK_FLOATS: usize = record_floats(CONTACT_WORK);
 pub const CONTROLLER_WORK_FLOATS: usize = record_floats(CONTROLLER_WORK);
 
-/// Workspace slots of one variant: the records, then the accumulators of the streamed signals
-/// (`metrics::streaming`, ACC_FLOATS each), which persist from dispatch to dispatch.
-pub fn work_slots(links: usize, contacts: usize, controllers: usize, streamed: usize) -> usize {
-    reduction_slot(links, contacts, controllers) + streamed * ACC_FLOATS
+/// Where a variant's workspace slots lie: the records (links, contacts, controllers), the open Welch
+/// segments (`metrics::reduction::SegmentSpectra`: each slot's input and output DFTs so far, and their
+/// sums), then what is read back at the end of a chunk, contiguous: the streamed signals'
+/// accumulators (`metrics::streaming`, ACC_FLOATS each), the spectra's power sums (Σ|X|² per bin,
+/// Σ|Y|² and Σ X̄Y per channel and bin) and the moments (MOMENT_FLOATS each). Every accumulator
+/// persists from dispatch to dispatch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WorkLayout {
+    pub spec_open_x: usize,
+    pub spec_open_y: usize,
+    pub spec_sum_x: usize,
+    pub spec_sum_y: usize,
+    pub streamed: usize,
+    pub spec_pxx: usize,
+    pub spec_pyy: usize,
+    pub spec_pxy: usize,
+    pub moments: usize,
+    pub total: usize,
 }
 
-/// The first workspace slot of the streamed signals' accumulators.
-pub fn reduction_slot(links: usize, contacts: usize, controllers: usize) -> usize {
-    links * LINK_WORK_FLOATS + contacts * CONTACT_WORK_FLOATS + controllers * CONTROLLER_WORK_FLOATS
+/// The sizes of what a kernel reduces: streamed signals, spectra (open segments, bins, channels) and
+/// moments.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReductionSizes {
+    pub streamed: usize,
+    pub spec_active: usize,
+    pub spec_bins: usize,
+    pub spec_channels: usize,
+    pub moments: usize,
+}
+
+impl WorkLayout {
+    pub fn new(links: usize, contacts: usize, controllers: usize, r: ReductionSizes) -> WorkLayout {
+        let records = links * LINK_WORK_FLOATS + contacts * CONTACT_WORK_FLOATS + controllers * CONTROLLER_WORK_FLOATS;
+        let (a, b, c) = (r.spec_active, r.spec_bins, r.spec_channels);
+        let spec_open_x = records;
+        let spec_open_y = spec_open_x + 2 * a * b;
+        let spec_sum_x = spec_open_y + 2 * a * c * b;
+        let spec_sum_y = spec_sum_x + a;
+        let streamed = spec_sum_y + a * c;
+        let spec_pxx = streamed + r.streamed * ACC_FLOATS;
+        let spec_pyy = spec_pxx + b;
+        let spec_pxy = spec_pyy + c * b;
+        let moments = spec_pxy + 2 * c * b;
+        let total = moments + r.moments * MOMENT_FLOATS;
+        WorkLayout {
+            spec_open_x,
+            spec_open_y,
+            spec_sum_x,
+            spec_sum_y,
+            streamed,
+            spec_pxx,
+            spec_pyy,
+            spec_pxy,
+            moments,
+            total,
+        }
+    }
+
+    /// The slots read back at the end of a chunk: `streamed..total`.
+    pub fn read_back(&self) -> std::ops::Range<usize> {
+        self.streamed..self.total
+    }
+}
+
+/// The spectra a kernel reduces (`metrics::streaming::SpectraStream` resolved for a structure): the
+/// recorded channels, the DFT bins, the segments and where they start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KernelSpectra {
+    pub input_axis: usize,
+    pub start_sample: usize,
+    pub grid: SegmentGrid,
+    pub bins: Vec<usize>,
+    pub channels: Vec<usize>,
+}
+
+/// Everything a kernel reduces as it runs, for one structure.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct KernelReductions {
+    pub signals: Vec<ReducedSignal>,
+    pub spectra: Option<KernelSpectra>,
+    pub moments: Vec<MomentSignal>,
+}
+
+impl KernelReductions {
+    pub fn sizes(&self) -> ReductionSizes {
+        let s = self.spectra.as_ref();
+        ReductionSizes {
+            streamed: self.signals.len(),
+            spec_active: s.map_or(0, |s| s.grid.active()),
+            spec_bins: s.map_or(0, |s| s.bins.len()),
+            spec_channels: s.map_or(0, |s| s.channels.len()),
+            moments: self.moments.len(),
+        }
+    }
 }
 
 /// A signal the kernel weights and accumulates: acceleration `axis` of sensor `sensor` (its index in
@@ -128,6 +216,11 @@ pub const TOPO_REDUCED: &[(&str, usize)] = &[
     ("TR_SENSOR", 1), // the sensor's index
     ("TR_AXIS", 1),   // its acceleration axis (0–2)
 ];
+pub const TOPO_MOMENT: &[(&str, usize)] = &[
+    ("TM_A", 1),  // the first channel
+    ("TM_B", 1),  // the second channel (AbsProduct)
+    ("TM_OP", 1), // `MomentOp::code`: value, square, |a·b|
+];
 /// Floats per link, contact and controller in the parameter vector; words per link, contact and
 /// streamed signal in the topology.
 pub const LINK_FLOATS: usize = record_floats(LINK_PARAMS);
@@ -136,6 +229,7 @@ pub const CONTROLLER_FLOATS: usize = record_floats(CONTROLLER_PARAMS);
 pub const TOPO_LINK_WORDS: usize = record_floats(TOPO_LINK);
 pub const TOPO_CONTACT_WORDS: usize = record_floats(TOPO_CONTACT);
 pub const TOPO_REDUCED_WORDS: usize = record_floats(TOPO_REDUCED);
+pub const TOPO_MOMENT_WORDS: usize = record_floats(TOPO_MOMENT);
 /// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
 pub const BASE_FLOATS: usize = 12;
 /// Invocations per workgroup (one variant each) unless a context asks for another size
@@ -333,15 +427,39 @@ uniform_struct! {
     state_qd: u32,
     state_z: u32,
     state_anchors: u32,
+    // The spectra (`metrics::reduction`): bins and channels (topology lists), Welch segments from the
+    // recorded sample spec_start_sample, the seat input axis, and the workspace slots of the open
+    // segments and the power sums (`WorkLayout`).
+    spec_bins: u32,
+    spec_channels: u32,
+    spec_segment_len: u32,
+    spec_hop: u32,
+    spec_segments: u32,
+    spec_active: u32,
+    spec_start_sample: u32,
+    spec_input_axis: u32,
+    topo_spec_bins: u32,
+    topo_spec_channels: u32,
+    work_spec_open_x: u32,
+    work_spec_open_y: u32,
+    work_spec_sum_x: u32,
+    work_spec_sum_y: u32,
+    work_spec_pxx: u32,
+    work_spec_pyy: u32,
+    work_spec_pxy: u32,
+    // The moments (TOPO_MOMENT records) and where the streamed signals' and moments' accumulators lie.
+    n_moments: u32,
+    topo_moments: u32,
+    work_moments: u32,
+    work_streamed: u32,
     pad1: u32,
     pad2: u32,
-    pad3: u32,
 }
 }
 
 /// Every record the kernel reads by field name: the workspace's, the parameter vector's and the
 /// topology's.
-pub const RECORDS: [&[(&str, usize)]; 9] = [
+pub const RECORDS: [&[(&str, usize)]; 11] = [
     LINK_WORK,
     CONTACT_WORK,
     CONTROLLER_WORK,
@@ -351,6 +469,8 @@ pub const RECORDS: [&[(&str, usize)]; 9] = [
     TOPO_LINK,
     TOPO_CONTACT,
     TOPO_REDUCED,
+    TOPO_MOMENT,
+    MOMENT_SLOTS,
 ];
 
 /// The WGSL source of the kernel with its generated preamble: the `Header` struct, the sizing constants
@@ -374,6 +494,8 @@ pub fn kernel_source_for(workgroup_size: u32) -> String {
         ("TOPO_LINK_WORDS", TOPO_LINK_WORDS),
         ("TOPO_CONTACT_WORDS", TOPO_CONTACT_WORDS),
         ("TOPO_REDUCED_WORDS", TOPO_REDUCED_WORDS),
+        ("TOPO_MOMENT_WORDS", TOPO_MOMENT_WORDS),
+        ("MOMENT_FLOATS", MOMENT_FLOATS),
         ("CONTROLLER_FLOATS", CONTROLLER_FLOATS),
         ("BASE_FLOATS", BASE_FLOATS),
         ("STATUS_FLOATS", STATUS_FLOATS),
@@ -421,12 +543,13 @@ pub fn pack(
     dynamics: &[Dynamics<f32>],
     initials: &[&State<f64>],
     nominals: &[&[f64]],
-    reduced: &[ReducedSignal],
+    reductions: &KernelReductions,
 ) -> Result<PackedBatch, LayoutError> {
+    let reduced = &reductions.signals;
     let d0 = &dynamics[0];
     let n = d0.links.len();
     let (nk, nc, nh, ns) = (d0.contacts.len(), d0.controllers.len(), d0.head_in_space.len(), d0.sensors.len());
-    let topology = structure_words(d0, reduced);
+    let mut topology = structure_words(d0, reduced);
     for (variant, d) in dynamics.iter().enumerate().skip(1) {
         if structure_words(d, reduced) != topology {
             return Err(LayoutError::Structure { variant, what: "tree, elements or sensors" });
@@ -449,6 +572,8 @@ pub fn pack(
     let param_nominal = param_sensors + 3 * ns;
     let topo_reduced = topo_sensors + ns + 1;
     let param_reduced = param_nominal + n;
+    let work = WorkLayout::new(n, nk, nc, reductions.sizes());
+    let spectra = reduction_words(reductions, &mut topology);
     let header = Header {
         n_variants: nv as u32,
         n_links: n as u32,
@@ -476,9 +601,48 @@ pub fn pack(
         state_qd: state_layout.qd() as u32,
         state_z: state_layout.z() as u32,
         state_anchors: state_layout.anchors() as u32,
-        ..Header::default()
+        work_spec_open_x: work.spec_open_x as u32,
+        work_spec_open_y: work.spec_open_y as u32,
+        work_spec_sum_x: work.spec_sum_x as u32,
+        work_spec_sum_y: work.spec_sum_y as u32,
+        work_spec_pxx: work.spec_pxx as u32,
+        work_spec_pyy: work.spec_pyy as u32,
+        work_spec_pxy: work.spec_pxy as u32,
+        work_moments: work.moments as u32,
+        work_streamed: work.streamed as u32,
+        n_moments: reductions.moments.len() as u32,
+        ..spectra
     };
     Ok(PackedBatch { header, topology, params, state })
+}
+
+/// Appends the spectra's bins and channels and the moments' records to `topology`; the header's
+/// spectra and moment fields that say where (the rest default).
+fn reduction_words(r: &KernelReductions, topology: &mut Vec<u32>) -> Header {
+    let mut h = Header::default();
+    if let Some(s) = &r.spectra {
+        h.spec_bins = s.bins.len() as u32;
+        h.spec_channels = s.channels.len() as u32;
+        h.spec_segment_len = s.grid.segment_len as u32;
+        h.spec_hop = s.grid.hop as u32;
+        h.spec_segments = s.grid.segments as u32;
+        h.spec_active = s.grid.active() as u32;
+        h.spec_start_sample = s.start_sample as u32;
+        h.spec_input_axis = s.input_axis as u32;
+        h.topo_spec_bins = topology.len() as u32;
+        topology.extend(s.bins.iter().map(|&k| k as u32));
+        h.topo_spec_channels = topology.len() as u32;
+        topology.extend(s.channels.iter().map(|&c| c as u32));
+    }
+    h.topo_moments = topology.len() as u32;
+    for m in &r.moments {
+        RecordWriter::new(TOPO_MOMENT, topology)
+            .put("TM_A", [m.a as u32])
+            .put("TM_B", [m.b as u32])
+            .put("TM_OP", [m.op.code()])
+            .done();
+    }
+    h
 }
 
 /// Per-variant values as structure of arrays: `[slot * n_variants + v]`.
