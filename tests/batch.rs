@@ -55,3 +55,46 @@ fn batched_f64_lanes_match_the_one_variant_stepper() {
         );
     }
 }
+
+/// A CPU run without frames (each frame reduced as it is recorded, none kept) reduces exactly what a
+/// run with frames reduces from them afterwards: the Welch sums of every spectral channel, the seat
+/// force's and efforts' moments, and the weighted head and pelvis signals' statistics (against
+/// `WeightedChannel::evaluate` of the kept frames), in f64 and in f32 lanes.
+#[test]
+fn a_run_without_frames_reduces_what_the_frames_give() {
+    use ridesweep::metrics::iso2631::WeightedChannel;
+    use ridesweep::metrics::streaming::{SpectraStream, StreamPlan};
+    use ridesweep::solver::batch::run_batch_reduced;
+    use ridesweep::solver::reduce::reduce_frames;
+    use ridesweep::solver::{OutputLayout, Quantity};
+    let vs: Vec<_> = variants().into_iter().take(5).collect();
+    let base = base();
+    let recorded = (base.len() - 1).div_ceil(5);
+    let spectra =
+        SpectraStream { input_axis: 2, start_sample: 150, segment_len: 256, bins: (1..=26).collect(), sensors: None };
+    let plan = StreamPlan {
+        spectra: Some(spectra),
+        moments: true,
+        ..StreamPlan::seat_weighted(&["head", "pelvis"], 200..recorded)
+    };
+    for precision in [Precision::F64, Precision::F32] {
+        let kept = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, precision);
+        let reduced = run_batch_reduced(&vs, &base, DEFAULT_TIME_STEP_S, 5, precision, Some(&plan));
+        for (((model, _), k), r) in vs.iter().zip(&kept).zip(&reduced) {
+            assert_eq!(r.status, VariantStatus::Ok);
+            assert!(r.frames.is_empty() && r.input.is_empty(), "{precision:?}: frames kept");
+            let from_frames = reduce_frames(model, &plan, k);
+            assert_eq!(r.reduced.as_ref(), Some(&from_frames), "{precision:?}");
+            assert!(from_frames.spectra.as_ref().is_some_and(|s| s.segments > 0) && !from_frames.moments.is_empty());
+            assert_eq!(r.streamed.len(), plan.signals.len());
+            let layout = OutputLayout::new(model);
+            for s in &r.streamed {
+                let ch = layout.find(&s.sensor, Quantity::Accel, s.axis).unwrap();
+                let x: Vec<f64> = k.frames[200..].iter().map(|f| f[ch]).collect();
+                let signal = plan.signals.iter().find(|p| p.sensor == s.sensor && p.axis == s.axis).unwrap();
+                let host = WeightedChannel::evaluate(signal.weighting, 200.0, &x).unwrap();
+                assert_eq!((s.stats.rms, s.stats.vdv, s.stats.peak), (host.rms, host.vdv, host.peak));
+            }
+        }
+    }
+}

@@ -227,17 +227,17 @@ fn a_gpu_sweep_without_frames_reports_the_spectra_and_metrics_of_the_cpu() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let text = |duration: &str| {
+    // The CPU run writes the time histories, so that it keeps its frames and reduces them afterwards.
+    let text = |duration: &str, frames: bool| {
+        let spectra = "\n[output.spectra]\nsensors = [\"head\", \"pelvis\", \"seat_pan\"]\nbins = 30\n";
         short_sweep(r#""ansur_F05", "M50", "ansur_M95""#, "", "")
             .replace_once(r#"precision = "f64""#, r#"precision = "f32""#)
             .replace_once("duration_s = 4.0", duration)
-            .replace_once(
-                "timeseries = false\n",
-                "timeseries = false\n\n[output.spectra]\nsensors = [\"head\", \"pelvis\", \"seat_pan\"]\nbins = 30\n",
-            )
+            .replace_once("timeseries = false\n", &format!("timeseries = {frames}\n{spectra}"))
     };
     let run = |backend: Backend, duration: &str| {
-        let (_, plan) = ridesweep::sweep::spec::parse_sweep("s.toml", &text(duration)).unwrap();
+        let sweep = text(duration, backend == Backend::Cpu);
+        let (_, plan) = ridesweep::sweep::spec::parse_sweep("s.toml", &sweep).unwrap();
         let out = dir.path().join(format!("{backend:?}-{duration}"));
         let options = ridesweep::sweep::RunOptions { backend, ..ridesweep::sweep::RunOptions::cpu() };
         ridesweep::sweep::run_job(&plan, &out, &options, &mut |_| {}).unwrap();

@@ -3,7 +3,7 @@
 //! (`GpuContext`, f32). One conformance suite (`tests/conformance.rs`) holds every solver to the same
 //! reference problems. [`Runner`] resolves `--backend` into one of them.
 
-use super::batch::{Precision, run_batch};
+use super::batch::{Precision, run_batch_reduced};
 use super::gpu::{AdapterChoice, GpuContext, GpuError};
 use super::integrate::Recording;
 pub use super::request::BatchRequest;
@@ -35,7 +35,9 @@ impl BatchSolver for CpuSolver {
     }
 
     fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
-        Ok(run_batch(r.variants, r.base, r.time_step_s, r.decimation, self.precision))
+        // Without frames asked for, the frames are reduced as they are recorded and not kept.
+        let reduce = if r.frames { None } else { r.stream };
+        Ok(run_batch_reduced(r.variants, r.base, r.time_step_s, r.decimation, self.precision, reduce))
     }
 
     fn streams(&self) -> bool {

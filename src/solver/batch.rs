@@ -2,9 +2,11 @@
 //! results do not depend on the thread count or scheduling).
 
 use super::dynamics::{BaseMotion, Dynamics, group_by_structure};
-use super::integrate::{Recording, run_lanes, run_variant};
+use super::integrate::{FrameSink, Recording, run_lanes_into};
+use super::reduce::FrameReducer;
 use super::state::State;
 use crate::math::Real;
+use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 use rayon::prelude::*;
 
@@ -27,18 +29,59 @@ pub fn run_batch(
     decimation: usize,
     precision: Precision,
 ) -> Vec<Recording> {
+    run_batch_reduced(variants, base, time_step_s, decimation, precision, None)
+}
+
+/// [`run_batch`], and with `reduce` each variant's frames reduced as they are recorded
+/// (`solver::reduce::FrameReducer`: `reduce`'s spectra, moments and weighted signals) instead of
+/// kept: the recordings hold no frames, so memory does not grow with the record.
+pub fn run_batch_reduced(
+    variants: &[(Model, State<f64>)],
+    base: &[BaseMotion<f64>],
+    time_step_s: f64,
+    decimation: usize,
+    precision: Precision,
+    reduce: Option<&StreamPlan>,
+) -> Vec<Recording> {
+    let run = Run { base, h: time_step_s, decimation, reduce };
     match precision {
-        Precision::F32 => run_grouped::<wide::f32x8, f32>(variants, base, time_step_s, decimation),
-        Precision::F64 => run_grouped::<wide::f64x4, f64>(variants, base, time_step_s, decimation),
+        Precision::F32 => run_grouped::<wide::f32x8, f32>(variants, &run),
+        Precision::F64 => run_grouped::<wide::f64x4, f64>(variants, &run),
     }
 }
 
-fn run_grouped<T: Real, S: Real>(
-    variants: &[(Model, State<f64>)],
-    base: &[BaseMotion<f64>],
+/// What every group of a batch runs through.
+struct Run<'a> {
+    base: &'a [BaseMotion<f64>],
     h: f64,
     decimation: usize,
-) -> Vec<Recording> {
+    reduce: Option<&'a StreamPlan>,
+}
+
+impl Run<'_> {
+    /// One sink per lane model, when the run reduces.
+    fn sinks(&self, models: &[&Model]) -> Option<Vec<Box<dyn FrameSink>>> {
+        let plan = self.reduce?;
+        let recorded = self.base.len().saturating_sub(1).div_ceil(self.decimation.max(1));
+        let interval = self.h * self.decimation as f64;
+        Some(
+            models
+                .iter()
+                .map(|m| Box::new(FrameReducer::new(m, plan, recorded, interval, true)) as Box<dyn FrameSink>)
+                .collect(),
+        )
+    }
+
+    /// One variant alone in every lane of `U` (`integrate::run_variant`); the first lane's recording.
+    fn one<U: Real>(&self, model: &Model, initial: &State<f64>) -> Recording {
+        let sinks = self.sinks(&vec![model; U::LANES]);
+        let (initials, nominals) = (vec![initial; U::LANES], vec![model.nominal_q.as_slice(); U::LANES]);
+        let timing = (self.h, self.decimation);
+        run_lanes_into(Dynamics::<U>::new(model), &initials, &nominals, self.base, timing, sinks).swap_remove(0)
+    }
+}
+
+fn run_grouped<T: Real, S: Real>(variants: &[(Model, State<f64>)], run: &Run) -> Vec<Recording> {
     // Variants of equal structure share registers: grouped by structure, chunked, run, unsorted.
     let groups: Vec<Vec<usize>> = group_by_structure(variants.iter().map(|(m, _)| m))
         .iter()
@@ -48,7 +91,7 @@ fn run_grouped<T: Real, S: Real>(
         .par_iter()
         .flat_map_iter(|g| {
             let members: Vec<&(Model, State<f64>)> = g.iter().map(|&i| &variants[i]).collect();
-            g.clone().into_iter().zip(run_group::<T, S>(&members, base, h, decimation))
+            g.clone().into_iter().zip(run_group::<T, S>(&members, run))
         })
         .collect();
     let mut out: Vec<Option<Recording>> = (0..variants.len()).map(|_| None).collect();
@@ -58,15 +101,10 @@ fn run_grouped<T: Real, S: Real>(
     out.into_iter().map(|r| r.expect("every variant ran")).collect()
 }
 
-fn run_group<T: Real, S: Real>(
-    group: &[&(Model, State<f64>)],
-    base: &[BaseMotion<f64>],
-    h: f64,
-    decimation: usize,
-) -> Vec<Recording> {
+fn run_group<T: Real, S: Real>(group: &[&(Model, State<f64>)], run: &Run) -> Vec<Recording> {
     if let [(model, initial)] = group {
         // A variant alone in its group runs in the scalar type: no lanes to waste.
-        return vec![run_variant(Dynamics::<S>::new(model), initial, &model.nominal_q, base, h, decimation)];
+        return vec![run.one::<S>(model, initial)];
     }
     let padded: Vec<&(Model, State<f64>)> = (0..T::LANES).map(|i| group[i.min(group.len() - 1)]).collect();
     let models: Vec<&Model> = padded.iter().map(|(m, _)| m).collect();
@@ -74,14 +112,12 @@ fn run_group<T: Real, S: Real>(
         Ok(dynamics) => {
             let initials: Vec<&State<f64>> = padded.iter().map(|(_, s)| s).collect();
             let nominals: Vec<&[f64]> = padded.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
-            let mut recs = run_lanes(dynamics, &initials, &nominals, base, h, decimation);
+            let timing = (run.h, run.decimation);
+            let mut recs = run_lanes_into(dynamics, &initials, &nominals, run.base, timing, run.sinks(&models));
             recs.truncate(group.len());
             recs
         }
         // Not reached after grouping by structure; kept so that a mixed group still runs correctly.
-        Err(_) => group
-            .iter()
-            .map(|(m, s)| run_variant(Dynamics::<T>::new(m), s, &m.nominal_q, base, h, decimation))
-            .collect(),
+        Err(_) => group.iter().map(|(m, s)| run.one::<T>(m, s)).collect(),
     }
 }

@@ -251,6 +251,29 @@ pub fn run_lanes<T: Real>(
     time_step_s: f64,
     decimation: usize,
 ) -> Vec<Recording> {
+    run_lanes_into(dynamics, initials, nominal_qs, base, (time_step_s, decimation), None)
+}
+
+/// What a run keeps of each recorded frame instead of the frame (`solver::reduce::FrameReducer`): a
+/// run into sinks holds no frames, so its memory does not grow with the record.
+pub trait FrameSink: Send {
+    /// Recorded sample `sample`: its frame and the seat input.
+    fn push(&mut self, sample: usize, frame: &[f64], input: &[f64; 6]);
+    /// The reductions and the weighted signals' statistics.
+    fn finish(self: Box<Self>) -> (crate::metrics::reduction::Reduced, Vec<crate::metrics::streaming::StreamedStats>);
+}
+
+/// [`run_lanes`], each lane's frames fed to its sink (one per lane) instead of kept when `sinks` is
+/// given: the recordings then hold no frames and no input, and carry `reduced` and `streamed` (none
+/// for a lane that failed).
+pub fn run_lanes_into<T: Real>(
+    dynamics: Dynamics<T>,
+    initials: &[&State<f64>],
+    nominal_qs: &[&[f64]],
+    base: &[BaseMotion<f64>],
+    (time_step_s, decimation): (f64, usize),
+    mut sinks: Option<Vec<Box<dyn FrameSink>>>,
+) -> Vec<Recording> {
     let lanes = T::LANES;
     let _flush = SubnormalsFlushed::new();
     let mut stepper = Stepper::new(dynamics);
@@ -281,12 +304,19 @@ pub fn run_lanes<T: Real>(
         stepper.evaluate(&mut state, &b0);
         if n % decimation == 0 {
             stepper.dynamics.write_frames(&stepper.ws, &state.qd, &b0, &surfaces, &mut scratch);
+            let row = base[n].input_row();
             for lane in 0..lanes {
-                if status[lane] == VariantStatus::Ok {
-                    frames[lane].push(scratch[lane].clone());
+                if status[lane] != VariantStatus::Ok {
+                    continue;
+                }
+                match sinks.as_mut() {
+                    Some(sinks) => sinks[lane].push(n / decimation, &scratch[lane], &row),
+                    None => frames[lane].push(scratch[lane].clone()),
                 }
             }
-            input.push(base[n].input_row());
+            if sinks.is_none() {
+                input.push(row);
+            }
         }
         previous.clone_from(&state);
         stepper.finish_step(&mut state, &b_mid, &b1, h);
@@ -306,19 +336,30 @@ pub fn run_lanes<T: Real>(
         }
     }
     let sample_interval_s = time_step_s * decimation as f64;
+    let mut sinks = sinks.map(|s| s.into_iter().map(Some).collect::<Vec<_>>());
     frames
         .into_iter()
         .zip(status)
         .zip(last_good)
         .enumerate()
-        .map(|(lane, ((frames, status), good))| Recording {
-            sample_interval_s,
-            input: input[..frames.len()].to_vec(),
-            frames,
-            status,
-            final_state: good.unwrap_or_else(|| state.lane(lane)),
-            streamed: Vec::new(),
-            reduced: None,
+        .map(|(lane, ((frames, status), good))| {
+            let sink = sinks.as_mut().and_then(|s| s[lane].take());
+            let (reduced, streamed) = match sink {
+                Some(sink) if status == VariantStatus::Ok => {
+                    let (reduced, streamed) = sink.finish();
+                    (Some(reduced), streamed)
+                }
+                _ => (None, Vec::new()),
+            };
+            Recording {
+                sample_interval_s,
+                input: input[..frames.len()].to_vec(),
+                frames,
+                status,
+                final_state: good.unwrap_or_else(|| state.lane(lane)),
+                streamed,
+                reduced,
+            }
         })
         .collect()
 }

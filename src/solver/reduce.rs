@@ -6,8 +6,9 @@ use super::OutputLayout;
 use super::channels::{SpectrumChannel, spectrum_channels};
 use super::integrate::Recording;
 use super::state::Quantity;
+use crate::metrics::iso2631::WeightedChannel;
 use crate::metrics::reduction::{MomentOp, MomentSums, Reduced, SegmentGrid, SegmentSpectra};
-use crate::metrics::streaming::{SpectraStream, StreamPlan};
+use crate::metrics::streaming::{SpectraStream, StreamPlan, StreamSignal, StreamStats, StreamedStats};
 use crate::model::Model;
 
 /// The channel of the seat pan's vertical force, whose mean, dynamic r.m.s. and minimum the metrics
@@ -77,35 +78,108 @@ pub fn segment_grid(spectra: &SpectraStream, recorded: usize) -> Option<SegmentG
 }
 
 /// `plan`'s spectra and moments of `recording` (of `model`) from its frames, as the kernel reduces
-/// them while it runs. A variant that failed keeps no reduction.
+/// them while it runs.
 pub fn reduce_frames(model: &Model, plan: &StreamPlan, recording: &Recording) -> Reduced {
-    let frames = &recording.frames;
-    let spectra = plan.spectra.as_ref().and_then(|s| {
-        let grid = segment_grid(s, frames.len())?;
-        let channels: Vec<usize> = stream_spectrum_channels(model, s).iter().map(|c| c.channel).collect();
-        let mut running = SegmentSpectra::new(grid, s.bins.clone(), channels.len());
-        let mut outputs = vec![0.0; channels.len()];
-        for rel in 0..grid.span() {
-            let frame = &frames[s.start_sample + rel];
-            outputs.iter_mut().zip(&channels).for_each(|(y, &c)| *y = frame[c]);
-            running.push(rel, recording.input[s.start_sample + rel][s.input_axis], &outputs);
-        }
-        Some(running.finish())
-    });
-    let moments = if plan.moments {
-        let window = &frames[plan.samples.start.min(frames.len())..plan.samples.end.min(frames.len())];
-        moment_signals(&OutputLayout::new(model))
-            .iter()
-            .map(|m| {
-                let mut sums = MomentSums::default();
-                window.iter().for_each(|f| sums.push(m.op.apply(f[m.a], f[m.b])));
-                sums
+    let mut reducer = FrameReducer::new(model, plan, recording.frames.len(), recording.sample_interval_s, false);
+    for (sample, (frame, input)) in recording.frames.iter().zip(&recording.input).enumerate() {
+        reducer.push(sample, frame, input);
+    }
+    reducer.finish().0
+}
+
+/// The spectra of a [`FrameReducer`]: the running segment sums of the seat input on `axis` and the
+/// `channels`, over the `span` samples from `start`.
+struct SpectraReducer {
+    start: usize,
+    span: usize,
+    axis: usize,
+    channels: Vec<usize>,
+    outputs: Vec<f64>,
+    running: SegmentSpectra,
+}
+
+/// `plan`'s reductions of one variant, fed one recorded frame at a time: what the CPU solver keeps
+/// instead of the frames when a run asks for none, and what `reduce_frames` runs over kept ones. With
+/// `weigh`, the ISO 2631-1 signals of `plan` too (`Recording::streamed`, as a GPU kernel streams them).
+pub struct FrameReducer {
+    spectra: Option<SpectraReducer>,
+    window: std::ops::Range<usize>,
+    moments: Vec<(MomentSignal, MomentSums)>,
+    weighted: Vec<(StreamSignal, usize, WeightedChannel)>,
+}
+
+impl FrameReducer {
+    /// The reducer of `model`'s frames for a record of `recorded` samples at `sample_interval_s`.
+    pub fn new(model: &Model, plan: &StreamPlan, recorded: usize, sample_interval_s: f64, weigh: bool) -> Self {
+        let layout = OutputLayout::new(model);
+        let spectra = plan.spectra.as_ref().and_then(|s| {
+            let grid = segment_grid(s, recorded)?;
+            let channels: Vec<usize> = stream_spectrum_channels(model, s).iter().map(|c| c.channel).collect();
+            Some(SpectraReducer {
+                start: s.start_sample,
+                span: grid.span(),
+                axis: s.input_axis,
+                outputs: vec![0.0; channels.len()],
+                running: SegmentSpectra::new(grid, s.bins.clone(), channels.len()),
+                channels,
             })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    Reduced { spectra, moments }
+        });
+        let moments = if plan.moments { moment_signals(&layout) } else { Vec::new() };
+        let weighted = if weigh { &plan.signals[..] } else { &[] };
+        let weighted = weighted
+            .iter()
+            .filter_map(|signal| {
+                let channel = layout.find(&signal.sensor, Quantity::Accel, signal.axis)?;
+                let weigh = WeightedChannel::new(signal.weighting, 1.0 / sample_interval_s).ok()?;
+                Some((signal.clone(), channel, weigh))
+            })
+            .collect();
+        FrameReducer {
+            spectra,
+            window: plan.samples.clone(),
+            moments: moments.into_iter().map(|m| (m, MomentSums::default())).collect(),
+            weighted,
+        }
+    }
+
+    /// Recorded sample `sample`: its frame and the seat input.
+    pub fn push(&mut self, sample: usize, frame: &[f64], input: &[f64; 6]) {
+        if let Some(s) = &mut self.spectra
+            && (s.start..s.start + s.span).contains(&sample)
+        {
+            s.outputs.iter_mut().zip(&s.channels).for_each(|(y, &c)| *y = frame[c]);
+            s.running.push(sample - s.start, input[s.axis], &s.outputs);
+        }
+        if self.window.contains(&sample) {
+            for (m, sums) in &mut self.moments {
+                sums.push(m.op.apply(frame[m.a], frame[m.b]));
+            }
+            for (_, channel, weigh) in &mut self.weighted {
+                weigh.push(frame[*channel]);
+            }
+        }
+    }
+
+    /// The reductions, and the weighted signals' statistics (empty without `weigh`).
+    pub fn finish(self) -> (Reduced, Vec<StreamedStats>) {
+        let streamed = self
+            .weighted
+            .into_iter()
+            .map(|(signal, _, weigh)| {
+                let v = weigh.stats.finish();
+                StreamedStats {
+                    sensor: signal.sensor,
+                    axis: signal.axis,
+                    stats: StreamStats { rms: v.rms, vdv: v.vdv, peak: v.peak, mtvv_exponential: v.mtvv_exponential },
+                }
+            })
+            .collect();
+        let reduced = Reduced {
+            spectra: self.spectra.map(|s| s.running.finish()),
+            moments: self.moments.into_iter().map(|(_, sums)| sums).collect(),
+        };
+        (reduced, streamed)
+    }
 }
 
 /// The first recorded frame of `model` from `initial` on `base` (its first step), in f64: the static
@@ -119,4 +193,14 @@ pub fn initial_frame(
     let dynamics = super::Dynamics::<f64>::new(model);
     let first = &base[..base.len().min(2)];
     super::run_variant(dynamics, initial, &model.nominal_q, first, time_step_s, 1).frames.into_iter().next()
+}
+
+impl super::integrate::FrameSink for FrameReducer {
+    fn push(&mut self, sample: usize, frame: &[f64], input: &[f64; 6]) {
+        FrameReducer::push(self, sample, frame, input);
+    }
+
+    fn finish(self: Box<Self>) -> (Reduced, Vec<StreamedStats>) {
+        FrameReducer::finish(*self)
+    }
 }

@@ -18,8 +18,9 @@ pub struct BatchRequest<'a> {
     pub decimation: usize,
     /// The signals to weight and accumulate as the solver runs (`metrics::streaming`).
     pub stream: Option<&'a StreamPlan>,
-    /// Whether the recordings must hold their frames. Without, a GPU run reads back only the
-    /// reductions of `stream`, the status words and the final state (`Recording::frames` empty); the
-    /// CPU solver records frames regardless.
+    /// Whether the recordings must hold their frames. Without, a solver reduces `stream` as it records
+    /// (`Recording::reduced`, and the weighted signals in `streamed`) and keeps no frames: a GPU reads
+    /// back only the reductions, the status words and the final state, and the CPU's memory does not
+    /// grow with the record.
     pub frames: bool,
 }

@@ -592,8 +592,8 @@ fn manifest(
 }
 
 /// Whether a variant's recording must bring its frames back: for its time histories, or seed 000's
-/// FFT peak of a dwell (the metrics' one frame-based measure). Otherwise a GPU run reads back only
-/// what its kernel reduced; the CPU solver records frames regardless.
+/// FFT peak of a dwell (the metrics' one frame-based measure). Otherwise a solver keeps only what it
+/// reduced as it ran: a GPU reads back no frames, the CPU keeps none in memory.
 fn frames_needed(plan: &SweepPlan, excitation: &Excitation, id: u64) -> bool {
     excitation.dwell_frequency_hz().is_some() || plan.timeseries.includes(id)
 }
@@ -626,8 +626,8 @@ fn run_split(
     Ok(out.into_iter().map(|r| r.expect("every variant ran")).collect())
 }
 
-/// Reduces the frames of every recording whose solver did not reduce them as it ran (the CPU's), by
-/// the same definitions (`solver::reduce`).
+/// Reduces the frames of every recording whose solver did not reduce them as it ran (one that kept
+/// its frames on the CPU), by the same definitions (`solver::reduce`).
 fn reduce_missing(variants: &[Variant], stream: &StreamPlan, recordings: &mut [Recording]) {
     recordings.par_iter_mut().zip(variants).filter(|(r, _)| r.reduced.is_none()).for_each(|(r, v)| {
         r.reduced = Some(crate::solver::reduce::reduce_frames(&v.model, stream, r));

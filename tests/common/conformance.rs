@@ -198,8 +198,8 @@ pub fn streamed_metrics(solver: &dyn BatchSolver) {
     }
 }
 
-/// The reduced spectra (`metrics::reduction`: in the kernel on a GPU, from the frames by the same
-/// definitions on the CPU) of the 50 kg mass on its 5 Hz, ζ = 0.2 contact, with no frames asked for:
+/// The reduced spectra (`metrics::reduction`: in the kernel on a GPU, frame by frame as they are
+/// recorded on the CPU, none kept) of the 50 kg mass on its 5 Hz, ζ = 0.2 contact, with no frames asked for:
 /// the seat pan's apparent mass m·(k + jωc)/(k − mω² + jωc) within 0.5 % in modulus and 0.5° in phase
 /// at 40 bins over 0.5–20 Hz, from a 400 s record (40 s segments).
 pub fn reduced_apparent_mass(solver: &dyn BatchSolver) {
@@ -232,6 +232,7 @@ pub fn reduced_apparent_mass(solver: &dyn BatchSolver) {
     };
     let rec = &solver.run_batch(&request).unwrap_or_else(|e| panic!("{}: {e}", solver.name()))[0];
     assert_eq!(rec.status, VariantStatus::Ok, "{}", solver.name());
+    assert!(rec.frames.is_empty(), "{}: frames kept though none were asked for", solver.name());
     let reduced = rec.reduced.clone().unwrap_or_else(|| reduce_frames(&model, &plan, rec));
     let r = reduced.spectra.expect("a record of whole segments");
     let channel = stream_spectrum_channels(&model, &spectra).iter().position(|c| c.sensor == "seat_pan").unwrap();
