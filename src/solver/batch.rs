@@ -2,7 +2,7 @@
 //! results do not depend on the thread count or scheduling).
 
 use super::dynamics::{BaseMotion, Dynamics, group_by_structure};
-use super::integrate::{FrameSink, Recording, run_lanes_into};
+use super::integrate::{FrameSink, Recording, run_lanes_into, run_variant_into};
 use super::reduce::FrameReducer;
 use super::state::State;
 use crate::math::Real;
@@ -72,12 +72,11 @@ impl Run<'_> {
         )
     }
 
-    /// One variant alone in every lane of `U` (`integrate::run_variant`); the first lane's recording.
+    /// One variant alone in every lane of `U` (`integrate::run_variant_into`).
     fn one<U: Real>(&self, model: &Model, initial: &State<f64>) -> Recording {
         let sinks = self.sinks(&vec![model; U::LANES]);
-        let (initials, nominals) = (vec![initial; U::LANES], vec![model.nominal_q.as_slice(); U::LANES]);
         let timing = (self.h, self.decimation);
-        run_lanes_into(Dynamics::<U>::new(model), &initials, &nominals, self.base, timing, sinks).swap_remove(0)
+        run_variant_into(Dynamics::<U>::new(model), initial, &model.nominal_q, self.base, timing, sinks)
     }
 }
 

@@ -234,9 +234,22 @@ pub fn run_variant<T: Real>(
     time_step_s: f64,
     decimation: usize,
 ) -> Recording {
+    run_variant_into(dynamics, initial, nominal_q, base, (time_step_s, decimation), None)
+}
+
+/// [`run_variant`] with its frames fed to `sinks` (one per lane of `T`) instead of kept, when given
+/// ([`run_lanes_into`]).
+pub fn run_variant_into<T: Real>(
+    dynamics: Dynamics<T>,
+    initial: &State<f64>,
+    nominal_q: &[f64],
+    base: &[BaseMotion<f64>],
+    timing: (f64, usize),
+    sinks: Option<Vec<Box<dyn FrameSink>>>,
+) -> Recording {
     let initials = vec![initial; T::LANES];
     let nominals = vec![nominal_q; T::LANES];
-    run_lanes(dynamics, &initials, &nominals, base, time_step_s, decimation).swap_remove(0)
+    run_lanes_into(dynamics, &initials, &nominals, base, timing, sinks).swap_remove(0)
 }
 
 /// Runs `T::LANES` variants, one per lane of `dynamics` (see `Dynamics::new_lanes`), through the same

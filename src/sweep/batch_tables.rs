@@ -21,23 +21,18 @@ pub fn write_variants(
 ) -> anyhow::Result<()> {
     let s = |f: &dyn Fn(&Variant) -> String| ColumnData::Str(variants.iter().map(f).collect());
     let x = |f: &dyn Fn(&Variant) -> f64| ColumnData::F64(variants.iter().map(f).collect());
-    let firsts: Vec<Option<Vec<f64>>> = variants
+    // Per variant, its first frame's seat-pan and backrest forces.
+    let statics: Vec<[f64; 2]> = variants
         .iter()
         .zip(recordings)
-        .map(|(v, r)| r.frames.first().cloned().or_else(|| initial_frame(&v.model, &v.initial, base, time_step_s)))
+        .map(|(v, r)| {
+            let frame = r.frames.first().cloned().or_else(|| initial_frame(&v.model, &v.initial, base, time_step_s));
+            let layout = OutputLayout::new(&v.model);
+            ["seat_pan.force_z_n", "backrest.force_x_n"]
+                .map(|name| layout.index(name).zip(frame.as_ref()).map_or(f64::NAN, |(k, f)| f[k]))
+        })
         .collect();
-    let first = |name: &str| -> ColumnData {
-        ColumnData::F64(
-            variants
-                .iter()
-                .zip(&firsts)
-                .map(|(v, f)| {
-                    let k = OutputLayout::new(&v.model).index(name);
-                    k.zip(f.as_ref()).map_or(f64::NAN, |(k, f)| f[k])
-                })
-                .collect(),
-        )
-    };
+    let first = |k: usize| ColumnData::F64(statics.iter().map(|s| s[k]).collect());
     let mut columns: Vec<(String, ColumnData)> = vec![
         ("variant_id".into(), ColumnData::U64(variants.iter().map(|v| v.id).collect())),
         ("excitation_id".into(), ColumnData::U64(variants.iter().map(|v| v.key.excitation as u64).collect())),
@@ -68,8 +63,8 @@ pub fn write_variants(
             ),
         ),
         ("equilibrium_residual".into(), x(&|v| v.residual)),
-        ("seat_pan_static_force_n".into(), first("seat_pan.force_z_n")),
-        ("backrest_static_force_x_n".into(), first("backrest.force_x_n")),
+        ("seat_pan_static_force_n".into(), first(0)),
+        ("backrest_static_force_x_n".into(), first(1)),
     ];
     for name in seat_variables {
         let value = |v: &Variant| v.seat.values.iter().find(|(k, _)| k == name).map(|(_, x)| *x);

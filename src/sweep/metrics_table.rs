@@ -93,22 +93,21 @@ pub fn write_metrics(
     // Every variant sits on the same seat motion: its evaluation is made once. One that ISO 2631-1 cannot
     // evaluate (an analysis window under `MIN_RECORD_S`) leaves the comfort columns empty, not the run failed.
     let mut seat_report: Option<Result<PointReport, String>> = None;
-    // Samples recorded (a run that brought no frames back recorded them all the same).
-    let recorded = motion.len().saturating_sub(1).div_ceil(decimation);
+    // Samples recorded (every variant that finished recorded them all, with its frames kept or not).
+    let end = end.min(motion.len().saturating_sub(1).div_ceil(decimation));
+    // Seat surface: the seat pan moves with the seat base, so the base input is the seat's motion
+    // (at the recorded samples: every `decimation`-th step), the same for every variant.
+    let inputs: Vec<(usize, Vec<f64>)> = (0..6)
+        .map(|k| (k, (start..end).map(|i| base[i * decimation].input_row()[k]).collect::<Vec<f64>>()))
+        .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
+        .collect();
     for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
-        let end = end.min(if r.frames.is_empty() { recorded } else { r.frames.len() });
         if r.status != VariantStatus::Ok || end <= start + 1 {
             continue;
         }
         let moments = r.reduced.as_ref().map_or(&[][..], |x| x.moments.as_slice());
         let layout = OutputLayout::new(model);
         let series = |ch: usize| -> Vec<f64> { r.frames[start..end].iter().map(|f| f[ch]).collect() };
-        // Seat surface: the seat pan moves with the seat base, so the base input is the seat's motion
-        // (at the recorded samples: every `decimation`-th step).
-        let inputs: Vec<(usize, Vec<f64>)> = (0..6)
-            .map(|k| (k, (start..end).map(|i| base[i * decimation].input_row()[k]).collect::<Vec<f64>>()))
-            .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
-            .collect();
         if !inputs.is_empty() {
             let report = seat_report.get_or_insert_with(|| {
                 let axes: Vec<(usize, &[f64])> = inputs.iter().map(|(k, v)| (*k, v.as_slice())).collect();
