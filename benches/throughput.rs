@@ -157,6 +157,7 @@ fn readback_by_record_length(model: &ridesweep::model::Model, eq: &ridesweep::so
                 base: &base,
                 time_step_s: h,
                 decimation: 5,
+                integrator: ridesweep::solver::Integrator::Rk4,
                 stream: Some(&plan),
                 frames,
             };

@@ -155,6 +155,7 @@ pub fn simulate_nonlinear(
         base: &base,
         time_step_s: plan.time_step_s,
         decimation,
+        integrator: crate::solver::Integrator::Rk4,
         stream: None,
         frames: true,
     };

@@ -2,8 +2,10 @@
 //! results do not depend on the thread count or scheduling).
 
 use super::dynamics::{BaseMotion, Dynamics, group_by_structure};
-use super::integrate::{FrameSink, Recording, run_lanes_into, run_variant_into};
+use super::integrate::{FrameSink, Integrator, Recording, Stepper, VariantStatus, run_lanes_into, run_variant_into};
+use super::linear::{LinearModel, linearise};
 use super::reduce::FrameReducer;
+use super::rosenbrock::ImplicitPart;
 use super::state::State;
 use crate::math::Real;
 use crate::metrics::streaming::StreamPlan;
@@ -29,21 +31,21 @@ pub fn run_batch(
     decimation: usize,
     precision: Precision,
 ) -> Vec<Recording> {
-    run_batch_reduced(variants, base, time_step_s, decimation, precision, None)
+    run_batch_reduced(variants, base, (time_step_s, decimation, Integrator::Rk4), precision, None)
 }
 
-/// [`run_batch`], and with `reduce` each variant's frames reduced as they are recorded
-/// (`solver::reduce::FrameReducer`: `reduce`'s spectra, moments and weighted signals) instead of
-/// kept: the recordings hold no frames, so memory does not grow with the record.
+/// [`run_batch`] with `(time_step_s, decimation, integrator)`, and with `reduce` each variant's frames
+/// reduced as they are recorded (`solver::reduce::FrameReducer`: `reduce`'s spectra, moments and
+/// weighted signals) instead of kept: the recordings hold no frames, so memory does not grow with the
+/// record.
 pub fn run_batch_reduced(
     variants: &[(Model, State<f64>)],
     base: &[BaseMotion<f64>],
-    time_step_s: f64,
-    decimation: usize,
+    (time_step_s, decimation, integrator): (f64, usize, Integrator),
     precision: Precision,
     reduce: Option<&StreamPlan>,
 ) -> Vec<Recording> {
-    let run = Run { base, h: time_step_s, decimation, reduce };
+    let run = Run { base, h: time_step_s, decimation, integrator, reduce };
     match precision {
         Precision::F32 => run_grouped::<wide::f32x8, f32>(variants, &run),
         Precision::F64 => run_grouped::<wide::f64x4, f64>(variants, &run),
@@ -55,6 +57,7 @@ struct Run<'a> {
     base: &'a [BaseMotion<f64>],
     h: f64,
     decimation: usize,
+    integrator: Integrator,
     reduce: Option<&'a StreamPlan>,
 }
 
@@ -76,7 +79,47 @@ impl Run<'_> {
     fn one<U: Real>(&self, model: &Model, initial: &State<f64>) -> Recording {
         let sinks = self.sinks(&vec![model; U::LANES]);
         let timing = (self.h, self.decimation);
-        run_variant_into(Dynamics::<U>::new(model), initial, &model.nominal_q, self.base, timing, sinks)
+        match self.stepper(Dynamics::<U>::new(model), &vec![(model, initial); U::LANES]) {
+            Ok(stepper) => run_variant_into(stepper, initial, &model.nominal_q, self.base, timing, sinks),
+            Err(reason) => self.failed(initial, reason),
+        }
+    }
+
+    /// The stepper of `dynamics`, whose lanes are `lanes`: for ROS34PW2 with each lane's equilibrium
+    /// Jacobian (`linear::linearise` at its initial state), factorised for this run's step.
+    fn stepper<U: Real>(&self, dynamics: Dynamics<U>, lanes: &[(&Model, &State<f64>)]) -> Result<Stepper<U>, String> {
+        match self.integrator {
+            Integrator::Rk4 => Ok(Stepper::new(dynamics)),
+            Integrator::Ros34pw2 => {
+                let mut linear = Vec::with_capacity(lanes.len());
+                for (i, (m, s)) in lanes.iter().enumerate() {
+                    // Padded lanes repeat their neighbour: linearised once.
+                    let same = i > 0 && std::ptr::eq(*m, lanes[i - 1].0);
+                    linear.push(if same { None } else { Some(linearise(m, s)) });
+                }
+                let mut refs: Vec<(&LinearModel, &State<f64>)> = Vec::with_capacity(lanes.len());
+                for (l, (_, s)) in linear.iter().zip(lanes) {
+                    let l = l.as_ref().unwrap_or_else(|| refs.last().expect("lane 0 is linearised").0);
+                    refs.push((l, s));
+                }
+                let (n, n_z) = (dynamics.dof_count(), dynamics.controllers.len());
+                let part = ImplicitPart::new(&refs, n, n_z, self.h).map_err(|e| e.to_string())?;
+                Ok(Stepper::rosenbrock(dynamics, part))
+            }
+        }
+    }
+
+    /// The recording of a variant that could not start.
+    fn failed(&self, initial: &State<f64>, reason: String) -> Recording {
+        Recording {
+            sample_interval_s: self.h * self.decimation as f64,
+            frames: Vec::new(),
+            input: Vec::new(),
+            status: VariantStatus::Unstable { time_s: 0.0, reason },
+            final_state: initial.clone(),
+            streamed: Vec::new(),
+            reduced: None,
+        }
     }
 }
 
@@ -112,7 +155,12 @@ fn run_group<T: Real, S: Real>(group: &[&(Model, State<f64>)], run: &Run) -> Vec
             let initials: Vec<&State<f64>> = padded.iter().map(|(_, s)| s).collect();
             let nominals: Vec<&[f64]> = padded.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
             let timing = (run.h, run.decimation);
-            let mut recs = run_lanes_into(dynamics, &initials, &nominals, run.base, timing, run.sinks(&models));
+            let lanes: Vec<(&Model, &State<f64>)> = padded.iter().map(|(m, s)| (m, s)).collect();
+            let stepper = match run.stepper(dynamics, &lanes) {
+                Ok(stepper) => stepper,
+                Err(reason) => return group.iter().map(|(_, s)| run.failed(s, reason.clone())).collect(),
+            };
+            let mut recs = run_lanes_into(stepper, &initials, &nominals, run.base, timing, run.sinks(&models));
             recs.truncate(group.len());
             recs
         }

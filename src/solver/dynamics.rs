@@ -27,6 +27,36 @@ pub struct BaseMotion<T> {
     pub gravity_mps2: Vec3<T>,
 }
 
+impl BaseMotion<f64> {
+    /// The same motion in every lane of `T`.
+    pub fn cast<T: Real>(&self) -> BaseMotion<T> {
+        BaseMotion {
+            accel_mps2: Vec3::from_f64(self.accel_mps2.0),
+            ang_vel_radps: Vec3::from_f64(self.ang_vel_radps.0),
+            ang_acc_radps2: Vec3::from_f64(self.ang_acc_radps2.0),
+            gravity_mps2: Vec3::from_f64(self.gravity_mps2.0),
+        }
+    }
+
+    /// The motion at `n + theta` steps (`theta` in 0..1) of the samples `base` (one per step):
+    /// 4-point Lagrange interpolation (error O(h⁴): 0.15 % of a 20 Hz component at a 4 ms step),
+    /// the nodes shifted inwards at the ends of the record.
+    pub fn interpolate(base: &[Self], n: usize, theta: f64) -> Self {
+        if base.len() < 4 {
+            return base[n].lerp(&base[(n + 1).min(base.len() - 1)], theta);
+        }
+        let start = n.saturating_sub(1).min(base.len() - 4);
+        let x = (n - start) as f64 + theta;
+        let w = [
+            -(x - 1.0) * (x - 2.0) * (x - 3.0) / 6.0,
+            x * (x - 2.0) * (x - 3.0) / 2.0,
+            -x * (x - 1.0) * (x - 3.0) / 2.0,
+            x * (x - 1.0) * (x - 2.0) / 6.0,
+        ];
+        Self::combine([&base[start], &base[start + 1], &base[start + 2], &base[start + 3]], w)
+    }
+}
+
 impl<T: Real> BaseMotion<T> {
     /// A level seat at rest under gravity `g_mps2`.
     pub fn at_rest(g_mps2: f64) -> Self {
@@ -38,6 +68,19 @@ impl<T: Real> BaseMotion<T> {
     pub fn input_row(&self) -> [f64; 6] {
         let (a, w) = (self.accel_mps2.to_f64(), self.ang_acc_radps2.to_f64());
         [a[0], a[1], a[2], w[0], w[1], w[2]]
+    }
+
+    /// The samples' weighted sum `Σ w_k b_k` (an interpolation when the weights sum to 1).
+    pub fn combine(samples: [&Self; 4], weights: [f64; 4]) -> Self {
+        let sum = |f: &dyn Fn(&Self) -> Vec3<T>| {
+            (0..4).fold(Vec3::zero(), |acc, k| acc + f(samples[k]).scale(T::from_f64(weights[k])))
+        };
+        BaseMotion {
+            accel_mps2: sum(&|b| b.accel_mps2),
+            ang_vel_radps: sum(&|b| b.ang_vel_radps),
+            ang_acc_radps2: sum(&|b| b.ang_acc_radps2),
+            gravity_mps2: sum(&|b| b.gravity_mps2),
+        }
     }
 
     /// Linear interpolation between two samples (`s` in 0..1), used for the RK4 half steps.

@@ -1,10 +1,12 @@
-//! The fixed-step integrator (classical 4th-order Runge–Kutta) and the run loop of one variant.
+//! The fixed-step integrators and the run loop of one variant: classical 4th-order Runge–Kutta, and
+//! the linearly implicit Rosenbrock-W method ROS34PW2 (`rosenbrock`) whose step is set by accuracy.
 //!
 //! RK4 is explicit, so the step must stay inside its stability region (|λ·h| ≲ 2.78 along the negative
 //! real axis, 2.83 along the imaginary axis): `linear::stability_limit_s` gives the limit for a model
 //! from its linearisation. The default step is justified by the convergence test in `tests/`.
 
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::rosenbrock::{ImplicitPart, Tableau};
 use super::state::State;
 use crate::math::Real;
 
@@ -48,7 +50,35 @@ impl Default for PlausibleRange {
     }
 }
 
-/// RK4 scratch buffers and the workspace of one variant.
+/// How a run advances its state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Classical explicit 4th-order Runge–Kutta: four evaluations a step, the step bounded by
+    /// stability (`LinearModel::check_time_step`).
+    #[default]
+    Rk4,
+    /// The linearly implicit Rosenbrock-W method ROS34PW2 (`solver::rosenbrock`), `W` the equilibrium
+    /// Jacobian: four evaluations and four solves a step, L-stable, the step set by accuracy.
+    Ros34pw2,
+}
+
+impl Integrator {
+    /// The name in sweep files and manifests.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Rk4 => "rk4",
+            Integrator::Ros34pw2 => "ros34pw2",
+        }
+    }
+
+    /// From its name in a sweep file.
+    pub fn parse(name: &str) -> Option<Integrator> {
+        [Integrator::Rk4, Integrator::Ros34pw2].into_iter().find(|i| i.name() == name)
+    }
+}
+
+/// The scratch buffers and the workspace of one variant (or one group of lanes).
 pub struct Stepper<T> {
     pub dynamics: Dynamics<T>,
     pub ws: Workspace<T>,
@@ -56,6 +86,19 @@ pub struct Stepper<T> {
     kqd: [Vec<T>; 4],
     kz: [Vec<T>; 4],
     stage: State<T>,
+    /// The Rosenbrock-W solve and its stage vectors `u_i` and right-hand side, over `[q, q̇, z]`;
+    /// none for RK4.
+    implicit: Option<Implicit<T>>,
+}
+
+struct Implicit<T> {
+    part: ImplicitPart<T>,
+    tableau: Tableau,
+    u: [Vec<T>; 4],
+    r: Vec<T>,
+    /// The state's deviation from equilibrium and the linear-exact correction of the step.
+    deviation: Vec<T>,
+    correction: Vec<T>,
 }
 
 impl<T: Real> Stepper<T> {
@@ -70,7 +113,97 @@ impl<T: Real> Stepper<T> {
             z: vec![T::zero(); n_controllers],
             anchors: vec![crate::math::Vec3::zero(); dynamics.contacts.len()],
         };
-        Stepper { dynamics, ws, kq: zeros(n), kqd: zeros(n), kz: zeros(n_controllers), stage }
+        Stepper { dynamics, ws, kq: zeros(n), kqd: zeros(n), kz: zeros(n_controllers), stage, implicit: None }
+    }
+
+    /// A stepper that advances with ROS34PW2 and the solve `part` (built for the step it will take).
+    pub fn rosenbrock(dynamics: Dynamics<T>, part: ImplicitPart<T>) -> Self {
+        let mut stepper = Stepper::new(dynamics);
+        let len = 2 * stepper.dynamics.dof_count() + stepper.dynamics.controllers.len();
+        let zeros = || vec![T::zero(); len];
+        let u = [zeros(), zeros(), zeros(), zeros()];
+        let (r, deviation, correction) = (zeros(), zeros(), zeros());
+        stepper.implicit = Some(Implicit { part, tableau: Tableau::ros34pw2(), u, r, deviation, correction });
+        stepper
+    }
+
+    /// Which method this stepper advances with.
+    pub fn integrator(&self) -> Integrator {
+        if self.implicit.is_some() { Integrator::Ros34pw2 } else { Integrator::Rk4 }
+    }
+
+    /// Completes step `n` of `h` seconds from `state`, whose stage 1 [`Stepper::evaluate`] has done at
+    /// `base[n]`; `base` holds the seat motion at every step (RK4 interpolates it linearly at the half
+    /// step, ROS34PW2 with 4 points at its stage times).
+    pub fn advance(&mut self, state: &mut State<T>, base: &[BaseMotion<f64>], n: usize, h: T) {
+        if let Some(imp) = &self.implicit {
+            let at = |i: usize| BaseMotion::interpolate(base, n, imp.tableau.stage_time[i]).cast::<T>();
+            let stages = [at(1), at(2), base[n + 1].cast::<T>()];
+            // The seat accelerations at the interpolation nodes n−1 … n+2 (none where they shift).
+            let nodes = (n >= 1 && n + 2 < base.len())
+                .then(|| std::array::from_fn(|axis| std::array::from_fn(|k| base[n + k - 1].accel_mps2.0[axis])));
+            self.finish_rosenbrock(state, &stages, nodes.as_ref(), h);
+        } else {
+            let (b0, b1) = (base[n].cast::<T>(), base[n + 1].cast::<T>());
+            self.finish_step(state, &b0.lerp(&b1, T::from_f64(0.5)), &b1, h);
+        }
+    }
+
+    /// Stages 2–4 of ROS34PW2 and the new state, stage 1's derivative in `kq[0]`, `kqd[0]`, `kz[0]`;
+    /// `stages` is the seat motion at stages 2, 3 and 4, `nodes` the seat accelerations at the samples
+    /// `n−1 … n+2` for the input correction.
+    fn finish_rosenbrock(
+        &mut self,
+        state: &mut State<T>,
+        stages: &[BaseMotion<T>; 3],
+        nodes: Option<&[[f64; 4]; 3]>,
+        h: T,
+    ) {
+        let Some(imp) = self.implicit.as_mut() else { return };
+        let (n, n_z) = (state.q.len(), state.z.len());
+        let t = imp.tableau;
+        let inv_h = T::one() / h;
+        imp.r[..n].copy_from_slice(&self.kq[0]);
+        imp.r[n..2 * n].copy_from_slice(&self.kqd[0]);
+        imp.r[2 * n..].copy_from_slice(&self.kz[0]);
+        imp.part.solve(&imp.r, &mut imp.u[0]);
+        self.stage.anchors.copy_from_slice(&state.anchors);
+        for i in 1..4 {
+            let a: Vec<T> = (0..i).map(|j| T::from_f64(t.a[i][j])).collect();
+            let c: Vec<T> = (0..i).map(|j| T::from_f64(t.c[i][j]) * inv_h).collect();
+            let at = |k: usize, u: &[Vec<T>; 4]| (0..i).fold(T::zero(), |s, j| s + a[j] * u[j][k]);
+            for k in 0..n {
+                self.stage.q[k] = state.q[k] + at(k, &imp.u);
+                self.stage.qd[k] = state.qd[k] + at(n + k, &imp.u);
+            }
+            for k in 0..n_z {
+                self.stage.z[k] = state.z[k] + at(2 * n + k, &imp.u);
+            }
+            let (q, qd, z) = (&self.stage.q, &self.stage.qd, &self.stage.z);
+            let base = &stages[i - 1];
+            self.dynamics.derivative(&mut self.ws, q, qd, z, &mut self.stage.anchors, base, false, &mut self.kz[i]);
+            imp.r[..n].copy_from_slice(&self.stage.qd);
+            imp.r[n..2 * n].copy_from_slice(&self.ws.qdd);
+            imp.r[2 * n..].copy_from_slice(&self.kz[i]);
+            for (k, r) in imp.r.iter_mut().enumerate() {
+                *r += (0..i).fold(T::zero(), |s, j| s + c[j] * imp.u[j][k]);
+            }
+            imp.part.solve(&imp.r, &mut imp.u[i]);
+        }
+        imp.part.correct((&state.q, &state.qd, &state.z), &mut imp.deviation, &mut imp.correction);
+        if let Some(a) = nodes {
+            imp.part.correct_input(a, &mut imp.correction);
+        }
+        let m = t.m.map(T::from_f64);
+        let (u, k_dev) = (&imp.u, &imp.correction);
+        let sum = |k: usize| m[0] * u[0][k] + m[1] * u[1][k] + m[2] * u[2][k] + m[3] * u[3][k] + k_dev[k];
+        for k in 0..n {
+            state.q[k] += sum(k);
+            state.qd[k] += sum(n + k);
+        }
+        for k in 0..n_z {
+            state.z[k] += sum(2 * n + k);
+        }
     }
 
     /// Evaluates the derivative at `state` (stage 1 of a step); afterwards the workspace holds the
@@ -234,13 +367,13 @@ pub fn run_variant<T: Real>(
     time_step_s: f64,
     decimation: usize,
 ) -> Recording {
-    run_variant_into(dynamics, initial, nominal_q, base, (time_step_s, decimation), None)
+    run_variant_into(Stepper::new(dynamics), initial, nominal_q, base, (time_step_s, decimation), None)
 }
 
 /// [`run_variant`] with its frames fed to `sinks` (one per lane of `T`) instead of kept, when given
 /// ([`run_lanes_into`]).
 pub fn run_variant_into<T: Real>(
-    dynamics: Dynamics<T>,
+    stepper: Stepper<T>,
     initial: &State<f64>,
     nominal_q: &[f64],
     base: &[BaseMotion<f64>],
@@ -249,7 +382,7 @@ pub fn run_variant_into<T: Real>(
 ) -> Recording {
     let initials = vec![initial; T::LANES];
     let nominals = vec![nominal_q; T::LANES];
-    run_lanes_into(dynamics, &initials, &nominals, base, timing, sinks).swap_remove(0)
+    run_lanes_into(stepper, &initials, &nominals, base, timing, sinks).swap_remove(0)
 }
 
 /// Runs `T::LANES` variants, one per lane of `dynamics` (see `Dynamics::new_lanes`), through the same
@@ -264,7 +397,7 @@ pub fn run_lanes<T: Real>(
     time_step_s: f64,
     decimation: usize,
 ) -> Vec<Recording> {
-    run_lanes_into(dynamics, initials, nominal_qs, base, (time_step_s, decimation), None)
+    run_lanes_into(Stepper::new(dynamics), initials, nominal_qs, base, (time_step_s, decimation), None)
 }
 
 /// What a run keeps of each recorded frame instead of the frame (`solver::reduce::FrameReducer`): a
@@ -280,7 +413,7 @@ pub trait FrameSink: Send {
 /// given: the recordings then hold no frames and no input, and carry `reduced` and `streamed` (none
 /// for a lane that failed).
 pub fn run_lanes_into<T: Real>(
-    dynamics: Dynamics<T>,
+    mut stepper: Stepper<T>,
     initials: &[&State<f64>],
     nominal_qs: &[&[f64]],
     base: &[BaseMotion<f64>],
@@ -289,16 +422,9 @@ pub fn run_lanes_into<T: Real>(
 ) -> Vec<Recording> {
     let lanes = T::LANES;
     let _flush = SubnormalsFlushed::new();
-    let mut stepper = Stepper::new(dynamics);
     let surfaces = stepper.dynamics.contact_surfaces();
     let mut state: State<T> = State::from_lanes(initials);
     let h = T::from_f64(time_step_s);
-    let convert = |b: &BaseMotion<f64>| BaseMotion {
-        accel_mps2: crate::math::Vec3::from_f64(b.accel_mps2.0),
-        ang_vel_radps: crate::math::Vec3::from_f64(b.ang_vel_radps.0),
-        ang_acc_radps2: crate::math::Vec3::from_f64(b.ang_acc_radps2.0),
-        gravity_mps2: crate::math::Vec3::from_f64(b.gravity_mps2.0),
-    };
     let range = PlausibleRange::default();
     let steps = base.len().saturating_sub(1);
     let capacity = steps / decimation.max(1) + 1;
@@ -311,9 +437,7 @@ pub fn run_lanes_into<T: Real>(
     let nominal: Vec<T> =
         (0..nominal_qs[0].len()).map(|i| T::from_lanes(&nominal_qs.iter().map(|q| q[i]).collect::<Vec<_>>())).collect();
     for n in 0..steps {
-        let b0: BaseMotion<T> = convert(&base[n]);
-        let b1: BaseMotion<T> = convert(&base[n + 1]);
-        let b_mid = b0.lerp(&b1, T::from_f64(0.5));
+        let b0: BaseMotion<T> = base[n].cast();
         stepper.evaluate(&mut state, &b0);
         if n % decimation == 0 {
             stepper.dynamics.write_frames(&stepper.ws, &state.qd, &b0, &surfaces, &mut scratch);
@@ -332,7 +456,7 @@ pub fn run_lanes_into<T: Real>(
             }
         }
         previous.clone_from(&state);
-        stepper.finish_step(&mut state, &b_mid, &b1, h);
+        stepper.advance(&mut state, base, n, h);
         let flags = stepper.implausible_lanes(&state, &nominal, &range);
         for lane in 0..lanes {
             if status[lane] != VariantStatus::Ok || flags.lane(lane) == 0.0 {

@@ -1,5 +1,5 @@
 //! The solvers. `dynamics` is the one generic stepper's dynamics function (forward kinematics, force
-//! elements, articulated-body algorithm); `integrate` steps it (RK4) and records; `equilibrium` finds the
+//! elements, articulated-body algorithm); `integrate` steps it (RK4, or the Rosenbrock-W method of `rosenbrock`) and records; `equilibrium` finds the
 //! static start; `linear` linearises the same function; `batch` runs many variants in parallel.
 
 pub mod backend;
@@ -12,12 +12,14 @@ pub mod integrate;
 pub mod linear;
 pub mod reduce;
 pub mod request;
+pub mod rosenbrock;
 pub mod state;
 
 pub use dynamics::{BaseMotion, Dynamics, Workspace};
 pub use equilibrium::{Equilibrium, solve_equilibrium};
 pub use integrate::{
-    DEFAULT_TIME_STEP_S, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes, run_observed, run_variant,
+    DEFAULT_TIME_STEP_S, Integrator, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes, run_observed,
+    run_variant,
 };
 pub use linear::{INPUT_AXES, LinearModel, linearise};
 pub use state::{Channel, OutputLayout, Quantity, State};

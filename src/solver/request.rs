@@ -16,6 +16,8 @@ pub struct BatchRequest<'a> {
     pub time_step_s: f64,
     /// Steps per recorded sample (≥ 1).
     pub decimation: usize,
+    /// How the solver steps (the GPU kernels integrate with RK4 only).
+    pub integrator: super::integrate::Integrator,
     /// The signals to weight and accumulate as the solver runs (`metrics::streaming`).
     pub stream: Option<&'a StreamPlan>,
     /// Whether the recordings must hold their frames. Without, a solver reduces `stream` as it records

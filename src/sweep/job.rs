@@ -403,6 +403,7 @@ fn step_batch<'p>(
         base: &base,
         time_step_s: plan.time_step_s,
         decimation: plan.decimation,
+        integrator: plan.integrator,
         stream: Some(&stream),
         frames: false,
     };
@@ -581,6 +582,7 @@ fn manifest(
         "precision": if on_cpu { format!("{:?}", plan.precision) } else { "F32".to_string() },
         "threads": rayon::current_num_threads(),
         "time_step_s": plan.time_step_s,
+        "integrator": plan.integrator.name(),
         "sample_rate_hz": 1.0 / (plan.time_step_s * plan.decimation as f64),
         "start_unix_s": started.unix_s,
         "end_unix_s": unix_now(),

@@ -175,6 +175,9 @@ pub struct SeatSpec {
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
     pub time_step_s: f64,
+    /// `rk4` (default; the step bounded by its stability limit) or `ros34pw2` (linearly implicit
+    /// Rosenbrock-W, the step set by accuracy; CPU only).
+    pub integrator: Option<String>,
     /// `f32` or `f64`.
     pub precision: String,
     /// Variants per batch (default: as many as keep one batch's recordings within 256 MiB, at most
@@ -283,6 +286,7 @@ pub struct SweepPlan {
     /// The excitations with their labels; the first is `[excitation]` itself when nothing is swept.
     pub excitations: Vec<(String, Excitation)>,
     pub time_step_s: f64,
+    pub integrator: crate::solver::Integrator,
     pub precision: Precision,
     pub decimation: usize,
     pub welch_segment_len: usize,
@@ -398,7 +402,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     if postures.is_empty() && problems.is_empty() {
         problems.push("seat.postures is empty; name at least one posture".into());
     }
-    let (h, precision) = resolve_solver(&spec.solver, &mut problems);
+    let (h, integrator, precision) = resolve_solver(&spec.solver, &mut problems);
     let feature_sets = spec.model.feature_sets().unwrap_or_else(|p| {
         problems.extend(p);
         vec![]
@@ -436,6 +440,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         design,
         excitations,
         time_step_s: h,
+        integrator,
         precision,
         decimation,
         welch_segment_len,
@@ -561,8 +566,8 @@ fn resolve_postures(seat: &SeatSpec, problems: &mut Vec<String>) -> Vec<Posture>
         .collect()
 }
 
-/// `[solver]`: the time step (s) and the precision.
-fn resolve_solver(solver: &SolverSpec, problems: &mut Vec<String>) -> (f64, Precision) {
+/// `[solver]`: the time step (s), the integrator and the precision.
+fn resolve_solver(solver: &SolverSpec, problems: &mut Vec<String>) -> (f64, crate::solver::Integrator, Precision) {
     let h = solver.time_step_s;
     if let Err(e) = crate::input::limits::check_time_step("solver.time_step_s", h) {
         problems.push(e);
@@ -575,7 +580,14 @@ fn resolve_solver(solver: &SolverSpec, problems: &mut Vec<String>) -> (f64, Prec
             Precision::F64
         }
     };
-    (h, precision)
+    let integrator = match solver.integrator.as_deref() {
+        None => crate::solver::Integrator::Rk4,
+        Some(name) => crate::solver::Integrator::parse(name).unwrap_or_else(|| {
+            problems.push(format!("solver.integrator = \"{name}\" is not valid; valid: rk4, ros34pw2"));
+            crate::solver::Integrator::Rk4
+        }),
+    };
+    (h, integrator, precision)
 }
 
 /// `[excitation]` and `[[excitation_sweep]]`: each excitation labelled, its files loaded (relative to

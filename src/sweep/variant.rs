@@ -74,7 +74,12 @@ pub fn build_variant(plan: &SweepPlan, id: u64, key: VariantKey) -> anyhow::Resu
     let eq = solve_equilibrium(&model)
         .map_err(|e| anyhow::anyhow!("variant {id} (subject {}, seat point {}): {e}", subject.label, seat.index))?;
     let linear = linearise(&model, &eq.state);
-    linear.check_time_step(plan.time_step_s).map_err(|e| {
+    // ROS34PW2 is L-stable: its step is bounded by accuracy (the sweep file's choice), not stability.
+    let checked = match plan.integrator {
+        crate::solver::Integrator::Rk4 => linear.check_time_step(plan.time_step_s),
+        crate::solver::Integrator::Ros34pw2 => Ok(()),
+    };
+    checked.map_err(|e| {
         anyhow::anyhow!(
             "{e}\n(variant {id}: subject {}, posture {}, seat point {}): set solver.time_step_s in the sweep file to at most the limit",
             subject.label,

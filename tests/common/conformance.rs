@@ -10,7 +10,9 @@ use ridesweep::metrics::spectral::transfer_estimate;
 use ridesweep::model::reference::{compound_pendulum, sdof_on_contact};
 use ridesweep::model::{EhmParameters, Model, Posture, Subject, assemble_ehm};
 use ridesweep::solver::backend::{BatchRequest, BatchSolver};
-use ridesweep::solver::{BaseMotion, OutputLayout, Quantity, Recording, State, VariantStatus, solve_equilibrium};
+use ridesweep::solver::{
+    BaseMotion, Integrator, OutputLayout, Quantity, Recording, State, VariantStatus, solve_equilibrium,
+};
 
 /// How closely every solver, f64 or f32, meets the closed forms: RK4 at 1 ms (0.1 ms for the pendulum)
 /// and the H1 estimator's own error on a 400 s record, as `tests/reference_problems.rs` holds the
@@ -25,7 +27,15 @@ fn run(
     h: f64,
     decimation: usize,
 ) -> Vec<Recording> {
-    let request = BatchRequest { variants, base, time_step_s: h, decimation, stream: None, frames: true };
+    let request = BatchRequest {
+        variants,
+        base,
+        time_step_s: h,
+        decimation,
+        integrator: Integrator::Rk4,
+        stream: None,
+        frames: true,
+    };
     solver.run_batch(&request).unwrap_or_else(|e| panic!("{}: {e}", solver.name()))
 }
 
@@ -167,8 +177,15 @@ pub fn streamed_metrics(solver: &dyn BatchSolver) {
     let recorded = (base.len() - 1).div_ceil(5);
     let samples = 100..recorded;
     let plan = StreamPlan::seat_weighted(&["head"], samples.clone());
-    let request =
-        BatchRequest { variants: &vs, base: &base, time_step_s: h, decimation: 5, stream: Some(&plan), frames: true };
+    let request = BatchRequest {
+        variants: &vs,
+        base: &base,
+        time_step_s: h,
+        decimation: 5,
+        integrator: Integrator::Rk4,
+        stream: Some(&plan),
+        frames: true,
+    };
     let recs = solver.run_batch(&request).unwrap();
     let fs = 1.0 / (5.0 * h);
     for ((m, _), r) in vs.iter().zip(&recs) {
@@ -227,6 +244,7 @@ pub fn reduced_apparent_mass(solver: &dyn BatchSolver) {
         base: &base,
         time_step_s: h,
         decimation,
+        integrator: Integrator::Rk4,
         stream: Some(&plan),
         frames: false,
     };

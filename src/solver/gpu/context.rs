@@ -209,13 +209,17 @@ impl GpuContext {
         decimation: usize,
         stream: Option<&StreamPlan>,
     ) -> Result<Vec<Recording>, GpuError> {
-        self.run_request(&BatchRequest { variants, base, time_step_s, decimation, stream, frames: true })
+        let integrator = crate::solver::integrate::Integrator::Rk4;
+        self.run_request(&BatchRequest { variants, base, time_step_s, decimation, integrator, stream, frames: true })
     }
 
     /// Runs `request`: as [`GpuContext::run`], with the frames read back only where the request asks
     /// for them (and `record_frames` allows), and the spectra and moments of its `stream` reduced in
     /// the kernel (`Recording::reduced`).
     pub fn run_request(&self, request: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+        if request.integrator != crate::solver::integrate::Integrator::Rk4 {
+            return Err(GpuError::Integrator { integrator: request.integrator.name() });
+        }
         let variants = request.variants;
         // Variants of one structure share a batch (the kernel reads one topology); results come back
         // in input order.

@@ -25,6 +25,10 @@ pub enum GpuError {
         "the kernel left {count} sample(s) unwritten for variant {variant} at step {step}: the GPU result is not trustworthy; run with --backend cpu and report this"
     )]
     Unwritten { variant: usize, step: usize, count: usize },
+    #[error(
+        "the GPU kernels integrate with rk4, not {integrator}; set solver.integrator = \"rk4\" (with a step within its stability limit) or run with --backend cpu"
+    )]
+    Integrator { integrator: &'static str },
 }
 
 thread_local! {
