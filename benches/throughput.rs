@@ -208,6 +208,34 @@ fn main() {
         model.controllers.len()
     );
     println!("flops per RK4 step (counted): {flops_per_step} ({} per dynamics evaluation)", flops_per_step / 4);
+    // The same for ROS34PW2 at 5 ms (three evaluations, four solves, the linear-exact corrections),
+    // and both per simulated second at their steps (RK4 at its default 1 ms).
+    {
+        let implicit_h = 5.0e-3;
+        let lin = ridesweep::solver::linearise(&model, &eq);
+        let part = ridesweep::solver::rosenbrock::ImplicitPart::<FlopCounter>::new(
+            &[(&lin, &eq)],
+            model.dof_count(),
+            model.controllers.len(),
+            implicit_h,
+        )
+        .expect("the M50's iteration matrix is regular");
+        let mut stepper = Stepper::rosenbrock(Dynamics::<FlopCounter>::new(&model), part);
+        let mut state = eq.convert::<FlopCounter>();
+        let mut at_rest = BaseMotion::<f64>::at_rest(9.81);
+        at_rest.accel_mps2 = ridesweep::math::Vec3::from_f64([0.0, 0.0, 0.3]);
+        let samples = vec![at_rest; 4];
+        FlopCounter::reset();
+        stepper.evaluate(&mut state, &rest);
+        stepper.advance(&mut state, &samples, 1, FlopCounter(implicit_h));
+        let implicit = FlopCounter::count();
+        println!(
+            "flops per ROS34PW2 step (counted): {implicit}; per simulated second: RK4 at 1 ms {:.2e}, ROS34PW2 at 5 ms {:.2e} ({:.1}× fewer)",
+            flops_per_step as f64 / h,
+            implicit as f64 / implicit_h,
+            (flops_per_step as f64 / h) / (implicit as f64 / implicit_h)
+        );
+    }
     // Where an evaluation's flops go: the tree recursions (kinematics, articulated-body algorithm) are
     // sequential along a chain; the forces are per element, what a workgroup per variant could spread.
     {

@@ -128,22 +128,38 @@ truncate = ["M05", "M95"]
 """
 
 
-def ridesweep_throughput(binary: str, folder: Path, precision: str) -> float:
+def with_step(sweep: str, step_s: float, integrator: str, rate_hz: float) -> str:
+    """`sweep` at solver step `step_s` with `integrator`, recording at `rate_hz`."""
+    return (
+        sweep.replace("time_step_s = 0.001", f'time_step_s = {step_s!r}\nintegrator = "{integrator}"')
+        .replace("sample_rate_hz = 1000.0", f"sample_rate_hz = {rate_hz!r}")
+    )
+
+
+def record_rate(step_s: float, at_most_hz: float) -> float:
+    """The highest rate at most `at_most_hz` that divides the solver rate 1/`step_s`."""
+    steps = round(1.0 / (step_s * at_most_hz))
+    return 1.0 / (step_s * max(steps, 1))
+
+
+def ridesweep_throughput(binary: str, folder: Path, precision: str, step_s: float = 0.001,
+                         integrator: str = "rk4") -> float:
     """ridesweep's stepping throughput (occupant-s/s, two threads) over 64 men and 5 s of input."""
     (folder / "men.toml").write_text(BENCH_POPULATION)
     sweep = (
-        SWEEP.replace('subjects = ["M50"]', 'file = "men.toml"')
+        with_step(SWEEP, step_s, integrator, record_rate(step_s, 200.0))
+        .replace('subjects = ["M50"]', 'file = "men.toml"')
         .replace("settling_s = 2.0", "settling_s = 0.0")
         .replace("phase_in_s = 2.0", "phase_in_s = 0.5")
         .replace("duration_s = 60.0", "duration_s = 5.0")
         .replace('precision = "f64"', f'precision = "{precision}"')
-        .replace("sample_rate_hz = 1000.0", "sample_rate_hz = 200.0")
         .replace("welch_segment_s = 10.24", "welch_segment_s = 2.56")
         .replace("timeseries = true", "timeseries = false")
     )
-    (folder / "bench.toml").write_text(sweep)
+    name = f"bench_{precision}_{integrator}_{step_s}"
+    (folder / f"{name}.toml").write_text(sweep)
     done = subprocess.run(
-        [binary, "--threads", "2", "run", "bench.toml", "--out", f"bench_{precision}", "--backend", "cpu"],
+        [binary, "--threads", "2", "run", f"{name}.toml", "--out", name, "--backend", "cpu"],
         cwd=folder, capture_output=True, text=True,
     )
     found = re.search(r"\(([0-9.]+) occupant-s/s", done.stderr)
@@ -209,6 +225,40 @@ def mujoco_step_search(xml: Path, seat: np.ndarray, rate_hz: float) -> list[tupl
     return rows
 
 
+def ridesweep_step_search(binary: str, folder: Path) -> list[tuple[str, float, float]]:
+    """ridesweep's own converged reference (RK4 at 0.1 ms, f64) and the largest difference of the head,
+    chest and pelvis transmissibility from it of RK4 at 1 ms and ROS34PW2 at 2-10 ms, over 0.5-20 Hz."""
+    def response(step_s: float, integrator: str) -> dict[str, np.ndarray] | None:
+        name = f"step_{integrator}_{step_s}"
+        rate = record_rate(step_s, 1000.0)
+        (folder / f"{name}.toml").write_text(with_step(SWEEP, step_s, integrator, rate))
+        done = subprocess.run([binary, "--quiet", "run", f"{name}.toml", "--out", name, "--backend", "cpu"],
+                              cwd=folder, capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.exit(f"ridesweep {name} failed:\n{done.stderr}")
+        series = pq.read_table(next((folder / name / "timeseries").glob("*.parquet")))
+        x = np.asarray(series.column("seat.accel_z_mps2"))
+        start, segment = int(round(ANALYSIS_START_S * rate)), int(round(SEGMENT / 1000.0 * rate))
+        curves = {}
+        for s in SENSORS:
+            y = np.asarray(series.column(f"{s}.accel_z_mps2"))
+            if not np.all(np.isfinite(y)):
+                return None
+            f, pxy = signal.csd(x[start:], y[start:], fs=rate, nperseg=segment)
+            _, pxx = signal.welch(x[start:], fs=rate, nperseg=segment)
+            band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
+            curves[s] = np.abs(pxy / pxx)[band]
+        return curves
+
+    reference = response(0.0001, "rk4")
+    rows = []
+    for integrator, step_s in [("rk4", 0.001)] + [("ros34pw2", h) for h in (0.002, 0.004, 0.005, 0.008, 0.01)]:
+        got = response(step_s, integrator)
+        error = np.inf if got is None else max(np.abs(got[s] / reference[s] - 1).max() for s in SENSORS)
+        rows.append((integrator, step_s, error))
+    return rows
+
+
 def h1(x: np.ndarray, y: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
     f, pxy = signal.csd(x, y, fs=rate_hz, nperseg=SEGMENT)
     _, pxx = signal.welch(x, fs=rate_hz, nperseg=SEGMENT)
@@ -253,9 +303,19 @@ def main() -> int:
             mj = mujoco_throughput(folder / "occupant.xml", step_s, integrator)
             print(f"{'engine':<34} {'occupant-s/s':>12} {'ratio':>7}   (2 threads, batch 64)")
             print(f"{f'MuJoCo {mujoco.__version__}, {integrator} {1000 * step_s:g} ms':<34} {mj:12.1f} {1.0:7.2f}")
+            ours = ridesweep_step_search(binary, folder)
+            print("ridesweep's step against its own converged reference (RK4, 0.1 ms), largest difference:")
+            for integrator, step_s, error in ours:
+                shown = "unstable (diverges)" if not error <= 1.0 else f"{100 * error:.2f} %"
+                print(f"  {integrator:<13} {1000 * step_s:4.1f} ms  {shown}")
+            best_integrator, best_step, _ = max((r for r in ours if r[2] <= 0.01), key=lambda r: r[1])
+            table = []
             for precision in ("f64", "f32"):
-                rs = ridesweep_throughput(binary, folder, precision)
-                print(f"{f'ridesweep cpu {precision}, RK4 1 ms':<34} {rs:12.1f} {rs / mj:7.2f}")
+                for integrator, step_s in (("rk4", 0.001), (best_integrator, best_step)):
+                    rs = ridesweep_throughput(binary, folder, precision, step_s, integrator)
+                    table.append((f"ridesweep cpu {precision}, {integrator} {1000 * step_s:g} ms", rs))
+            for label, rs in table:
+                print(f"{label:<34} {rs:12.1f} {rs / mj:7.2f}")
         return 0 if ok else 1
 
 

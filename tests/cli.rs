@@ -111,6 +111,32 @@ fn a_time_step_above_the_stability_limit_is_refused_before_running() {
     assert!(stderr.contains("set solver.time_step_s"), "{stderr}");
 }
 
+/// The step that RK4 refuses runs with the implicit integrator (on the CPU), and the manifest says
+/// which integrator ran; a name that is not an integrator lists the valid ones.
+#[test]
+fn the_implicit_integrator_runs_a_step_beyond_rk4s_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
+    let coarse = text
+        .replace_once("time_step_s = 0.001", "time_step_s = 0.005\nintegrator = \"ros34pw2\"")
+        .replace_once("duration_s = 60.0", "duration_s = 12.0");
+    let path = dir.path().join("implicit.toml");
+    std::fs::write(&path, &coarse).unwrap();
+    let out = dir.path().join("o");
+    let o = ridesweep(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["integrator"], "ros34pw2");
+    assert_eq!(manifest["status_counts"]["ok"], 3);
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, coarse.replace_once("\"ros34pw2\"", "\"rk5\"")).unwrap();
+    let o = ridesweep(&["validate", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("solver.integrator = \"rk5\" is not valid; valid: rk4, ros34pw2"), "{stderr}");
+}
+
 #[test]
 fn model_show_lists_the_degrees_of_freedom() {
     let o = ridesweep(&["model", "show", "--posture", "rig_david"]);

@@ -494,3 +494,24 @@ fn gpu_runs_body_to_body_elements_like_the_cpu() {
         assert!(rel < 0.01, "bonded {bonded}: {rel:.3e} ({})", layout.channels[ch].name);
     }
 }
+
+/// The kernels integrate with RK4 only: a request for the implicit integrator is refused with a
+/// message that names the way out, not run with the wrong method.
+#[test]
+fn the_gpu_refuses_the_implicit_integrator() {
+    let Some(gpu) = software_gpu() else { return };
+    let m = m50("erect_high");
+    let vs = vec![(m.clone(), equilibrium(&m))];
+    let base = vec![BaseMotion::<f64>::at_rest(9.81); 11];
+    let request = ridesweep::solver::backend::BatchRequest {
+        variants: &vs,
+        base: &base,
+        time_step_s: 4.0e-3,
+        decimation: 1,
+        integrator: ridesweep::solver::Integrator::Ros34pw2,
+        stream: None,
+        frames: true,
+    };
+    let err = gpu.run_request(&request).expect_err("refused").to_string();
+    assert!(err.contains("integrate with rk4, not ros34pw2") && err.contains("--backend cpu"), "{err}");
+}

@@ -119,13 +119,23 @@ pub struct SegmentSpectra {
     sum_x: Vec<f64>,
     sum_y: Vec<Vec<f64>>,
     out: ReducedSpectra,
+    /// `phasor(1, r, N)` for r in 0..N and the Hann window's N samples, tabulated once: a sample then
+    /// costs no sine or cosine (the same values as computing them each time).
+    twiddle: Vec<Complex<f64>>,
+    window: Vec<f64>,
+    /// Per slot and bin, `k·m mod N` at the slot's current sample `m` (advanced by `k` each sample).
+    index: Vec<Vec<usize>>,
 }
 
 impl SegmentSpectra {
     pub fn new(grid: SegmentGrid, bins: Vec<usize>, outputs: usize) -> SegmentSpectra {
         let (a, b) = (grid.active(), bins.len());
         let zero = Complex::new(0.0, 0.0);
+        let n = grid.segment_len;
         SegmentSpectra {
+            twiddle: (0..n).map(|r| phasor(1, r, n)).collect(),
+            window: (0..n).map(|m| hann(m, n)).collect(),
+            index: vec![vec![0; b]; a],
             open_x: vec![vec![zero; b]; a],
             open_y: vec![vec![vec![zero; b]; outputs]; a],
             sum_x: vec![0.0; a],
@@ -153,14 +163,21 @@ impl SegmentSpectra {
                 self.open_y[a].iter_mut().flatten().for_each(|z| *z = Complex::new(0.0, 0.0));
                 self.sum_x[a] = 0.0;
                 self.sum_y[a].iter_mut().for_each(|z| *z = 0.0);
+                self.index[a].iter_mut().for_each(|r| *r = 0);
             }
-            let w = hann(m, n);
+            let w = self.window[m];
             self.sum_x[a] += input;
             for (c, y) in outputs.iter().enumerate() {
                 self.sum_y[a][c] += y;
             }
             for (j, &k) in self.out.bins.iter().enumerate() {
-                let e = phasor(k, m, n) * w;
+                // phasor(k, m, n) = phasor(1, k·m mod N, N), exactly; k·m mod N moves on by k.
+                let r = &mut self.index[a][j];
+                let e = self.twiddle[*r] * w;
+                *r += k;
+                while *r >= n {
+                    *r -= n;
+                }
                 self.open_x[a][j] += e * input;
                 for (c, y) in outputs.iter().enumerate() {
                     self.open_y[a][c][j] += e * *y;

@@ -17,7 +17,7 @@ pub enum ModelError {
     #[error("{key} = \"{value}\" is not a known joint type; valid types are: {valid}")]
     UnknownJointType { key: String, value: String, valid: String },
     #[error(
-        "time_step_s = {value} s is above the stability limit of the RK4 integrator for this model, {limit:.3e} s (2.78 / the largest eigenvalue modulus of the linearised model, {max_eigenvalue:.1} 1/s); valid range: 0 < time_step_s ≤ {limit:.3e} s"
+        "time_step_s = {value} s is above the stability limit of the RK4 integrator for this model, {limit:.3e} s (2.78 / the largest eigenvalue modulus of the linearised model, {max_eigenvalue:.1} 1/s); valid range: 0 < time_step_s ≤ {limit:.3e} s, or solver.integrator = \"ros34pw2\" (CPU), which is not bound by stability"
     )]
     TimeStepAboveStabilityLimit { value: f64, limit: f64, max_eigenvalue: f64 },
     #[error("time_step_s = {value} s is not valid: it must be finite and > 0 s")]

@@ -169,8 +169,8 @@ impl<T: Real> Stepper<T> {
         imp.part.solve(&imp.r, &mut imp.u[0]);
         self.stage.anchors.copy_from_slice(&state.anchors);
         for i in 1..4 {
-            let a: Vec<T> = (0..i).map(|j| T::from_f64(t.a[i][j])).collect();
-            let c: Vec<T> = (0..i).map(|j| T::from_f64(t.c[i][j]) * inv_h).collect();
+            let a: [T; 4] = std::array::from_fn(|j| T::from_f64(t.a[i][j]));
+            let c: [T; 4] = std::array::from_fn(|j| T::from_f64(t.c[i][j]) * inv_h);
             let at = |k: usize, u: &[Vec<T>; 4]| (0..i).fold(T::zero(), |s, j| s + a[j] * u[j][k]);
             for k in 0..n {
                 self.stage.q[k] = state.q[k] + at(k, &imp.u);

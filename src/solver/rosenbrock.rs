@@ -113,19 +113,19 @@ impl Tableau {
 /// Jacobian of each lane's model at step `h`.
 #[derive(Clone, Debug)]
 pub struct ImplicitPart<T> {
-    /// DOFs `n` and controller states `n_z`.
+    /// DOFs `n`.
     n: usize,
-    n_z: usize,
     /// `hγ` (s).
     h_gamma: T,
-    /// `P = M⁻¹ [ [W_vq; W_zq] / σ | I ]`, row-major, `(n + n_z)` rows of `2n + n_z`, σ = 1/(hγ):
-    /// `[u_v; u_z] = P [r_q; r_v; r_z]`.
+    /// `P = M⁻¹ [ [W_vq; W_zq] / σ | I ]`, column-major, `(n + n_z)` rows of `2n + n_z`, σ = 1/(hγ):
+    /// `[u_v; u_z] = P [r_q; r_v; r_z]`. Column-major, so that a product is a sum of columns whose
+    /// rows accumulate independently (a row-major dot product waits on its one accumulator).
     p: Vec<T>,
-    /// `K = e^{hW} − R(hW)`, row-major, `2n + n_z` square.
+    /// `K = e^{hW} − R(hW)`, column-major, `2n + n_z` square.
     correction: Vec<T>,
     /// The state `[q, q̇, z]` each lane was linearised about.
     equilibrium: Vec<T>,
-    /// `D`, row-major, `2n + n_z` rows of 12 columns: seat axis x, y, z × the samples `n−1 … n+2`.
+    /// `D`, column-major, `2n + n_z` rows of 12 columns: seat axis x, y, z × the samples `n−1 … n+2`.
     forcing: Vec<T>,
 }
 
@@ -156,10 +156,9 @@ impl<T: Real> ImplicitPart<T> {
             corrections.push(correction(&w, &tableau, h).ok_or_else(singular)?);
             forcings.push(forcing_correction(&w, &b, &tableau, h).ok_or_else(singular)?);
         }
-        let lane_values = |m: &[DMatrix<f64>], k: usize| {
-            let c = m[0].ncols();
-            T::from_lanes(&m.iter().map(|x| x[(k / c, k % c)]).collect::<Vec<_>>())
-        };
+        // Column-major: element k is row k mod rows of column k / rows (nalgebra's own order).
+        let lane_values =
+            |m: &[DMatrix<f64>], k: usize| T::from_lanes(&m.iter().map(|x| x.as_slice()[k]).collect::<Vec<_>>());
         let equilibrium = (0..cols)
             .map(|k| {
                 let at = |s: &State<f64>| {
@@ -176,7 +175,6 @@ impl<T: Real> ImplicitPart<T> {
             .collect();
         Ok(ImplicitPart {
             n,
-            n_z,
             h_gamma: T::from_f64(h * tableau.gamma),
             p: (0..(n + n_z) * cols).map(|k| lane_values(&solves, k)).collect(),
             correction: (0..cols * cols).map(|k| lane_values(&corrections, k)).collect(),
@@ -188,14 +186,8 @@ impl<T: Real> ImplicitPart<T> {
     /// `D a`: the input correction for the seat accelerations `a[axis][k]` (m/s²) at the samples
     /// `n−1 … n+2`, added to `out`.
     pub fn correct_input(&self, a: &[[f64; 4]; 3], out: &mut [T]) {
-        let a: Vec<T> = a.iter().flatten().map(|&v| T::from_f64(v)).collect();
-        for (row, o) in self.forcing.chunks_exact(12).zip(out.iter_mut()) {
-            let mut s = T::zero();
-            for (dij, aj) in row.iter().zip(&a) {
-                s += *dij * *aj;
-            }
-            *o += s;
-        }
+        let a: [T; 12] = std::array::from_fn(|k| T::from_f64(a[k / 4][k % 4]));
+        accumulate(&self.forcing, &a, out);
     }
 
     /// `K (y − y_eq)` for the state `y = [q, q̇, z]` given by parts, written to `out`.
@@ -204,27 +196,27 @@ impl<T: Real> ImplicitPart<T> {
         for ((d, yk), e) in deviation.iter_mut().zip(y).zip(&self.equilibrium) {
             *d = *yk - *e;
         }
-        for (row, o) in self.correction.chunks_exact(deviation.len()).zip(out.iter_mut()) {
-            let mut s = T::zero();
-            for (kij, dj) in row.iter().zip(deviation.iter()) {
-                s += *kij * *dj;
-            }
-            *o = s;
-        }
+        out.fill(T::zero());
+        accumulate(&self.correction, deviation, out);
     }
 
     /// `u = (I/(hγ) − W)⁻¹ r` for `r = [r_q, r_v, r_z]`, written to `u` (same layout).
     pub fn solve(&self, r: &[T], u: &mut [T]) {
-        let (n, cols) = (self.n, 2 * self.n + self.n_z);
-        for (i, row) in self.p.chunks_exact(cols).enumerate() {
-            let mut s = T::zero();
-            for (pij, rj) in row.iter().zip(r) {
-                s += *pij * *rj;
-            }
-            u[n + i] = s;
-        }
+        let n = self.n;
+        let vz = &mut u[n..];
+        vz.fill(T::zero());
+        accumulate(&self.p, r, vz);
         for i in 0..n {
             u[i] = self.h_gamma * (r[i] + u[n + i]);
+        }
+    }
+}
+
+/// `out += M x` for `M` column-major with `out.len()` rows and `x.len()` columns.
+fn accumulate<T: Real>(m: &[T], x: &[T], out: &mut [T]) {
+    for (column, xj) in m.chunks_exact(out.len()).zip(x) {
+        for (o, mij) in out.iter_mut().zip(column) {
+            *o += *mij * *xj;
         }
     }
 }
