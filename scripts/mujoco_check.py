@@ -144,14 +144,15 @@ def record_rate(step_s: float, at_most_hz: float) -> float:
 
 def ridesweep_throughput(binary: str, folder: Path, precision: str, step_s: float = 0.001,
                          integrator: str = "rk4") -> float:
-    """ridesweep's stepping throughput (occupant-s/s, two threads) over 64 men and 5 s of input."""
+    """ridesweep's stepping throughput (occupant-s/s, two threads) over 64 men and 5.76 s of input (a
+    whole number of steps at every step searched)."""
     (folder / "men.toml").write_text(BENCH_POPULATION)
     sweep = (
         with_step(SWEEP, step_s, integrator, record_rate(step_s, 200.0))
         .replace('subjects = ["M50"]', 'file = "men.toml"')
         .replace("settling_s = 2.0", "settling_s = 0.0")
-        .replace("phase_in_s = 2.0", "phase_in_s = 0.5")
-        .replace("duration_s = 60.0", "duration_s = 5.0")
+        .replace("phase_in_s = 2.0", "phase_in_s = 0.64")
+        .replace("duration_s = 60.0", "duration_s = 5.12")
         .replace('precision = "f64"', f'precision = "{precision}"')
         .replace("welch_segment_s = 10.24", "welch_segment_s = 2.56")
         .replace("timeseries = true", "timeseries = false")
@@ -252,7 +253,7 @@ def ridesweep_step_search(binary: str, folder: Path) -> list[tuple[str, float, f
 
     reference = response(0.0001, "rk4")
     rows = []
-    for integrator, step_s in [("rk4", 0.001)] + [("ros34pw2", h) for h in (0.002, 0.004, 0.005, 0.008, 0.01)]:
+    for integrator, step_s in [("rk4", 0.001)] + [("ros34pw2", h) for h in (0.002, 0.004, 0.005, 0.0064, 0.008, 0.01)]:
         got = response(step_s, integrator)
         error = np.inf if got is None else max(np.abs(got[s] / reference[s] - 1).max() for s in SENSORS)
         rows.append((integrator, step_s, error))

@@ -125,6 +125,8 @@ pub struct SegmentSpectra {
     window: Vec<f64>,
     /// Per slot and bin, `k·m mod N` at the slot's current sample `m` (advanced by `k` each sample).
     index: Vec<Vec<usize>>,
+    /// The current sample's windowed phasor at each bin (scratch).
+    phasors: Vec<Complex<f64>>,
 }
 
 impl SegmentSpectra {
@@ -136,6 +138,7 @@ impl SegmentSpectra {
             twiddle: (0..n).map(|r| phasor(1, r, n)).collect(),
             window: (0..n).map(|m| hann(m, n)).collect(),
             index: vec![vec![0; b]; a],
+            phasors: vec![zero; b],
             open_x: vec![vec![zero; b]; a],
             open_y: vec![vec![vec![zero; b]; outputs]; a],
             sum_x: vec![0.0; a],
@@ -170,17 +173,21 @@ impl SegmentSpectra {
             for (c, y) in outputs.iter().enumerate() {
                 self.sum_y[a][c] += y;
             }
-            for (j, &k) in self.out.bins.iter().enumerate() {
+            // The windowed phasors of this sample at every bin, then each signal's sums along them.
+            for ((e, &k), r) in self.phasors.iter_mut().zip(&self.out.bins).zip(self.index[a].iter_mut()) {
                 // phasor(k, m, n) = phasor(1, k·m mod N, N), exactly; k·m mod N moves on by k.
-                let r = &mut self.index[a][j];
-                let e = self.twiddle[*r] * w;
+                *e = self.twiddle[*r] * w;
                 *r += k;
                 while *r >= n {
                     *r -= n;
                 }
-                self.open_x[a][j] += e * input;
-                for (c, y) in outputs.iter().enumerate() {
-                    self.open_y[a][c][j] += e * *y;
+            }
+            for (open, e) in self.open_x[a].iter_mut().zip(&self.phasors) {
+                *open += e * input;
+            }
+            for (open, y) in self.open_y[a].iter_mut().zip(outputs) {
+                for (o, e) in open.iter_mut().zip(&self.phasors) {
+                    *o += e * *y;
                 }
             }
             if m == n - 1 {

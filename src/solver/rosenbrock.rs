@@ -153,8 +153,9 @@ impl<T: Real> ImplicitPart<T> {
             solves.push(solve_matrix(&l.a, n, n_z, sigma).ok_or_else(singular)?);
             let w = l.a.view((0, 0), (cols, cols)).into_owned();
             let b = l.b.view((0, 0), (cols, 3)).into_owned();
-            corrections.push(correction(&w, &tableau, h).ok_or_else(singular)?);
-            forcings.push(forcing_correction(&w, &b, &tableau, h).ok_or_else(singular)?);
+            let (k, d) = linear_exact_corrections(&w, &b, &tableau, h).ok_or_else(singular)?;
+            corrections.push(k);
+            forcings.push(d);
         }
         // Column-major: element k is row k mod rows of column k / rows (nalgebra's own order).
         let lane_values =
@@ -221,25 +222,29 @@ fn accumulate<T: Real>(m: &[T], x: &[T], out: &mut [T]) {
     }
 }
 
-/// `K = e^{hW} − R(hW)` of one lane: `R(hW)` is one step of the method on `y' = W y`, the stages'
-/// recursion with matrices in place of vectors.
-fn correction(w: &DMatrix<f64>, t: &Tableau, h: f64) -> Option<DMatrix<f64>> {
-    let dim = w.nrows();
-    let identity = DMatrix::<f64>::identity(dim, dim);
-    let lu = (&identity / (h * t.gamma) - w).lu();
+/// One step of the method from `y` on `y' = W y + g_i` (stage `i` sees the forcing `g_i`), for a
+/// block of states at once (the columns of `y` and of each `g_i`): the stages' recursion with
+/// matrices in place of vectors, `lu` the factorised `I/(hγ) − W`.
+fn method_step(
+    w: &DMatrix<f64>,
+    lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    t: &Tableau,
+    h: f64,
+    y: &DMatrix<f64>,
+    forcing: &dyn Fn(usize) -> DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
     let mut u: Vec<DMatrix<f64>> = Vec::with_capacity(4);
     for i in 0..4 {
-        let mut y = identity.clone();
-        let mut r = DMatrix::zeros(dim, dim);
+        let mut stage = y.clone();
+        let mut r = forcing(i);
         for (j, uj) in u.iter().enumerate() {
-            y += uj * t.a[i][j];
+            stage += uj * t.a[i][j];
             r += uj * (t.c[i][j] / h);
         }
-        r += w * y;
+        r += w * stage;
         u.push(lu.solve(&r)?);
     }
-    let step = u.iter().zip(t.m).fold(identity, |acc, (ui, mi)| acc + ui * mi);
-    Some((w * h).exp() - step)
+    Some(u.iter().zip(t.m).fold(y.clone(), |acc, (ui, mi)| acc + ui * mi))
 }
 
 /// The Lagrange basis of the nodes σ = −1, 0, 1, 2 (σ in steps from `t_n`) as monomial
@@ -251,8 +256,7 @@ fn lagrange_monomials() -> [[f64; 4]; 4] {
         // Π_{j≠k} (σ − σ_j) / (σ_k − σ_j), multiplied out.
         let mut poly = vec![1.0];
         let mut denominator = 1.0;
-        for (j, &sj) in nodes.iter().enumerate().filter(|(j, _)| *j != k) {
-            let _ = j;
+        for sj in nodes.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, &sj)| sj) {
             let mut next = vec![0.0; poly.len() + 1];
             for (p, c) in poly.iter().enumerate() {
                 next[p + 1] += c;
@@ -268,50 +272,47 @@ fn lagrange_monomials() -> [[f64; 4]; 4] {
     out
 }
 
-/// `D` of one lane (see the module notes): for each seat axis (columns of `b`) and node, the exact
-/// response of `y' = W y + b a(t)` over one step to the node's Lagrange basis function, minus the
-/// method's.
-fn forcing_correction(w: &DMatrix<f64>, b: &DMatrix<f64>, t: &Tableau, h: f64) -> Option<DMatrix<f64>> {
+/// `K = e^{hW} − R(hW)` and `D` of one lane (see the module notes). One matrix exponential gives both
+/// exact parts: `exp([hW, C; 0, N])`, where for each seat axis `a` a 4×4 shift block `N_a` follows a
+/// column `h b_a` of `C`, has `e^{hW}` top left and, in axis `a`'s column `p`, the integral
+/// `∫₀¹ e^{hW(1−σ)} h b_a σ^p/p! dσ`: the exact response to the monomial `σ^p`, from which the
+/// Lagrange basis functions' responses follow. `D`'s column (axis, node) is that minus the method's
+/// response from rest to the same basis function.
+fn linear_exact_corrections(
+    w: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    t: &Tableau,
+    h: f64,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     let dim = w.nrows();
-    let basis = lagrange_monomials();
-    let lu = (DMatrix::<f64>::identity(dim, dim) / (h * t.gamma) - w).lu();
-    let mut d = DMatrix::zeros(dim, 12);
+    let identity = DMatrix::<f64>::identity(dim, dim);
+    let lu = (&identity / (h * t.gamma) - w).lu();
+    let mut aug = DMatrix::<f64>::zeros(dim + 12, dim + 12);
+    aug.view_mut((0, 0), (dim, dim)).copy_from(&(w * h));
     for axis in 0..3 {
-        let col = b.column(axis).into_owned();
-        // exp([hW, hb e₁ᵀ; 0, N]) with N the 4×4 shift: its top-right block's column p is
-        // ∫₀¹ e^{hW(1−σ)} h b σ^p/p! dσ.
-        let mut aug = DMatrix::<f64>::zeros(dim + 4, dim + 4);
-        aug.view_mut((0, 0), (dim, dim)).copy_from(&(w * h));
-        aug.view_mut((0, dim), (dim, 1)).copy_from(&(&col * h));
+        aug.view_mut((0, dim + 4 * axis), (dim, 1)).copy_from(&(b.column(axis) * h));
         for p in 0..3 {
-            aug[(dim + p, dim + p + 1)] = 1.0;
-        }
-        let e = aug.exp();
-        let factorial = [1.0, 1.0, 2.0, 6.0];
-        for (k, coefficients) in basis.iter().enumerate() {
-            let mut exact = nalgebra::DVector::<f64>::zeros(dim);
-            for p in 0..4 {
-                exact += e.view((0, dim + p), (dim, 1)).column(0) * (coefficients[p] * factorial[p]);
-            }
-            // The method's response from rest: stage i sees the input ℓ_k(α_i).
-            let mut u: Vec<nalgebra::DVector<f64>> = Vec::with_capacity(4);
-            for i in 0..4 {
-                let sigma = t.stage_time[i];
-                let input: f64 = (0..4).map(|p| coefficients[p] * sigma.powi(p as i32)).sum();
-                let mut y = nalgebra::DVector::<f64>::zeros(dim);
-                let mut r = &col * input;
-                for (j, uj) in u.iter().enumerate() {
-                    y += uj * t.a[i][j];
-                    r += uj * (t.c[i][j] / h);
-                }
-                r += w * y;
-                u.push(lu.solve(&r)?);
-            }
-            let method = u.iter().zip(t.m).fold(nalgebra::DVector::<f64>::zeros(dim), |acc, (ui, mi)| acc + ui * mi);
-            d.set_column(axis * 4 + k, &(exact - method));
+            aug[(dim + 4 * axis + p, dim + 4 * axis + p + 1)] = 1.0;
         }
     }
-    Some(d)
+    let e = aug.exp();
+    let free = method_step(w, &lu, t, h, &identity, &|_| DMatrix::zeros(dim, dim))?;
+    let k = e.view((0, 0), (dim, dim)) - free;
+    let basis = lagrange_monomials();
+    let factorial = [1.0, 1.0, 2.0, 6.0];
+    // Column axis·4 + k: the forcing b_axis ℓ_k(α_i) at stage i.
+    let forcing = |i: usize| {
+        DMatrix::from_fn(dim, 12, |r, c| {
+            let sigma = t.stage_time[i];
+            b[(r, c / 4)] * (0..4).map(|p| basis[c % 4][p] * sigma.powi(p as i32)).sum::<f64>()
+        })
+    };
+    let method = method_step(w, &lu, t, h, &DMatrix::zeros(dim, 12), &forcing)?;
+    let exact = DMatrix::from_fn(dim, 12, |r, c| {
+        let (axis, node) = (c / 4, c % 4);
+        (0..4).map(|p| e[(r, dim + 4 * axis + p)] * basis[node][p] * factorial[p]).sum()
+    });
+    Some((k, exact - method))
 }
 
 /// `P` of one lane: `A` is the linearisation's state matrix over `[q, q̇, z, θ_seat, ω_seat]` (the
