@@ -18,9 +18,11 @@ the engines.)
 
 With --bench it also finds MuJoCo's largest step (RK4 or implicitfast, 0.5-8 ms) whose head, chest and
 pelvis transmissibility stays within 1 % of MuJoCo's own converged reference (RK4 at 0.25 ms), and
-prints the side-by-side throughput: MuJoCo's `rollout` over 64 copies of the exported occupant at that
-step, and ridesweep's batch of 64 ANSUR II men at its 1 ms RK4 step (its "stepping" figure, set-up
-excluded; 0.14 % from MuJoCo), both on two threads of this machine.
+finds ridesweep's largest ROS34PW2 step (2-10 ms) within 1 % of ridesweep's own converged reference
+(RK4 at 0.1 ms, f64), and prints the side-by-side throughput: MuJoCo's `rollout` over 64 copies of the
+exported occupant at its step, and ridesweep's sweep of 64 ANSUR II men at its 1 ms RK4 step and at
+that ROS34PW2 step (its "stepping" figure, variant set-up excluded, recording and reductions
+included), both on two threads of this machine.
 """
 
 import re
