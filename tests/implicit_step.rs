@@ -240,3 +240,32 @@ fn a_small_free_vibration_follows_the_exact_linear_propagator() {
         assert!(err < 1e-5 * size, "{name}: {err:.3e} of {size:.3e}");
     }
 }
+
+/// Every feature switched from its reference state (the three on by default turned off, the seven
+/// others on at their defaults): within 1 % of the 0.1 ms reference at 4 ms, except two whose
+/// contacts are non-smooth at this amplitude. `separate_arms` (the hands on the thighs: 2.7 % at
+/// 4 ms, 0.31 % at 2 ms) takes 2 ms; `no_seat_shear` (Coulomb friction in place of the shear
+/// restraints: 2.7 % at 4 ms, 1.4 % at 2 ms, 0.45 % at 1 ms, first order as a slipping contact
+/// allows) takes 1 ms, RK4's step: no feature needs a shorter step than today's.
+#[test]
+fn every_feature_runs_within_one_percent_of_the_reference() {
+    let mut failures = Vec::new();
+    for feature in ridesweep::model::Features::built() {
+        let defaults = ridesweep::model::Features::default();
+        let name = if defaults.enabled().contains(&feature) { format!("no_{feature}") } else { feature.to_string() };
+        let h = match name.as_str() {
+            "no_seat_shear" => 1.0e-3,
+            "separate_arms" => 2.0e-3,
+            _ => 4.0e-3,
+        };
+        let features = defaults.with_names(&[name.as_str()]).unwrap();
+        let model = m50_with(&ridesweep::model::EhmParameters { features, ..Default::default() });
+        print!("{name}: ");
+        for (rel, at) in against_reference(&model, &vertical_random(0.1, 30.0, 9), &[(h, Precision::F64)]) {
+            if rel >= 0.01 {
+                failures.push(format!("{name} at {} ms: {:.3} % at {at}", 1e3 * h, 100.0 * rel));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
