@@ -11,6 +11,16 @@ fn ridesweep(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_ridesweep")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
 }
 
+/// The shipped quickstart sweep's text, to edit into a test's sweep file.
+fn quickstart_text() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap()
+}
+
+/// `ridesweep run SWEEP --out OUT --backend cpu`.
+fn run_cpu(sweep: &Path, out: &Path) -> std::process::Output {
+    ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+}
+
 fn read(path: &Path) -> DataFrame {
     ridesweep::output::parquet::read_parquet(path).unwrap()
 }
@@ -74,7 +84,7 @@ fn quickstart_writes_variants_spectra_and_time_histories() {
 fn validate_reports_every_problem_of_a_bad_sweep_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.toml");
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
+    let text = quickstart_text();
     std::fs::write(
         &path,
         text.replace_once("\"M50\"", "\"M99\"").replace_once("time_step_s = 0.001", "time_step_s = -1.0"),
@@ -97,7 +107,7 @@ fn validate_reports_every_problem_of_a_bad_sweep_file() {
 fn a_time_step_above_the_stability_limit_is_refused_before_running() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("coarse.toml");
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
+    let text = quickstart_text();
     std::fs::write(
         &path,
         text.replace_once("time_step_s = 0.001", "time_step_s = 0.01")
@@ -116,14 +126,14 @@ fn a_time_step_above_the_stability_limit_is_refused_before_running() {
 #[test]
 fn the_implicit_integrator_runs_a_step_beyond_rk4s_limit() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml")).unwrap();
+    let text = quickstart_text();
     let coarse = text
         .replace_once("time_step_s = 0.001", "time_step_s = 0.005\nintegrator = \"ros34pw2\"")
         .replace_once("duration_s = 60.0", "duration_s = 12.0");
     let path = dir.path().join("implicit.toml");
     std::fs::write(&path, &coarse).unwrap();
     let out = dir.path().join("o");
-    let o = ridesweep(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    let o = run_cpu(&path, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
@@ -473,8 +483,7 @@ fn sine_dwell_sweep_writes_metrics_and_effort() {
 #[test]
 fn fore_aft_run_reports_head_pitch_gains_that_match_the_linearised_model() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml"))
-        .unwrap()
+    let text = quickstart_text()
         .replace_once("axis = \"z\"", "axis = \"x\"")
         .replace_once("band_hz = [0.5, 20.0]", "band_hz = [0.2, 12.0]")
         .replace_once("rms_mps2 = 1.0", "rms_mps2 = 0.2")
@@ -482,7 +491,7 @@ fn fore_aft_run_reports_head_pitch_gains_that_match_the_linearised_model() {
     let sweep = dir.path().join("fore_aft.toml");
     std::fs::write(&sweep, text).unwrap();
     let out = dir.path().join("out");
-    let o = ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    let o = run_cpu(&sweep, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let spectra = read(&out.join("spectra.parquet"));
     let pick = |method: &str| {
@@ -629,8 +638,7 @@ fn a_population_file_turns_features_on_for_its_subjects() {
         "schema_version = 1\nname = \"tensed\"\nfeatures = [\"muscle_tension\"]\npercentiles = [\"M50\"]\n",
     )
     .unwrap();
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/quickstart.toml"))
-        .unwrap()
+    let text = quickstart_text()
         .replace_once(
             "subjects = [\"ansur_F05\", \"M50\", \"ansur_M95\"]",
             "subjects = [\"M50\"]\nfile = \"tensed.toml\"",
@@ -640,7 +648,7 @@ fn a_population_file_turns_features_on_for_its_subjects() {
     let sweep = dir.path().join("s.toml");
     std::fs::write(&sweep, &text).unwrap();
     let out = dir.path().join("out");
-    let o = ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    let o = run_cpu(&sweep, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v = read(&out.join("variants.parquet"));
     let col = v.column("features").unwrap().str().unwrap().clone();

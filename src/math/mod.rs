@@ -1,8 +1,9 @@
 //! Small numeric building blocks: the [`Real`] scalar trait (f32, f64 and a flop-counting f64),
-//! 3-vectors and 3×3 matrices, the spatial (6-D) algebra of rigid-body dynamics, and the samplers of
+//! cubic Lagrange interpolation, 3-vectors and 3×3 matrices, the spatial (6-D) algebra of rigid-body dynamics, and the samplers of
 //! the unit hypercube (Latin hypercube, Sobol sequences, the Morris and Saltelli designs with their
 //! sensitivity estimators).
 
+pub mod lagrange;
 pub mod real;
 pub mod sampling;
 pub mod sensitivity;

@@ -79,31 +79,28 @@ impl Run<'_> {
     fn one<U: Real>(&self, model: &Model, initial: &State<f64>) -> Recording {
         let sinks = self.sinks(&vec![model; U::LANES]);
         let timing = (self.h, self.decimation);
-        match self.stepper(Dynamics::<U>::new(model), &vec![(model, initial); U::LANES]) {
+        match self.stepper(Dynamics::<U>::new(model), &[(model, initial)]) {
             Ok(stepper) => run_variant_into(stepper, initial, &model.nominal_q, self.base, timing, sinks),
             Err(reason) => self.failed(initial, reason),
         }
     }
 
-    /// The stepper of `dynamics`, whose lanes are `lanes`: for ROS34PW2 with each lane's equilibrium
-    /// Jacobian (`linear::linearise` at its initial state), factorised for this run's step.
-    fn stepper<U: Real>(&self, dynamics: Dynamics<U>, lanes: &[(&Model, &State<f64>)]) -> Result<Stepper<U>, String> {
+    /// The stepper of `dynamics`, whose lanes are `members` padded with copies of the last (as
+    /// `run_group` pads): for ROS34PW2 with each member's equilibrium Jacobian (`linear::linearise`
+    /// at its initial state, once per member), factorised for this run's step.
+    fn stepper<U: Real>(&self, dynamics: Dynamics<U>, members: &[(&Model, &State<f64>)]) -> Result<Stepper<U>, String> {
         match self.integrator {
             Integrator::Rk4 => Ok(Stepper::new(dynamics)),
             Integrator::Ros34pw2 => {
-                let mut linear = Vec::with_capacity(lanes.len());
-                for (i, (m, s)) in lanes.iter().enumerate() {
-                    // Padded lanes repeat their neighbour: linearised once.
-                    let same = i > 0 && std::ptr::eq(*m, lanes[i - 1].0);
-                    linear.push(if same { None } else { Some(linearise(m, s)) });
-                }
-                let mut refs: Vec<(&LinearModel, &State<f64>)> = Vec::with_capacity(lanes.len());
-                for (l, (_, s)) in linear.iter().zip(lanes) {
-                    let l = l.as_ref().unwrap_or_else(|| refs.last().expect("lane 0 is linearised").0);
-                    refs.push((l, s));
-                }
+                let linear: Vec<LinearModel> = members.iter().map(|(m, s)| linearise(m, s)).collect();
+                let lanes: Vec<(&LinearModel, &State<f64>)> = (0..U::LANES)
+                    .map(|i| {
+                        let k = i.min(members.len() - 1);
+                        (&linear[k], members[k].1)
+                    })
+                    .collect();
                 let (n, n_z) = (dynamics.dof_count(), dynamics.controllers.len());
-                let part = ImplicitPart::new(&refs, n, n_z, self.h).map_err(|e| e.to_string())?;
+                let part = ImplicitPart::new(&lanes, n, n_z, self.h).map_err(|e| e.to_string())?;
                 Ok(Stepper::rosenbrock(dynamics, part))
             }
         }
@@ -155,8 +152,8 @@ fn run_group<T: Real, S: Real>(group: &[&(Model, State<f64>)], run: &Run) -> Vec
             let initials: Vec<&State<f64>> = padded.iter().map(|(_, s)| s).collect();
             let nominals: Vec<&[f64]> = padded.iter().map(|(m, _)| m.nominal_q.as_slice()).collect();
             let timing = (run.h, run.decimation);
-            let lanes: Vec<(&Model, &State<f64>)> = padded.iter().map(|(m, s)| (m, s)).collect();
-            let stepper = match run.stepper(dynamics, &lanes) {
+            let members: Vec<(&Model, &State<f64>)> = group.iter().map(|(m, s)| (m, s)).collect();
+            let stepper = match run.stepper(dynamics, &members) {
                 Ok(stepper) => stepper,
                 Err(reason) => return group.iter().map(|(_, s)| run.failed(s, reason.clone())).collect(),
             };

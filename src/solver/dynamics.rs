@@ -46,13 +46,8 @@ impl BaseMotion<f64> {
             return base[n].lerp(&base[(n + 1).min(base.len() - 1)], theta);
         }
         let start = n.saturating_sub(1).min(base.len() - 4);
-        let x = (n - start) as f64 + theta;
-        let w = [
-            -(x - 1.0) * (x - 2.0) * (x - 3.0) / 6.0,
-            x * (x - 2.0) * (x - 3.0) / 2.0,
-            -x * (x - 1.0) * (x - 3.0) / 2.0,
-            x * (x - 1.0) * (x - 2.0) / 6.0,
-        ];
+        // σ from the second node, `start + 1`.
+        let w = crate::math::lagrange::cubic_weights((n - start) as f64 + theta - 1.0);
         Self::combine([&base[start], &base[start + 1], &base[start + 2], &base[start + 3]], w)
     }
 }

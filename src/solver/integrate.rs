@@ -51,8 +51,7 @@ impl Default for PlausibleRange {
 }
 
 /// How a run advances its state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Integrator {
     /// Classical explicit 4th-order Runge–Kutta: four evaluations a step, the step bounded by
     /// stability (`LinearModel::check_time_step`).
@@ -93,7 +92,12 @@ pub struct Stepper<T> {
 
 struct Implicit<T> {
     part: ImplicitPart<T>,
-    tableau: Tableau,
+    /// The stage times (fractions of the step) and, in `T` once, the transformed tableau's `a`, `c`
+    /// (not yet divided by h) and `m`.
+    stage_time: [f64; 4],
+    a: [[T; 4]; 4],
+    c: [[T; 4]; 4],
+    m: [T; 4],
     u: [Vec<T>; 4],
     r: Vec<T>,
     /// The state's deviation from equilibrium and the linear-exact correction of the step.
@@ -123,13 +127,11 @@ impl<T: Real> Stepper<T> {
         let zeros = || vec![T::zero(); len];
         let u = [zeros(), zeros(), zeros(), zeros()];
         let (r, deviation, correction) = (zeros(), zeros(), zeros());
-        stepper.implicit = Some(Implicit { part, tableau: Tableau::ros34pw2(), u, r, deviation, correction });
+        let t = Tableau::ros34pw2();
+        let (a, c, m) =
+            (t.a.map(|row| row.map(T::from_f64)), t.c.map(|row| row.map(T::from_f64)), t.m.map(T::from_f64));
+        stepper.implicit = Some(Implicit { part, stage_time: t.stage_time, a, c, m, u, r, deviation, correction });
         stepper
-    }
-
-    /// Which method this stepper advances with.
-    pub fn integrator(&self) -> Integrator {
-        if self.implicit.is_some() { Integrator::Ros34pw2 } else { Integrator::Rk4 }
     }
 
     /// Completes step `n` of `h` seconds from `state`, whose stage 1 [`Stepper::evaluate`] has done at
@@ -137,7 +139,7 @@ impl<T: Real> Stepper<T> {
     /// step, ROS34PW2 with 4 points at its stage times).
     pub fn advance(&mut self, state: &mut State<T>, base: &[BaseMotion<f64>], n: usize, h: T) {
         if let Some(imp) = &self.implicit {
-            let at = |i: usize| BaseMotion::interpolate(base, n, imp.tableau.stage_time[i]).cast::<T>();
+            let at = |i: usize| BaseMotion::interpolate(base, n, imp.stage_time[i]).cast::<T>();
             let stages = [at(1), at(2), base[n + 1].cast::<T>()];
             // The seat accelerations at the interpolation nodes n−1 … n+2 (none where they shift).
             let nodes = (n >= 1 && n + 2 < base.len())
@@ -159,9 +161,9 @@ impl<T: Real> Stepper<T> {
         nodes: Option<&[[f64; 4]; 3]>,
         h: T,
     ) {
+        // Only ROS34PW2 steppers come here (`advance`).
         let Some(imp) = self.implicit.as_mut() else { return };
         let (n, n_z) = (state.q.len(), state.z.len());
-        let t = imp.tableau;
         let inv_h = T::one() / h;
         imp.r[..n].copy_from_slice(&self.kq[0]);
         imp.r[n..2 * n].copy_from_slice(&self.kqd[0]);
@@ -169,8 +171,8 @@ impl<T: Real> Stepper<T> {
         imp.part.solve(&imp.r, &mut imp.u[0]);
         self.stage.anchors.copy_from_slice(&state.anchors);
         for i in 1..4 {
-            let a: [T; 4] = std::array::from_fn(|j| T::from_f64(t.a[i][j]));
-            let c: [T; 4] = std::array::from_fn(|j| T::from_f64(t.c[i][j]) * inv_h);
+            let a = imp.a[i];
+            let c = imp.c[i].map(|cij| cij * inv_h);
             let at = |k: usize, u: &[Vec<T>; 4]| (0..i).fold(T::zero(), |s, j| s + a[j] * u[j][k]);
             for k in 0..n {
                 self.stage.q[k] = state.q[k] + at(k, &imp.u);
@@ -194,8 +196,7 @@ impl<T: Real> Stepper<T> {
         if let Some(a) = nodes {
             imp.part.correct_input(a, &mut imp.correction);
         }
-        let m = t.m.map(T::from_f64);
-        let (u, k_dev) = (&imp.u, &imp.correction);
+        let (m, u, k_dev) = (imp.m, &imp.u, &imp.correction);
         let sum = |k: usize| m[0] * u[0][k] + m[1] * u[1][k] + m[2] * u[2][k] + m[3] * u[3][k] + k_dev[k];
         for k in 0..n {
             state.q[k] += sum(k);
@@ -521,12 +522,11 @@ pub fn run_observed(
     let mut state = initial.clone();
     let range = PlausibleRange::default();
     for n in 0..base.len().saturating_sub(1) {
-        let b_mid = base[n].lerp(&base[n + 1], 0.5);
         stepper.evaluate(&mut state, &base[n]);
         if n % every.max(1) == 0 {
             observe(n, &stepper.dynamics, &stepper.ws, &state);
         }
-        stepper.finish_step(&mut state, &b_mid, &base[n + 1], time_step_s);
+        stepper.advance(&mut state, base, n, time_step_s);
         if stepper.implausible(&state, 0, &model.nominal_q, &range).is_some() {
             return Some(n + 1);
         }

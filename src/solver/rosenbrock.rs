@@ -145,10 +145,17 @@ impl<T: Real> ImplicitPart<T> {
         let tableau = Tableau::ros34pw2();
         let cols = 2 * n + n_z;
         let sigma = 1.0 / (h * tableau.gamma);
-        let mut solves = Vec::with_capacity(lanes.len());
+        let mut solves: Vec<DMatrix<f64>> = Vec::with_capacity(lanes.len());
         let mut corrections = Vec::with_capacity(lanes.len());
         let mut forcings = Vec::with_capacity(lanes.len());
         for (lane, (l, _)) in lanes.iter().enumerate() {
+            // A padded lane repeats the one before it (the same linearisation): its matrices too.
+            if lane > 0 && std::ptr::eq(*l, lanes[lane - 1].0) {
+                for v in [&mut solves, &mut corrections, &mut forcings] {
+                    v.push(v[lane - 1].clone());
+                }
+                continue;
+            }
             let singular = || ImplicitError::Singular { lane, h };
             solves.push(solve_matrix(&l.a, n, n_z, sigma).ok_or_else(singular)?);
             let w = l.a.view((0, 0), (cols, cols)).into_owned();
@@ -247,31 +254,6 @@ fn method_step(
     Some(u.iter().zip(t.m).fold(y.clone(), |acc, (ui, mi)| acc + ui * mi))
 }
 
-/// The Lagrange basis of the nodes σ = −1, 0, 1, 2 (σ in steps from `t_n`) as monomial
-/// coefficients: `ℓ_k(σ) = Σ_p L[k][p] σ^p`.
-fn lagrange_monomials() -> [[f64; 4]; 4] {
-    let nodes = [-1.0, 0.0, 1.0, 2.0];
-    let mut out = [[0.0; 4]; 4];
-    for (k, row) in out.iter_mut().enumerate() {
-        // Π_{j≠k} (σ − σ_j) / (σ_k − σ_j), multiplied out.
-        let mut poly = vec![1.0];
-        let mut denominator = 1.0;
-        for sj in nodes.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, &sj)| sj) {
-            let mut next = vec![0.0; poly.len() + 1];
-            for (p, c) in poly.iter().enumerate() {
-                next[p + 1] += c;
-                next[p] -= c * sj;
-            }
-            poly = next;
-            denominator *= nodes[k] - sj;
-        }
-        for (p, c) in poly.iter().enumerate() {
-            row[p] = c / denominator;
-        }
-    }
-    out
-}
-
 /// `K = e^{hW} − R(hW)` and `D` of one lane (see the module notes). One matrix exponential gives both
 /// exact parts: `exp([hW, C; 0, N])`, where for each seat axis `a` a 4×4 shift block `N_a` follows a
 /// column `h b_a` of `C`, has `e^{hW}` top left and, in axis `a`'s column `p`, the integral
@@ -298,14 +280,12 @@ fn linear_exact_corrections(
     let e = aug.exp();
     let free = method_step(w, &lu, t, h, &identity, &|_| DMatrix::zeros(dim, dim))?;
     let k = e.view((0, 0), (dim, dim)) - free;
-    let basis = lagrange_monomials();
+    let basis = crate::math::lagrange::cubic_monomials();
     let factorial = [1.0, 1.0, 2.0, 6.0];
     // Column axis·4 + k: the forcing b_axis ℓ_k(α_i) at stage i.
     let forcing = |i: usize| {
-        DMatrix::from_fn(dim, 12, |r, c| {
-            let sigma = t.stage_time[i];
-            b[(r, c / 4)] * (0..4).map(|p| basis[c % 4][p] * sigma.powi(p as i32)).sum::<f64>()
-        })
+        let weights = crate::math::lagrange::cubic_weights(t.stage_time[i]);
+        DMatrix::from_fn(dim, 12, |r, c| b[(r, c / 4)] * weights[c % 4])
     };
     let method = method_step(w, &lu, t, h, &DMatrix::zeros(dim, 12), &forcing)?;
     let exact = DMatrix::from_fn(dim, 12, |r, c| {
