@@ -4,7 +4,7 @@
 
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
 use super::state::State;
-use crate::math::Vec3;
+use crate::math::{Real, Vec3};
 use crate::model::{Model, ShearLaw};
 use nalgebra::{DMatrix, DVector};
 
@@ -34,6 +34,10 @@ struct StaticProblem<'a> {
     dynamics: Dynamics<f64>,
     ws: Workspace<f64>,
     base: BaseMotion<f64>,
+    /// The same occupant in four lanes, for the Jacobian's columns (four residuals per call).
+    lanes: (Dynamics<Lanes>, Workspace<Lanes>),
+    /// The last Jacobian's factorisation, while Newton's method may reuse it.
+    jacobian: Option<nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     template: State<f64>,
     /// Per DOF: `Some(k)` when the unknown is integrator `k`, `None` when it is the position.
     integrator_of: Vec<Option<usize>>,
@@ -62,29 +66,58 @@ impl StaticProblem<'_> {
         self.dynamics.derivative(&mut self.ws, &s.q, &s.qd, &s.z, &mut s.anchors, &self.base, false, &mut zd);
         DVector::from_column_slice(&self.ws.qdd)
     }
+
+    /// [`StaticProblem::residual`] at each of `xs`, four per call of the dynamics.
+    fn residuals(&mut self, xs: &[DVector<f64>]) -> Vec<DVector<f64>> {
+        let lanes = <Lanes as Real>::LANES;
+        let mut out = Vec::with_capacity(xs.len());
+        for chunk in xs.chunks(lanes) {
+            // A short last chunk repeats its last point in the spare lanes.
+            let states: Vec<State<f64>> = (0..lanes).map(|l| self.state_of(&chunk[l.min(chunk.len() - 1)])).collect();
+            let of = |v: &dyn Fn(&State<f64>) -> &[f64], i: usize| {
+                Lanes::from_lanes(&states.iter().map(|s| v(s)[i]).collect::<Vec<_>>())
+            };
+            let n = states[0].q.len();
+            let q: Vec<Lanes> = (0..n).map(|i| of(&|s| &s.q, i)).collect();
+            let qd: Vec<Lanes> = (0..n).map(|i| of(&|s| &s.qd, i)).collect();
+            let z: Vec<Lanes> = (0..states[0].z.len()).map(|i| of(&|s| &s.z, i)).collect();
+            let mut anchors: Vec<Vec3<Lanes>> = (0..states[0].anchors.len())
+                .map(|k| Vec3::from_lanes(&states.iter().map(|s| s.anchors[k].0).collect::<Vec<_>>()))
+                .collect();
+            let mut zd = vec![Lanes::zero(); z.len()];
+            let (dynamics, ws) = &mut self.lanes;
+            let base = self.base.cast::<Lanes>();
+            dynamics.derivative(ws, &q, &qd, &z, &mut anchors, &base, false, &mut zd);
+            for l in 0..chunk.len() {
+                out.push(DVector::from_iterator(n, ws.qdd.iter().map(|a| a.lane(l))));
+            }
+        }
+        out
+    }
 }
 
-/// Newton's method with a finite-difference Jacobian and step halving, on `x` in place.
+/// The lanes of [`StaticProblem::residuals`].
+type Lanes = wide::f64x4;
+
+/// Newton's method with a finite-difference Jacobian and step halving, on `x` in place. The
+/// factorised Jacobian is kept in `problem.jacobian` and reused (a chord step) while each step still
+/// cuts the residual fourfold: the seating rounds start next to the last solution, where it hardly
+/// changes.
 fn newton(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> (DVector<f64>, usize) {
-    let n = x.len();
     let mut r = problem.residual(x);
     let mut iterations = 0;
     while r.amax() > tolerance && iterations < 60 {
         iterations += 1;
-        let mut jac = DMatrix::zeros(n, n);
-        for j in 0..n {
-            let step = 1e-6 * x[j].abs().max(if problem.integrator_of[j].is_some() { 1.0 } else { 0.01 });
-            let mut xp = x.clone();
-            xp[j] += step;
-            let mut xm = x.clone();
-            xm[j] -= step;
-            let col = (problem.residual(&xp) - problem.residual(&xm)) / (2.0 * step);
-            jac.set_column(j, &col);
-        }
+        let reused = problem.jacobian.is_some();
+        let svd = match problem.jacobian.take() {
+            Some(svd) => svd,
+            None => jacobian(problem, x).svd(true, true),
+        };
         // A least-squares step: DOFs with no static stiffness (a block on a friction-only contact, whose
         // force needs sliding) leave the Jacobian singular, and are left where they are.
-        let Ok(dx) = jac.svd(true, true).solve(&(-&r), 1e-9 * r.amax().max(1.0)) else { break };
+        let Ok(dx) = svd.solve(&(-&r), 1e-9 * r.amax().max(1.0)) else { break };
         let mut lambda = 1.0;
+        let before = r.amax();
         loop {
             let trial = &*x + &dx * lambda;
             let rt = problem.residual(&trial);
@@ -95,8 +128,37 @@ fn newton(problem: &mut StaticProblem, x: &mut DVector<f64>, tolerance: f64) -> 
             }
             lambda *= 0.5;
         }
+        // Keep the factorisation only while it converges fast; a reused one that did not is
+        // replaced at once, and the iteration it cost is not counted.
+        if r.amax() < 0.25 * before {
+            problem.jacobian = Some(svd);
+        } else if reused {
+            iterations -= 1;
+        }
     }
     (r, iterations)
+}
+
+/// The finite-difference Jacobian of the residual at `x` (central differences, four columns' points
+/// per call of the dynamics).
+fn jacobian(problem: &mut StaticProblem, x: &DVector<f64>) -> DMatrix<f64> {
+    let n = x.len();
+    let steps: Vec<f64> =
+        (0..n).map(|j| 1e-6 * x[j].abs().max(if problem.integrator_of[j].is_some() { 1.0 } else { 0.01 })).collect();
+    let mut points = Vec::with_capacity(2 * n);
+    for j in 0..n {
+        for sign in [1.0, -1.0] {
+            let mut xs = x.clone();
+            xs[j] += sign * steps[j];
+            points.push(xs);
+        }
+    }
+    let r_at = problem.residuals(&points);
+    let mut jac = DMatrix::zeros(n, n);
+    for j in 0..n {
+        jac.set_column(j, &((&r_at[2 * j] - &r_at[2 * j + 1]) / (2.0 * steps[j])));
+    }
+    jac
 }
 
 /// Stick-slip friction (seed 001 §4.1) has no force at zero slip velocity, so a seated body has no
@@ -178,8 +240,18 @@ pub fn solve_equilibrium(model: &Model) -> Result<Equilibrium, EquilibriumError>
     {
         template.q[z] -= model.total_mass_kg() * model.gravity_mps2 / vertical_stiffness;
     }
-    let mut problem =
-        StaticProblem { dynamics, ws, base: BaseMotion::at_rest(model.gravity_mps2), template, integrator_of, model };
+    let lanes = Dynamics::<Lanes>::new(model);
+    let lanes_ws = Workspace::new(&lanes);
+    let mut problem = StaticProblem {
+        dynamics,
+        ws,
+        base: BaseMotion::at_rest(model.gravity_mps2),
+        lanes: (lanes, lanes_ws),
+        jacobian: None,
+        template,
+        integrator_of,
+        model,
+    };
     let mut x = DVector::from_iterator(
         n,
         (0..n).map(|dof| match problem.integrator_of[dof] {

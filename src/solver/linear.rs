@@ -9,14 +9,15 @@
 
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
 use super::state::{OutputLayout, State};
-use crate::math::{Mat3, Vec3};
+use crate::math::{Mat3, Real, Vec3};
 use crate::model::Model;
 use nalgebra::{Complex, DMatrix, DVector};
 
 /// The seat axes in input order.
 pub const INPUT_AXES: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
 
-/// `ẋ = A x + B u`, `y = C x + D u` about an equilibrium.
+/// `ẋ = A x + B u`, `y = C x + D u` about an equilibrium. Read-only once built: the frequency
+/// response keeps the Hessenberg form of `A` it computed first.
 #[derive(Clone, Debug)]
 pub struct LinearModel {
     pub a: DMatrix<f64>,
@@ -24,54 +25,88 @@ pub struct LinearModel {
     pub c: DMatrix<f64>,
     pub d: DMatrix<f64>,
     pub layout: OutputLayout,
+    /// `(Q, H)` with `A = Q H Qᵀ`, computed by the first frequency response.
+    hessenberg: std::sync::OnceLock<(DMatrix<f64>, DMatrix<f64>)>,
 }
 
+/// The lanes the finite differences evaluate at once: four perturbed states per call of the
+/// dynamics, every lane the same occupant (the same arithmetic as one-lane `f64`, lane by lane).
+type Lanes = wide::f64x4;
+
+/// The dynamics function `x ↦ (ẋ, y)` at up to [`Lanes::LANES`] points per call.
 struct Evaluator {
-    dynamics: Dynamics<f64>,
-    ws: Workspace<f64>,
+    dynamics: Dynamics<Lanes>,
+    ws: Workspace<Lanes>,
     surfaces: Vec<Option<usize>>,
-    anchors: Vec<Vec3<f64>>,
+    anchors: Vec<Vec3<Lanes>>,
     n: usize,
     n_controllers: usize,
     gravity_mps2: f64,
 }
 
 impl Evaluator {
-    fn eval(&mut self, x: &DVector<f64>, u: &[f64; 6]) -> (DVector<f64>, DVector<f64>) {
+    /// `(ẋ, y)` at each point `(x, u)` of `points`, several points per call of the dynamics.
+    fn eval_all(&mut self, points: &[(DVector<f64>, [f64; 6])]) -> Vec<(DVector<f64>, DVector<f64>)> {
+        let lanes = <Lanes as Real>::LANES;
+        let mut out = Vec::with_capacity(points.len());
+        for chunk in points.chunks(lanes) {
+            // A short last chunk repeats its last point in the spare lanes.
+            let pick = |l: usize| &chunk[l.min(chunk.len() - 1)];
+            let mut results = self.eval_lanes(pick);
+            results.truncate(chunk.len());
+            out.extend(results);
+        }
+        out
+    }
+
+    fn eval_lanes<'p>(
+        &mut self,
+        pick: impl Fn(usize) -> &'p (DVector<f64>, [f64; 6]),
+    ) -> Vec<(DVector<f64>, DVector<f64>)> {
+        let lanes = <Lanes as Real>::LANES;
         let (n, n_controllers) = (self.n, self.n_controllers);
-        let q = &x.as_slice()[..n];
-        let qd = &x.as_slice()[n..2 * n];
-        let z = &x.as_slice()[2 * n..2 * n + n_controllers];
-        let th = &x.as_slice()[2 * n + n_controllers..2 * n + n_controllers + 3];
-        let om = &x.as_slice()[2 * n + n_controllers + 3..];
-        let r = Mat3::rotation(Vec3::new(0.0, 0.0, 1.0), th[2])
-            .mul_mat(&Mat3::rotation(Vec3::new(0.0, 1.0, 0.0), th[1]))
-            .mul_mat(&Mat3::rotation(Vec3::new(1.0, 0.0, 0.0), th[0]));
+        let nx = pick(0).0.len();
+        let of = |i: usize| Lanes::from_lanes(&(0..lanes).map(|l| pick(l).0[i]).collect::<Vec<_>>());
+        let x: Vec<Lanes> = (0..nx).map(of).collect();
+        let input = |j: usize| Lanes::from_lanes(&(0..lanes).map(|l| pick(l).1[j]).collect::<Vec<_>>());
+        let u: Vec<Lanes> = (0..6).map(input).collect();
+        let (q, qd, z) = (&x[..n], &x[n..2 * n], &x[2 * n..2 * n + n_controllers]);
+        let th = &x[2 * n + n_controllers..2 * n + n_controllers + 3];
+        let om = &x[2 * n + n_controllers + 3..];
+        let r = Mat3::rotation(Vec3::from_f64([0.0, 0.0, 1.0]), th[2])
+            .mul_mat(&Mat3::rotation(Vec3::from_f64([0.0, 1.0, 0.0]), th[1]))
+            .mul_mat(&Mat3::rotation(Vec3::from_f64([1.0, 0.0, 0.0]), th[0]));
         let base = BaseMotion {
             accel_mps2: Vec3::new(u[0], u[1], u[2]),
             ang_vel_radps: Vec3::new(om[0], om[1], om[2]),
             ang_acc_radps2: Vec3::new(u[3], u[4], u[5]),
-            gravity_mps2: r.tr_mul_vec(Vec3::new(0.0, 0.0, -self.gravity_mps2)),
+            gravity_mps2: r.tr_mul_vec(Vec3::from_f64([0.0, 0.0, -self.gravity_mps2])),
         };
-        let mut zd = vec![0.0; n_controllers];
+        let mut zd = vec![Lanes::zero(); n_controllers];
         let mut anchors = self.anchors.clone();
         self.dynamics.derivative(&mut self.ws, q, qd, z, &mut anchors, &base, false, &mut zd);
-        let mut xdot = DVector::zeros(x.len());
-        xdot.as_mut_slice()[..n].copy_from_slice(qd);
-        xdot.as_mut_slice()[n..2 * n].copy_from_slice(&self.ws.qdd);
-        xdot.as_mut_slice()[2 * n..2 * n + n_controllers].copy_from_slice(&zd);
-        xdot.as_mut_slice()[2 * n + n_controllers..2 * n + n_controllers + 3].copy_from_slice(om);
-        xdot.as_mut_slice()[2 * n + n_controllers + 3..].copy_from_slice(&u[3..]);
-        let mut frame = [Vec::new()];
-        self.dynamics.write_frames(&self.ws, qd, &base, &self.surfaces, &mut frame);
-        let [frame] = frame;
-        (xdot, DVector::from_vec(frame))
+        let mut frames = vec![Vec::new(); lanes];
+        self.dynamics.write_frames(&self.ws, qd, &base, &self.surfaces, &mut frames);
+        frames
+            .into_iter()
+            .enumerate()
+            .map(|(l, frame)| {
+                let lane = |v: &[Lanes]| v.iter().map(|x| x.lane(l)).collect::<Vec<f64>>();
+                let mut xdot = lane(qd);
+                xdot.extend(lane(&self.ws.qdd));
+                xdot.extend(lane(&zd));
+                xdot.extend(lane(om));
+                xdot.extend(&pick(l).1[3..]);
+                (DVector::from_vec(xdot), DVector::from_vec(frame))
+            })
+            .collect()
     }
 }
 
-/// Linearises `model` about the equilibrium `state`.
+/// Linearises `model` about the equilibrium `state`: central differences of the dynamics function,
+/// a relative step of 1e-6 in each state (at least 1e-8) and 1e-4 in each input.
 pub fn linearise(model: &Model, state: &State<f64>) -> LinearModel {
-    let dynamics = Dynamics::<f64>::new(model);
+    let dynamics = Dynamics::<Lanes>::new(model);
     let ws = Workspace::new(&dynamics);
     let surfaces = dynamics.contact_surfaces();
     let n = model.dof_count();
@@ -80,7 +115,7 @@ pub fn linearise(model: &Model, state: &State<f64>) -> LinearModel {
         dynamics,
         ws,
         surfaces,
-        anchors: state.anchors.clone(),
+        anchors: state.anchors.iter().map(|a| Vec3::from_f64(a.0)).collect(),
         n,
         n_controllers,
         gravity_mps2: model.gravity_mps2,
@@ -91,36 +126,49 @@ pub fn linearise(model: &Model, state: &State<f64>) -> LinearModel {
     x0.as_mut_slice()[n..2 * n].copy_from_slice(&state.qd);
     x0.as_mut_slice()[2 * n..2 * n + n_controllers].copy_from_slice(&state.z);
     let u0 = [0.0; 6];
-    let (_, y0) = ev.eval(&x0, &u0);
-    let ny = y0.len();
+    // Every perturbed point in one list: each state +h and −h, then each input.
+    let state_step = |j: usize| 1e-6 * x0[j].abs().max(1e-2);
+    let input_step = 1e-4;
+    let mut points = vec![(x0.clone(), u0)];
+    for j in 0..nx {
+        for sign in [1.0, -1.0] {
+            let mut x = x0.clone();
+            x[j] += sign * state_step(j);
+            points.push((x, u0));
+        }
+    }
+    for j in 0..6 {
+        for sign in [1.0, -1.0] {
+            let mut u = u0;
+            u[j] += sign * input_step;
+            points.push((x0.clone(), u));
+        }
+    }
+    let values = ev.eval_all(&points);
+    let ny = values[0].1.len();
     let mut a = DMatrix::zeros(nx, nx);
     let mut c = DMatrix::zeros(ny, nx);
     for j in 0..nx {
-        let h = 1e-6 * x0[j].abs().max(1e-2);
-        let (mut xp, mut xm) = (x0.clone(), x0.clone());
-        xp[j] += h;
-        xm[j] -= h;
-        let (fp, yp) = ev.eval(&xp, &u0);
-        let (fm, ym) = ev.eval(&xm, &u0);
+        let ((fp, yp), (fm, ym)) = (&values[1 + 2 * j], &values[2 + 2 * j]);
+        let h = state_step(j);
         a.set_column(j, &((fp - fm) / (2.0 * h)));
         c.set_column(j, &((yp - ym) / (2.0 * h)));
     }
     let mut b = DMatrix::zeros(nx, 6);
     let mut d = DMatrix::zeros(ny, 6);
     for j in 0..6 {
-        let h = 1e-4;
-        let (mut up, mut um) = (u0, u0);
-        up[j] += h;
-        um[j] -= h;
-        let (fp, yp) = ev.eval(&x0, &up);
-        let (fm, ym) = ev.eval(&x0, &um);
-        b.set_column(j, &((fp - fm) / (2.0 * h)));
-        d.set_column(j, &((yp - ym) / (2.0 * h)));
+        let ((fp, yp), (fm, ym)) = (&values[1 + 2 * nx + 2 * j], &values[2 + 2 * nx + 2 * j]);
+        b.set_column(j, &((fp - fm) / (2.0 * input_step)));
+        d.set_column(j, &((yp - ym) / (2.0 * input_step)));
     }
-    LinearModel { a, b, c, d, layout: OutputLayout::new(model) }
+    LinearModel::new(a, b, c, d, OutputLayout::new(model))
 }
 
 impl LinearModel {
+    pub fn new(a: DMatrix<f64>, b: DMatrix<f64>, c: DMatrix<f64>, d: DMatrix<f64>, layout: OutputLayout) -> Self {
+        LinearModel { a, b, c, d, layout, hessenberg: std::sync::OnceLock::new() }
+    }
+
     /// Complex frequency response `H(f)` of the output channels `outputs` to seat input axis `input`
     /// (index into [`INPUT_AXES`]) at each frequency (Hz): output units per input unit (m/s² per m/s² is
     /// a transmissibility, N per m/s² an apparent mass in kg).
@@ -130,9 +178,9 @@ impl LinearModel {
     /// pivoting (Laub 1981, "Efficient multivariable frequency response computations", IEEE TAC 26).
     pub fn frequency_response(&self, freqs_hz: &[f64], input: usize, outputs: &[usize]) -> Vec<Vec<Complex<f64>>> {
         let nx = self.a.nrows();
-        let (q, h) = self.a.clone().hessenberg().unpack();
+        let (q, h) = self.hessenberg.get_or_init(|| self.a.clone().hessenberg().unpack());
         let bq = q.transpose() * self.b.column(input);
-        let cq: Vec<Vec<f64>> = outputs.iter().map(|&o| (self.c.row(o) * &q).iter().copied().collect()).collect();
+        let cq: Vec<Vec<f64>> = outputs.iter().map(|&o| (self.c.row(o) * q).iter().copied().collect()).collect();
         let mut m = vec![Complex::new(0.0, 0.0); nx * nx];
         let mut y = vec![Complex::new(0.0, 0.0); nx];
         freqs_hz
@@ -238,7 +286,7 @@ mod tests {
         let c = DMatrix::from_fn(4, n, |i, j| ((3 * i + j) % 7) as f64 - 3.0);
         let d = DMatrix::from_fn(4, 6, |i, j| (i + j) as f64 * 0.1);
         let layout = OutputLayout { channels: Vec::new() };
-        let model = LinearModel { a: a.clone(), b: b.clone(), c: c.clone(), d: d.clone(), layout };
+        let model = LinearModel::new(a.clone(), b.clone(), c.clone(), d.clone(), layout);
         let freqs = [0.1, 1.0, 3.3, 20.0];
         let h = model.frequency_response(&freqs, 2, &[0, 3]);
         for (k, f) in freqs.iter().enumerate() {
