@@ -85,6 +85,22 @@ fn default_value(c: &crate::calibrate::spec::Condition, name: &str) -> Option<f6
     json.get(feature)?.get(parameter)?.as_f64()
 }
 
+/// A fitter of `plan` on `fold`'s training conditions with `modes` per condition, the objective the
+/// χ² of the log gains; and that training problem.
+fn fitter_of<'a>(
+    plan: &'a CalibrationPlan,
+    runner: &'a Runner,
+    fold: &Fold,
+    modes: &[Evaluation],
+) -> (Fitter<'a>, Problem) {
+    let mut fitter = Fitter::new(plan, runner);
+    fitter.objective = |_, _, pts, sim| log_chi_squared(pts, sim);
+    fitter.likelihood = fitter.objective;
+    fitter.evaluation = modes.to_vec();
+    let slots: Vec<Slot> = (0..plan.parameters.len()).map(|index| Slot { index, condition: None }).collect();
+    (fitter, Problem { conditions: fold.train.clone(), slots, fixed: vec![] })
+}
+
 /// Fits `plan` on `fold`'s training conditions with `modes` per condition: the optimiser starts at
 /// the best of `starts` (the middle of every range where there is none), and the fit is never worse
 /// than any of them (the optimiser samples around its start without evaluating it).
@@ -96,34 +112,35 @@ pub fn fit_model(
     starts: &[Vec<f64>],
     seed: u64,
 ) -> ModelFit {
-    let mut fitter = Fitter::new(&plan, runner);
-    fitter.objective = |_, _, pts, sim| log_chi_squared(pts, sim);
-    fitter.likelihood = fitter.objective;
-    fitter.evaluation = modes.to_vec();
-    let slots: Vec<Slot> = (0..plan.parameters.len()).map(|index| Slot { index, condition: None }).collect();
-    let problem = Problem { conditions: fold.train.clone(), slots, fixed: vec![] };
+    let (mut fitter, problem) = fitter_of(&plan, runner, fold, modes);
     let corrected = modes.contains(&Evaluation::Corrected);
-    let first = starts.first().cloned().unwrap_or_else(|| vec![0.5; plan.parameters.len()]);
+    let middle = vec![0.5; plan.parameters.len()];
+    let starts = if starts.is_empty() { std::slice::from_ref(&middle) } else { starts };
     if corrected {
-        refresh_corrections(&mut fitter, &problem, &first);
+        refresh_corrections(&mut fitter, &problem, &starts[0]);
     }
-    let best_of = |fitter: &mut Fitter, found: Vec<f64>, others: &[Vec<f64>]| {
-        let mut all = vec![found];
-        all.extend(others.iter().cloned());
-        let f = fitter.objectives(&problem, &all);
-        let best = (0..f.len()).min_by(|&a, &b| f[a].total_cmp(&f[b])).expect("a point");
-        all.swap_remove(best)
-    };
     // The optimiser starts from the best of the starts.
-    let start = best_of(&mut fitter, first, starts);
+    let start = best_of(&mut fitter, &problem, starts);
     let found = fitter.minimise_from(&problem, seed, Some(&start)).best_u;
-    let mut u = best_of(&mut fitter, found, starts);
+    let mut u = best_of(&mut fitter, &problem, &[found, start]);
     if corrected {
         refresh_corrections(&mut fitter, &problem, &u);
         let found = fitter.minimise_from(&problem, seed.wrapping_add(1), Some(&u)).best_u;
-        u = best_of(&mut fitter, found, std::slice::from_ref(&u));
+        u = best_of(&mut fitter, &problem, &[found, u]);
         refresh_corrections(&mut fitter, &problem, &u);
     }
+    model_fit_at(fitter, &plan, fold, &problem, u)
+}
+
+/// The point of `points` with the lowest training objective.
+fn best_of(fitter: &mut Fitter, problem: &Problem, points: &[Vec<f64>]) -> Vec<f64> {
+    let f = fitter.objectives(problem, points);
+    let best = (0..f.len()).min_by(|&a, &b| f[a].total_cmp(&f[b])).expect("a point");
+    points[best].clone()
+}
+
+/// The fit of `fitter`'s plan at `u`: its values at every condition and its training χ².
+fn model_fit_at(mut fitter: Fitter, plan: &CalibrationPlan, fold: &Fold, problem: &Problem, u: Vec<f64>) -> ModelFit {
     let all = Problem { conditions: (0..plan.conditions.len()).collect(), ..problem.clone() };
     let sims = fitter.simulate(&all, std::slice::from_ref(&u)).swap_remove(0);
     let values: Vec<Vec<f64>> = sims
@@ -134,9 +151,55 @@ pub fn fit_model(
     let train_chi2 =
         fold.train.iter().map(|&c| log_chi_squared(&fitter.points[c].iter().collect::<Vec<_>>(), &sims[c])).sum();
     let n_train = fold.train.iter().map(|&c| fitter.points[c].len()).sum();
-    let evaluations = fitter.evaluations;
     let k = plan.parameters.len();
-    ModelFit { plan, u, values, train_chi2, n_train, k, evaluations, evaluation: modes.to_vec() }
+    let evaluation = fitter.evaluation.clone();
+    ModelFit { plan: plan.clone(), u, values, train_chi2, n_train, k, evaluations: fitter.evaluations, evaluation }
+}
+
+/// Where the base fit falls short of the base parameters of a nested model's fit (a candidate with
+/// its effect vanishing is the base model, so the base's optimum is at least as good as the base part
+/// of any candidate's fit could make it): the base refitted from the best of them, else `None`.
+/// `others` are the base parts of the candidates' fits on this fold.
+pub fn refit_base_from(
+    base: &ModelFit,
+    runner: &Runner,
+    fold: &Fold,
+    others: &[Vec<f64>],
+    seed: u64,
+) -> Option<ModelFit> {
+    let (mut fitter, problem) = fitter_of(&base.plan, runner, fold, &base.evaluation);
+    if base.evaluation.contains(&Evaluation::Corrected) {
+        refresh_corrections(&mut fitter, &problem, &base.u);
+    }
+    let mut points = vec![base.u.clone()];
+    points.extend(others.iter().cloned());
+    let f = fitter.objectives(&problem, &points);
+    // A relative margin: the same parameters evaluated twice agree to rounding, not exactly.
+    let improves = f[1..].iter().any(|&x| x < f[0] - 1e-6 * f[0].abs().max(1.0));
+    if !improves {
+        return None;
+    }
+    let mut refit = fit_model(base.plan.clone(), runner, fold, &base.evaluation, &points, seed);
+    refit.evaluations += base.evaluations + fitter.evaluations;
+    Some(refit)
+}
+
+/// `fit` or, where better on the training conditions, the same candidate at `u` (its fit is then
+/// never worse than the nested start `u`, e.g. a refitted base with the effect vanishing).
+pub fn at_least_as_good_as(fit: ModelFit, runner: &Runner, fold: &Fold, u: Vec<f64>) -> ModelFit {
+    let plan = fit.plan.clone();
+    let (mut fitter, problem) = fitter_of(&plan, runner, fold, &fit.evaluation);
+    if fit.evaluation.contains(&Evaluation::Corrected) {
+        refresh_corrections(&mut fitter, &problem, &u);
+    }
+    let f = fitter.objectives(&problem, &[u.clone(), fit.u.clone()]);
+    if f[0] < f[1] {
+        let mut better = model_fit_at(fitter, &plan, fold, &problem, u);
+        better.evaluations += fit.evaluations;
+        better
+    } else {
+        fit
+    }
 }
 
 /// A start for a candidate whose effect shows only in the time domain: the best on the time-domain

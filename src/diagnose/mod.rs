@@ -194,7 +194,7 @@ pub fn run(
     let seed = base_plan.optimiser.seed;
     let (modes, conditions) = evaluation_modes(plan, runner, log);
     let mut fits = 0;
-    let base: Vec<ModelFit> = plan
+    let mut base: Vec<ModelFit> = plan
         .folds
         .iter()
         .enumerate()
@@ -211,6 +211,7 @@ pub fn run(
         scored.push((vec![c.clone()], fitted));
         log(&format!("candidate {} fitted", c.name));
     }
+    fits += keep_nested(plan, runner, &mut base, &mut scored, seed, log);
     let mut scores: Vec<CandidateScore> = scored.iter().map(|(cs, fs)| score(plan, &base, cs, fs)).collect();
     rank(&mut scores);
     let best = scores.first().filter(|s| s.accepted).map(|s| s.name.clone());
@@ -253,6 +254,41 @@ pub fn run(
     };
     diagnosis.summary = report::summary(&diagnosis);
     Ok((diagnosis, fits_all))
+}
+
+/// Keeps the models nested: each candidate with its effect vanishing is the base model, so no
+/// candidate's fit may show the base fit short of its own optimum. Where one does (a candidate's
+/// search found better base parameters than the base's own), the base is refitted from them and each
+/// candidate is given the refitted base with its effect vanishing as a start it must not be worse
+/// than; otherwise a candidate would be credited with what is only a better base fit. Returns the
+/// fits added.
+fn keep_nested(
+    plan: &DiagnosisPlan,
+    runner: &crate::solver::backend::Runner,
+    base: &mut [ModelFit],
+    scored: &mut [(Vec<Candidate>, Vec<ModelFit>)],
+    seed: u64,
+    log: &mut dyn FnMut(&str),
+) -> usize {
+    let mut fits = 0;
+    for (f, fold) in plan.folds.iter().enumerate() {
+        let k = base[f].u.len();
+        let others: Vec<Vec<f64>> = scored.iter().map(|(_, fitted)| fitted[f].u[..k].to_vec()).collect();
+        let Some(refit) = fit::refit_base_from(&base[f], runner, fold, &others, seed ^ (0x4e57 + f as u64)) else {
+            continue;
+        };
+        log(&format!(
+            "fold {}: a candidate's fit found better base parameters; base refitted (training χ² {:.1} → {:.1})",
+            fold.name, base[f].train_chi2, refit.train_chi2
+        ));
+        fits += 1;
+        base[f] = refit;
+        for (_, fitted) in scored.iter_mut() {
+            let [null, _] = starts_of(&fitted[f].plan, &base[f].u);
+            fitted[f] = fit::at_least_as_good_as(fitted[f].clone(), runner, fold, null);
+        }
+    }
+    fits
 }
 
 /// Which conditions the base model's linearisation serves, and which need the time-domain solver.
