@@ -176,21 +176,11 @@ fn readback_by_record_length(model: &ridesweep::model::Model, eq: &ridesweep::so
     }
 }
 
-fn main() {
-    let model = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &EhmParameters::default()).unwrap();
-    let eq = solve_equilibrium(&model).unwrap().state;
-    // `BENCH_ONLY=readback cargo bench --bench throughput`: the readback section alone.
-    if std::env::var("BENCH_ONLY").as_deref() == Ok("readback") {
-        readback_by_record_length(&model, &eq);
-        return;
-    }
-    let h = DEFAULT_TIME_STEP_S;
-    let seconds = 10.0;
-    let excitation = RandomWideband::vertical(1.0, 1.0, seconds - 1.0, 1);
-    let base = excitation.sample(h).base_motion(model.gravity_mps2);
-
-    // Counted flops of one RK4 step (four evaluations of the dynamics function).
-    let mut stepper = Stepper::new(Dynamics::<FlopCounter>::new(&model));
+/// Counted flops of one RK4 step (four evaluations of the dynamics function) and of one ROS34PW2
+/// step, and where an evaluation's go (kinematics, forces, articulated-body algorithm); prints them
+/// and returns the RK4 step's.
+fn count_flops(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f64>, h: f64) -> u64 {
+    let mut stepper = Stepper::new(Dynamics::<FlopCounter>::new(model));
     let mut state = eq.convert::<FlopCounter>();
     let rest = BaseMotion {
         accel_mps2: ridesweep::math::Vec3::from_f64([0.0, 0.0, 0.3]),
@@ -212,15 +202,15 @@ fn main() {
     // and both per simulated second at their steps (RK4 at its default 1 ms).
     {
         let implicit_h = 5.0e-3;
-        let lin = ridesweep::solver::linearise(&model, &eq);
+        let lin = ridesweep::solver::linearise(model, eq);
         let part = ridesweep::solver::rosenbrock::ImplicitPart::<FlopCounter>::new(
-            &[(&lin, &eq)],
+            &[(&lin, eq)],
             model.dof_count(),
             model.controllers.len(),
             implicit_h,
         )
         .expect("the M50's iteration matrix is regular");
-        let mut stepper = Stepper::rosenbrock(Dynamics::<FlopCounter>::new(&model), part);
+        let mut stepper = Stepper::rosenbrock(Dynamics::<FlopCounter>::new(model), part);
         let mut state = eq.convert::<FlopCounter>();
         let mut at_rest = BaseMotion::<f64>::at_rest(9.81);
         at_rest.accel_mps2 = ridesweep::math::Vec3::from_f64([0.0, 0.0, 0.3]);
@@ -239,7 +229,7 @@ fn main() {
     // Where an evaluation's flops go: the tree recursions (kinematics, articulated-body algorithm) are
     // sequential along a chain; the forces are per element, what a workgroup per variant could spread.
     {
-        let d = Dynamics::<FlopCounter>::new(&model);
+        let d = Dynamics::<FlopCounter>::new(model);
         let mut ws = ridesweep::solver::Workspace::new(&d);
         let s = eq.convert::<FlopCounter>();
         let mut anchors = s.anchors.clone();
@@ -258,6 +248,27 @@ fn main() {
             100.0 * forces as f64 / total,
             100.0 * aba as f64 / total
         );
+    }
+
+    flops_per_step
+}
+
+fn main() {
+    let model = assemble_ehm(Subject::ehm_m50(), Posture::erect_high(), &EhmParameters::default()).unwrap();
+    let eq = solve_equilibrium(&model).unwrap().state;
+    // `BENCH_ONLY=readback cargo bench --bench throughput`: the readback section alone.
+    if std::env::var("BENCH_ONLY").as_deref() == Ok("readback") {
+        readback_by_record_length(&model, &eq);
+        return;
+    }
+    let h = DEFAULT_TIME_STEP_S;
+    let seconds = 10.0;
+    let excitation = RandomWideband::vertical(1.0, 1.0, seconds - 1.0, 1);
+    let base = excitation.sample(h).base_motion(model.gravity_mps2);
+
+    let flops_per_step = count_flops(&model, &eq, h);
+    if std::env::var("BENCH_ONLY").as_deref() == Ok("flops") {
+        return;
     }
 
     // 32 variants: 4 groups of 8 f32 lanes, 8 groups of 4 f64 lanes.

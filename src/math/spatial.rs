@@ -6,6 +6,7 @@
 //! a child frame is `(E, r)`: `E` turns parent coordinates into child coordinates and `r` is the child
 //! origin in parent coordinates.
 
+use super::rotation::Rotation;
 use super::{Mat3, Real, Vec3};
 
 /// A spatial motion vector: angular part (rad/s or rad/s²) and linear part (m/s or m/s²).
@@ -28,13 +29,13 @@ impl<T: Real> Motion6<T> {
     }
     /// `X · m` for the transform `(e, r)` from parent to child.
     #[inline]
-    pub fn to_child(self, e: &Mat3<T>, r: Vec3<T>) -> Self {
-        Motion6 { ang: e.mul_vec(self.ang), lin: e.mul_vec(self.lin - r.cross(self.ang)) }
+    pub fn to_child(self, e: &impl Rotation<T>, r: Vec3<T>) -> Self {
+        Motion6 { ang: e.apply(self.ang), lin: e.apply(self.lin - r.cross(self.ang)) }
     }
     /// `X · m` for a pure rotation `e` (`r = 0`).
     #[inline]
-    pub fn rotated_to_child(self, e: &Mat3<T>) -> Self {
-        Motion6 { ang: e.mul_vec(self.ang), lin: e.mul_vec(self.lin) }
+    pub fn rotated_to_child(self, e: &impl Rotation<T>) -> Self {
+        Motion6 { ang: e.apply(self.ang), lin: e.apply(self.lin) }
     }
     /// `X · m` for a pure translation `r` (`E = 1`).
     #[inline]
@@ -67,14 +68,14 @@ impl<T: Real> Force6<T> {
     }
     /// `Xᵀ · f`: a force in child coordinates expressed in the parent frame.
     #[inline]
-    pub fn to_parent(self, e: &Mat3<T>, r: Vec3<T>) -> Self {
-        let lin = e.tr_mul_vec(self.lin);
-        Force6 { ang: e.tr_mul_vec(self.ang) + r.cross(lin), lin }
+    pub fn to_parent(self, e: &impl Rotation<T>, r: Vec3<T>) -> Self {
+        let lin = e.apply_transpose(self.lin);
+        Force6 { ang: e.apply_transpose(self.ang) + r.cross(lin), lin }
     }
     /// `Xᵀ · f` for a pure rotation `e` (`r = 0`).
     #[inline]
-    pub fn rotated_to_parent(self, e: &Mat3<T>) -> Self {
-        Force6 { ang: e.tr_mul_vec(self.ang), lin: e.tr_mul_vec(self.lin) }
+    pub fn rotated_to_parent(self, e: &impl Rotation<T>) -> Self {
+        Force6 { ang: e.apply_transpose(self.ang), lin: e.apply_transpose(self.lin) }
     }
     /// `Xᵀ · f` for a pure translation `r` (`E = 1`).
     #[inline]
@@ -153,15 +154,13 @@ impl<T: Real> ArticulatedInertia<T> {
     }
 
     /// `Xᵀ · self · X`: this inertia, given in the child frame, expressed in the parent frame.
-    pub fn to_parent(&self, e: &Mat3<T>, r: Vec3<T>) -> Self {
+    pub fn to_parent(&self, e: &impl Rotation<T>, r: Vec3<T>) -> Self {
         self.rotated_to_parent(e).shifted_to_parent(r)
     }
 
     /// The pure-rotation part of [`ArticulatedInertia::to_parent`] (a transform with `r = 0`).
-    pub fn rotated_to_parent(&self, e: &Mat3<T>) -> Self {
-        let et = e.transpose();
-        let rot = |m: &Mat3<T>| et.mul_mat(&m.mul_mat(e));
-        ArticulatedInertia { a: rot(&self.a), b: rot(&self.b), c: rot(&self.c) }
+    pub fn rotated_to_parent(&self, e: &impl Rotation<T>) -> Self {
+        ArticulatedInertia { a: e.congruence(&self.a), b: e.congruence(&self.b), c: e.congruence(&self.c) }
     }
 
     /// The pure-translation part of [`ArticulatedInertia::to_parent`] (a transform with `E = 1`):
@@ -188,7 +187,7 @@ impl<T: Real> ArticulatedInertia<T> {
     /// identity (`None`): the same as `parent.add_assign(&self.to_parent(e, r))` without building the
     /// intermediate inertias.
     #[inline]
-    pub fn add_to_parent(&self, e: Option<&Mat3<T>>, r: Option<Vec3<T>>, parent: &mut Self) {
+    pub fn add_to_parent<R: Rotation<T>>(&self, e: Option<&R>, r: Option<Vec3<T>>, parent: &mut Self) {
         let rotated;
         let source = match e {
             Some(e) => {

@@ -11,7 +11,7 @@
 //! `kernels/step.wgsl` mirrors this file function by function, on the layouts of `solver::gpu::layout`;
 //! the parity tests (`tests/gpu_parity.rs`) hold the two together.
 
-use crate::math::{ArticulatedInertia, Force6, Mat3, Motion6, Real, Vec3};
+use crate::math::{ArticulatedInertia, Force6, JointRotation, Mat3, Motion6, Real, Vec3};
 use crate::model::{Model, ShearLaw, Surface};
 
 /// The seat frame's motion at one instant, in seat axes.
@@ -99,10 +99,63 @@ pub struct LinkConst<T> {
     /// and the stepper skips the translation terms (the helper links of spherical joints).
     pub pure_rotation: bool,
     pub axis: Vec3<T>,
+    /// `Some(k)` when `axis` is the parent's coordinate axis k (0, 1, 2 for x, y, z) in every lane:
+    /// the products with the joint's motion subspace and rotation then read one or two coordinates.
+    pub coordinate_axis: Option<usize>,
     pub origin: Vec3<T>,
     pub inertia: ArticulatedInertia<T>,
     pub mass_kg: T,
     pub com_m: Vec3<T>,
+}
+
+impl<T: Real> LinkConst<T> {
+    /// `axis · s`: the joint's motion subspace times a joint rate or acceleration.
+    #[inline]
+    pub fn along_axis(&self, s: T) -> Vec3<T> {
+        match self.coordinate_axis {
+            Some(k) => {
+                let mut v = Vec3::zero();
+                v.0[k] = s;
+                v
+            }
+            None => self.axis.scale(s),
+        }
+    }
+    /// `v + axis · s`.
+    #[inline]
+    pub fn plus_along_axis(&self, mut v: Vec3<T>, s: T) -> Vec3<T> {
+        match self.coordinate_axis {
+            Some(k) => {
+                v.0[k] += s;
+                v
+            }
+            None => v + self.axis.scale(s),
+        }
+    }
+    /// `m · axis`.
+    #[inline]
+    pub fn times_axis(&self, m: &Mat3<T>) -> Vec3<T> {
+        match self.coordinate_axis {
+            Some(k) => Vec3([m.0[0][k], m.0[1][k], m.0[2][k]]),
+            None => m.mul_vec(self.axis),
+        }
+    }
+    /// `mᵀ · axis`.
+    #[inline]
+    pub fn tr_times_axis(&self, m: &Mat3<T>) -> Vec3<T> {
+        match self.coordinate_axis {
+            Some(k) => Vec3(m.0[k]),
+            None => m.tr_mul_vec(self.axis),
+        }
+    }
+    /// `axis · v`.
+    #[inline]
+    pub fn axis_dot(&self, v: Vec3<T>) -> T {
+        match self.coordinate_axis {
+            Some(k) => v.0[k],
+            None => self.axis.dot(v),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -178,7 +231,7 @@ pub struct Dynamics<T> {
 #[derive(Clone, Debug)]
 pub struct Workspace<T> {
     /// `E` (parent → child coordinates) and `r` (child origin in parent) of each link.
-    pub e: Vec<Mat3<T>>,
+    pub e: Vec<JointRotation<T>>,
     pub r: Vec<Vec3<T>>,
     /// Orientation (link → seat axes) and origin position (seat frame, m) of each link.
     pub rot: Vec<Mat3<T>>,
@@ -207,7 +260,7 @@ impl<T: Real> Workspace<T> {
         let n = dynamics.links.len();
         let n_contacts = dynamics.contacts.len();
         Workspace {
-            e: vec![Mat3::identity(); n],
+            e: vec![JointRotation::identity(); n],
             r: vec![Vec3::zero(); n],
             rot: vec![Mat3::identity(); n],
             pos: vec![Vec3::zero(); n],
@@ -289,6 +342,12 @@ fn lane_links<T: Real>(models: &[&Model]) -> Vec<LinkConst<T>> {
                 pure_rotation: l.kind == crate::model::JointKind::Revolute
                     && models.iter().all(|m| m.topology.links[i].origin_in_parent_m == [0.0; 3]),
                 axis: v(&|m| m.topology.links[i].axis),
+                coordinate_axis: (0..3).find(|&k| {
+                    models.iter().all(|m| {
+                        let a = m.topology.links[i].axis;
+                        (0..3).all(|j| a[j] == if j == k { 1.0 } else { 0.0 })
+                    })
+                }),
                 origin: v(&|m| m.topology.links[i].origin_in_parent_m),
                 inertia: ArticulatedInertia::rigid_body(mass, com, m3(&|m| m.topology.links[i].mass.inertia_com_kgm2)),
                 mass_kg: mass,
@@ -401,22 +460,18 @@ impl<T: Real> Dynamics<T> {
     /// velocity-product terms, for joint positions `q` and velocities `qd`.
     pub fn kinematics(&self, ws: &mut Workspace<T>, q: &[T], qd: &[T], seat_ang_vel: Vec3<T>) {
         for (i, l) in self.links.iter().enumerate() {
-            let (e, r, parent_r_child) = if l.prismatic {
-                (Mat3::identity(), l.origin + l.axis.scale(q[i]), None)
+            let (e, r) = if l.prismatic {
+                (JointRotation::identity(), l.origin + l.along_axis(q[i]))
             } else {
-                let pc = Mat3::rotation(l.axis, q[i]);
-                (pc.transpose(), l.origin, Some(pc))
+                (JointRotation::new(l.coordinate_axis, l.axis, q[i]), l.origin)
             };
             let (rot_p, pos_p, v_p) = match l.parent {
                 Some(p) => (ws.rot[p], ws.pos[p], ws.v[p]),
                 None => (Mat3::identity(), Vec3::zero(), Motion6 { ang: seat_ang_vel, lin: Vec3::zero() }),
             };
-            ws.rot[i] = match parent_r_child {
-                Some(pc) => rot_p.mul_mat(&pc),
-                None => rot_p,
-            };
+            ws.rot[i] = if l.prismatic { rot_p } else { e.child_orientation(&rot_p) };
             ws.pos[i] = pos_p + rot_p.mul_vec(r);
-            let vj = l.axis.scale(qd[i]);
+            let vj = l.along_axis(qd[i]);
             let vj = if l.prismatic {
                 Motion6 { ang: Vec3::zero(), lin: vj }
             } else {
@@ -627,11 +682,11 @@ impl<T: Real> Dynamics<T> {
             let (parents, rest) = ws.ia.split_at_mut(i);
             let ia = &mut rest[0];
             let (u_vec, d, s_dot_pa) = if l.prismatic {
-                let u = Force6 { ang: ia.b.mul_vec(l.axis), lin: ia.c.mul_vec(l.axis) };
-                (u, l.axis.dot(u.lin), l.axis.dot(ws.pa[i].lin))
+                let u = Force6 { ang: l.times_axis(&ia.b), lin: l.times_axis(&ia.c) };
+                (u, l.axis_dot(u.lin), l.axis_dot(ws.pa[i].lin))
             } else {
-                let u = Force6 { ang: ia.a.mul_vec(l.axis), lin: ia.b.tr_mul_vec(l.axis) };
-                (u, l.axis.dot(u.ang), l.axis.dot(ws.pa[i].ang))
+                let u = Force6 { ang: l.times_axis(&ia.a), lin: l.tr_times_axis(&ia.b) };
+                (u, l.axis_dot(u.ang), l.axis_dot(ws.pa[i].ang))
             };
             let u = ws.tau[i] - s_dot_pa;
             ws.u_vec[i] = u_vec;
@@ -642,7 +697,7 @@ impl<T: Real> Dynamics<T> {
                 ia.sub_outer(u_vec, inv_d);
                 let pa_art = ws.pa[i].plus(ia.mul_motion(ws.c[i])).plus(u_vec.scale(u * inv_d));
                 let pa_p = if l.prismatic {
-                    ia.add_to_parent(None, Some(ws.r[i]), &mut parents[p]);
+                    ia.add_to_parent::<JointRotation<T>>(None, Some(ws.r[i]), &mut parents[p]);
                     pa_art.shifted_to_parent(ws.r[i])
                 } else if l.pure_rotation {
                     ia.add_to_parent(Some(&ws.e[i]), None, &mut parents[p]);
@@ -671,11 +726,10 @@ impl<T: Real> Dynamics<T> {
             .plus(ws.c[i]);
             let qdd = (ws.u[i] - a1.dot_force(ws.u_vec[i])) / ws.d[i];
             ws.qdd[i] = qdd;
-            let sa = l.axis.scale(qdd);
             ws.a[i] = if l.prismatic {
-                Motion6 { ang: a1.ang, lin: a1.lin + sa }
+                Motion6 { ang: a1.ang, lin: l.plus_along_axis(a1.lin, qdd) }
             } else {
-                Motion6 { ang: a1.ang + sa, lin: a1.lin }
+                Motion6 { ang: l.plus_along_axis(a1.ang, qdd), lin: a1.lin }
             };
         }
     }
