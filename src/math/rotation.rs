@@ -6,6 +6,30 @@
 
 use super::{Mat3, Real, Vec3};
 
+/// Runs `body(i, j)` with the two coordinates a rotation about `axis` mixes (right-handed order) as
+/// constants in each arm, so that the lanes' arrays are indexed at compile time.
+macro_rules! by_axis {
+    ($axis:expr, |$i:ident, $j:ident| $body:expr) => {
+        match $axis {
+            0 => {
+                const $i: usize = 1;
+                const $j: usize = 2;
+                $body
+            }
+            1 => {
+                const $i: usize = 2;
+                const $j: usize = 0;
+                $body
+            }
+            _ => {
+                const $i: usize = 0;
+                const $j: usize = 1;
+                $body
+            }
+        }
+    };
+}
+
 /// What a spatial transform needs of its rotation `E`.
 pub trait Rotation<T: Real> {
     /// `E · v`.
@@ -68,38 +92,30 @@ impl<T: Real> JointRotation<T> {
     #[inline]
     pub fn child_orientation(&self, parent: &Mat3<T>) -> Mat3<T> {
         match *self {
-            JointRotation::Coordinate { axis, cos, sin } => {
-                let (i, j) = others(axis);
+            JointRotation::Coordinate { axis, cos, sin } => by_axis!(axis, |I, J| {
                 let mut m = *parent;
                 for row in &mut m.0 {
-                    let (a, b) = (row[i], row[j]);
-                    row[i] = cos * a + sin * b;
-                    row[j] = cos * b - sin * a;
+                    let (a, b) = (row[I], row[J]);
+                    row[I] = cos * a + sin * b;
+                    row[J] = cos * b - sin * a;
                 }
                 m
-            }
+            }),
             JointRotation::General(e) => parent.mul_mat(&e.transpose()),
         }
     }
-}
-
-/// The two coordinates a rotation about `axis` mixes, in right-handed order.
-#[inline]
-fn others(axis: usize) -> (usize, usize) {
-    ((axis + 1) % 3, (axis + 2) % 3)
 }
 
 impl<T: Real> Rotation<T> for JointRotation<T> {
     #[inline]
     fn apply(&self, v: Vec3<T>) -> Vec3<T> {
         match *self {
-            JointRotation::Coordinate { axis, cos, sin } => {
-                let (i, j) = others(axis);
+            JointRotation::Coordinate { axis, cos, sin } => by_axis!(axis, |I, J| {
                 let mut out = v;
-                out.0[i] = cos * v.0[i] + sin * v.0[j];
-                out.0[j] = cos * v.0[j] - sin * v.0[i];
+                out.0[I] = cos * v.0[I] + sin * v.0[J];
+                out.0[J] = cos * v.0[J] - sin * v.0[I];
                 out
-            }
+            }),
             JointRotation::General(e) => e.mul_vec(v),
         }
     }
@@ -107,13 +123,12 @@ impl<T: Real> Rotation<T> for JointRotation<T> {
     #[inline]
     fn apply_transpose(&self, v: Vec3<T>) -> Vec3<T> {
         match *self {
-            JointRotation::Coordinate { axis, cos, sin } => {
-                let (i, j) = others(axis);
+            JointRotation::Coordinate { axis, cos, sin } => by_axis!(axis, |I, J| {
                 let mut out = v;
-                out.0[i] = cos * v.0[i] - sin * v.0[j];
-                out.0[j] = sin * v.0[i] + cos * v.0[j];
+                out.0[I] = cos * v.0[I] - sin * v.0[J];
+                out.0[J] = sin * v.0[I] + cos * v.0[J];
                 out
-            }
+            }),
             JointRotation::General(e) => e.tr_mul_vec(v),
         }
     }
@@ -121,22 +136,21 @@ impl<T: Real> Rotation<T> for JointRotation<T> {
     #[inline]
     fn congruence(&self, m: &Mat3<T>) -> Mat3<T> {
         match *self {
-            JointRotation::Coordinate { axis, cos, sin } => {
-                let (i, j) = others(axis);
-                // Eᵀ·m mixes rows i and j, then (Eᵀ·m)·E mixes columns i and j the same way.
+            // Eᵀ·m mixes rows I and J, then (Eᵀ·m)·E mixes columns I and J the same way.
+            JointRotation::Coordinate { axis, cos, sin } => by_axis!(axis, |I, J| {
                 let mut p = *m;
                 for col in 0..3 {
-                    let (a, b) = (m.0[i][col], m.0[j][col]);
-                    p.0[i][col] = cos * a - sin * b;
-                    p.0[j][col] = sin * a + cos * b;
+                    let (a, b) = (m.0[I][col], m.0[J][col]);
+                    p.0[I][col] = cos * a - sin * b;
+                    p.0[J][col] = sin * a + cos * b;
                 }
                 for row in &mut p.0 {
-                    let (a, b) = (row[i], row[j]);
-                    row[i] = cos * a - sin * b;
-                    row[j] = sin * a + cos * b;
+                    let (a, b) = (row[I], row[J]);
+                    row[I] = cos * a - sin * b;
+                    row[J] = sin * a + cos * b;
                 }
                 p
-            }
+            }),
             JointRotation::General(e) => e.congruence(m),
         }
     }

@@ -112,31 +112,33 @@ impl<T: Real> LinkConst<T> {
     /// `axis · s`: the joint's motion subspace times a joint rate or acceleration.
     #[inline]
     pub fn along_axis(&self, s: T) -> Vec3<T> {
+        let z = T::zero();
         match self.coordinate_axis {
-            Some(k) => {
-                let mut v = Vec3::zero();
-                v.0[k] = s;
-                v
-            }
+            Some(0) => Vec3([s, z, z]),
+            Some(1) => Vec3([z, s, z]),
+            Some(_) => Vec3([z, z, s]),
             None => self.axis.scale(s),
         }
     }
     /// `v + axis · s`.
     #[inline]
-    pub fn plus_along_axis(&self, mut v: Vec3<T>, s: T) -> Vec3<T> {
+    pub fn plus_along_axis(&self, v: Vec3<T>, s: T) -> Vec3<T> {
+        let [x, y, z] = v.0;
         match self.coordinate_axis {
-            Some(k) => {
-                v.0[k] += s;
-                v
-            }
+            Some(0) => Vec3([x + s, y, z]),
+            Some(1) => Vec3([x, y + s, z]),
+            Some(_) => Vec3([x, y, z + s]),
             None => v + self.axis.scale(s),
         }
     }
     /// `m · axis`.
     #[inline]
     pub fn times_axis(&self, m: &Mat3<T>) -> Vec3<T> {
+        let m3 = &m.0;
         match self.coordinate_axis {
-            Some(k) => Vec3([m.0[0][k], m.0[1][k], m.0[2][k]]),
+            Some(0) => Vec3([m3[0][0], m3[1][0], m3[2][0]]),
+            Some(1) => Vec3([m3[0][1], m3[1][1], m3[2][1]]),
+            Some(_) => Vec3([m3[0][2], m3[1][2], m3[2][2]]),
             None => m.mul_vec(self.axis),
         }
     }
@@ -144,7 +146,9 @@ impl<T: Real> LinkConst<T> {
     #[inline]
     pub fn tr_times_axis(&self, m: &Mat3<T>) -> Vec3<T> {
         match self.coordinate_axis {
-            Some(k) => Vec3(m.0[k]),
+            Some(0) => Vec3(m.0[0]),
+            Some(1) => Vec3(m.0[1]),
+            Some(_) => Vec3(m.0[2]),
             None => m.tr_mul_vec(self.axis),
         }
     }
@@ -152,7 +156,9 @@ impl<T: Real> LinkConst<T> {
     #[inline]
     pub fn axis_dot(&self, v: Vec3<T>) -> T {
         match self.coordinate_axis {
-            Some(k) => v.0[k],
+            Some(0) => v.0[0],
+            Some(1) => v.0[1],
+            Some(_) => v.0[2],
             None => self.axis.dot(v),
         }
     }
