@@ -192,6 +192,13 @@ macro_rules! impl_real_for_simd {
         }
     };
 }
+/// Element `i` of the result holds `rows[l][i]` in lane `l`: `T::LANES` equally long rows of values,
+/// one row per lane, as one row of lanes.
+pub fn into_lanes<T: Real>(rows: &[&[f64]]) -> Vec<T> {
+    debug_assert_eq!(rows.len(), T::LANES, "one row per lane");
+    (0..rows[0].len()).map(|i| T::from_lanes(&rows.iter().map(|r| r[i]).collect::<Vec<_>>())).collect()
+}
+
 impl_real_for_simd!(wide::f32x8, f32, 8);
 impl_real_for_simd!(wide::f64x4, f64, 4);
 
@@ -309,6 +316,16 @@ impl Real for FlopCounter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_become_lanes() {
+        let rows: [&[f64]; 4] = [&[1.0, 2.0], &[3.0, 4.0], &[5.0, 6.0], &[7.0, 8.0]];
+        let packed: Vec<wide::f64x4> = into_lanes(&rows);
+        assert_eq!(packed.len(), 2);
+        for (l, row) in rows.iter().enumerate() {
+            assert_eq!([packed[0].lane(l), packed[1].lane(l)], [row[0], row[1]]);
+        }
+    }
 
     #[test]
     fn simd_lanes_are_independent_and_select_is_lane_wise() {

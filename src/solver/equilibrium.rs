@@ -4,6 +4,7 @@
 
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
 use super::state::State;
+use crate::math::real::into_lanes;
 use crate::math::{Real, Vec3};
 use crate::model::{Model, ShearLaw};
 use nalgebra::{DMatrix, DVector};
@@ -70,23 +71,19 @@ impl StaticProblem<'_> {
     /// [`StaticProblem::residual`] at each of `xs`, four per call of the dynamics.
     fn residuals(&mut self, xs: &[DVector<f64>]) -> Vec<DVector<f64>> {
         let lanes = <Lanes as Real>::LANES;
+        let base = self.base.cast::<Lanes>();
         let mut out = Vec::with_capacity(xs.len());
         for chunk in xs.chunks(lanes) {
             // A short last chunk repeats its last point in the spare lanes.
             let states: Vec<State<f64>> = (0..lanes).map(|l| self.state_of(&chunk[l.min(chunk.len() - 1)])).collect();
-            let of = |v: &dyn Fn(&State<f64>) -> &[f64], i: usize| {
-                Lanes::from_lanes(&states.iter().map(|s| v(s)[i]).collect::<Vec<_>>())
-            };
+            let of = |v: &dyn Fn(&State<f64>) -> &[f64]| into_lanes::<Lanes>(&states.iter().map(v).collect::<Vec<_>>());
             let n = states[0].q.len();
-            let q: Vec<Lanes> = (0..n).map(|i| of(&|s| &s.q, i)).collect();
-            let qd: Vec<Lanes> = (0..n).map(|i| of(&|s| &s.qd, i)).collect();
-            let z: Vec<Lanes> = (0..states[0].z.len()).map(|i| of(&|s| &s.z, i)).collect();
+            let (q, qd, z) = (of(&|s| &s.q), of(&|s| &s.qd), of(&|s| &s.z));
             let mut anchors: Vec<Vec3<Lanes>> = (0..states[0].anchors.len())
                 .map(|k| Vec3::from_lanes(&states.iter().map(|s| s.anchors[k].0).collect::<Vec<_>>()))
                 .collect();
             let mut zd = vec![Lanes::zero(); z.len()];
             let (dynamics, ws) = &mut self.lanes;
-            let base = self.base.cast::<Lanes>();
             dynamics.derivative(ws, &q, &qd, &z, &mut anchors, &base, false, &mut zd);
             for l in 0..chunk.len() {
                 out.push(DVector::from_iterator(n, ws.qdd.iter().map(|a| a.lane(l))));

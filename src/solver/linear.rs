@@ -9,6 +9,7 @@
 
 use super::dynamics::{BaseMotion, Dynamics, Workspace};
 use super::state::{OutputLayout, State};
+use crate::math::real::into_lanes;
 use crate::math::{Mat3, Real, Vec3};
 use crate::model::Model;
 use nalgebra::{Complex, DMatrix, DVector};
@@ -65,11 +66,8 @@ impl Evaluator {
     ) -> Vec<(DVector<f64>, DVector<f64>)> {
         let lanes = <Lanes as Real>::LANES;
         let (n, n_controllers) = (self.n, self.n_controllers);
-        let nx = pick(0).0.len();
-        let of = |i: usize| Lanes::from_lanes(&(0..lanes).map(|l| pick(l).0[i]).collect::<Vec<_>>());
-        let x: Vec<Lanes> = (0..nx).map(of).collect();
-        let input = |j: usize| Lanes::from_lanes(&(0..lanes).map(|l| pick(l).1[j]).collect::<Vec<_>>());
-        let u: Vec<Lanes> = (0..6).map(input).collect();
+        let x: Vec<Lanes> = into_lanes(&(0..lanes).map(|l| pick(l).0.as_slice()).collect::<Vec<_>>());
+        let u: Vec<Lanes> = into_lanes(&(0..lanes).map(|l| &pick(l).1[..]).collect::<Vec<_>>());
         let (q, qd, z) = (&x[..n], &x[n..2 * n], &x[2 * n..2 * n + n_controllers]);
         let th = &x[2 * n + n_controllers..2 * n + n_controllers + 3];
         let om = &x[2 * n + n_controllers + 3..];
