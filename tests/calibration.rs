@@ -30,6 +30,7 @@ fn synthetic_calibration(dir: &Path, noise: f64) -> String {
         posture: ridesweep::model::Posture::erect_high(),
         subject: ridesweep::model::Subject::ehm_m50(),
         features: Default::default(),
+        fixed: vec![],
     };
     let truth: Vec<(String, f64)> = TRUTH.iter().map(|(n, v, _, _)| (n.to_string(), *v)).collect();
     let mut params = ridesweep::model::EhmParameters::default();
@@ -66,6 +67,13 @@ fn synthetic_calibration(dir: &Path, noise: f64) -> String {
         })
         .collect();
     calibration_text("synthetic.csv", "log_gain", &parameters)
+}
+
+/// A measured file of one point (condition z, head vertical at 2 Hz, gain 1.1) with `spread`.
+fn one_point_csv(dir: &Path, name: &str, spread: f64) {
+    let csv =
+        format!("condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz,head,accel,z,2.0,1.1,{spread}\n");
+    std::fs::write(dir.join(name), csv).unwrap();
 }
 
 fn calibration_text(csv: &str, objective: &str, parameters: &str) -> String {
@@ -155,11 +163,7 @@ fn the_seed000_protocol_beats_the_papers_decisive_fit_on_every_case() {
 #[test]
 fn bad_calibration_input_lists_every_problem() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("nospread.csv"),
-        "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz,head,accel,z,2.0,1.1,0\n",
-    )
-    .unwrap();
+    one_point_csv(dir.path(), "nospread.csv", 0.0);
     let params = "[[parameters]]\nname = \"gain.spleen.pitch.kp\"\ngroup = \"intrinsic\"\nmin = 1.0\nmax = 2.0\n\n[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 90000.0\nmax = 20000.0\n";
     let mut text = calibration_text("nospread.csv", "log_gain", params);
     text = text.replace_once(
@@ -210,11 +214,7 @@ fn nonlinear_and_linearised_evaluations_agree_at_small_amplitude() {
 #[test]
 fn duplicate_condition_ids_and_parameter_names_are_refused() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("tf.csv"),
-        "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz,head,accel,z,2.0,1.1,0.1\n",
-    )
-    .unwrap();
+    one_point_csv(dir.path(), "tf.csv", 0.1);
     let params = "[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 10000.0\nmax = 90000.0\n\n[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 20000.0\nmax = 50000.0\n";
     let text = calibration_text("tf.csv", "log_gain", params).replace_once(
         "[[conditions]]\nid = \"z\"\nexcitation",
@@ -227,4 +227,50 @@ fn duplicate_condition_ids_and_parameter_names_are_refused() {
         err.contains("parameters[1] (seat.buttock_stiffness_n_per_m).name: \"seat.buttock_stiffness_n_per_m\" is already parameters[0]"),
         "{err}"
     );
+}
+
+/// A condition's fixed parameters reach the occupant it assembles (the integral action off: every
+/// controller's integral gain 0, as `EhmParameters` with `integral_rate_per_s = 0` assembles it) and
+/// separate it from the same condition without them; a name that is no model parameter, a value out
+/// of its range, and a parameter both fixed and fitted are refused under the condition's key.
+#[test]
+fn fixed_parameters_reach_the_condition_and_bad_ones_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    one_point_csv(dir.path(), "tf.csv", 0.1);
+    let params = "[[parameters]]\nname = \"seat.buttock_stiffness_n_per_m\"\ngroup = \"intrinsic\"\nmin = 10000.0\nmax = 90000.0\n";
+    let file = dir.path().join("fixed.toml");
+    let fixed = |table: &str| {
+        calibration_text("tf.csv", "log_gain", params)
+            .replace_once("seed = 1 }\n", &format!("seed = 1 }}\nfixed_parameters = {{ {table} }}\n"))
+    };
+    let plan = parse_calibration(file.to_str().unwrap(), &fixed("integral_rate_per_s = 0.0")).unwrap();
+    let plain = parse_calibration(file.to_str().unwrap(), &calibration_text("tf.csv", "log_gain", params)).unwrap();
+    let (model, used) = ridesweep::calibrate::evaluate::assembled(&plan.conditions[0], &[]).unwrap();
+    assert_eq!(used.integral_rate_per_s, 0.0);
+    let direct = ridesweep::model::assemble_ehm(
+        ridesweep::model::Subject::ehm_m50(),
+        ridesweep::model::Posture::erect_high(),
+        &ridesweep::model::EhmParameters { integral_rate_per_s: 0.0, ..Default::default() },
+    )
+    .unwrap();
+    assert_eq!(format!("{:?}", model.controllers), format!("{:?}", direct.controllers));
+    assert!(model.controllers.iter().all(|c| c.ki == 0.0));
+    let (with_integral, _) = ridesweep::calibrate::evaluate::assembled(&plain.conditions[0], &[]).unwrap();
+    assert!(with_integral.controllers.iter().any(|c| c.ki > 0.0));
+    assert!(!ridesweep::calibrate::evaluate::same_occupant(&plan.conditions[0], &plain.conditions[0]));
+
+    let err = parse_calibration(
+        file.to_str().unwrap(),
+        &fixed("integral_rate = 0.0, integral_rate_per_s = -1.0, \"seat.buttock_stiffness_n_per_m\" = 40000.0"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains(
+            "conditions[0] (id z).fixed_parameters.\"integral_rate\": \"integral_rate\" is not a model parameter"
+        ),
+        "{err}"
+    );
+    assert!(err.contains("integral_rate_per_s\" = -1 is not valid"), "{err}");
+    assert!(err.contains("is also in [[parameters]], which fits it"), "{err}");
 }

@@ -25,14 +25,22 @@ pub struct Simulated {
     pub head_yaw_deg: f64,
 }
 
-/// Builds condition `c`'s occupant with the assignment `values` (parameter name, value).
-pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f64>), String> {
+/// Condition `c`'s occupant with its fixed parameters, then the assignment `values` (parameter
+/// name, value), and the parameters it was assembled from.
+pub fn assembled(c: &Condition, values: &[(String, f64)]) -> Result<(Model, EhmParameters), String> {
     let mut params = EhmParameters { features: c.features.clone(), ..Default::default() };
     let mut posture = c.posture.clone();
-    for (name, v) in values {
+    for (name, v) in c.fixed.iter().chain(values) {
         crate::model::parameters::apply(name, *v, &mut params, &mut posture)?;
     }
     let model = assemble_ehm(c.subject.clone(), posture, &params).map_err(|e| e.to_string())?;
+    Ok((model, params))
+}
+
+/// Builds condition `c`'s occupant with the assignment `values` (parameter name, value), at its
+/// static equilibrium.
+pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f64>), String> {
+    let (model, _) = assembled(c, values)?;
     let eq = solve_equilibrium(&model).map_err(|e| e.to_string())?;
     Ok((model, eq.state))
 }
@@ -76,9 +84,10 @@ pub fn linear_model_of(c: &Condition, values: &[(String, f64)]) -> Result<(Model
     Ok((model, linear))
 }
 
-/// Whether conditions `a` and `b` assemble the same occupant (subject, posture, features).
+/// Whether conditions `a` and `b` assemble the same occupant (subject, posture, features, fixed
+/// parameters).
 pub fn same_occupant(a: &Condition, b: &Condition) -> bool {
-    a.subject == b.subject && a.posture == b.posture && a.features == b.features
+    a.subject == b.subject && a.posture == b.posture && a.features == b.features && a.fixed == b.fixed
 }
 
 /// The values at `points` of an occupant linearised by [`linear_model_of`].

@@ -77,6 +77,11 @@ pub struct ConditionSpec {
     /// Features on (or off with `no_`) for this condition (`muscle_tension` for tensed).
     #[serde(default)]
     pub features: Vec<String>,
+    /// Model parameters held at these values in this condition and not fitted, by the names of
+    /// `model::parameters` (`integral_rate_per_s = 0.0`, `"seat.buttock_stiffness_n_per_m" = 40000.0`):
+    /// what the study knows about its occupant or seat. Applied after `features`, before the fit's values.
+    #[serde(default)]
+    pub fixed_parameters: std::collections::BTreeMap<String, f64>,
 }
 
 fn default_posture() -> String {
@@ -163,6 +168,8 @@ pub struct Condition {
     pub posture: Posture,
     pub subject: Subject,
     pub features: crate::model::Features,
+    /// Model parameters held fixed in this condition (name, value), applied before the fit's values.
+    pub fixed: Vec<(String, f64)>,
 }
 
 pub const OBJECTIVES: [&str; 3] = ["seed000", "seed001", "log_gain"];
@@ -305,16 +312,40 @@ fn resolve_conditions(
                 m.condition_ids()
             ));
         }
+        let fixed = fixed_parameter_problems(&key, c, &spec.parameters, problems);
         if let (Some(excitation), Some(posture), Some(subject), Some(features)) =
             (excitation, posture, subject, features)
         {
-            conditions.push(Condition { id: c.id.clone(), excitation, posture, subject, features });
+            conditions.push(Condition { id: c.id.clone(), excitation, posture, subject, features, fixed });
         }
     }
     if spec.conditions.is_empty() {
         problems.push("conditions is empty: give at least one [[conditions]]".into());
     }
     conditions
+}
+
+/// Condition `c`'s `fixed_parameters` (name, value), each a valid model parameter and value and not
+/// also one the fit moves; problems are listed under `key`.
+fn fixed_parameter_problems(
+    key: &str,
+    c: &ConditionSpec,
+    fitted: &[ParameterSpec],
+    problems: &mut Vec<String>,
+) -> Vec<(String, f64)> {
+    for (name, value) in &c.fixed_parameters {
+        let at = format!("{key}.fixed_parameters.\"{name}\"");
+        match crate::model::parameters::check_name(name) {
+            Err(e) => problems.push(format!("{at}: {e}")),
+            Ok(()) => problems.extend(crate::model::parameters::check(&at, name, *value).err()),
+        }
+        if fitted.iter().any(|p| &p.name == name) {
+            problems.push(format!(
+                "{at}: the parameter is also in [[parameters]], which fits it; fix it or fit it, not both"
+            ));
+        }
+    }
+    c.fixed_parameters.iter().map(|(n, v)| (n.clone(), *v)).collect()
 }
 
 /// `[[parameters]]`: each parameter's name, group, bounds, scale and prior.
@@ -432,8 +463,7 @@ fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems:
 fn channel_problems(measured: &Measured, conditions: &[Condition], time_step_s: f64) -> Vec<String> {
     let mut problems = Vec::new();
     for c in conditions {
-        let params = crate::model::EhmParameters { features: c.features.clone(), ..Default::default() };
-        let Ok(model) = crate::model::assemble_ehm(c.subject.clone(), c.posture.clone(), &params) else { continue };
+        let Ok((model, _)) = super::evaluate::assembled(c, &[]) else { continue };
         let axis = super::channels::ConditionInput::of(&c.excitation, time_step_s).axis;
         for p in measured.of(&c.id) {
             if super::channels::point_channel(&model, measured.kind, p, axis).is_none() {
