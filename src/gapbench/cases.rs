@@ -27,6 +27,9 @@ pub struct Case {
     pub holdout: String,
     pub seed: u64,
     pub truth: Truth,
+    /// Sensor noise r.m.s. over each recorded channel's r.m.s. (0: noise-free; the noise family).
+    #[serde(default)]
+    pub noise: f64,
 }
 
 /// Skin-mounted sensors a sensor artefact is put on.
@@ -39,7 +42,8 @@ pub fn cases(bench: &Bench) -> Vec<Case> {
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed ^ 0x6a9be4c);
     let push = |family: &str, strength: f64, truth: Truth, seed: u64, out: &mut Vec<Case>| {
         let holdout = s.holdouts[out.len() % s.holdouts.len()].clone();
-        out.push(Case { id: format!("case-{:03}", out.len()), family: family.into(), strength, holdout, seed, truth });
+        let id = format!("case-{:03}", out.len());
+        out.push(Case { id, family: family.into(), strength, holdout, seed, truth, noise: 0.0 });
     };
     for k in 0..s.seeds {
         let seed = s.seed.wrapping_add(1 + k as u64);
@@ -107,7 +111,30 @@ pub fn cases(bench: &Bench) -> Vec<Case> {
             }
         }
     }
+    noise_cases(bench, &mut out);
     out
+}
+
+/// The noise family, after every noise-free case (so that adding it leaves their ids and draws as
+/// they were): at each noise level, the null case and every leave-one-out effect at strength 1, on
+/// the first seed, with draws of their own.
+fn noise_cases(bench: &Bench, out: &mut Vec<Case>) {
+    let s = &bench.spec;
+    let seed = s.seed.wrapping_add(1);
+    for &noise in &s.noise_levels {
+        let mut rng = ChaCha8Rng::seed_from_u64(s.seed ^ 0x7e15e ^ noise.to_bits());
+        let mut truths =
+            vec![("null", 0.0, Truth { withheld: vec![], outside: None, perturbed: perturb(bench, true, &mut rng) })];
+        for e in &bench.effects {
+            let w = effects::draw(e, 1.0, None, &mut rng);
+            truths.push(("leave_one_out", 1.0, Truth { withheld: vec![w], outside: None, perturbed: vec![] }));
+        }
+        for (family, strength, truth) in truths {
+            let holdout = s.holdouts[out.len() % s.holdouts.len()].clone();
+            let id = format!("case-{:03}", out.len());
+            out.push(Case { id, family: family.into(), strength, holdout, seed, truth, noise });
+        }
+    }
 }
 
 /// Base parameters moved from their references: by a factor within ×/÷1.1 (null: inside the
@@ -157,6 +184,9 @@ pub fn write_case(
     let mut csv = String::from(
         "# ridesweep gapbench: mean over subjects of Welch H1 from the time-domain solver; spread = between-subject sd\ncondition_id,sensor,quantity,output_axis,freq_hz,gain,spread\n",
     );
+    if case.noise > 0.0 {
+        csv.insert_str(0, &format!("# sensor noise r.m.s. {} × each channel's r.m.s.\n", case.noise));
+    }
     let mut fewest = usize::MAX;
     for (i, c) in CONDITIONS.iter().enumerate() {
         let (rows, used) = truth::measure(
@@ -165,9 +195,12 @@ pub fn write_case(
             &features,
             &assignments,
             case.truth.outside.as_ref(),
-            s.record_s,
-            s.welch_segment_s,
-            case.seed.wrapping_mul(31).wrapping_add(i as u64),
+            &truth::Record {
+                record_s: s.record_s,
+                segment_s: s.welch_segment_s,
+                seed: case.seed.wrapping_mul(31).wrapping_add(i as u64),
+                noise: case.noise,
+            },
         );
         if used < 2 {
             anyhow::bail!("{}: only {used} of {} subjects ran stably under {}", case.id, subjects.len(), c.id);
@@ -292,4 +325,28 @@ pub fn unseal(dir: &Path) -> anyhow::Result<Truth> {
         anyhow::bail!("{}: the truth does not match its sealed commitment", dir.display());
     }
     Ok(serde_json::from_str(truth)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The noise family comes after every noise-free case and leaves their ids, hold-outs and draws
+    /// as they were without it: a benchmark that gains noise levels keeps its scored cases.
+    #[test]
+    fn the_noise_family_appends_and_leaves_the_noise_free_cases_as_they_were() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/gapbench.toml")).unwrap();
+        let with = super::super::spec::parse_bench("gapbench.toml", &text).unwrap();
+        let mut without = with.clone();
+        without.spec.noise_levels.clear();
+        let (a, b) = (cases(&with), cases(&without));
+        let json = |c: &Case| serde_json::to_string(c).unwrap();
+        assert!(b.iter().all(|c| c.noise == 0.0));
+        assert_eq!(a[..b.len()].iter().map(json).collect::<Vec<_>>(), b.iter().map(json).collect::<Vec<_>>());
+        let noisy = &a[b.len()..];
+        assert_eq!(noisy.len(), with.spec.noise_levels.len() * (1 + with.effects.len()));
+        assert!(noisy.iter().all(|c| with.spec.noise_levels.contains(&c.noise)));
+        assert_eq!(noisy.iter().filter(|c| c.family == "null").count(), with.spec.noise_levels.len());
+        assert!(noisy.iter().filter(|c| c.family == "leave_one_out").all(|c| c.strength == 1.0));
+    }
 }

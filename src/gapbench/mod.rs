@@ -73,6 +73,7 @@ fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> 
             ("family", col(&|c| c.family.clone())),
             ("holdout", col(&|c| c.holdout.clone())),
             ("strength", num(&|c| c.strength)),
+            ("noise", num(&|c| c.noise)),
             ("truth", col(&|c| c.truth.clone())),
             ("truth_json", col(&|c| c.truth_parameters_json.clone())),
             ("verdict", col(&|c| c.verdict.clone())),
@@ -88,14 +89,28 @@ fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> 
             ("evaluations", num(&|c| c.evaluations as f64)),
         ],
     )?;
-    power_plot(s, &out.join("power.svg"))?;
+    power_plots(s, out)?;
     crate::output::atomic::write_atomically(&out.join("report.md"), markdown(bench, cases, s).as_bytes())
 }
 
-fn power_plot(s: &Scores, path: &Path) -> anyhow::Result<()> {
+/// Power against effect strength (noise-free cases, `power.svg`) and against sensor noise (at
+/// strength 1, `power_noise.svg`, when the benchmark has a noise family).
+fn power_plots(s: &Scores, out: &Path) -> anyhow::Result<()> {
+    power_plot(&s.power, |p| p.strength, "effect strength", &out.join("power.svg"))?;
+    if s.power_noise.iter().any(|p| p.noise > 0.0) {
+        power_plot(&s.power_noise, |p| p.noise, "sensor noise r.m.s. / signal r.m.s.", &out.join("power_noise.svg"))?;
+    }
+    Ok(())
+}
+
+fn power_plot(
+    points: &[score::PowerPoint],
+    x: impl Fn(&score::PowerPoint) -> f64,
+    x_label: &str,
+    path: &Path,
+) -> anyhow::Result<()> {
     use crate::plot::{Chart, Layer, PALETTE};
-    let mut chart =
-        Chart::new("Power: against effect strength (detectable single-effect cases)", "effect strength", "share");
+    let mut chart = Chart::new(&format!("Power: against {x_label} (single-effect cases)"), x_label, "share");
     let line = |pts: Vec<(f64, f64)>, c: &str, l: &str| Layer::Line {
         points: pts,
         colour: c.into(),
@@ -103,16 +118,12 @@ fn power_plot(s: &Scores, path: &Path) -> anyhow::Result<()> {
         dashed: false,
     };
     chart.layers.push(line(
-        s.power.iter().map(|p| (p.strength, p.detectable.value)).collect(),
+        points.iter().map(|p| (x(p), p.detectable.value)).collect(),
         PALETTE[0],
         "detectable in training",
     ));
-    chart.layers.push(line(s.power.iter().map(|p| (p.strength, p.top1.value)).collect(), PALETTE[1], "top-1"));
-    chart.layers.push(line(
-        s.power.iter().map(|p| (p.strength, p.median_closure)).collect(),
-        PALETTE[2],
-        "median closure",
-    ));
+    chart.layers.push(line(points.iter().map(|p| (x(p), p.top1.value)).collect(), PALETTE[1], "top-1"));
+    chart.layers.push(line(points.iter().map(|p| (x(p), p.median_closure)).collect(), PALETTE[2], "median closure"));
     chart.write(path)
 }
 
@@ -130,11 +141,13 @@ fn markdown(bench: &Bench, cases: &[CaseScore], s: &Scores) -> String {
             row.iter().map(|(k, v)| format!("{k} ({v})")).collect::<Vec<_>>().join(", ")
         ));
     }
-    md.push_str("\n## Power\n\n| strength | cases | detectable | top-1 | median closure |\n|---|---|---|---|---|\n");
-    for p in &s.power {
+    md.push_str("\n## Power\n\n| strength | sensor noise | cases | detectable | top-1 | median closure |\n|---|---|---|---|---|---|\n");
+    let noisy = s.power_noise.iter().filter(|p| p.noise > 0.0);
+    for p in s.power.iter().chain(noisy) {
         md.push_str(&format!(
-            "| {} | {} | {:.2} ({}/{}) | {:.2} ({}/{}) | {:.2} |\n",
+            "| {} | {} | {} | {:.2} ({}/{}) | {:.2} ({}/{}) | {:.2} |\n",
             p.strength,
+            p.noise,
             p.cases,
             p.detectable.value,
             p.detectable.successes,
@@ -151,14 +164,15 @@ fn markdown(bench: &Bench, cases: &[CaseScore], s: &Scores) -> String {
             md.push_str(&format!("- {c}\n"));
         }
     }
-    md.push_str("\n## Cases\n\n| case | family | truth | strength | held out | verdict | named | top 3 | rank | closure | oracle | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n## Cases\n\n| case | family | truth | strength | noise | held out | verdict | named | top 3 | rank | closure | oracle | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in cases {
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.0} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.0} |\n",
             c.case,
             c.family,
             c.truth,
             c.strength,
+            c.noise,
             c.holdout,
             c.verdict,
             c.named,

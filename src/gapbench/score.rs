@@ -18,6 +18,9 @@ pub struct CaseScore {
     pub holdout: String,
     #[serde(deserialize_with = "f64_or_nan")]
     pub strength: f64,
+    /// Sensor noise r.m.s. over the signal's (0: noise-free).
+    #[serde(default)]
+    pub noise: f64,
     pub truth: String,
     pub truth_parameters_json: String,
     pub verdict: String,
@@ -72,6 +75,7 @@ pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
         family: case.family.clone(),
         holdout: case.holdout.clone(),
         strength: case.strength,
+        noise: case.noise,
         truth: if truth.is_empty() {
             case.truth.outside.as_ref().map_or_else(
                 || "none".into(),
@@ -138,8 +142,10 @@ pub struct Scores {
     pub median_oracle_closure: f64,
     pub closure_to_oracle: f64,
     pub parameter_coverage_90: Rate,
-    /// Per strength: (top-1, median closure, detectable share).
+    /// Per strength, noise-free cases: (top-1, median closure, detectable share).
     pub power: Vec<PowerPoint>,
+    /// Per sensor-noise level, cases at strength 1 (the noise-free ones at level 0).
+    pub power_noise: Vec<PowerPoint>,
     pub median_wall_s: f64,
     pub median_evaluations: f64,
     pub total_wall_s: f64,
@@ -148,6 +154,7 @@ pub struct Scores {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PowerPoint {
     pub strength: f64,
+    pub noise: f64,
     pub cases: usize,
     pub detectable: Rate,
     pub top1: Rate,
@@ -186,23 +193,11 @@ pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
     }
     let median_closure = median(detectable.iter().map(|c| c.closure).collect());
     let median_oracle = median(detectable.iter().map(|c| c.oracle_closure).collect());
-    let mut strengths: Vec<f64> = singles.iter().map(|c| c.strength).collect();
-    strengths.sort_by(f64::total_cmp);
-    strengths.dedup();
-    let power = strengths
-        .iter()
-        .map(|&s| {
-            let at: Vec<&&CaseScore> = singles.iter().filter(|c| c.strength == s).collect();
-            let det: Vec<&&&CaseScore> = at.iter().filter(|c| c.detectable == Some(true)).collect();
-            PowerPoint {
-                strength: s,
-                cases: at.len(),
-                detectable: rate(det.len(), at.len()),
-                top1: rate(det.iter().filter(|c| c.rank_of_truth == Some(1)).count(), det.len()),
-                median_closure: median(det.iter().map(|c| c.closure).collect()),
-            }
-        })
-        .collect();
+    let noise_free: Vec<&CaseScore> = singles.iter().copied().filter(|c| c.noise == 0.0).collect();
+    let power = power_points(&noise_free, |c| (c.strength, 0.0));
+    let at_full: Vec<&CaseScore> =
+        singles.iter().copied().filter(|c| c.strength == 1.0 && c.family == "leave_one_out").collect();
+    let power_noise = power_points(&at_full, |c| (1.0, c.noise));
     Scores {
         cases: cases.len(),
         detectable_cases: detectable.len(),
@@ -225,10 +220,33 @@ pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
         closure_to_oracle: median_closure / median_oracle,
         parameter_coverage_90: rate(cases.iter().map(|c| c.covered).sum(), cases.iter().map(|c| c.coverable).sum()),
         power,
+        power_noise,
         median_wall_s: median(cases.iter().map(|c| c.wall_s).collect()),
         median_evaluations: median(cases.iter().map(|c| c.evaluations as f64).collect()),
         total_wall_s,
     }
+}
+
+/// One power point per distinct (strength, noise) that `key` gives the single-effect `cases`.
+fn power_points(cases: &[&CaseScore], key: impl Fn(&CaseScore) -> (f64, f64)) -> Vec<PowerPoint> {
+    let mut levels: Vec<(f64, f64)> = cases.iter().map(|c| key(c)).collect();
+    levels.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    levels.dedup();
+    levels
+        .into_iter()
+        .map(|(strength, noise)| {
+            let at: Vec<&&CaseScore> = cases.iter().filter(|c| key(c) == (strength, noise)).collect();
+            let det: Vec<&&&CaseScore> = at.iter().filter(|c| c.detectable == Some(true)).collect();
+            PowerPoint {
+                strength,
+                noise,
+                cases: at.len(),
+                detectable: rate(det.len(), at.len()),
+                top1: rate(det.iter().filter(|c| c.rank_of_truth == Some(1)).count(), det.len()),
+                median_closure: median(det.iter().map(|c| c.closure).collect()),
+            }
+        })
+        .collect()
 }
 
 /// The headline numbers in a few lines.

@@ -49,6 +49,14 @@ pub struct BenchSpec {
     /// Welch segment (s) of the transfer-function estimates. Valid 1–record_s/4.
     #[serde(default = "default_segment")]
     pub welch_segment_s: f64,
+    /// Sensor-noise levels of the noise family: white noise added to every recorded output (the
+    /// accelerations and the seat-pan force) before Welch, its r.m.s. this multiple of the channel's
+    /// own r.m.s. over the analysis window (1: signal-to-noise ratio 1, coherence about ½ where the
+    /// response spectrum is flat). At each level the null case and every leave-one-out effect at
+    /// strength 1 run once more (first seed), after every noise-free case, so power can be read against
+    /// noise. Default none. Valid 0.01–3.
+    #[serde(default)]
+    pub noise_levels: Vec<f64>,
     /// Parameters the diagnosis fits (as a calibration file's `[[parameters]]`), perturbed in the null
     /// and parameter-only cases.
     pub parameters: Vec<toml::Table>,
@@ -137,6 +145,12 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
             spec.welch_segment_s,
             spec.record_s / 4.0
         ));
+    }
+    for (i, n) in spec.noise_levels.iter().enumerate() {
+        if !(n.is_finite() && (0.01..=3.0).contains(n)) {
+            problems
+                .push(format!("noise_levels[{i}] = {n} is not valid; valid: 0.01–3 (noise r.m.s. over the signal's)"));
+        }
     }
     if spec.seeds == 0 || spec.seeds > 1000 {
         problems.push(format!("seeds = {} is not valid; valid: 1–1000", spec.seeds));

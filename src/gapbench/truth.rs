@@ -158,18 +158,47 @@ fn lowpass(x: &[f64], cutoff_hz: f64, fs: f64) -> Vec<f64> {
         .collect()
 }
 
+/// How one condition is recorded and estimated.
+#[derive(Clone, Copy, Debug)]
+pub struct Record {
+    /// Analysis length of the random record (s).
+    pub record_s: f64,
+    /// Welch segment (s).
+    pub segment_s: f64,
+    /// The excitation's seed (and the sensor noise's).
+    pub seed: u64,
+    /// Sensor noise r.m.s. over each recorded channel's r.m.s. over the analysis window (0: none).
+    pub noise: f64,
+}
+
+/// `output` with white Gaussian sensor noise of r.m.s. `level` times its own r.m.s. added (unchanged
+/// at level 0), drawn from `seed`.
+fn with_sensor_noise(mut output: Vec<f64>, level: f64, seed: u64) -> Vec<f64> {
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    if level <= 0.0 || output.is_empty() {
+        return output;
+    }
+    let mean = output.iter().sum::<f64>() / output.len() as f64;
+    let rms = (output.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / output.len() as f64).sqrt();
+    let Ok(normal) = rand_distr::Normal::new(0.0, level * rms) else { return output };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    for v in &mut output {
+        *v += normal.sample(&mut rng);
+    }
+    output
+}
+
 /// The measured rows of one condition and how many subjects contributed.
-#[allow(clippy::too_many_arguments)]
 pub fn measure(
     c: &ConditionDef,
     subjects: &[Subject],
     features: &Features,
     assignments: &[(String, f64)],
     outside: Option<&OutOfLibrary>,
-    record_s: f64,
-    segment_s: f64,
-    seed: u64,
+    record: &Record,
 ) -> (Vec<Row>, usize) {
+    let Record { record_s, segment_s, seed, noise } = *record;
     let variants = occupants(subjects, features, assignments, c.posture);
     let excitation = excitation(c, record_s, seed);
     let floor = excitation.sample(TIME_STEP_S);
@@ -190,7 +219,7 @@ pub fn measure(
     let wanted = measured_channels(c.axis);
     let mut gains: Vec<Vec<f64>> = vec![Vec::new(); wanted.len() * freqs.len()];
     let mut used = 0;
-    for ((model, _), r) in variants.iter().zip(&recordings) {
+    for (subject, ((model, _), r)) in variants.iter().zip(&recordings).enumerate() {
         if r.status != VariantStatus::Ok {
             continue;
         }
@@ -200,7 +229,7 @@ pub fn measure(
         let segment = welch_segment_len(segment_s, fs, input.len());
         let mut ok = true;
         let mut row = Vec::new();
-        for (sensor, quantity, axis) in &wanted {
+        for (k, (sensor, quantity, axis)) in wanted.iter().enumerate() {
             let Some(ch) =
                 channels.iter().find(|x| x.sensor == *sensor && x.quantity == *quantity && x.output_axis == *axis)
             else {
@@ -215,6 +244,8 @@ pub fn measure(
                     [start..]
                     .to_vec();
             }
+            let noise_seed = seed ^ ((subject as u64) << 32) ^ ((k as u64) << 48) ^ 0x5e45;
+            let output = with_sensor_noise(output, noise, noise_seed);
             let est = transfer_estimate(&input, &output, fs, segment);
             row.extend(freqs.iter().map(|f| gain_at(&est.freqs_hz, &est.h1, *f)));
         }
@@ -259,5 +290,32 @@ mod tests {
         let y = lowpass(&x, 10.0, fs);
         let gain = y[10_000..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
         assert!((gain - std::f64::consts::FRAC_1_SQRT_2).abs() < 0.005, "{gain}");
+    }
+
+    /// Sensor noise at level 0 leaves a record as it was; at level 1 its r.m.s. is the signal's; and
+    /// H1 through it stays unbiased with the random error of Bendat & Piersol (2010, eq. 9.73):
+    /// sd(|H|)/|H| = √((1 − γ²) / (2 n_d γ²)), γ² = 1/(1 + level²) for a unit-gain channel.
+    #[test]
+    fn sensor_noise_has_its_level_and_h1_through_it_the_closed_form_random_error() {
+        use rand::SeedableRng;
+        use rand_distr::Distribution;
+        let fs = 500.0;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let x: Vec<f64> = (0..200_000).map(|_| rand_distr::StandardNormal.sample(&mut rng)).collect();
+        assert_eq!(with_sensor_noise(x.clone(), 0.0, 1), x);
+        let y = with_sensor_noise(x.clone(), 1.0, 1);
+        let noise_rms = (x.iter().zip(&y).map(|(a, b)| (b - a).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+        assert!((noise_rms - 1.0).abs() < 0.01, "noise r.m.s. {noise_rms}");
+        let segment = 1000;
+        let est = transfer_estimate(&x, &y, fs, segment);
+        let gains: Vec<f64> = est.h1.iter().skip(5).take(400).map(|h| h.norm()).collect();
+        let mean = gains.iter().sum::<f64>() / gains.len() as f64;
+        let sd = (gains.iter().map(|g| (g - mean).powi(2)).sum::<f64>() / gains.len() as f64).sqrt();
+        // Hann segments with half overlap: 2·len/segment − 1 averages.
+        let averages = (2 * x.len() / segment - 1) as f64;
+        let coherence = 0.5;
+        let expected = ((1.0 - coherence) / (2.0 * averages * coherence)).sqrt();
+        assert!((mean - 1.0).abs() < 3.0 * expected / (gains.len() as f64).sqrt() + 0.005, "mean gain {mean}");
+        assert!((sd / expected - 1.0).abs() < 0.3, "random error {sd} against {expected}");
     }
 }
