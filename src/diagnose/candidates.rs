@@ -81,6 +81,20 @@ fn parameters_of(feature: &str) -> Vec<CandidateParameter> {
     }
 }
 
+/// The value of a candidate parameter at which its part of the effect vanishes, where it has one: 0
+/// for a mass, a share, a reflex fraction, a hysteresis and a head-in-space gain; 1 for a muscle
+/// tension factor.
+pub fn vanishing_value(name: &str) -> Option<f64> {
+    let zero = ["mass_kg", "mass_fraction", "reflex_fraction", "hysteresis"];
+    if zero.iter().any(|n| name.ends_with(n)) || name.starts_with("his.") {
+        Some(0.0)
+    } else if name.ends_with("_factor") {
+        Some(1.0)
+    } else {
+        None
+    }
+}
+
 /// Features whose effect shows only in the time domain.
 const NONLINEAR: [&str; 2] = ["foam_nonlinearity", "seat_shear"];
 

@@ -58,15 +58,16 @@ pub fn candidate_plan(base: &CalibrationPlan, candidates: &[&Candidate]) -> Cali
 }
 
 /// Two starts for a candidate's parameters after the base parameters `base_u`: at the value where the
-/// effect vanishes when its range holds it (a mass or share of 0: with `base_u` the base fit, the
-/// candidate then reproduces it exactly), and at the feature's default (the effect at its usual size).
+/// effect vanishes at 0 when its range holds it (a mass, share or gain: `candidates::vanishing_value`;
+/// with `base_u` the base fit, the candidate then reproduces it exactly), and at the feature's
+/// default (the effect at its usual size).
 pub fn starts_of(plan: &CalibrationPlan, base_u: &[f64]) -> [Vec<f64>; 2] {
     let (mut null, mut default) = (base_u.to_vec(), base_u.to_vec());
     for p in &plan.parameters[base_u.len()..] {
         let d = p.range.unit(default_value(&plan.conditions[0], &p.name).unwrap_or(p.range.value(0.5)));
-        let vanishes = ["mass_kg", "mass_fraction", "reflex_fraction", "hysteresis", "his."]
-            .iter()
-            .any(|n| p.name.ends_with(n) || p.name.starts_with(n));
+        // Only where the effect vanishes at 0 (a tension factor's 1 is its range's floor, where the
+        // smoke benchmark's muscle-tension fit, started there, ends on a worse held-out optimum).
+        let vanishes = super::candidates::vanishing_value(&p.name) == Some(0.0);
         null.push(if vanishes && p.range.min <= 0.0 { 0.0 } else { d });
         default.push(d);
     }
@@ -132,6 +133,26 @@ pub fn fit_model(
     model_fit_at(fitter, &plan, fold, &problem, u)
 }
 
+/// Restarts of the base model's fit from its own optimum (so that no candidate's search, started
+/// from several points, finds base parameters the base's own fit missed: the candidates are then
+/// measured against the base's optimum, not against an optimiser's stop).
+pub const BASE_RESTARTS: usize = 2;
+
+/// The base model's fit on `fold`: from the middle of every range, then restarted [`BASE_RESTARTS`]
+/// times from the best so far with a fresh step size and seed, keeping the best.
+pub fn fit_base(plan: &CalibrationPlan, runner: &Runner, fold: &Fold, modes: &[Evaluation], seed: u64) -> ModelFit {
+    let mut best = fit_model(plan.clone(), runner, fold, modes, &[], seed);
+    for r in 1..=BASE_RESTARTS {
+        let again = fit_model(plan.clone(), runner, fold, modes, &[best.u.clone()], seed ^ (0xba5e << r));
+        let evaluations = best.evaluations + again.evaluations;
+        if again.train_chi2 < best.train_chi2 {
+            best = again;
+        }
+        best.evaluations = evaluations;
+    }
+    best
+}
+
 /// The point of `points` with the lowest training objective.
 fn best_of(fitter: &mut Fitter, problem: &Problem, points: &[Vec<f64>]) -> Vec<f64> {
     let f = fitter.objectives(problem, points);
@@ -158,7 +179,8 @@ fn model_fit_at(mut fitter: Fitter, plan: &CalibrationPlan, fold: &Fold, problem
 
 /// Where the base fit falls short of the base parameters of a nested model's fit (a candidate with
 /// its effect vanishing is the base model, so the base's optimum is at least as good as the base part
-/// of any candidate's fit could make it): the base refitted from the best of them, else `None`.
+/// of any candidate's fit could make it): the base refitted from the best of them where that fits
+/// better than the base, else `None`.
 /// `others` are the base parts of the candidates' fits on this fold.
 pub fn refit_base_from(
     base: &ModelFit,
@@ -181,25 +203,32 @@ pub fn refit_base_from(
     }
     let mut refit = fit_model(base.plan.clone(), runner, fold, &base.evaluation, &points, seed);
     refit.evaluations += base.evaluations + fitter.evaluations;
-    Some(refit)
+    // Judged by the time-domain χ² every fit ends on (the trigger above used the base's corrections).
+    (refit.train_chi2 < base.train_chi2).then_some(refit)
 }
 
-/// `fit` or, where better on the training conditions, the same candidate at `u` (its fit is then
-/// never worse than the nested start `u`, e.g. a refitted base with the effect vanishing).
-pub fn at_least_as_good_as(fit: ModelFit, runner: &Runner, fold: &Fold, u: Vec<f64>) -> ModelFit {
-    let plan = fit.plan.clone();
-    let (mut fitter, problem) = fitter_of(&plan, runner, fold, &fit.evaluation);
+/// The model of `fit` (its plan and evaluation modes) at `u`, with the corrections refreshed at `u`:
+/// on corrected conditions its training χ² is then the time-domain solver's, the objective every fit
+/// ends on, so that it compares with any fit's.
+pub fn fit_at(fit: &ModelFit, runner: &Runner, fold: &Fold, u: Vec<f64>) -> ModelFit {
+    let (mut fitter, problem) = fitter_of(&fit.plan, runner, fold, &fit.evaluation);
     if fit.evaluation.contains(&Evaluation::Corrected) {
         refresh_corrections(&mut fitter, &problem, &u);
     }
-    let f = fitter.objectives(&problem, &[u.clone(), fit.u.clone()]);
-    if f[0] < f[1] {
-        let mut better = model_fit_at(fitter, &plan, fold, &problem, u);
-        better.evaluations += fit.evaluations;
-        better
-    } else {
-        fit
-    }
+    model_fit_at(fitter, &fit.plan, fold, &problem, u)
+}
+
+/// A candidate's fit `old` redone after its base was refitted to `base`: from the new base with the
+/// candidate's own fitted parameters, with its effect at its default, and with its effect vanishing
+/// (the fit the candidate would otherwise fall back to), with the modes it was fitted with.
+pub fn refit_from_base(old: &ModelFit, base: &ModelFit, runner: &Runner, fold: &Fold, seed: u64) -> ModelFit {
+    let k = base.u.len();
+    let mut own = base.u.clone();
+    own.extend_from_slice(&old.u[k..]);
+    let [null, default] = starts_of(&old.plan, &base.u);
+    let mut refit = fit_model(old.plan.clone(), runner, fold, &old.evaluation, &[own, default, null], seed);
+    refit.evaluations += old.evaluations;
+    refit
 }
 
 /// A start for a candidate whose effect shows only in the time domain: the best on the time-domain

@@ -49,6 +49,9 @@ pub struct FittedParameter {
     pub min: f64,
     pub max: f64,
     pub at_bound: bool,
+    /// At a bound where the effect does not vanish (a frequency, a damping ratio, a stiffness at the
+    /// edge of its valid range): the data ask for more than the effect can physically be.
+    pub pinned: bool,
 }
 
 /// The gap of one channel (or of everything) on the held-out conditions.
@@ -199,11 +202,12 @@ pub fn run(
         .iter()
         .enumerate()
         .map(|(f, fold)| {
-            fits += 1;
-            fit_model(base_plan.clone(), runner, fold, &modes, &[], seed.wrapping_add(f as u64))
+            fits += 1 + fit::BASE_RESTARTS;
+            fit::fit_base(base_plan, runner, fold, &modes, seed.wrapping_add(f as u64))
         })
         .collect();
-    log(&format!("base model fitted on {} fold(s)", plan.folds.len()));
+    let chi2: Vec<String> = base.iter().map(|b| format!("{:.1}", b.train_chi2)).collect();
+    log(&format!("base model fitted on {} fold(s): training χ² {}", plan.folds.len(), chi2.join(", ")));
     let mut scored: Vec<(Vec<Candidate>, Vec<ModelFit>)> = Vec::new();
     for (i, c) in plan.candidates.iter().enumerate() {
         let fitted = fit_candidates(plan, runner, &[c], &base, &modes, seed.wrapping_add(100 * (i as u64 + 1)));
@@ -257,11 +261,14 @@ pub fn run(
 }
 
 /// Keeps the models nested: each candidate with its effect vanishing is the base model, so no
-/// candidate's fit may show the base fit short of its own optimum. Where one does (a candidate's
-/// search found better base parameters than the base's own), the base is refitted from them and each
-/// candidate is given the refitted base with its effect vanishing as a start it must not be worse
-/// than; otherwise a candidate would be credited with what is only a better base fit. Returns the
-/// fits added.
+/// candidate's fit may show the base fit short of its own optimum, and none may be worse than it.
+/// Where a candidate's search found better base parameters than the base's own, the base is refitted
+/// from them (otherwise a candidate would be credited with what is only a better base fit). A
+/// candidate whose fit is then worse than the base by more than the likelihood-ratio test's threshold
+/// for one parameter (its search, started from a worse base or stuck, missed the base's optimum, so
+/// falling back to the base could hide a significant effect) is fitted again from the base, where it
+/// nests the base; and every candidate takes its effect's vanishing point on the base where its own
+/// fit is worse. Returns the fits added.
 fn keep_nested(
     plan: &DiagnosisPlan,
     runner: &crate::solver::backend::Runner,
@@ -271,21 +278,47 @@ fn keep_nested(
     log: &mut dyn FnMut(&str),
 ) -> usize {
     let mut fits = 0;
+    let alpha = plan.settings.thresholds.lrt_alpha;
+    let behind = |fit: &ModelFit, b: &ModelFit| {
+        fit.train_chi2 > b.train_chi2 && chi2_survival(fit.train_chi2 - b.train_chi2, 1) < alpha
+    };
     for (f, fold) in plan.folds.iter().enumerate() {
         let k = base[f].u.len();
         let others: Vec<Vec<f64>> = scored.iter().map(|(_, fitted)| fitted[f].u[..k].to_vec()).collect();
-        let Some(refit) = fit::refit_base_from(&base[f], runner, fold, &others, seed ^ (0x4e57 + f as u64)) else {
-            continue;
-        };
-        log(&format!(
-            "fold {}: a candidate's fit found better base parameters; base refitted (training χ² {:.1} → {:.1})",
-            fold.name, base[f].train_chi2, refit.train_chi2
-        ));
-        fits += 1;
-        base[f] = refit;
-        for (_, fitted) in scored.iter_mut() {
-            let [null, _] = starts_of(&fitted[f].plan, &base[f].u);
-            fitted[f] = fit::at_least_as_good_as(fitted[f].clone(), runner, fold, null);
+        if let Some(refit) = fit::refit_base_from(&base[f], runner, fold, &others, seed ^ (0x4e57 + f as u64)) {
+            log(&format!(
+                "fold {}: a candidate's fit found better base parameters; base refitted (training χ² {:.1} → {:.1})",
+                fold.name, base[f].train_chi2, refit.train_chi2
+            ));
+            fits += 1;
+            base[f] = refit;
+        }
+        for (i, (cs, fitted)) in scored.iter_mut().enumerate() {
+            let mut candidate = fitted[f].clone();
+            let [null, _] = starts_of(&candidate.plan, &base[f].u);
+            let mut at_null = fit::fit_at(&candidate, runner, fold, null);
+            // Nested: the candidate with its effect vanishing is the base model (not so for a feature
+            // turned off, or an effect with no vanishing value).
+            let nested = (at_null.train_chi2 - base[f].train_chi2).abs() <= 1e-6 * base[f].train_chi2.max(1.0);
+            if nested && behind(&candidate, &base[f]) {
+                let was = candidate.train_chi2;
+                candidate = fit::refit_from_base(&candidate, &base[f], runner, fold, seed ^ (0x5e7 + 31 * i as u64));
+                fits += 1;
+                let names: Vec<&str> = cs.iter().map(|c| c.name.as_str()).collect();
+                log(&format!(
+                    "fold {}: {} behind the base (training χ² {was:.1} against {:.1}), fitted again from it: {:.1}",
+                    fold.name,
+                    names.join(" + "),
+                    base[f].train_chi2,
+                    candidate.train_chi2
+                ));
+            }
+            fitted[f] = if at_null.train_chi2 < candidate.train_chi2 {
+                at_null.evaluations += candidate.evaluations;
+                at_null
+            } else {
+                candidate
+            };
         }
     }
     fits
@@ -464,6 +497,7 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
             min: p.range.min,
             max: p.range.max,
             at_bound: *u < 0.005 || *u > 0.995,
+            pinned: (*u < 0.005 && candidates::vanishing_value(&p.name) != Some(p.range.min)) || *u > 0.995,
         })
         .collect();
     let mut notes = Vec::new();
@@ -505,9 +539,13 @@ fn rank(scores: &mut [CandidateScore]) {
 }
 
 /// Whether a candidate closes the gap within the noise (or by the threshold's fraction).
+/// Whether the candidate explains the gap: its fit is within the noise, or it closes at least
+/// `explained_closure` of the held-out gap with every parameter inside its valid range (one pinned at
+/// the edge of its range is the nearest library effect standing in for something else).
 fn explains(plan: &DiagnosisPlan, s: &CandidateScore) -> bool {
     let t = &plan.settings.thresholds;
-    (s.p_fit_train >= t.fit_alpha && s.p_fit_heldout >= t.fit_alpha) || s.overall.closure >= t.explained_closure
+    let within_noise = s.p_fit_train >= t.fit_alpha && s.p_fit_heldout >= t.fit_alpha;
+    within_noise || (s.overall.closure >= t.explained_closure && !s.parameters.iter().any(|p| p.pinned))
 }
 
 /// Up to two partners for the best candidate: the next candidates with a positive held-out gain on
