@@ -201,4 +201,49 @@ mod tests {
         assert!(Candidate::parse("head_in_space", &base).unwrap_err().contains("already on"));
         assert!(Candidate::parse("wobbly", &base).unwrap_err().contains("is not a feature"));
     }
+
+    /// Where `vanishing_value` says a candidate's effect vanishes (every parameter that has such a
+    /// value set to it), the occupant is the base occupant: the same vertical-input response of every
+    /// output of its linearisation, 0.5–20 Hz, within 1e-6 relative. This is what makes a candidate
+    /// nest the base, which the diagnosis's nesting checks rely on.
+    #[test]
+    fn at_its_vanishing_values_a_candidate_is_the_base_occupant() {
+        use crate::model::{EhmParameters, Posture, Subject, assemble_ehm};
+        use crate::solver::{linearise, solve_equilibrium};
+        let base = Features::default();
+        let response = |params: &EhmParameters, posture: Posture| {
+            let model = assemble_ehm(Subject::ehm_m50(), posture, params).unwrap();
+            let eq = solve_equilibrium(&model).unwrap();
+            let linear = linearise(&model, &eq.state);
+            let outputs: Vec<usize> = (0..linear.c.nrows()).collect();
+            linear.frequency_response(&[0.5, 2.0, 5.0, 12.0, 20.0], 2, &outputs)
+        };
+        let reference = response(&EhmParameters::default(), Posture::erect_high());
+        let mut checked = Vec::new();
+        for c in Candidate::library(&base, &["head".into()]) {
+            let vanishing: Vec<(&CandidateParameter, f64)> =
+                c.parameters.iter().filter_map(|q| vanishing_value(&q.name).map(|v| (q, v))).collect();
+            let nests = matches!(
+                c.feature,
+                "wobbling_viscera" | "separate_arms" | "sensor_mounting" | "reflex_delay" | "muscle_tension"
+            );
+            if vanishing.is_empty() || !nests {
+                continue;
+            }
+            let mut params = EhmParameters { features: c.features(&base), ..Default::default() };
+            let mut posture = Posture::erect_high();
+            for (q, v) in vanishing {
+                crate::model::parameters::apply(&q.name, v, &mut params, &mut posture).unwrap();
+            }
+            let got = response(&params, posture);
+            assert_eq!(got.len(), reference.len(), "{}: outputs", c.name);
+            for (g, r) in got.iter().flatten().zip(reference.iter().flatten()) {
+                assert!((g - r).norm() <= 1e-6 * r.norm().max(1e-6), "{}: {g} against {r}", c.name);
+            }
+            checked.push(c.name.clone());
+        }
+        for name in ["wobbling_viscera", "separate_arms", "sensor_mounting", "reflex_delay", "muscle_tension"] {
+            assert!(checked.iter().any(|c| c == name), "{name} not checked: {checked:?}");
+        }
+    }
 }
