@@ -65,8 +65,8 @@ pub fn starts_of(plan: &CalibrationPlan, base_u: &[f64]) -> [Vec<f64>; 2] {
     let (mut null, mut default) = (base_u.to_vec(), base_u.to_vec());
     for p in &plan.parameters[base_u.len()..] {
         let d = p.range.unit(default_value(&plan.conditions[0], &p.name).unwrap_or(p.range.value(0.5)));
-        // Only where the effect vanishes at 0 (a tension factor's 1 is its range's floor, where the
-        // smoke benchmark's muscle-tension fit, started there, ends on a worse held-out optimum).
+        // Only where the effect vanishes at 0: started at a tension factor's 1 (its range's floor),
+        // the smoke benchmark's muscle-tension fit ends on an optimum that predicts worse held out.
         let vanishes = super::candidates::vanishing_value(&p.name) == Some(0.0);
         null.push(if vanishes && p.range.min <= 0.0 { 0.0 } else { d });
         default.push(d);
@@ -218,9 +218,10 @@ pub fn fit_at(fit: &ModelFit, runner: &Runner, fold: &Fold, u: Vec<f64>) -> Mode
     model_fit_at(fitter, &fit.plan, fold, &problem, u)
 }
 
-/// A candidate's fit `old` redone after its base was refitted to `base`: from the new base with the
-/// candidate's own fitted parameters, with its effect at its default, and with its effect vanishing
-/// (the fit the candidate would otherwise fall back to), with the modes it was fitted with.
+/// A candidate's fit `old` redone from the base fit `base` (refitted since, or an optimum the
+/// candidate's own search missed): from the base with the candidate's own fitted parameters, with
+/// its effect at its default, and with its effect vanishing (the fit the candidate would otherwise
+/// fall back to), with the modes it was fitted with.
 pub fn refit_from_base(old: &ModelFit, base: &ModelFit, runner: &Runner, fold: &Fold, seed: u64) -> ModelFit {
     let k = base.u.len();
     let mut own = base.u.clone();

@@ -538,7 +538,6 @@ fn rank(scores: &mut [CandidateScore]) {
     }
 }
 
-/// Whether a candidate closes the gap within the noise (or by the threshold's fraction).
 /// Whether the candidate explains the gap: its fit is within the noise, or it closes at least
 /// `explained_closure` of the held-out gap with every parameter inside its valid range (one pinned at
 /// the edge of its range is the nearest library effect standing in for something else).

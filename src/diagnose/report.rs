@@ -44,6 +44,18 @@ pub fn summary(d: &Diagnosis) -> Vec<String> {
         }
     };
     out.push(verdict);
+    let pinned: Vec<String> = d
+        .candidates
+        .first()
+        .filter(|_| d.verdict == "partially_explained")
+        .map(|best| best.parameters.iter().filter(|p| p.pinned).map(|p| format!("{} = {}", p.name, p.value)).collect())
+        .unwrap_or_default();
+    if !pinned.is_empty() {
+        out.push(format!(
+            "Only partially: {} ran to the edge of the valid range, so the effect is the library's nearest stand-in for something it cannot be.",
+            pinned.join(", ")
+        ));
+    }
     for t in &d.ties {
         out.push(format!(
             "{} and {} cannot be told apart on these data (held-out gains differ by {:.1} ± {:.1} nats); {} would separate them.",
