@@ -349,4 +349,14 @@ mod tests {
         assert_eq!(noisy.iter().filter(|c| c.family == "null").count(), with.spec.noise_levels.len());
         assert!(noisy.iter().filter(|c| c.family == "leave_one_out").all(|c| c.strength == 1.0));
     }
+
+    /// A noise level outside 0.01–3 is refused by its key, with the valid range.
+    #[test]
+    fn bad_noise_levels_are_named() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/gapbench.toml")).unwrap();
+        let bad = text.replace("noise_levels = [1.0]", "noise_levels = [1.0, 0.0, 5.0]");
+        let err = super::super::spec::parse_bench("gapbench.toml", &bad).unwrap_err().to_string();
+        assert!(err.contains("noise_levels[1] = 0 is not valid; valid: 0.01–3"), "{err}");
+        assert!(err.contains("noise_levels[2] = 5 is not valid"), "{err}");
+    }
 }
