@@ -245,7 +245,7 @@ fn fixed_parameters_reach_the_condition_and_bad_ones_are_named() {
     };
     let plan = parse_calibration(file.to_str().unwrap(), &fixed("integral_rate_per_s = 0.0")).unwrap();
     let plain = parse_calibration(file.to_str().unwrap(), &calibration_text("tf.csv", "log_gain", params)).unwrap();
-    let (model, used) = ridesweep::calibrate::evaluate::assembled(&plan.conditions[0], &[]).unwrap();
+    let (model, used) = plan.conditions[0].assembled(&[]).unwrap();
     assert_eq!(used.integral_rate_per_s, 0.0);
     let direct = ridesweep::model::assemble_ehm(
         ridesweep::model::Subject::ehm_m50(),
@@ -255,7 +255,7 @@ fn fixed_parameters_reach_the_condition_and_bad_ones_are_named() {
     .unwrap();
     assert_eq!(format!("{:?}", model.controllers), format!("{:?}", direct.controllers));
     assert!(model.controllers.iter().all(|c| c.ki == 0.0));
-    let (with_integral, _) = ridesweep::calibrate::evaluate::assembled(&plain.conditions[0], &[]).unwrap();
+    let (with_integral, _) = plain.conditions[0].assembled(&[]).unwrap();
     assert!(with_integral.controllers.iter().any(|c| c.ki > 0.0));
     assert!(!ridesweep::calibrate::evaluate::same_occupant(&plan.conditions[0], &plain.conditions[0]));
 

@@ -12,7 +12,7 @@ use super::spec::{CalibrationPlan, Condition};
 use crate::metrics::fit::{SEED001_FIT_BANDS_HZ, seed000_objective, seed001_criterion};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
 use crate::metrics::spectral::transfer_estimate;
-use crate::model::{EhmParameters, Model, assemble_ehm};
+use crate::model::Model;
 use crate::solver::backend::{BatchRequest, Runner};
 use crate::solver::state::Quantity;
 use crate::solver::{LinearModel, OutputLayout, State, linearise, solve_equilibrium};
@@ -25,22 +25,10 @@ pub struct Simulated {
     pub head_yaw_deg: f64,
 }
 
-/// Condition `c`'s occupant with its fixed parameters, then the assignment `values` (parameter
-/// name, value), and the parameters it was assembled from.
-pub fn assembled(c: &Condition, values: &[(String, f64)]) -> Result<(Model, EhmParameters), String> {
-    let mut params = EhmParameters { features: c.features.clone(), ..Default::default() };
-    let mut posture = c.posture.clone();
-    for (name, v) in c.fixed.iter().chain(values) {
-        crate::model::parameters::apply(name, *v, &mut params, &mut posture)?;
-    }
-    let model = assemble_ehm(c.subject.clone(), posture, &params).map_err(|e| e.to_string())?;
-    Ok((model, params))
-}
-
 /// Builds condition `c`'s occupant with the assignment `values` (parameter name, value), at its
 /// static equilibrium.
 pub fn build(c: &Condition, values: &[(String, f64)]) -> Result<(Model, State<f64>), String> {
-    let (model, _) = assembled(c, values)?;
+    let (model, _) = c.assembled(values)?;
     let eq = solve_equilibrium(&model).map_err(|e| e.to_string())?;
     Ok((model, eq.state))
 }

@@ -172,6 +172,23 @@ pub struct Condition {
     pub fixed: Vec<(String, f64)>,
 }
 
+impl Condition {
+    /// The occupant of this condition with its fixed parameters, then the assignment `values`
+    /// (parameter name, value), and the parameters it was assembled from.
+    pub fn assembled(
+        &self,
+        values: &[(String, f64)],
+    ) -> Result<(crate::model::Model, crate::model::EhmParameters), String> {
+        let mut params = crate::model::EhmParameters { features: self.features.clone(), ..Default::default() };
+        let mut posture = self.posture.clone();
+        for (name, v) in self.fixed.iter().chain(values) {
+            crate::model::parameters::apply(name, *v, &mut params, &mut posture)?;
+        }
+        let model = crate::model::assemble_ehm(self.subject.clone(), posture, &params).map_err(|e| e.to_string())?;
+        Ok((model, params))
+    }
+}
+
 pub const OBJECTIVES: [&str; 3] = ["seed000", "seed001", "log_gain"];
 
 /// A validated calibration.
@@ -463,7 +480,7 @@ fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems:
 fn channel_problems(measured: &Measured, conditions: &[Condition], time_step_s: f64) -> Vec<String> {
     let mut problems = Vec::new();
     for c in conditions {
-        let Ok((model, _)) = super::evaluate::assembled(c, &[]) else { continue };
+        let Ok((model, _)) = c.assembled(&[]) else { continue };
         let axis = super::channels::ConditionInput::of(&c.excitation, time_step_s).axis;
         for p in measured.of(&c.id) {
             if super::channels::point_channel(&model, measured.kind, p, axis).is_none() {
