@@ -262,9 +262,10 @@ def ridesweep_step_search(binary: str, folder: Path) -> list[tuple[str, float, f
     return rows
 
 
-def h1(x: np.ndarray, y: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    f, pxy = signal.csd(x, y, fs=rate_hz, nperseg=SEGMENT)
-    _, pxx = signal.welch(x, fs=rate_hz, nperseg=SEGMENT)
+def h1(x: np.ndarray, y: np.ndarray, rate_hz: float, segment: int = SEGMENT) -> tuple[np.ndarray, np.ndarray]:
+    """|H1| = |Pxy / Pxx| by Welch (scipy's defaults) over segments of `segment` samples."""
+    f, pxy = signal.csd(x, y, fs=rate_hz, nperseg=segment)
+    _, pxx = signal.welch(x, fs=rate_hz, nperseg=segment)
     return f, np.abs(pxy / pxx)
 
 

@@ -35,10 +35,9 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mujoco_check import SENSORS, run_mujoco  # noqa: E402
+from mujoco_check import h1, run_mujoco  # noqa: E402
 
 # The effect MuJoCo's occupant has and the base lacks: its parameter and the truth's value.
 EFFECTS = {
@@ -147,14 +146,6 @@ def excitation(axis: str, rms_mps2: float, seed: int) -> np.ndarray:
     return out
 
 
-def h1(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    rate = 1.0 / STEP_S
-    nper = int(round(SEGMENT_S * rate))
-    f, pxy = signal.csd(x, y, fs=rate, nperseg=nper)
-    _, pxx = signal.welch(x, fs=rate, nperseg=nper)
-    return f, np.abs(pxy / pxx)
-
-
 def measure(binary: str, folder: Path, effect: str) -> list[str]:
     """The measured CSV's rows: per condition, channel and frequency, the mean over SUBJECTS of
     MuJoCo's H1 and the between-subject standard deviation."""
@@ -167,7 +158,8 @@ def measure(binary: str, folder: Path, effect: str) -> list[str]:
             xml = export(binary, folder, effect, subject, posture)
             response = run_mujoco(xml, seat)
             for sensor, out_axis in CHANNELS[axis]:
-                f, g = h1(seat[start:, "xyz".index(axis)], response[sensor][start:, "xyz".index(out_axis)])
+                x, y = seat[start:, "xyz".index(axis)], response[sensor][start:, "xyz".index(out_axis)]
+                f, g = h1(x, y, 1.0 / STEP_S, int(round(SEGMENT_S / STEP_S)))
                 gains[(sensor, out_axis)].append(g)
         keep = (f >= REPORTED_HZ[0]) & (f <= REPORTED_HZ[1])
         for (sensor, out_axis), g in gains.items():

@@ -41,9 +41,7 @@ pub fn cases(bench: &Bench) -> Vec<Case> {
     let mut out: Vec<Case> = Vec::new();
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed ^ 0x6a9be4c);
     let push = |family: &str, strength: f64, truth: Truth, seed: u64, out: &mut Vec<Case>| {
-        let holdout = s.holdouts[out.len() % s.holdouts.len()].clone();
-        let id = format!("case-{:03}", out.len());
-        out.push(Case { id, family: family.into(), strength, holdout, seed, truth, noise: 0.0 });
+        push_case(bench, out, family, strength, truth, seed, 0.0)
     };
     for k in 0..s.seeds {
         let seed = s.seed.wrapping_add(1 + k as u64);
@@ -130,11 +128,17 @@ fn noise_cases(bench: &Bench, out: &mut Vec<Case>) {
             truths.push(("leave_one_out", 1.0, Truth { withheld: vec![w], outside: None, perturbed: vec![] }));
         }
         for (family, strength, truth) in truths {
-            let holdout = s.holdouts[out.len() % s.holdouts.len()].clone();
-            let id = format!("case-{:03}", out.len());
-            out.push(Case { id, family: family.into(), strength, holdout, seed, truth, noise });
+            push_case(bench, out, family, strength, truth, seed, noise);
         }
     }
+}
+
+/// Appends a case: its id is its place in the list, its hold-out the next of the bench's in turn.
+fn push_case(bench: &Bench, out: &mut Vec<Case>, family: &str, strength: f64, truth: Truth, seed: u64, noise: f64) {
+    let holdouts = &bench.spec.holdouts;
+    let holdout = holdouts[out.len() % holdouts.len()].clone();
+    let id = format!("case-{:03}", out.len());
+    out.push(Case { id, family: family.into(), strength, holdout, seed, truth, noise });
 }
 
 /// Base parameters moved from their references: by a factor within ×/÷1.1 (null: inside the
