@@ -725,3 +725,44 @@ fn a_variant_exports_as_a_mujoco_model() {
     let o = ridesweep(&["export", "sweeps/quickstart.toml", "--variant", "3", "--mjcf", xml.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--variant 3: the sweep has variants 0–2"));
 }
+
+/// A case score as `gapbench` writes it (`case_score.json`), for a scored case of a stopped run.
+fn case_score(case: &str, family: &str, truth: &str, verdict: &str, rank: Option<usize>, wall_s: f64) -> String {
+    serde_json::json!({
+        "case": case, "family": family, "holdout": "axis", "strength": 1.0, "noise": 0.0,
+        "truth": truth, "truth_parameters_json": "{}", "verdict": verdict,
+        "named": if verdict == "explained" { truth } else { "" }, "top": [truth],
+        "rank_of_truth": rank, "detectable": rank.map(|_| true), "closure": 0.9, "oracle_closure": 1.0,
+        "covered": 1, "coverable": 1, "wall_s": wall_s, "evaluations": 1000,
+    })
+    .to_string()
+}
+
+#[test]
+fn gapbench_score_only_scores_a_stopped_run_without_diagnosing_the_rest() {
+    let out = tempfile::tempdir().unwrap();
+    let scored = [
+        ("case-000", case_score("case-000", "null", "none", "no_gap", None, 60.0)),
+        ("case-001", case_score("case-001", "leave_one_out", "spine_compression", "explained", Some(1), 90.0)),
+    ];
+    for (id, json) in &scored {
+        std::fs::create_dir_all(out.path().join("cases").join(id)).unwrap();
+        std::fs::write(out.path().join("cases").join(id).join("case_score.json"), json).unwrap();
+    }
+    let dir = out.path().to_str().unwrap();
+    let o = ridesweep(&["gapbench", "sweeps/gapbench_smoke.toml", "--out", dir, "--score-only"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("2 cases (of 6: a partial run"), "{stdout}");
+    let scores: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("scores.json")).unwrap()).unwrap();
+    assert_eq!(scores["cases"], 2);
+    assert_eq!(scores["benchmark_cases"], 6);
+    assert_eq!(scores["top1"]["successes"], 1);
+    assert_eq!(scores["top1"]["n"], 1);
+    assert_eq!(scores["false_positive_rate"]["n"], 1);
+    assert_eq!(scores["false_positive_rate"]["successes"], 0);
+    assert_eq!(scores["diagnosis_wall_s"], 150.0);
+    let case_dirs = std::fs::read_dir(out.path().join("cases")).unwrap().count();
+    assert_eq!(case_dirs, 2, "--score-only must not measure or diagnose the unscored cases");
+}

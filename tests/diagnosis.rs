@@ -23,7 +23,8 @@ fn the_smoke_benchmark_names_withheld_effects_and_finds_no_gap_where_there_is_no
     let text = std::fs::read_to_string(&path).unwrap();
     let bench = ridesweep::gapbench::spec::parse_bench(path.to_str().unwrap(), &text).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let scores = ridesweep::gapbench::run_bench(&bench, dir.path(), None, &mut |l| println!("{l}")).unwrap();
+    let scores =
+        ridesweep::gapbench::run_bench(&bench, dir.path(), Default::default(), &mut |l| println!("{l}")).unwrap();
     for line in ridesweep::gapbench::score::headline(&scores) {
         println!("{line}");
     }

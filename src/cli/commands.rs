@@ -180,10 +180,10 @@ pub fn diagnose(file: &Path, out: &Path, backend: Backend) -> anyhow::Result<()>
     Ok(())
 }
 
-/// `ridesweep gapbench FILE --out OUT [--only CASE]`.
-pub fn gapbench(file: &Path, out: &Path, only: Option<&str>) -> anyhow::Result<()> {
+/// `ridesweep gapbench FILE --out OUT [--only CASE] [--score-only]`.
+pub fn gapbench(file: &Path, out: &Path, selection: crate::gapbench::Selection) -> anyhow::Result<()> {
     let bench = crate::gapbench::spec::parse_bench(&file.display().to_string(), &read_text(file)?)?;
-    let scores = crate::gapbench::run_bench(&bench, out, only, &mut |line| log(line))?;
+    let scores = crate::gapbench::run_bench(&bench, out, selection, &mut |line| log(line))?;
     for line in crate::gapbench::score::headline(&scores) {
         println!("{line}");
     }

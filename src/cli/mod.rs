@@ -151,6 +151,10 @@ pub enum Command {
         /// Run only the cases whose id contains this text.
         #[arg(long)]
         only: Option<String>,
+        /// Score the cases already scored in OUT (a run in progress or stopped) without diagnosing
+        /// the rest; the scores say how many of the benchmark's cases they cover.
+        #[arg(long)]
+        score_only: bool,
     },
     /// Export one variant of a sweep (its subject, posture, seat and features, at its static
     /// equilibrium) as a MuJoCo model; what MuJoCo cannot express is refused or replaced by its linear
@@ -305,7 +309,9 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             commands::run(sweep.as_deref(), &out, &options)
         }
         Command::Diagnose { file, out, backend } => commands::diagnose(&file, &out, backend),
-        Command::Gapbench { file, out, only } => commands::gapbench(&file, &out, only.as_deref()),
+        Command::Gapbench { file, out, only, score_only } => {
+            commands::gapbench(&file, &out, crate::gapbench::Selection { only: only.as_deref(), score_only })
+        }
         Command::Calibrate { file, out, backend } => commands::calibrate(&file, &out, backend),
         Command::Study { command } => commands::study(command),
         Command::Export { sweep, variant, mjcf } => commands::export_mjcf(sweep.as_deref(), variant, &mjcf),

@@ -14,19 +14,32 @@ use spec::Bench;
 use std::path::Path;
 use std::time::Instant;
 
-/// Runs every case (or those whose id contains `only`) and writes the scores into `out`.
-pub fn run_bench(bench: &Bench, out: &Path, only: Option<&str>, log: &mut dyn FnMut(&str)) -> anyhow::Result<Scores> {
+/// Which of a benchmark's cases a run takes, and whether it diagnoses those not yet scored.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Selection<'a> {
+    /// Only the cases whose id contains this text.
+    pub only: Option<&'a str>,
+    /// Score only the cases already scored in OUT (a run in progress or stopped), diagnosing none.
+    pub score_only: bool,
+}
+
+/// Runs every selected case not yet scored in `out` and writes the scores of all scored ones there.
+pub fn run_bench(bench: &Bench, out: &Path, selection: Selection, log: &mut dyn FnMut(&str)) -> anyhow::Result<Scores> {
     let started = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", out.display()))?;
     let all = cases::cases(bench);
+    let selected: Vec<&cases::Case> = all.iter().filter(|c| selection.only.is_none_or(|o| c.id.contains(o))).collect();
     let mut scored: Vec<CaseScore> = Vec::new();
-    for case in all.iter().filter(|c| only.is_none_or(|o| c.id.contains(o))) {
+    for &case in &selected {
         let dir = out.join("cases").join(&case.id);
         let done = dir.join("case_score.json");
         if let Ok(text) = std::fs::read_to_string(&done)
             && let Ok(s) = serde_json::from_str::<CaseScore>(&text)
         {
             scored.push(s);
+            continue;
+        }
+        if selection.score_only {
             continue;
         }
         let path = cases::write_case(bench, case, &dir, log)?;
@@ -56,7 +69,7 @@ pub fn run_bench(bench: &Bench, out: &Path, only: Option<&str>, log: &mut dyn Fn
         crate::output::atomic::write_atomically(&done, serde_json::to_string_pretty(&s)?.as_bytes())?;
         scored.push(s);
     }
-    let scores = score::scores(&scored, started.elapsed().as_secs_f64());
+    let scores = score::scores(&scored, selected.len(), started.elapsed().as_secs_f64());
     write_outputs(bench, &scored, &scores, out)?;
     Ok(scores)
 }

@@ -126,7 +126,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The benchmark's scores.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Scores {
+    /// The cases scored; fewer than `benchmark_cases` while a run is in progress or stopped.
     pub cases: usize,
+    /// The cases the benchmark (or its `--only` selection) has.
+    pub benchmark_cases: usize,
     pub detectable_cases: usize,
     pub not_detectable_in_training: Vec<String>,
     pub top1: Rate,
@@ -136,6 +139,8 @@ pub struct Scores {
     pub confusion: BTreeMap<String, BTreeMap<String, usize>>,
     pub false_positive_rate: Rate,
     pub open_set_rejection: Rate,
+    /// The pair cases scored, and the set precision and recall of their named effects.
+    pub pair_cases: usize,
     pub pair_precision: f64,
     pub pair_recall: f64,
     pub median_closure: f64,
@@ -148,6 +153,9 @@ pub struct Scores {
     pub power_noise: Vec<PowerPoint>,
     pub median_wall_s: f64,
     pub median_evaluations: f64,
+    /// The diagnoses' wall time summed over the scored cases, over every run that scored them (s).
+    pub diagnosis_wall_s: f64,
+    /// This run's wall time (s): less than `diagnosis_wall_s` where the run resumed scored cases.
     pub total_wall_s: f64,
 }
 
@@ -165,8 +173,8 @@ fn single_effect(c: &CaseScore) -> bool {
     (c.family == "leave_one_out" || c.family == "sensor_artefact") && !c.truth.contains(" + ")
 }
 
-/// The scores over every case.
-pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
+/// The scores over the scored `cases` of a benchmark with `benchmark_cases` in all.
+pub fn scores(cases: &[CaseScore], benchmark_cases: usize, total_wall_s: f64) -> Scores {
     let singles: Vec<&CaseScore> = cases.iter().filter(|c| single_effect(c)).collect();
     let detectable: Vec<&CaseScore> = singles.iter().copied().filter(|c| c.detectable == Some(true)).collect();
     let hits = |k: usize| detectable.iter().filter(|c| c.rank_of_truth.is_some_and(|r| r <= k)).count();
@@ -183,8 +191,9 @@ pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
     let fp = negatives.iter().filter(|c| c.verdict == "explained" || c.verdict == "partially_explained").count();
     let outside: Vec<&CaseScore> = cases.iter().filter(|c| c.family == "out_of_library").collect();
     let rejected = outside.iter().filter(|c| c.verdict == "unexplained" || c.verdict == "partially_explained").count();
+    let pairs: Vec<&CaseScore> = cases.iter().filter(|c| c.family == "pairs").collect();
     let (mut tp, mut predicted, mut actual) = (0, 0, 0);
-    for c in cases.iter().filter(|c| c.family == "pairs") {
+    for c in &pairs {
         let truth: Vec<&str> = c.truth.split(" + ").collect();
         let named: Vec<&str> = c.named.split(" + ").filter(|s| !s.is_empty()).collect();
         tp += named.iter().filter(|n| truth.contains(n)).count();
@@ -200,6 +209,7 @@ pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
     let power_noise = power_points(&at_full, |c| (1.0, c.noise));
     Scores {
         cases: cases.len(),
+        benchmark_cases,
         detectable_cases: detectable.len(),
         not_detectable_in_training: singles
             .iter()
@@ -213,6 +223,7 @@ pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
         confusion,
         false_positive_rate: rate(fp, negatives.len()),
         open_set_rejection: rate(rejected, outside.len()),
+        pair_cases: pairs.len(),
         pair_precision: tp as f64 / predicted.max(1) as f64,
         pair_recall: tp as f64 / actual.max(1) as f64,
         median_closure,
@@ -223,6 +234,7 @@ pub fn scores(cases: &[CaseScore], total_wall_s: f64) -> Scores {
         power_noise,
         median_wall_s: median(cases.iter().map(|c| c.wall_s).collect()),
         median_evaluations: median(cases.iter().map(|c| c.evaluations as f64).collect()),
+        diagnosis_wall_s: cases.iter().map(|c| c.wall_s).sum(),
         total_wall_s,
     }
 }
@@ -252,6 +264,9 @@ fn power_points(cases: &[&CaseScore], key: impl Fn(&CaseScore) -> (f64, f64)) ->
 /// The headline numbers in a few lines.
 pub fn headline(s: &Scores) -> Vec<String> {
     let r = |x: &Rate| {
+        if x.n == 0 {
+            return "no cases".to_string();
+        }
         format!(
             "{:.0} % ({}/{}, 95 % {:.0}–{:.0} %)",
             100.0 * x.value,
@@ -261,12 +276,21 @@ pub fn headline(s: &Scores) -> Vec<String> {
             100.0 * x.ci95[1]
         )
     };
+    let partial = if s.cases < s.benchmark_cases {
+        format!(" (of {}: a partial run, whose scores cover only these)", s.benchmark_cases)
+    } else {
+        String::new()
+    };
     vec![
-        format!("{} cases, {} with the withheld effect detectable in training", s.cases, s.detectable_cases),
+        format!("{} cases{partial}, {} with the withheld effect detectable in training", s.cases, s.detectable_cases),
         format!("top-1 {}; top-3 {}; MRR {:.2}", r(&s.top1), r(&s.top3), s.mean_reciprocal_rank),
         format!("false positives on null and parameter-only cases: {}", r(&s.false_positive_rate)),
         format!("open-set rejection on out-of-library cases: {}", r(&s.open_set_rejection)),
-        format!("pairs: precision {:.2}, recall {:.2}", s.pair_precision, s.pair_recall),
+        if s.pair_cases == 0 {
+            "pairs: no cases".to_string()
+        } else {
+            format!("pairs ({} cases): precision {:.2}, recall {:.2}", s.pair_cases, s.pair_precision, s.pair_recall)
+        },
         format!(
             "median held-out closure {:.2} (oracle {:.2}, ratio {:.2}); parameter coverage of 90 % intervals {}",
             s.median_closure,
@@ -275,8 +299,8 @@ pub fn headline(s: &Scores) -> Vec<String> {
             r(&s.parameter_coverage_90)
         ),
         format!(
-            "cost: median {:.0} s and {:.0} model evaluations per diagnosis; {:.0} s in all",
-            s.median_wall_s, s.median_evaluations, s.total_wall_s
+            "cost: median {:.0} s and {:.0} model evaluations per diagnosis; {:.0} s of diagnoses in all, this run {:.0} s",
+            s.median_wall_s, s.median_evaluations, s.diagnosis_wall_s, s.total_wall_s
         ),
     ]
 }
