@@ -429,6 +429,47 @@ fn resolve_parameters(specs: &[ParameterSpec], problems: &mut Vec<String>) -> Ve
 
 /// The objective (and the data kind it needs), the optimiser, the protocol, the evaluation and the
 /// Welch segment.
+/// `[optimiser]`: its kind and sizes.
+fn optimiser_problems(optimiser: &OptimiserSpec, problems: &mut Vec<String>) {
+    if !["cmaes", "genetic"].contains(&optimiser.kind.as_str()) {
+        problems.push(format!("optimiser.kind = \"{}\" is not valid; valid: cmaes, genetic", optimiser.kind));
+    }
+    // The optimiser's sizes set the run's length: each is bounded so that a typo cannot run for ever.
+    if let Some(p) = optimiser.population
+        && !(4..=10_000).contains(&p)
+    {
+        problems.push(format!("optimiser.population = {p} is not valid; valid: 4–10000 candidates per generation"));
+    }
+    for (key, value, max) in
+        [("optimiser.max_generations", optimiser.max_generations, 100_000), ("optimiser.starts", optimiser.starts, 100)]
+    {
+        if !(1..=max).contains(&value) {
+            problems.push(format!("{key} = {value} is not valid; valid: 1–{max}"));
+        }
+    }
+}
+
+/// The problems of a calibration file's `[[parameters]]` and `[optimiser]` given as tables (as a
+/// benchmark file holds them for the diagnosis files it writes), each under its key.
+pub fn fit_setting_problems(parameters: &[toml::Table], optimiser: &toml::Table) -> Vec<String> {
+    let mut problems = Vec::new();
+    let mut specs = Vec::new();
+    for (i, t) in parameters.iter().enumerate() {
+        match ParameterSpec::deserialize(toml::Value::Table(t.clone())) {
+            Ok(p) => specs.push(p),
+            Err(e) => problems.push(format!("parameters[{i}]: {}", e.message())),
+        }
+    }
+    if problems.is_empty() {
+        resolve_parameters(&specs, &mut problems);
+    }
+    match OptimiserSpec::deserialize(toml::Value::Table(optimiser.clone())) {
+        Ok(o) => optimiser_problems(&o, &mut problems),
+        Err(e) => problems.push(format!("optimiser: {}", e.message())),
+    }
+    problems
+}
+
 fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems: &mut Vec<String>) {
     if !OBJECTIVES.contains(&spec.objective.as_str()) {
         problems.push(format!("objective = \"{}\" is not valid; valid: {}", spec.objective, OBJECTIVES.join(", ")));
@@ -444,23 +485,7 @@ fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems:
     {
         problems.push(format!("objective = \"{}\" needs measured.kind = \"{name}\"", spec.objective));
     }
-    if !["cmaes", "genetic"].contains(&spec.optimiser.kind.as_str()) {
-        problems.push(format!("optimiser.kind = \"{}\" is not valid; valid: cmaes, genetic", spec.optimiser.kind));
-    }
-    // The optimiser's sizes set the run's length: each is bounded so that a typo cannot run for ever.
-    if let Some(p) = spec.optimiser.population
-        && !(4..=10_000).contains(&p)
-    {
-        problems.push(format!("optimiser.population = {p} is not valid; valid: 4–10000 candidates per generation"));
-    }
-    for (key, value, max) in [
-        ("optimiser.max_generations", spec.optimiser.max_generations, 100_000),
-        ("optimiser.starts", spec.optimiser.starts, 100),
-    ] {
-        if !(1..=max).contains(&value) {
-            problems.push(format!("{key} = {value} is not valid; valid: 1–{max}"));
-        }
-    }
+    optimiser_problems(&spec.optimiser, problems);
     if !["joint", "two_stage"].contains(&spec.protocol.as_str()) {
         problems.push(format!("protocol = \"{}\" is not valid; valid: joint, two_stage", spec.protocol));
     }

@@ -259,6 +259,18 @@ fn candidates(s: &DiagnosisSpec, plan: &CalibrationPlan, problems: &mut Vec<Stri
     list
 }
 
+/// The problems of a `[diagnosis]` table's settings (thresholds, subjects, discrepancy, bootstrap),
+/// as a benchmark file gives them for every case's diagnosis; folds and candidates are checked
+/// against each case's conditions when its diagnosis file is read.
+pub fn setting_problems(table: &toml::Table) -> Vec<String> {
+    let mut problems = Vec::new();
+    match DiagnosisSpec::deserialize(toml::Value::Table(table.clone())) {
+        Ok(s) => check_settings(&s, &mut problems),
+        Err(e) => problems.push(format!("diagnosis: {}", e.message())),
+    }
+    problems
+}
+
 fn check_settings(s: &DiagnosisSpec, problems: &mut Vec<String>) {
     let t = &s.thresholds;
     let mut range = |key: &str, v: f64, lo: f64, hi: f64| {

@@ -99,6 +99,27 @@ pub struct Bench {
     pub effects: Vec<String>,
 }
 
+/// Each `[[parameters]]` table's `reference`: a number inside its `min`–`max`, the value the null and
+/// parameter-only cases perturb.
+fn reference_problems(parameters: &[toml::Table]) -> Vec<String> {
+    let number = |t: &toml::Table, k: &str| t.get(k).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)));
+    let mut problems = Vec::new();
+    for (i, t) in parameters.iter().enumerate() {
+        let (min, max) = (number(t, "min"), number(t, "max"));
+        match (number(t, "reference"), min, max) {
+            (None, _, _) => problems.push(format!(
+                "parameters[{i}].reference: missing or not a number; give the model's own value, which the null and parameter-only cases perturb"
+            )),
+            // Reversed or missing bounds are the parameter's own problem, reported with it.
+            (Some(r), Some(lo), Some(hi)) if lo < hi && !(r.is_finite() && r >= lo && r <= hi) => problems.push(format!(
+                "parameters[{i}].reference = {r} is not valid; valid: a number within min–max ({lo}–{hi})"
+            )),
+            _ => {}
+        }
+    }
+    problems
+}
+
 /// Parses and validates a benchmark file.
 pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
     let spec: BenchSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
@@ -158,9 +179,24 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
     if spec.pairs > 1000 {
         problems.push(format!("pairs = {} is not valid; valid: 0–1000 pair cases per seed", spec.pairs));
     }
+    if spec.strengths.is_empty() {
+        problems.push("strengths is empty; valid: one or more effect strengths of 0.05–3".into());
+    }
     if spec.parameters.is_empty() {
         problems.push("parameters is empty; give the base parameters the diagnosis fits ([[parameters]])".into());
     }
+    problems.extend(reference_problems(&spec.parameters));
+    let without_reference: Vec<toml::Table> = spec
+        .parameters
+        .iter()
+        .map(|p| {
+            let mut p = p.clone();
+            p.remove("reference");
+            p
+        })
+        .collect();
+    problems.extend(crate::calibrate::spec::fit_setting_problems(&without_reference, &spec.optimiser));
+    problems.extend(crate::diagnose::spec::setting_problems(&spec.diagnosis));
     let ansur = crate::population::AnsurDerived::built_in();
     for (i, b) in spec.stature_band.iter().enumerate() {
         if crate::population::named_subject(&ansur, &format!("ansur_{b}")).is_none() {
@@ -171,4 +207,31 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
         anyhow::bail!("{}", crate::input::report(file, text, &problems));
     }
     Ok(Bench { spec, effects })
+}
+
+#[cfg(test)]
+mod tests {
+    /// A benchmark's inputs that only its diagnosis files would have read are refused when the
+    /// benchmark is read, each by its key, before any case is measured (these made `validate` and
+    /// the case generation panic: bounds reversed, no strengths).
+    #[test]
+    fn bad_fit_settings_and_empty_strengths_are_refused_by_their_key() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/gapbench.toml")).unwrap();
+        let bad = text
+            .replacen("strengths = [0.5, 1.0]", "strengths = []", 1)
+            .replacen("max = 150000.0", "max = 0.0", 1)
+            .replacen("reference = 140.0", "reference = 5000.0", 1)
+            .replacen("kind = \"cmaes\"", "kind = \"nelder_mead\"", 1)
+            .replacen("discrepancy = 0.03", "discrepancy = 5.0", 1);
+        let err = super::parse_bench("gapbench.toml", &bad).unwrap_err().to_string();
+        for expected in [
+            "strengths is empty",
+            "parameters[0] (seat.buttock_stiffness_n_per_m): bounds reversed",
+            "parameters[1].reference = 5000 is not valid; valid: a number within min–max (20–2000)",
+            "optimiser.kind = \"nelder_mead\" is not valid",
+            "diagnosis.discrepancy = 5 is not valid",
+        ] {
+            assert!(err.contains(expected), "{expected:?} not in {err}");
+        }
+    }
 }
