@@ -58,7 +58,7 @@ impl QuarterCar {
 
 /// A suspension seat as a single degree of freedom (the occupant's feedback on it is neglected).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table: { natural_hz = …, damping_ratio = … }")]
 pub struct SeatSuspension {
     /// Natural frequency (Hz), typically 1–2.
     pub natural_hz: f64,

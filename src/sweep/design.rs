@@ -31,7 +31,10 @@ pub enum Pairing {
 
 /// A variable's range or values in `[seat.design.variables]`.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table: { min = …, max = …, scale = \"linear\" or \"log\" } or { values = [ … ] }"
+)]
 pub struct VariableSpec {
     pub min: Option<f64>,
     pub max: Option<f64>,
