@@ -765,4 +765,7 @@ fn gapbench_score_only_scores_a_stopped_run_without_diagnosing_the_rest() {
     assert_eq!(scores["diagnosis_wall_s"], 150.0);
     let case_dirs = std::fs::read_dir(out.path().join("cases")).unwrap().count();
     assert_eq!(case_dirs, 2, "--score-only must not measure or diagnose the unscored cases");
+    let o = ridesweep(&["gapbench", "sweeps/gapbench_smoke.toml", "--out", dir, "--shard", "3/2"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("3/2"), "{stderr}");
 }

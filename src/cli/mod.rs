@@ -151,6 +151,12 @@ pub enum Command {
         /// Run only the cases whose id contains this text.
         #[arg(long)]
         only: Option<String>,
+        /// Diagnose only shard I of N of the cases (every N-th, from the I-th), into the same OUT as
+        /// the other shards: run the shards side by side (on cores a diagnosis leaves idle, or as a
+        /// Slurm job array: `auto`, also taken inside an array); each ends by scoring every case
+        /// scored in OUT, so the last to end writes the whole benchmark's scores.
+        #[arg(long, value_name = "I/N|auto")]
+        shard: Option<String>,
         /// Score the cases already scored in OUT (a run in progress or stopped) without diagnosing
         /// the rest; the scores say how many of the benchmark's cases they cover.
         #[arg(long)]
@@ -262,15 +268,19 @@ pub fn run_args(args: Vec<String>) -> anyhow::Result<()> {
 }
 
 /// The shard `--shard` asks for, or the Slurm job array's (said in the log when taken implicitly).
-fn run_shard(arg: Option<&str>) -> anyhow::Result<Option<crate::sweep::job::Shard>> {
+/// `what` names what the shard runs (the variants into their folder, a benchmark's cases).
+fn run_shard(
+    arg: Option<&str>,
+    what: &dyn Fn(&crate::sweep::job::Shard) -> String,
+) -> anyhow::Result<Option<crate::sweep::job::Shard>> {
     let env = |name: &str| std::env::var(name).ok();
     let shard = crate::sweep::shards::resolve(arg, &env).map_err(anyhow::Error::msg)?;
     if let (None, Some(s)) = (arg, shard) {
         commands::log(&format!(
-            "a task of a Slurm job array: running shard {}/{} into {} (--shard 1/1 runs every variant)",
+            "a task of a Slurm job array: running shard {}/{} ({}; --shard 1/1 runs them all)",
             s.index,
             s.count,
-            s.folder()
+            what(&s)
         ));
     }
     Ok(shard)
@@ -303,14 +313,15 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             if rerun.is_some() && !crate::sweep::rerun::AVAILABLE {
                 anyhow::bail!(crate::sweep::rerun::UNAVAILABLE);
             }
-            let shard = run_shard(shard.as_deref())?;
+            let shard = run_shard(shard.as_deref(), &|s| format!("its variants, into {}", s.folder()))?;
             let options =
                 crate::sweep::RunOptions { backend, shard, resume, progress: !cli.quiet, rerun, rerun_variants };
             commands::run(sweep.as_deref(), &out, &options)
         }
         Command::Diagnose { file, out, backend } => commands::diagnose(&file, &out, backend),
-        Command::Gapbench { file, out, only, score_only } => {
-            commands::gapbench(&file, &out, crate::gapbench::Selection { only: only.as_deref(), score_only })
+        Command::Gapbench { file, out, only, shard, score_only } => {
+            let shard = run_shard(shard.as_deref(), &|_| "every N-th case, into OUT".into())?;
+            commands::gapbench(&file, &out, crate::gapbench::Selection { only: only.as_deref(), shard, score_only })
         }
         Command::Calibrate { file, out, backend } => commands::calibrate(&file, &out, backend),
         Command::Study { command } => commands::study(command),

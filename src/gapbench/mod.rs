@@ -19,59 +19,71 @@ use std::time::Instant;
 pub struct Selection<'a> {
     /// Only the cases whose id contains this text.
     pub only: Option<&'a str>,
+    /// Diagnose only shard I of N: the cases whose place k (from 0) has k mod N = I − 1, so that
+    /// each shard has a mix of families. Shards write into the same OUT, each its own cases.
+    pub shard: Option<crate::sweep::job::Shard>,
     /// Score only the cases already scored in OUT (a run in progress or stopped), diagnosing none.
     pub score_only: bool,
 }
 
-/// Runs every selected case not yet scored in `out` and writes the scores of all scored ones there.
+/// Diagnoses every selected case of the run's shard not yet scored in `out`, then writes into `out`
+/// the scores of every selected case scored there (by this run or any other, so that the last shard
+/// to end writes the whole benchmark's).
 pub fn run_bench(bench: &Bench, out: &Path, selection: Selection, log: &mut dyn FnMut(&str)) -> anyhow::Result<Scores> {
     let started = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", out.display()))?;
     let all = cases::cases(bench);
-    let selected: Vec<&cases::Case> = all.iter().filter(|c| selection.only.is_none_or(|o| c.id.contains(o))).collect();
-    let mut scored: Vec<CaseScore> = Vec::new();
-    for &case in &selected {
-        let dir = out.join("cases").join(&case.id);
-        let done = dir.join("case_score.json");
-        if let Ok(text) = std::fs::read_to_string(&done)
-            && let Ok(s) = serde_json::from_str::<CaseScore>(&text)
-        {
-            scored.push(s);
-            continue;
+    let selected: Vec<(usize, &cases::Case)> =
+        all.iter().enumerate().filter(|(_, c)| selection.only.is_none_or(|o| c.id.contains(o))).collect();
+    let in_shard = |k: usize| selection.shard.is_none_or(|s| in_shard(k, s));
+    if !selection.score_only {
+        for &(_, case) in selected.iter().filter(|(k, _)| in_shard(*k)) {
+            if scored_case(out, case).is_none() {
+                run_case(bench, case, &out.join("cases").join(&case.id), log)?;
+            }
         }
-        if selection.score_only {
-            continue;
-        }
-        let path = cases::write_case(bench, case, &dir, log)?;
-        let text = std::fs::read_to_string(&path)?;
-        let plan = crate::diagnose::spec::parse_diagnosis(&path.display().to_string(), &text)?;
-        let d = crate::diagnose::diagnose(
-            &plan,
-            &dir.join("diagnosis"),
-            crate::solver::backend::Backend::Cpu,
-            &mut |_| {},
-        )?;
-        let truth = cases::unseal(&dir)?;
-        let case = cases::Case { truth, ..case.clone() };
-        let s = score::score_case(&case, &d);
-        log(&format!(
-            "{} ({}, {}, strength {}, {} held out): verdict {}{}, truth ranked {}, {:.0} s",
-            s.case,
-            s.family,
-            s.truth,
-            s.strength,
-            s.holdout,
-            s.verdict,
-            if s.named.is_empty() { String::new() } else { format!(" ({})", s.named) },
-            s.rank_of_truth.map_or("-".into(), |r| r.to_string()),
-            s.wall_s
-        ));
-        crate::output::atomic::write_atomically(&done, serde_json::to_string_pretty(&s)?.as_bytes())?;
-        scored.push(s);
     }
+    let scored: Vec<CaseScore> = selected.iter().filter_map(|(_, c)| scored_case(out, c)).collect();
     let scores = score::scores(&scored, selected.len(), started.elapsed().as_secs_f64());
     write_outputs(bench, &scored, &scores, out)?;
     Ok(scores)
+}
+
+/// Whether the case at place `k` (from 0) is shard `s`'s: every N-th case from the I-th.
+fn in_shard(k: usize, s: crate::sweep::job::Shard) -> bool {
+    k % s.count == s.index - 1
+}
+
+/// The case's score if a run has written it into `out`.
+fn scored_case(out: &Path, case: &cases::Case) -> Option<CaseScore> {
+    let text = std::fs::read_to_string(out.join("cases").join(&case.id).join("case_score.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Measures the case into `dir`, diagnoses it with its truth sealed, then unseals and scores it
+/// (`case_score.json`).
+fn run_case(bench: &Bench, case: &cases::Case, dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<()> {
+    let path = cases::write_case(bench, case, dir, log)?;
+    let text = std::fs::read_to_string(&path)?;
+    let plan = crate::diagnose::spec::parse_diagnosis(&path.display().to_string(), &text)?;
+    let d =
+        crate::diagnose::diagnose(&plan, &dir.join("diagnosis"), crate::solver::backend::Backend::Cpu, &mut |_| {})?;
+    let truth = cases::unseal(dir)?;
+    let case = cases::Case { truth, ..case.clone() };
+    let s = score::score_case(&case, &d);
+    log(&format!(
+        "{} ({}, {}, strength {}, {} held out): verdict {}{}, truth ranked {}, {:.0} s",
+        s.case,
+        s.family,
+        s.truth,
+        s.strength,
+        s.holdout,
+        s.verdict,
+        if s.named.is_empty() { String::new() } else { format!(" ({})", s.named) },
+        s.rank_of_truth.map_or("-".into(), |r| r.to_string()),
+        s.wall_s
+    ));
+    crate::output::atomic::write_atomically(&dir.join("case_score.json"), serde_json::to_string_pretty(&s)?.as_bytes())
 }
 
 fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> anyhow::Result<()> {
@@ -197,4 +209,25 @@ fn markdown(bench: &Bench, cases: &[CaseScore], s: &Scores) -> String {
         ));
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::sweep::job::Shard;
+
+    /// N shards take every case exactly once, N-th by N-th, their sizes within one of each other.
+    #[test]
+    fn shards_partition_the_cases() {
+        for count in 1..=7 {
+            let sizes: Vec<usize> = (1..=count)
+                .map(|index| (0..69).filter(|&k| super::in_shard(k, Shard { index, count })).count())
+                .collect();
+            assert_eq!(sizes.iter().sum::<usize>(), 69);
+            assert!(sizes.iter().max().unwrap() - sizes.iter().min().unwrap() <= 1, "{sizes:?}");
+            for k in 0..69 {
+                let owners = (1..=count).filter(|&index| super::in_shard(k, Shard { index, count })).count();
+                assert_eq!(owners, 1, "case {k} of {count} shards");
+            }
+        }
+    }
 }
