@@ -427,8 +427,6 @@ fn resolve_parameters(specs: &[ParameterSpec], problems: &mut Vec<String>) -> Ve
     parameters
 }
 
-/// The objective (and the data kind it needs), the optimiser, the protocol, the evaluation and the
-/// Welch segment.
 /// `[optimiser]`: its kind and sizes.
 fn optimiser_problems(optimiser: &OptimiserSpec, problems: &mut Vec<String>) {
     if !["cmaes", "genetic"].contains(&optimiser.kind.as_str()) {
@@ -470,6 +468,8 @@ pub fn fit_setting_problems(parameters: &[toml::Table], optimiser: &toml::Table)
     problems
 }
 
+/// The objective (and the data kind it needs), the optimiser, the protocol, the evaluation and the
+/// Welch segment.
 fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems: &mut Vec<String>) {
     if !OBJECTIVES.contains(&spec.objective.as_str()) {
         problems.push(format!("objective = \"{}\" is not valid; valid: {}", spec.objective, OBJECTIVES.join(", ")));

@@ -3,7 +3,7 @@
 //! the diagnosis runs, with the truth sealed (a BLAKE3 commitment of the truth and a salt).
 
 use super::effects::{self, OutOfLibrary, Withheld};
-use super::spec::Bench;
+use super::spec::{self, Bench};
 use super::truth::{self, CONDITIONS};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -151,8 +151,8 @@ fn perturb(bench: &Bench, small: bool, rng: &mut ChaCha8Rng) -> Vec<(String, f64
         .iter()
         .filter_map(|p| {
             let name = p.get("name")?.as_str()?.to_string();
-            let reference = p.get("reference")?.as_float()?;
-            let (min, max) = (p.get("min")?.as_float()?, p.get("max")?.as_float()?);
+            let reference = spec::number(p, "reference")?;
+            let (min, max) = (spec::number(p, "min")?, spec::number(p, "max")?);
             let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
             let factor = (sign * (lo + (hi - lo) * rng.random::<f64>())).exp();
             Some((name, (reference * factor).clamp(min, max)))
@@ -259,15 +259,7 @@ fn diagnosis_file(bench: &Bench, case: &Case, subjects: usize) -> anyhow::Result
         conditions.push(Value::Table(t));
     }
     root.insert("conditions".into(), Value::Array(conditions));
-    let parameters: Vec<Value> = s
-        .parameters
-        .iter()
-        .map(|p| {
-            let mut p = p.clone();
-            p.remove("reference");
-            Value::Table(p)
-        })
-        .collect();
+    let parameters: Vec<Value> = spec::fitted_parameters(&s.parameters).into_iter().map(Value::Table).collect();
     root.insert("parameters".into(), Value::Array(parameters));
     root.insert("optimiser".into(), Value::Table(s.optimiser.clone()));
     let mut diagnosis = s.diagnosis.clone();
@@ -352,6 +344,22 @@ mod tests {
         assert!(noisy.iter().all(|c| with.spec.noise_levels.contains(&c.noise)));
         assert_eq!(noisy.iter().filter(|c| c.family == "null").count(), with.spec.noise_levels.len());
         assert!(noisy.iter().filter(|c| c.family == "leave_one_out").all(|c| c.strength == 1.0));
+    }
+
+    /// A reference and bounds written as TOML integers are numbers like any other: the null cases
+    /// move the parameter within ×/÷1.1 of its reference (they were skipped, silently, before).
+    #[test]
+    fn integer_references_are_perturbed_within_the_null_factor() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/gapbench.toml")).unwrap();
+        let ints =
+            text.replacen("min = 10000.0", "min = 10000", 1).replacen("reference = 37000.0", "reference = 37000", 1);
+        let bench = super::super::spec::parse_bench("gapbench.toml", &ints).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..20 {
+            let moved = perturb(&bench, true, &mut rng);
+            let (_, v) = moved.iter().find(|(n, _)| n == "seat.buttock_stiffness_n_per_m").expect("perturbed");
+            assert!((37000.0 / 1.1 - 1e-9..=37000.0 * 1.1 + 1e-9).contains(v), "{v}");
+        }
     }
 
     /// A noise level outside 0.01–3 is refused by its key, with the valid range.

@@ -35,9 +35,9 @@ pub fn run_bench(bench: &Bench, out: &Path, selection: Selection, log: &mut dyn 
     let all = cases::cases(bench);
     let selected: Vec<(usize, &cases::Case)> =
         all.iter().enumerate().filter(|(_, c)| selection.only.is_none_or(|o| c.id.contains(o))).collect();
-    let in_shard = |k: usize| selection.shard.is_none_or(|s| in_shard(k, s));
+    let ours = |k: usize| selection.shard.is_none_or(|s| in_shard(k, s));
     if !selection.score_only {
-        for &(_, case) in selected.iter().filter(|(k, _)| in_shard(*k)) {
+        for &(_, case) in selected.iter().filter(|(k, _)| ours(*k)) {
             if scored_case(out, case).is_none() {
                 run_case(bench, case, &out.join("cases").join(&case.id), log)?;
             }

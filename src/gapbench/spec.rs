@@ -99,10 +99,27 @@ pub struct Bench {
     pub effects: Vec<String>,
 }
 
+/// The number under `key` of a `[[parameters]]` table (TOML writes it as a float or an integer).
+pub(super) fn number(t: &toml::Table, key: &str) -> Option<f64> {
+    t.get(key).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+}
+
+/// The `[[parameters]]` tables as a calibration file takes them: without `reference`, which only the
+/// benchmark reads.
+pub(super) fn fitted_parameters(parameters: &[toml::Table]) -> Vec<toml::Table> {
+    parameters
+        .iter()
+        .map(|p| {
+            let mut p = p.clone();
+            p.remove("reference");
+            p
+        })
+        .collect()
+}
+
 /// Each `[[parameters]]` table's `reference`: a number inside its `min`–`max`, the value the null and
 /// parameter-only cases perturb.
 fn reference_problems(parameters: &[toml::Table]) -> Vec<String> {
-    let number = |t: &toml::Table, k: &str| t.get(k).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)));
     let mut problems = Vec::new();
     for (i, t) in parameters.iter().enumerate() {
         let (min, max) = (number(t, "min"), number(t, "max"));
@@ -186,16 +203,8 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
         problems.push("parameters is empty; give the base parameters the diagnosis fits ([[parameters]])".into());
     }
     problems.extend(reference_problems(&spec.parameters));
-    let without_reference: Vec<toml::Table> = spec
-        .parameters
-        .iter()
-        .map(|p| {
-            let mut p = p.clone();
-            p.remove("reference");
-            p
-        })
-        .collect();
-    problems.extend(crate::calibrate::spec::fit_setting_problems(&without_reference, &spec.optimiser));
+    problems
+        .extend(crate::calibrate::spec::fit_setting_problems(&fitted_parameters(&spec.parameters), &spec.optimiser));
     problems.extend(crate::diagnose::spec::setting_problems(&spec.diagnosis));
     let ansur = crate::population::AnsurDerived::built_in();
     for (i, b) in spec.stature_band.iter().enumerate() {
