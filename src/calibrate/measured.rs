@@ -117,8 +117,12 @@ impl Row<'_> {
             MeasuredKind::TransferFunction => &["x", "y", "z", "roll", "pitch", "yaw"],
         };
         if !axes.contains(&point.axis.as_str()) {
+            let column = match kind {
+                MeasuredKind::DwellPeaks => "head_axis",
+                MeasuredKind::TransferFunction => "output_axis",
+            };
             problems.push(format!(
-                "{}: line {}: axis \"{}\" is not valid; valid: {}",
+                "{}: line {}, column {column}: axis \"{}\" is not valid; valid: {}",
                 self.file,
                 self.line,
                 point.axis,
@@ -216,5 +220,12 @@ mod tests {
         assert!(err.contains("line 3") && err.contains("need a spread > 0"), "{err}");
         let err = Measured::parse("t.csv", "condition_id,gain\n", MeasuredKind::TransferFunction).unwrap_err();
         assert!(err.contains("the header lacks"), "{err}");
+    }
+
+    #[test]
+    fn a_bad_output_axis_names_its_line_and_column() {
+        let text = "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nz_hi,head,accel,q,2,1.1,0.1\n";
+        let err = Measured::parse("t.csv", text, MeasuredKind::TransferFunction).unwrap_err();
+        assert!(err.contains("line 2, column output_axis: axis \"q\" is not valid; valid: x, y, z, roll"), "{err}");
     }
 }
