@@ -187,7 +187,7 @@ fn a_reversed_truncation_is_refused() {
 }
 
 /// Class 5: a finished run whose plots are gone (a kill while they were drawn, or a deletion) gets them
-/// back on `--resume`; a finished run missing a table says how to get it back.
+/// back on `--resume`; a finished run missing a table says how to get it back, to `run` and to `study`.
 #[test]
 fn resume_redoes_missing_plots_and_names_a_missing_table() {
     let dir = tempfile::tempdir().unwrap();
@@ -210,6 +210,11 @@ fn resume_redoes_missing_plots_and_names_a_missing_table() {
     refused(
         &["run", &sweep, "--out", out_s, "--backend", "cpu", "--resume"],
         &["spectra.parquet is not", "without --resume"],
+    );
+    std::fs::remove_file(out.join("metrics.parquet")).unwrap();
+    refused(
+        &["study", "comfort", out_s],
+        &["metrics.parquet: ", "a study reads the tables of a finished `ridesweep run`"],
     );
 }
 

@@ -18,6 +18,15 @@ pub struct RunTables {
     pub spectra: Vec<PathBuf>,
 }
 
+/// A table of a finished run; a missing or unreadable one says what the study needs.
+fn read_run_table(path: &Path) -> anyhow::Result<DataFrame> {
+    read_parquet(path).map_err(|e| {
+        anyhow::anyhow!(
+            "{e}; a study reads the tables of a finished `ridesweep run`: run the sweep again into a new folder"
+        )
+    })
+}
+
 impl RunTables {
     /// Opens the finished run (or merged, or sharded run) in `dir`; `allow_partial` lets a study read
     /// one shard, or the done shards of a run whose others are not, warning through `log`.
@@ -47,8 +56,8 @@ impl RunTables {
             }
             log(&format!("warning: {what}: studying this slice only (--allow-partial)"));
         }
-        let variants = read_parquet(&dir.join("variants.parquet"))?;
-        let metrics = read_parquet(&dir.join("metrics.parquet"))?;
+        let variants = read_run_table(&dir.join("variants.parquet"))?;
+        let metrics = read_run_table(&dir.join("metrics.parquet"))?;
         Self::new(dir, variants, metrics, manifest, vec![dir.join("spectra.parquet")])
     }
 
