@@ -84,7 +84,7 @@ impl Row<'_> {
                     condition_id: self.text("case").to_string(),
                     sensor: "head".into(),
                     quantity: "peak_accel".into(),
-                    axis: self.text("head_axis").to_string(),
+                    axis: self.text(axis_column(kind)).to_string(),
                     freq_hz: self.number("frequency_hz", problems),
                     value,
                     spread: rel * value,
@@ -95,7 +95,7 @@ impl Row<'_> {
                 condition_id: self.text("condition_id").to_string(),
                 sensor: self.text("sensor").to_string(),
                 quantity: self.text("quantity").to_string(),
-                axis: self.text("output_axis").to_string(),
+                axis: self.text(axis_column(kind)).to_string(),
                 freq_hz: self.number("freq_hz", problems),
                 value: self.number("gain", problems),
                 spread: self.number("spread", problems),
@@ -117,18 +117,24 @@ impl Row<'_> {
             MeasuredKind::TransferFunction => &["x", "y", "z", "roll", "pitch", "yaw"],
         };
         if !axes.contains(&point.axis.as_str()) {
-            let column = match kind {
-                MeasuredKind::DwellPeaks => "head_axis",
-                MeasuredKind::TransferFunction => "output_axis",
-            };
             problems.push(format!(
-                "{}: line {}, column {column}: axis \"{}\" is not valid; valid: {}",
+                "{}: line {}, column {}: axis \"{}\" is not valid; valid: {}",
                 self.file,
                 self.line,
+                axis_column(kind),
                 point.axis,
                 axes.join(", ")
             ));
         }
+    }
+}
+
+/// The column that holds a point's axis: the head's measured axis of a dwell-peak table, the output
+/// axis of a transfer-function table.
+fn axis_column(kind: MeasuredKind) -> &'static str {
+    match kind {
+        MeasuredKind::DwellPeaks => "head_axis",
+        MeasuredKind::TransferFunction => "output_axis",
     }
 }
 

@@ -18,13 +18,12 @@ pub struct RunTables {
     pub spectra: Vec<PathBuf>,
 }
 
+/// What a study needs, said after a missing or unreadable manifest or table.
+const NEEDS_A_FINISHED_RUN: &str = "a study reads the tables of a finished `ridesweep run` (its manifest, variants and metrics): give its output folder, or run the sweep again into a new folder";
+
 /// A table of a finished run; a missing or unreadable one says what the study needs.
 fn read_run_table(path: &Path) -> anyhow::Result<DataFrame> {
-    read_parquet(path).map_err(|e| {
-        anyhow::anyhow!(
-            "{e}; a study reads the tables of a finished `ridesweep run`: run the sweep again into a new folder"
-        )
-    })
+    read_parquet(path).map_err(|e| anyhow::anyhow!("{e}; {NEEDS_A_FINISHED_RUN}"))
 }
 
 impl RunTables {
@@ -41,9 +40,8 @@ impl RunTables {
         if !manifest_path.exists() && crate::sweep::shards::states(dir).is_ok() {
             return Self::open_sharded(dir, allow_partial, log);
         }
-        let text = std::fs::read_to_string(&manifest_path).map_err(|e| {
-            anyhow::anyhow!("{}: {e}; give the output folder of a finished `ridesweep run`", manifest_path.display())
-        })?;
+        let text = std::fs::read_to_string(&manifest_path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}; {NEEDS_A_FINISHED_RUN}", manifest_path.display()))?;
         let manifest: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", manifest_path.display()))?;
         crate::sweep::merge::check_merge_current(dir, &manifest)?;
