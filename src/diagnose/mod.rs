@@ -92,6 +92,10 @@ pub struct CandidateScore {
     /// p-values of the χ² tests of the candidate's fit: training (n − k degrees of freedom) and held out.
     pub p_fit_train: f64,
     pub p_fit_heldout: f64,
+    /// Whether the training data support the candidate: its likelihood-ratio p below `lrt_alpha`
+    /// (ΔBIC > 0 for a candidate that adds no parameter). Acceptance needs it, and the ranking puts
+    /// the supported candidates first.
+    pub supported_in_training: bool,
     pub accepted: bool,
     /// Candidates it cannot be told from.
     pub ties: Vec<String>,
@@ -504,9 +508,8 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
     for p in parameters.iter().filter(|p| p.at_bound) {
         notes.push(format!("{} ran to a bound ({} in {}–{})", p.name, p.value, p.min, p.max));
     }
-    let accepted = gain > s.thresholds.min_gain
-        && lo > 0.0
-        && if k == 0 { delta_bic > 0.0 } else { lrt_p < s.thresholds.lrt_alpha };
+    let supported_in_training = supported(k, delta_bic, lrt_p, s.thresholds.lrt_alpha);
+    let accepted = gain > s.thresholds.min_gain && lo > 0.0 && supported_in_training;
     CandidateScore {
         name: candidates.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + "),
         rank: 0,
@@ -524,6 +527,7 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
         per_channel,
         p_fit_train,
         p_fit_heldout,
+        supported_in_training,
         accepted,
         ties: Vec::new(),
         evaluations: fitted.iter().map(|f| f.evaluations).sum(),
@@ -531,8 +535,20 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
     }
 }
 
+/// Whether training data support an effect that adds `added_parameters` parameters: the χ̄²
+/// likelihood-ratio test at `alpha` (Self & Liang 1987, for parameters on the boundary), or ΔBIC > 0
+/// where nothing is added (a feature turned off, which no likelihood-ratio test can score).
+pub fn supported(added_parameters: usize, delta_bic: f64, lrt_p: f64, alpha: f64) -> bool {
+    if added_parameters == 0 { delta_bic > 0.0 } else { lrt_p < alpha }
+}
+
+/// Ranks the candidates: those the training data support first, each group by held-out gain. A
+/// candidate that improves the held-out fit but not the training fit (where the held-out gain is
+/// only a better extrapolation of a wrong structure) then ranks below one that both data sets support.
 fn rank(scores: &mut [CandidateScore]) {
-    scores.sort_by(|a, b| b.heldout_gain_nats.total_cmp(&a.heldout_gain_nats));
+    scores.sort_by(|a, b| {
+        b.supported_in_training.cmp(&a.supported_in_training).then(b.heldout_gain_nats.total_cmp(&a.heldout_gain_nats))
+    });
     for (i, s) in scores.iter_mut().enumerate() {
         s.rank = i + 1;
     }
@@ -679,4 +695,68 @@ pub fn input_axes(plan: &DiagnosisPlan) -> Vec<usize> {
         .iter()
         .map(|c| ConditionInput::of(&c.excitation, plan.calibration.time_step_s).axis)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidate(name: &str, heldout_gain_nats: f64, supported_in_training: bool) -> CandidateScore {
+        let gap = Gap {
+            channel: "all".into(),
+            points: 0,
+            g_base: f64::NAN,
+            g_candidate: f64::NAN,
+            error_ratio: f64::NAN,
+            closure: f64::NAN,
+        };
+        CandidateScore {
+            name: name.into(),
+            rank: 0,
+            evaluation: "linearised".into(),
+            heldout_gain_nats,
+            heldout_gain_ci: [heldout_gain_nats; 2],
+            delta_bic: 0.0,
+            lrt_statistic: 0.0,
+            lrt_p: 1.0,
+            added_parameters: 1,
+            parameters: Vec::new(),
+            overall: gap,
+            closure_ci: [f64::NAN; 2],
+            error_ratio_ci: [f64::NAN; 2],
+            per_channel: Vec::new(),
+            p_fit_train: 0.0,
+            p_fit_heldout: 0.0,
+            supported_in_training,
+            accepted: false,
+            ties: Vec::new(),
+            evaluations: 0,
+            notes: Vec::new(),
+        }
+    }
+
+    /// Seed 2026's case 036 in miniature: the effect the training data support ranks above one with
+    /// a larger held-out gain that the training fit does not support.
+    #[test]
+    fn candidates_the_training_data_support_rank_above_those_they_do_not() {
+        let mut scores = vec![
+            candidate("pelvis_mobility", 50.0, false),
+            candidate("viscera", 20.0, true),
+            candidate("spine_compression", 30.0, true),
+            candidate("foam", -5.0, false),
+        ];
+        rank(&mut scores);
+        let order: Vec<(&str, usize)> = scores.iter().map(|s| (s.name.as_str(), s.rank)).collect();
+        assert_eq!(order, [("spine_compression", 1), ("viscera", 2), ("pelvis_mobility", 3), ("foam", 4)]);
+    }
+
+    /// Support is the likelihood-ratio test where the effect adds parameters, and ΔBIC where it adds
+    /// none (a feature turned off).
+    #[test]
+    fn support_is_the_likelihood_ratio_test_or_bic_where_no_parameter_is_added() {
+        assert!(supported(1, -3.0, 0.01, 0.05));
+        assert!(!supported(1, 3.0, 0.2, 0.05));
+        assert!(supported(0, 0.5, 1.0, 0.05));
+        assert!(!supported(0, -0.5, 0.0, 0.05));
+    }
 }

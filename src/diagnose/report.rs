@@ -141,6 +141,7 @@ fn write_candidates(path: &Path, d: &Diagnosis) -> anyhow::Result<()> {
             ("closure", x(&|s| s.overall.closure)),
             ("closure_lo", x(&|s| s.closure_ci[0])),
             ("closure_hi", x(&|s| s.closure_ci[1])),
+            ("supported_in_training", ColumnData::Str(c.iter().map(|s| s.supported_in_training.to_string()).collect())),
             ("accepted", ColumnData::Str(c.iter().map(|s| s.accepted.to_string()).collect())),
             (
                 "at_bound",
@@ -274,10 +275,10 @@ fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature
     for c in &d.conditions {
         md.push_str(&format!("| {} | {:?} | {} |\n", c.condition_id, c.evaluation, c.reason));
     }
-    md.push_str("\n## Candidates (ranked by held-out log-likelihood gain)\n\n| rank | candidate | evaluation | held-out gain (nats, 95 %) | ΔBIC | LRT p | G₀/G₁ | closure (95 %) | accepted | notes |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n## Candidates (those the training data support first, each group ranked by held-out log-likelihood gain)\n\n| rank | candidate | evaluation | held-out gain (nats, 95 %) | ΔBIC | LRT p | supported in training | G₀/G₁ | closure (95 %) | accepted | notes |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for s in &d.candidates {
         md.push_str(&format!(
-            "| {} | {} | {} | {:.1} ({:.1}–{:.1}) | {:.1} | {:.2e} | {:.2} | {:.2} ({:.2}–{:.2}) | {} | {} |\n",
+            "| {} | {} | {} | {:.1} ({:.1}–{:.1}) | {:.1} | {:.2e} | {} | {:.2} | {:.2} ({:.2}–{:.2}) | {} | {} |\n",
             s.rank,
             s.name,
             s.evaluation,
@@ -286,6 +287,7 @@ fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature
             s.heldout_gain_ci[1],
             s.delta_bic,
             s.lrt_p,
+            if s.supported_in_training { "yes" } else { "" },
             s.overall.error_ratio,
             s.overall.closure,
             s.closure_ci[0],
