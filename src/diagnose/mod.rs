@@ -538,7 +538,7 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
 /// Whether training data support an effect that adds `added_parameters` parameters: the χ̄²
 /// likelihood-ratio test at `alpha` (Self & Liang 1987, for parameters on the boundary), or ΔBIC > 0
 /// where nothing is added (a feature turned off, which no likelihood-ratio test can score).
-pub fn supported(added_parameters: usize, delta_bic: f64, lrt_p: f64, alpha: f64) -> bool {
+fn supported(added_parameters: usize, delta_bic: f64, lrt_p: f64, alpha: f64) -> bool {
     if added_parameters == 0 { delta_bic > 0.0 } else { lrt_p < alpha }
 }
 

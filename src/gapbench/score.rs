@@ -54,8 +54,7 @@ pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
         d.candidates.iter().filter(|c| !c.name.contains(" + ")).collect();
     let rank = (truth.len() == 1).then(|| singles.iter().position(|c| c.name == truth[0]).map(|i| i + 1)).flatten();
     let oracle = (truth.len() == 1).then(|| singles.iter().find(|c| c.name == truth[0])).flatten();
-    let alpha = d.thresholds.lrt_alpha;
-    let detectable = oracle.map(|o| crate::diagnose::supported(o.added_parameters, o.delta_bic, o.lrt_p, alpha));
+    let detectable = oracle.map(|o| o.supported_in_training);
     let (mut covered, mut coverable) = (0, 0);
     if let Some(o) = oracle {
         for (name, v) in case.truth.withheld.iter().flat_map(|w| &w.parameters) {
