@@ -165,14 +165,25 @@ pub fn truth_names(case: &Case) -> Vec<String> {
     case.truth.withheld.iter().map(|w| w.candidate.clone()).collect()
 }
 
+/// What measuring a case gave.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Measurement {
+    /// The diagnosis file to run (beside `measured.csv` and the sealed truth).
+    Measured(std::path::PathBuf),
+    /// Under `condition`, only `stable` of the `subjects` ran stably, fewer than the two a mean and a
+    /// between-subject spread need (`instability`: the first subject's, as the solver gave it): the
+    /// case cannot be measured, and is recorded as `not_measured`.
+    Unstable { condition: &'static str, stable: usize, subjects: usize, instability: String },
+}
+
+/// The fewest subjects that must run stably under every condition for a case to be measured (a
+/// mean and a spread).
+pub const MIN_STABLE_SUBJECTS: usize = 2;
+
 /// Writes the case's measured data and diagnosis file into `dir` and the sealed commitment of its
-/// truth; returns the diagnosis file's path and the number of subjects per condition.
-pub fn write_case(
-    bench: &Bench,
-    case: &Case,
-    dir: &Path,
-    log: &mut dyn FnMut(&str),
-) -> anyhow::Result<std::path::PathBuf> {
+/// truth; returns the diagnosis file's path, or the condition under which too few subjects ran
+/// stably (then nothing is sealed and no diagnosis file is written).
+pub fn write_case(bench: &Bench, case: &Case, dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<Measurement> {
     std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
     let s = &bench.spec;
     let subjects = crate::population::load_population(
@@ -193,7 +204,7 @@ pub fn write_case(
     }
     let mut fewest = usize::MAX;
     for (i, c) in CONDITIONS.iter().enumerate() {
-        let (rows, used) = truth::measure(
+        let measured = truth::measure(
             c,
             &subjects,
             &features,
@@ -206,11 +217,13 @@ pub fn write_case(
                 noise: case.noise,
             },
         );
-        if used < 2 {
-            anyhow::bail!("{}: only {used} of {} subjects ran stably under {}", case.id, subjects.len(), c.id);
+        let used = measured.used;
+        if used < MIN_STABLE_SUBJECTS {
+            let instability = measured.first_instability.unwrap_or_else(|| "non-finite estimates".into());
+            return Ok(Measurement::Unstable { condition: c.id, stable: used, subjects: subjects.len(), instability });
         }
         fewest = fewest.min(used);
-        for r in rows {
+        for r in measured.rows {
             csv.push_str(&format!(
                 "{},{},{},{},{},{:.8e},{:.8e}\n",
                 c.id,
@@ -228,7 +241,7 @@ pub fn write_case(
     seal(case, dir)?;
     let path = dir.join("diag.toml");
     crate::output::atomic::write_atomically(&path, diagnosis_file(bench, case, fewest)?.as_bytes())?;
-    Ok(path)
+    Ok(Measurement::Measured(path))
 }
 
 /// The case's diagnosis file: the conditions (with the base model's features), the bench's

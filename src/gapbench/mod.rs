@@ -63,7 +63,25 @@ fn scored_case(out: &Path, case: &cases::Case) -> Option<CaseScore> {
 /// Measures the case into `dir`, diagnoses it with its truth sealed, then unseals and scores it
 /// (`case_score.json`).
 fn run_case(bench: &Bench, case: &cases::Case, dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow::Result<()> {
-    let path = cases::write_case(bench, case, dir, log)?;
+    let started = Instant::now();
+    let path = match cases::write_case(bench, case, dir, log)? {
+        cases::Measurement::Measured(path) => path,
+        cases::Measurement::Unstable { condition, stable, subjects, instability } => {
+            let reason = format!(
+                "its truth ran stably for only {stable} of {subjects} subjects under {condition} (a mean and a spread need {}); {instability}",
+                cases::MIN_STABLE_SUBJECTS
+            );
+            let s = score::not_measured(case, reason, started.elapsed().as_secs_f64());
+            log(&format!(
+                "{} ({}, {}): not measured: {}",
+                s.case,
+                s.family,
+                s.truth,
+                s.not_measured.as_deref().unwrap_or("")
+            ));
+            return write_case_score(dir, &s);
+        }
+    };
     let text = std::fs::read_to_string(&path)?;
     let plan = crate::diagnose::spec::parse_diagnosis(&path.display().to_string(), &text)?;
     let d =
@@ -83,7 +101,11 @@ fn run_case(bench: &Bench, case: &cases::Case, dir: &Path, log: &mut dyn FnMut(&
         s.rank_of_truth.map_or("-".into(), |r| r.to_string()),
         s.wall_s
     ));
-    crate::output::atomic::write_atomically(&dir.join("case_score.json"), serde_json::to_string_pretty(&s)?.as_bytes())
+    write_case_score(dir, &s)
+}
+
+fn write_case_score(dir: &Path, s: &CaseScore) -> anyhow::Result<()> {
+    crate::output::atomic::write_atomically(&dir.join("case_score.json"), serde_json::to_string_pretty(s)?.as_bytes())
 }
 
 fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> anyhow::Result<()> {
@@ -183,9 +205,13 @@ fn markdown(bench: &Bench, cases: &[CaseScore], s: &Scores) -> String {
             p.median_closure
         ));
     }
-    if !s.not_detectable_in_training.is_empty() {
-        md.push_str("\nNot detectable in training (scored apart):\n\n");
-        for c in &s.not_detectable_in_training {
+    let apart = [
+        ("Not detectable in training (scored apart)", &s.not_detectable_in_training),
+        ("Not measured (in no score)", &s.not_measured),
+    ];
+    for (title, list) in apart.into_iter().filter(|(_, l)| !l.is_empty()) {
+        md.push_str(&format!("\n{title}:\n\n"));
+        for c in list {
             md.push_str(&format!("- {c}\n"));
         }
     }

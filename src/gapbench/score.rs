@@ -39,7 +39,14 @@ pub struct CaseScore {
     #[serde(deserialize_with = "f64_or_nan")]
     pub wall_s: f64,
     pub evaluations: usize,
+    /// Why the case could not be measured (its verdict is then `not_measured`, and it is left out of
+    /// every score); absent for a measured case.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub not_measured: Option<String>,
 }
+
+/// The verdict of a case whose truth could not be measured.
+pub const NOT_MEASURED: &str = "not_measured";
 
 /// A number written as JSON `null` where it was NaN.
 fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
@@ -70,20 +77,6 @@ pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
     let closure =
         d.candidates.iter().find(|c| c.name == named).or(d.candidates.first()).map_or(f64::NAN, |c| c.overall.closure);
     CaseScore {
-        case: case.id.clone(),
-        family: case.family.clone(),
-        holdout: case.holdout.clone(),
-        strength: case.strength,
-        noise: case.noise,
-        truth: if truth.is_empty() {
-            case.truth.outside.as_ref().map_or_else(
-                || "none".into(),
-                |o| serde_json::to_value(o).ok().and_then(|v| v["kind"].as_str().map(String::from)).unwrap_or_default(),
-            )
-        } else {
-            truth.join(" + ")
-        },
-        truth_parameters_json: serde_json::to_string(&case.truth).unwrap_or_default(),
         verdict: d.verdict.clone(),
         named,
         top: singles.iter().take(3).map(|c| c.name.clone()).collect(),
@@ -95,7 +88,52 @@ pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
         coverable,
         wall_s: d.cost.wall_s,
         evaluations: d.cost.model_evaluations,
+        ..undiagnosed(case)
     }
+}
+
+/// The record of a case whose truth could not be measured (`reason`), after `wall_s` of trying:
+/// its truth revealed, since no diagnosis will read the data.
+pub fn not_measured(case: &Case, reason: String, wall_s: f64) -> CaseScore {
+    CaseScore { verdict: NOT_MEASURED.into(), wall_s, not_measured: Some(reason), ..undiagnosed(case) }
+}
+
+/// What a case's score has before any diagnosis: the case and its truth, revealed, and no verdict.
+fn undiagnosed(case: &Case) -> CaseScore {
+    CaseScore {
+        case: case.id.clone(),
+        family: case.family.clone(),
+        holdout: case.holdout.clone(),
+        strength: case.strength,
+        noise: case.noise,
+        truth: truth_label(case),
+        truth_parameters_json: serde_json::to_string(&case.truth).unwrap_or_default(),
+        verdict: String::new(),
+        named: String::new(),
+        top: vec![],
+        rank_of_truth: None,
+        detectable: None,
+        closure: f64::NAN,
+        oracle_closure: f64::NAN,
+        covered: 0,
+        coverable: 0,
+        wall_s: f64::NAN,
+        evaluations: 0,
+        not_measured: None,
+    }
+}
+
+/// The truth's name: its withheld candidates joined by " + ", the kind of its out-of-library
+/// effect, or `none`.
+fn truth_label(case: &Case) -> String {
+    let truth = truth_names(case);
+    if !truth.is_empty() {
+        return truth.join(" + ");
+    }
+    case.truth.outside.as_ref().map_or_else(
+        || "none".into(),
+        |o| serde_json::to_value(o).ok().and_then(|v| v["kind"].as_str().map(String::from)).unwrap_or_default(),
+    )
 }
 
 /// A proportion with its Wilson interval.
@@ -129,6 +167,9 @@ pub struct Scores {
     pub cases: usize,
     /// The cases the benchmark (or its `--only` selection) has.
     pub benchmark_cases: usize,
+    /// The recorded cases whose truth could not be measured, each with its reason; they count in
+    /// `cases` and in no score.
+    pub not_measured: Vec<String>,
     pub detectable_cases: usize,
     pub not_detectable_in_training: Vec<String>,
     pub top1: Rate,
@@ -173,7 +214,9 @@ fn single_effect(c: &CaseScore) -> bool {
 }
 
 /// The scores over the scored `cases` of a benchmark with `benchmark_cases` in all.
-pub fn scores(cases: &[CaseScore], benchmark_cases: usize, total_wall_s: f64) -> Scores {
+pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64) -> Scores {
+    let cases: Vec<CaseScore> = recorded.iter().filter(|c| c.not_measured.is_none()).cloned().collect();
+    let cases = cases.as_slice();
     let singles: Vec<&CaseScore> = cases.iter().filter(|c| single_effect(c)).collect();
     let detectable: Vec<&CaseScore> = singles.iter().copied().filter(|c| c.detectable == Some(true)).collect();
     let hits = |k: usize| detectable.iter().filter(|c| c.rank_of_truth.is_some_and(|r| r <= k)).count();
@@ -207,8 +250,12 @@ pub fn scores(cases: &[CaseScore], benchmark_cases: usize, total_wall_s: f64) ->
         singles.iter().copied().filter(|c| c.strength == 1.0 && c.family == "leave_one_out").collect();
     let power_noise = power_points(&at_full, |c| (1.0, c.noise));
     Scores {
-        cases: cases.len(),
+        cases: recorded.len(),
         benchmark_cases,
+        not_measured: recorded
+            .iter()
+            .filter_map(|c| c.not_measured.as_ref().map(|r| format!("{} ({}, {}): {r}", c.case, c.family, c.truth)))
+            .collect(),
         detectable_cases: detectable.len(),
         not_detectable_in_training: singles
             .iter()
@@ -280,8 +327,16 @@ pub fn headline(s: &Scores) -> Vec<String> {
     } else {
         String::new()
     };
+    let unmeasured = if s.not_measured.is_empty() {
+        String::new()
+    } else {
+        format!(" ({} not measured, in no score: {})", s.not_measured.len(), s.not_measured.join("; "))
+    };
     vec![
-        format!("{} cases{partial}, {} with the withheld effect detectable in training", s.cases, s.detectable_cases),
+        format!(
+            "{} cases{partial}{unmeasured}, {} with the withheld effect detectable in training",
+            s.cases, s.detectable_cases
+        ),
         format!("top-1 {}; top-3 {}; MRR {:.2}", r(&s.top1), r(&s.top3), s.mean_reciprocal_rank),
         format!("false positives on null and parameter-only cases: {}", r(&s.false_positive_rate)),
         format!("open-set rejection on out-of-library cases: {}", r(&s.open_set_rejection)),
@@ -302,4 +357,62 @@ pub fn headline(s: &Scores) -> Vec<String> {
             s.median_wall_s, s.median_evaluations, s.diagnosis_wall_s, s.total_wall_s
         ),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gapbench::cases::Truth;
+    use crate::gapbench::effects::Withheld;
+
+    fn case(id: &str, family: &str, withheld: &[&str]) -> Case {
+        let withheld = withheld
+            .iter()
+            .map(|f| Withheld { candidate: f.to_string(), feature: f.to_string(), parameters: vec![] })
+            .collect();
+        Case {
+            id: id.into(),
+            family: family.into(),
+            strength: 1.0,
+            holdout: "axis".into(),
+            seed: 1,
+            truth: Truth { withheld, outside: None, perturbed: vec![] },
+            noise: 0.0,
+        }
+    }
+
+    /// A case whose truth could not be measured counts among the recorded cases, is listed with its
+    /// reason, and enters no score: here an unmeasured pair and an unmeasured null case beside a
+    /// null case with a false positive give no pair cases and a false-positive rate of 1/1.
+    #[test]
+    fn a_case_that_could_not_be_measured_is_listed_and_in_no_score() {
+        let unmeasured_pair =
+            not_measured(&case("case-021", "pairs", &["reflex_delay", "muscle_tension"]), "unstable".into(), 90.0);
+        let unmeasured_null = not_measured(&case("case-000", "null", &[]), "unstable".into(), 80.0);
+        let false_positive = CaseScore {
+            verdict: "explained".into(),
+            named: "seat_shear".into(),
+            wall_s: 400.0,
+            evaluations: 1000,
+            not_measured: None,
+            ..not_measured(&case("case-001", "null", &[]), String::new(), 0.0)
+        };
+        let s = scores(&[unmeasured_pair, unmeasured_null, false_positive], 69, 1.0);
+        assert_eq!(s.cases, 3);
+        assert_eq!(s.not_measured.len(), 2);
+        assert!(s.not_measured[0].starts_with("case-021 (pairs, reflex_delay + muscle_tension): unstable"));
+        assert_eq!(s.pair_cases, 0);
+        assert_eq!((s.false_positive_rate.successes, s.false_positive_rate.n), (1, 1));
+        assert_eq!(s.median_wall_s, 400.0);
+        assert!(headline(&s)[0].contains("2 not measured, in no score"), "{}", headline(&s)[0]);
+    }
+
+    /// A case score written before the field existed reads back as measured.
+    #[test]
+    fn a_case_score_without_the_field_reads_as_measured() {
+        let mut v = serde_json::to_value(not_measured(&case("case-002", "null", &[]), "x".into(), 1.0)).unwrap();
+        v.as_object_mut().unwrap().remove("not_measured");
+        let back: CaseScore = serde_json::from_value(v).unwrap();
+        assert!(back.not_measured.is_none());
+    }
 }

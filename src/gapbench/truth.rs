@@ -189,6 +189,16 @@ fn with_sensor_noise(mut output: Vec<f64>, level: f64, seed: u64) -> Vec<f64> {
     output
 }
 
+/// One condition's measurement over the subjects.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    pub rows: Vec<Row>,
+    /// How many subjects contributed (ran stably, with finite estimates).
+    pub used: usize,
+    /// The first subject's instability, where one ran unstably: its time and the solver's reason.
+    pub first_instability: Option<String>,
+}
+
 /// The measured rows of one condition and how many subjects contributed.
 pub fn measure(
     c: &ConditionDef,
@@ -197,43 +207,93 @@ pub fn measure(
     assignments: &[(String, f64)],
     outside: Option<&OutOfLibrary>,
     record: &Record,
-) -> (Vec<Row>, usize) {
-    let Record { record_s, segment_s, seed, noise } = *record;
+) -> Measured {
     let variants = occupants(subjects, features, assignments, c.posture);
+    let mut estimates = subject_estimates(c, &variants, 0, outside, record, TIME_STEP_S);
+    for (subject, estimate) in estimates.iter_mut().enumerate() {
+        if estimate.is_err()
+            && let Some(h) = finer_step_s(&variants[subject])
+        {
+            *estimate = subject_estimates(c, &variants[subject..=subject], subject, outside, record, h).remove(0);
+        }
+    }
+    let freqs = frequencies(record.segment_s);
+    let wanted = measured_channels(c.axis);
+    let stable: Vec<&Vec<f64>> = estimates.iter().filter_map(|e| e.as_ref().ok()).collect();
+    let mut rows = Vec::new();
+    for (k, (sensor, quantity, axis)) in wanted.iter().enumerate() {
+        for (j, f) in freqs.iter().enumerate() {
+            let v: Vec<f64> = stable.iter().map(|row| row[k * freqs.len() + j]).collect();
+            let n = v.len().max(1) as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+            rows.push(Row { sensor, quantity, axis, freq_hz: *f, mean, sd });
+        }
+    }
+    let first_instability = estimates.iter().find_map(|e| e.as_ref().err().cloned());
+    Measured { rows, used: stable.len(), first_instability }
+}
+
+/// The finer step a subject whose run went unstable at [`TIME_STEP_S`] runs again at, where the
+/// step was the cause: its RK4 stability limit (`LinearModel::stability_limit_s`, the same bound a
+/// sweep refuses a step by) lies below [`TIME_STEP_S`] and at or above an eighth of it; the step is
+/// then the largest halving of [`TIME_STEP_S`] within the limit. `None` where the limit allows the
+/// step (the truth itself is unstable) or is below an eighth of it.
+fn finer_step_s((model, state): &(crate::model::Model, crate::solver::State<f64>)) -> Option<f64> {
+    let (limit_s, _) = crate::solver::linear::linearise(model, state).stability_limit_s();
+    (limit_s < TIME_STEP_S).then(|| (1..=3).map(|k| TIME_STEP_S / f64::from(1 << k)).find(|h| *h <= limit_s)).flatten()
+}
+
+/// Each subject's gains (channel-major, at [`frequencies`]) under condition `c`, run at step `h_s`
+/// and recorded at the same rate as at [`TIME_STEP_S`], or the reason it could not be estimated;
+/// `first` is the first subject's place among the case's (it seeds their sensor noise).
+fn subject_estimates(
+    c: &ConditionDef,
+    variants: &[(crate::model::Model, crate::solver::State<f64>)],
+    first: usize,
+    outside: Option<&OutOfLibrary>,
+    record: &Record,
+    h_s: f64,
+) -> Vec<Result<Vec<f64>, String>> {
+    let Record { record_s, segment_s, seed, noise } = *record;
+    let decimation = DECIMATION * (TIME_STEP_S / h_s).round() as usize;
     let excitation = excitation(c, record_s, seed);
-    let floor = excitation.sample(TIME_STEP_S);
+    let floor = excitation.sample(h_s);
     let mut motion = floor.clone();
     if let Some(OutOfLibrary::FrameResonance { frequency_hz, damping_ratio }) = outside {
         let axis = floor.axes.iter().position(|(a, _)| *a == c.axis).expect("the excited axis");
         motion = SampledMotion {
-            axes: vec![(c.axis, frame_motion(&floor.axes[axis].1, TIME_STEP_S, *frequency_hz, *damping_ratio))],
+            axes: vec![(c.axis, frame_motion(&floor.axes[axis].1, h_s, *frequency_hz, *damping_ratio))],
             ..floor.clone()
         };
     }
     let g = variants.first().map_or(9.81, |(m, _)| m.gravity_mps2);
-    let recordings = run_batch(&variants, &motion.base_motion(g), TIME_STEP_S, DECIMATION, Precision::F64);
-    let fs = 1.0 / (TIME_STEP_S * DECIMATION as f64);
-    let (start, end) = (floor.analysis_start / DECIMATION, floor.analysis_end / DECIMATION);
-    let measured_input: Vec<f64> = floor.acceleration(c.axis).iter().step_by(DECIMATION).copied().collect();
+    let recordings = run_batch(variants, &motion.base_motion(g), h_s, decimation, Precision::F64);
+    let fs = 1.0 / (h_s * decimation as f64);
+    let (start, end) = (floor.analysis_start / decimation, floor.analysis_end / decimation);
+    let measured_input: Vec<f64> = floor.acceleration(c.axis).iter().step_by(decimation).copied().collect();
     let freqs = frequencies(segment_s);
     let wanted = measured_channels(c.axis);
-    let mut gains: Vec<Vec<f64>> = vec![Vec::new(); wanted.len() * freqs.len()];
-    let mut used = 0;
-    for (subject, ((model, _), r)) in variants.iter().zip(&recordings).enumerate() {
-        if r.status != VariantStatus::Ok {
+    let mut out = Vec::new();
+    for (i, ((model, _), r)) in variants.iter().zip(&recordings).enumerate() {
+        let subject = first + i;
+        if let VariantStatus::Unstable { time_s, reason } = &r.status {
+            out.push(Err(format!(
+                "subject {} at {time_s:.3} s with a {:.3} ms step: {reason}",
+                subject + 1,
+                h_s * 1e3
+            )));
             continue;
         }
         let end = end.min(r.frames.len());
         let input: Vec<f64> = measured_input[start..end].to_vec();
         let channels = spectrum_channels(model, c.axis);
         let segment = welch_segment_len(segment_s, fs, input.len());
-        let mut ok = true;
         let mut row = Vec::new();
         for (k, (sensor, quantity, axis)) in wanted.iter().enumerate() {
             let Some(ch) =
                 channels.iter().find(|x| x.sensor == *sensor && x.quantity == *quantity && x.output_axis == *axis)
             else {
-                ok = false;
                 break;
             };
             let mut output: Vec<f64> = r.frames[start..end].iter().map(|f| f[ch.channel]).collect();
@@ -249,29 +309,50 @@ pub fn measure(
             let est = transfer_estimate(&input, &output, fs, segment);
             row.extend(freqs.iter().map(|f| gain_at(&est.freqs_hz, &est.h1, *f)));
         }
-        if ok && row.iter().all(|v| v.is_finite()) {
-            used += 1;
-            for (g, v) in gains.iter_mut().zip(row) {
-                g.push(v);
-            }
-        }
+        out.push(if row.len() == wanted.len() * freqs.len() && row.iter().all(|v| v.is_finite()) {
+            Ok(row)
+        } else {
+            Err(format!("subject {}: a channel missing or a non-finite estimate", subject + 1))
+        });
     }
-    let mut rows = Vec::new();
-    for (k, (sensor, quantity, axis)) in wanted.iter().enumerate() {
-        for (j, f) in freqs.iter().enumerate() {
-            let v = &gains[k * freqs.len() + j];
-            let n = v.len().max(1) as f64;
-            let mean = v.iter().sum::<f64>() / n;
-            let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
-            rows.push(Row { sensor, quantity, axis, freq_hz: *f, mean, sd });
-        }
-    }
-    (rows, used)
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Case 021 of the seed-2027 benchmark in miniature: muscle tension (×1.69 stiffness, ×1.26
+    /// damping) with a mobile pelvis (243 N·m/rad) puts the RK4 stability limit below the 1 ms
+    /// step, and the subject runs unstably at it; it runs again at half the step and is measured.
+    /// The reference occupant, whose limit allows 1 ms, is not run again.
+    #[test]
+    fn a_subject_whose_stability_limit_is_below_the_step_runs_again_at_a_finer_step() {
+        let subjects = vec![Subject::ehm_m50()];
+        let features = Features::from_names(&["muscle_tension", "pelvis_mobility"]).unwrap();
+        let assignments: Vec<(String, f64)> = [
+            ("feature.muscle_tension.stiffness_factor", 1.6925647020909005),
+            ("feature.muscle_tension.damping_factor", 1.2571527041561008),
+            ("feature.pelvis_mobility.stiffness_nm_per_rad", 243.19988294907438),
+            ("feature.pelvis_mobility.damping_nms_per_rad", 30.86929991912513),
+        ]
+        .iter()
+        .map(|(n, v)| (n.to_string(), *v))
+        .collect();
+        let x_hi = &CONDITIONS[0];
+        let stiff = occupants(&subjects, &features, &assignments, x_hi.posture);
+        let (limit_s, _) = crate::solver::linear::linearise(&stiff[0].0, &stiff[0].1).stability_limit_s();
+        assert!((0.5 * TIME_STEP_S..TIME_STEP_S).contains(&limit_s), "limit {limit_s} s");
+        assert_eq!(finer_step_s(&stiff[0]), Some(0.5 * TIME_STEP_S));
+        let record = Record { record_s: 6.0, segment_s: 2.0, seed: 1, noise: 0.0 };
+        let at_the_step = subject_estimates(x_hi, &stiff, 0, None, &record, TIME_STEP_S);
+        assert!(at_the_step[0].is_err(), "the subject ran stably at {TIME_STEP_S} s");
+        let measured = measure(x_hi, &subjects, &features, &assignments, None, &record);
+        assert_eq!((measured.used, measured.first_instability), (1, None));
+        assert!(measured.rows.iter().all(|r| r.mean.is_finite() && r.mean > 0.0));
+        let reference = occupants(&subjects, &Features::default(), &[], x_hi.posture);
+        assert_eq!(finer_step_s(&reference[0]), None);
+    }
 
     #[test]
     fn the_frame_resonance_has_the_closed_form_transmissibility_and_the_lowpass_its_gain() {
