@@ -134,6 +134,7 @@ fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> 
             ("parameters_coverable", num(&|c| c.coverable as f64)),
             ("wall_s", num(&|c| c.wall_s)),
             ("evaluations", num(&|c| c.evaluations as f64)),
+            ("not_measured", col(&|c| c.not_measured.clone().unwrap_or_default())),
         ],
     )?;
     power_plots(s, out)?;
