@@ -74,6 +74,24 @@ pub fn starts_of(plan: &CalibrationPlan, base_u: &[f64]) -> [Vec<f64>; 2] {
     [null, default]
 }
 
+/// The point where a candidate's effect vanishes on the base fit `base_u` (unit coordinates): each
+/// candidate parameter with a vanishing value (`candidates::vanishing_value`) inside its range at it,
+/// the others at their defaults. There a candidate that nests the base is the base model (the test
+/// `at_its_vanishing_values_a_candidate_is_the_base_occupant`). It differs from `starts_of`'s null
+/// start for a muscle-tension factor, which that start leaves at its default.
+pub fn vanishing_point(plan: &CalibrationPlan, base_u: &[f64]) -> Vec<f64> {
+    let [_, default] = starts_of(plan, base_u);
+    default
+        .into_iter()
+        .zip(&plan.parameters)
+        .enumerate()
+        .map(|(i, (d, p))| match super::candidates::vanishing_value(&p.name) {
+            Some(v) if i >= base_u.len() && (p.range.min..=p.range.max).contains(&v) => p.range.unit(v),
+            _ => d,
+        })
+        .collect()
+}
+
 /// A feature parameter's default (the value the feature is switched on with).
 fn default_value(c: &crate::calibrate::spec::Condition, name: &str) -> Option<f64> {
     if let Some(dof) = name.strip_prefix("gain.").and_then(|g| g.strip_suffix(".kp")) {
@@ -311,4 +329,39 @@ pub fn linearisation_misfit(plan: &CalibrationPlan, runner: &Runner, u: &[f64]) 
             _ => f64::INFINITY,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    /// The nesting point of every library candidate puts each parameter that has a vanishing value
+    /// at it (a muscle-tension factor at 1, a mass at 0), on the base fit's values; the null start
+    /// keeps a tension factor at its default. (Seed 2027's case 040: the nesting check at the
+    /// default found muscle tension "not nested", and its fit stayed 884 in χ² behind the base.)
+    #[test]
+    fn the_nesting_point_puts_every_vanishing_parameter_at_its_vanishing_value() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = root.join("sweeps/diagnose_seed000.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let plan = crate::diagnose::spec::parse_diagnosis(path.to_str().unwrap(), &text).unwrap();
+        let k = plan.calibration.parameters.len();
+        let base_u: Vec<f64> = (0..k).map(|i| 0.2 + 0.6 * i as f64 / k as f64).collect();
+        let mut checked = Vec::new();
+        for c in &plan.candidates {
+            let cplan = super::candidate_plan(&plan.calibration, &[c]);
+            let point = super::vanishing_point(&cplan, &base_u);
+            assert_eq!(point[..k], base_u[..], "{}: the base parameters", c.name);
+            for (p, u) in cplan.parameters.iter().zip(&point).skip(k) {
+                if let Some(v) = crate::diagnose::candidates::vanishing_value(&p.name) {
+                    assert!((p.range.value(*u) - v).abs() < 1e-12, "{}: {} at {}", c.name, p.name, p.range.value(*u));
+                    checked.push(p.name.clone());
+                }
+            }
+        }
+        let tension = "feature.muscle_tension.stiffness_factor";
+        assert!(checked.iter().any(|n| n == tension), "{checked:?}");
+        let c = plan.candidates.iter().find(|c| c.name == "muscle_tension").unwrap();
+        let cplan = super::candidate_plan(&plan.calibration, &[c]);
+        let [null_start, _] = super::starts_of(&cplan, &base_u);
+        assert!(cplan.parameters[k].range.value(null_start[k]) > 1.0, "the null start keeps the default");
+    }
 }

@@ -299,7 +299,7 @@ fn keep_nested(
         }
         for (i, (cs, fitted)) in scored.iter_mut().enumerate() {
             let mut candidate = fitted[f].clone();
-            let [null, _] = starts_of(&candidate.plan, &base[f].u);
+            let null = fit::vanishing_point(&candidate.plan, &base[f].u);
             let mut at_null = fit::fit_at(&candidate, runner, fold, null);
             // Nested: the candidate with its effect vanishing is the base model (not so for a feature
             // turned off, or an effect with no vanishing value).
