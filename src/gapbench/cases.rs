@@ -170,15 +170,15 @@ pub fn truth_names(case: &Case) -> Vec<String> {
 pub enum Measurement {
     /// The diagnosis file to run (beside `measured.csv` and the sealed truth).
     Measured(std::path::PathBuf),
-    /// Under `condition`, only `stable` of the `subjects` ran stably, fewer than the two a mean and a
-    /// between-subject spread need (`instability`: the first subject's, as the solver gave it): the
-    /// case cannot be measured, and is recorded as `not_measured`.
-    Unstable { condition: &'static str, stable: usize, subjects: usize, instability: String },
+    /// Too few subjects ran stably under a condition for a mean and a between-subject spread: the
+    /// case cannot be measured, and is recorded as `not_measured` with this reason (the condition,
+    /// the count, and the first subject's instability as the solver gave it).
+    Unstable(String),
 }
 
 /// The fewest subjects that must run stably under every condition for a case to be measured (a
 /// mean and a spread).
-pub const MIN_STABLE_SUBJECTS: usize = 2;
+const MIN_STABLE_SUBJECTS: usize = 2;
 
 /// Writes the case's measured data and diagnosis file into `dir` and the sealed commitment of its
 /// truth; returns the diagnosis file's path, or the condition under which too few subjects ran
@@ -220,7 +220,11 @@ pub fn write_case(bench: &Bench, case: &Case, dir: &Path, log: &mut dyn FnMut(&s
         let used = measured.used;
         if used < MIN_STABLE_SUBJECTS {
             let instability = measured.first_instability.unwrap_or_else(|| "non-finite estimates".into());
-            return Ok(Measurement::Unstable { condition: c.id, stable: used, subjects: subjects.len(), instability });
+            return Ok(Measurement::Unstable(format!(
+                "its truth ran stably for only {used} of {} subjects under {} (a mean and a spread need {MIN_STABLE_SUBJECTS}); {instability}",
+                subjects.len(),
+                c.id
+            )));
         }
         fewest = fewest.min(used);
         for r in measured.rows {

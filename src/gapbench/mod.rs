@@ -66,11 +66,7 @@ fn run_case(bench: &Bench, case: &cases::Case, dir: &Path, log: &mut dyn FnMut(&
     let started = Instant::now();
     let path = match cases::write_case(bench, case, dir, log)? {
         cases::Measurement::Measured(path) => path,
-        cases::Measurement::Unstable { condition, stable, subjects, instability } => {
-            let reason = format!(
-                "its truth ran stably for only {stable} of {subjects} subjects under {condition} (a mean and a spread need {}); {instability}",
-                cases::MIN_STABLE_SUBJECTS
-            );
+        cases::Measurement::Unstable(reason) => {
             let s = score::not_measured(case, reason, started.elapsed().as_secs_f64());
             log(&format!(
                 "{} ({}, {}): not measured: {}",

@@ -209,12 +209,23 @@ pub fn measure(
     record: &Record,
 ) -> Measured {
     let variants = occupants(subjects, features, assignments, c.posture);
-    let mut estimates = subject_estimates(c, &variants, 0, outside, record, TIME_STEP_S);
-    for (subject, estimate) in estimates.iter_mut().enumerate() {
+    let places: Vec<usize> = (0..variants.len()).collect();
+    let mut estimates = subject_estimates(c, &variants, &places, outside, record, TIME_STEP_S);
+    // The subjects that failed where the step was the cause, by the finer step each needs: one batch
+    // per step.
+    let mut reruns: std::collections::BTreeMap<u64, Vec<usize>> = Default::default();
+    for (subject, estimate) in estimates.iter().enumerate() {
         if estimate.is_err()
             && let Some(h) = finer_step_s(&variants[subject])
         {
-            *estimate = subject_estimates(c, &variants[subject..=subject], subject, outside, record, h).remove(0);
+            reruns.entry(h.to_bits()).or_default().push(subject);
+        }
+    }
+    for (h, again) in reruns {
+        let group: Vec<_> = again.iter().map(|&i| variants[i].clone()).collect();
+        let rerun = subject_estimates(c, &group, &again, outside, record, f64::from_bits(h));
+        for (i, e) in again.into_iter().zip(rerun) {
+            estimates[i] = e;
         }
     }
     let freqs = frequencies(record.segment_s);
@@ -246,11 +257,11 @@ fn finer_step_s((model, state): &(crate::model::Model, crate::solver::State<f64>
 
 /// Each subject's gains (channel-major, at [`frequencies`]) under condition `c`, run at step `h_s`
 /// and recorded at the same rate as at [`TIME_STEP_S`], or the reason it could not be estimated;
-/// `first` is the first subject's place among the case's (it seeds their sensor noise).
+/// `places` are the subjects' places among the case's (they seed their sensor noise).
 fn subject_estimates(
     c: &ConditionDef,
     variants: &[(crate::model::Model, crate::solver::State<f64>)],
-    first: usize,
+    places: &[usize],
     outside: Option<&OutOfLibrary>,
     record: &Record,
     h_s: f64,
@@ -275,8 +286,7 @@ fn subject_estimates(
     let freqs = frequencies(segment_s);
     let wanted = measured_channels(c.axis);
     let mut out = Vec::new();
-    for (i, ((model, _), r)) in variants.iter().zip(&recordings).enumerate() {
-        let subject = first + i;
+    for (&subject, ((model, _), r)) in places.iter().zip(variants.iter().zip(&recordings)) {
         if let VariantStatus::Unstable { time_s, reason } = &r.status {
             out.push(Err(format!(
                 "subject {} at {time_s:.3} s with a {:.3} ms step: {reason}",
@@ -345,7 +355,7 @@ mod tests {
         assert!((0.5 * TIME_STEP_S..TIME_STEP_S).contains(&limit_s), "limit {limit_s} s");
         assert_eq!(finer_step_s(&stiff[0]), Some(0.5 * TIME_STEP_S));
         let record = Record { record_s: 6.0, segment_s: 2.0, seed: 1, noise: 0.0 };
-        let at_the_step = subject_estimates(x_hi, &stiff, 0, None, &record, TIME_STEP_S);
+        let at_the_step = subject_estimates(x_hi, &stiff, &[0], None, &record, TIME_STEP_S);
         assert!(at_the_step[0].is_err(), "the subject ran stably at {TIME_STEP_S} s");
         let measured = measure(x_hi, &subjects, &features, &assignments, None, &record);
         assert_eq!((measured.used, measured.first_instability), (1, None));
