@@ -58,7 +58,7 @@ impl Problem {
 pub type Score = fn(&CalibrationPlan, &ConditionInput, &[&Point], &Result<Simulated, String>) -> f64;
 
 /// How one condition's candidates are evaluated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Evaluation {
     /// |H(f)| of the linearised model.

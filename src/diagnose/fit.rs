@@ -229,11 +229,16 @@ pub fn refit_base_from(
 /// on corrected conditions its training χ² is then the time-domain solver's, the objective every fit
 /// ends on, so that it compares with any fit's.
 pub fn fit_at(fit: &ModelFit, runner: &Runner, fold: &Fold, u: Vec<f64>) -> ModelFit {
-    let (mut fitter, problem) = fitter_of(&fit.plan, runner, fold, &fit.evaluation);
-    if fit.evaluation.contains(&Evaluation::Corrected) {
+    model_at(&fit.plan, &fit.evaluation, runner, fold, u)
+}
+
+/// `plan` at `u` with `modes` per condition, the corrections refreshed at `u` (as [`fit_at`]).
+pub fn model_at(plan: &CalibrationPlan, modes: &[Evaluation], runner: &Runner, fold: &Fold, u: Vec<f64>) -> ModelFit {
+    let (mut fitter, problem) = fitter_of(plan, runner, fold, modes);
+    if modes.contains(&Evaluation::Corrected) {
         refresh_corrections(&mut fitter, &problem, &u);
     }
-    model_fit_at(fitter, &fit.plan, fold, &problem, u)
+    model_fit_at(fitter, plan, fold, &problem, u)
 }
 
 /// A candidate's fit `old` redone from the base fit `base` (refitted since, or an optimum the

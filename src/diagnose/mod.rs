@@ -19,6 +19,7 @@
 pub mod candidates;
 pub mod fit;
 pub mod gapmap;
+pub mod oracle;
 pub mod report;
 pub mod separate;
 pub mod spec;

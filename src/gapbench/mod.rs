@@ -8,6 +8,7 @@ pub mod effects;
 pub mod score;
 pub mod spec;
 pub mod truth;
+pub mod truth_start;
 
 use score::{CaseScore, Scores};
 use spec::Bench;
@@ -43,7 +44,15 @@ pub fn run_bench(bench: &Bench, out: &Path, selection: Selection, log: &mut dyn 
             }
         }
     }
-    let scored: Vec<CaseScore> = selected.iter().filter_map(|(_, c)| scored_case(out, c)).collect();
+    let mut scored: Vec<CaseScore> = Vec::new();
+    for &(k, case) in &selected {
+        let Some(mut s) = scored_case(out, case) else { continue };
+        // A case diagnosed by this run, or any scored case where only scoring: the truth-started label.
+        if selection.score_only || ours(k) {
+            truth_start::label(&mut s, &out.join("cases").join(&case.id), log)?;
+        }
+        scored.push(s);
+    }
     let scores = score::scores(&scored, selected.len(), started.elapsed().as_secs_f64());
     write_outputs(bench, &scored, &scores, out)?;
     Ok(scores)
@@ -84,7 +93,7 @@ fn run_case(bench: &Bench, case: &cases::Case, dir: &Path, log: &mut dyn FnMut(&
         crate::diagnose::diagnose(&plan, &dir.join("diagnosis"), crate::solver::backend::Backend::Cpu, &mut |_| {})?;
     let truth = cases::unseal(dir)?;
     let case = cases::Case { truth, ..case.clone() };
-    let s = score::score_case(&case, &d);
+    let mut s = score::score_case(&case, &d);
     log(&format!(
         "{} ({}, {}, strength {}, {} held out): verdict {}{}, truth ranked {}, {:.0} s",
         s.case,
@@ -97,10 +106,11 @@ fn run_case(bench: &Bench, case: &cases::Case, dir: &Path, log: &mut dyn FnMut(&
         s.rank_of_truth.map_or("-".into(), |r| r.to_string()),
         s.wall_s
     ));
-    write_case_score(dir, &s)
+    write_case_score(dir, &s)?;
+    truth_start::label(&mut s, dir, log)
 }
 
-fn write_case_score(dir: &Path, s: &CaseScore) -> anyhow::Result<()> {
+pub(crate) fn write_case_score(dir: &Path, s: &CaseScore) -> anyhow::Result<()> {
     crate::output::atomic::write_atomically(&dir.join("case_score.json"), serde_json::to_string_pretty(s)?.as_bytes())
 }
 
@@ -124,6 +134,7 @@ fn write_outputs(bench: &Bench, cases: &[CaseScore], s: &Scores, out: &Path) -> 
             ("top3", col(&|c| c.top.join(" "))),
             ("rank_of_truth", ColumnData::OptF64(cases.iter().map(|c| c.rank_of_truth.map(|r| r as f64)).collect())),
             ("detectable", col(&|c| c.detectable.map_or("n/a".into(), |d| d.to_string()))),
+            ("detectable_from_truth", col(&|c| c.detectable_from_truth.map_or("n/a".into(), |d| d.to_string()))),
             ("closure", num(&|c| c.closure)),
             ("oracle_closure", num(&|c| c.oracle_closure)),
             ("parameters_covered", num(&|c| c.covered as f64)),
@@ -204,6 +215,10 @@ fn markdown(bench: &Bench, cases: &[CaseScore], s: &Scores) -> String {
     }
     let apart = [
         ("Not detectable in training (scored apart)", &s.not_detectable_in_training),
+        (
+            "Detectable only from the truth's parameters (the diagnosis's own refit stopped short; scored)",
+            &s.detectable_only_from_truth,
+        ),
         ("Not measured (in no score)", &s.not_measured),
     ];
     for (title, list) in apart.into_iter().filter(|(_, l)| !l.is_empty()) {

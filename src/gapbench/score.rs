@@ -28,8 +28,13 @@ pub struct CaseScore {
     pub top: Vec<String>,
     /// Rank of the withheld effect among the single candidates (single-effect cases).
     pub rank_of_truth: Option<usize>,
-    /// Whether the truth effect, refitted, improves the training fit significantly.
+    /// Whether the truth effect, refitted in the diagnosis, improves the training fit significantly.
     pub detectable: Option<bool>,
+    /// Where that refit found it not significant: whether the truth effect fitted from its true
+    /// parameters does (`truth_start`; `None` where not checked). An effect either fit shows is
+    /// detectable in training, so that an optimiser stall in the diagnosis's refit is scored as a miss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detectable_from_truth: Option<bool>,
     #[serde(deserialize_with = "f64_or_nan")]
     pub closure: f64,
     #[serde(deserialize_with = "f64_or_nan")]
@@ -113,6 +118,7 @@ fn undiagnosed(case: &Case) -> CaseScore {
         top: vec![],
         rank_of_truth: None,
         detectable: None,
+        detectable_from_truth: None,
         closure: f64::NAN,
         oracle_closure: f64::NAN,
         covered: 0,
@@ -172,6 +178,9 @@ pub struct Scores {
     pub not_measured: Vec<String>,
     pub detectable_cases: usize,
     pub not_detectable_in_training: Vec<String>,
+    /// Detectable cases whose effect only the fit from its true parameters showed: the diagnosis's
+    /// own refit stopped short of it.
+    pub detectable_only_from_truth: Vec<String>,
     pub top1: Rate,
     pub top3: Rate,
     pub mean_reciprocal_rank: f64,
@@ -209,6 +218,17 @@ pub struct PowerPoint {
     pub median_closure: f64,
 }
 
+/// Whether the case's withheld effect can show in its training conditions: the diagnosis's refit of
+/// it, or its fit from its true parameters, improves the training fit significantly.
+pub fn detectable_in_training(c: &CaseScore) -> bool {
+    c.detectable == Some(true) || c.detectable_from_truth == Some(true)
+}
+
+/// A single-effect case in a list: its id, truth, strength and hold-out.
+fn single_label(c: &CaseScore) -> String {
+    format!("{} ({}, strength {}, {} held out)", c.case, c.truth, c.strength, c.holdout)
+}
+
 fn single_effect(c: &CaseScore) -> bool {
     (c.family == "leave_one_out" || c.family == "sensor_artefact") && !c.truth.contains(" + ")
 }
@@ -218,7 +238,7 @@ pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64)
     let cases: Vec<CaseScore> = recorded.iter().filter(|c| c.not_measured.is_none()).cloned().collect();
     let cases = cases.as_slice();
     let singles: Vec<&CaseScore> = cases.iter().filter(|c| single_effect(c)).collect();
-    let detectable: Vec<&CaseScore> = singles.iter().copied().filter(|c| c.detectable == Some(true)).collect();
+    let detectable: Vec<&CaseScore> = singles.iter().copied().filter(|c| detectable_in_training(c)).collect();
     let hits = |k: usize| detectable.iter().filter(|c| c.rank_of_truth.is_some_and(|r| r <= k)).count();
     let mut confusion: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
     for c in &detectable {
@@ -259,8 +279,13 @@ pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64)
         detectable_cases: detectable.len(),
         not_detectable_in_training: singles
             .iter()
+            .filter(|c| !detectable_in_training(c))
+            .map(|c| single_label(c))
+            .collect(),
+        detectable_only_from_truth: detectable
+            .iter()
             .filter(|c| c.detectable != Some(true))
-            .map(|c| format!("{} ({}, strength {}, {} held out)", c.case, c.truth, c.strength, c.holdout))
+            .map(|c| single_label(c))
             .collect(),
         top1: rate(hits(1), detectable.len()),
         top3: rate(hits(3), detectable.len()),
@@ -294,7 +319,7 @@ fn power_points(cases: &[&CaseScore], key: impl Fn(&CaseScore) -> (f64, f64)) ->
         .into_iter()
         .map(|(strength, noise)| {
             let at: Vec<&&CaseScore> = cases.iter().filter(|c| key(c) == (strength, noise)).collect();
-            let det: Vec<&&&CaseScore> = at.iter().filter(|c| c.detectable == Some(true)).collect();
+            let det: Vec<&&&CaseScore> = at.iter().filter(|c| detectable_in_training(c)).collect();
             PowerPoint {
                 strength,
                 noise,
@@ -334,8 +359,13 @@ pub fn headline(s: &Scores) -> Vec<String> {
     };
     vec![
         format!(
-            "{} cases{partial}{unmeasured}, {} with the withheld effect detectable in training",
-            s.cases, s.detectable_cases
+            "{} cases{partial}{unmeasured}, {} with the withheld effect detectable in training{}",
+            s.cases,
+            s.detectable_cases,
+            match s.detectable_only_from_truth.len() {
+                0 => String::new(),
+                n => format!(" ({n} of them only from the truth's parameters: the diagnosis's refit stopped short)"),
+            }
         ),
         format!("top-1 {}; top-3 {}; MRR {:.2}", r(&s.top1), r(&s.top3), s.mean_reciprocal_rank),
         format!("false positives on null and parameter-only cases: {}", r(&s.false_positive_rate)),
@@ -405,6 +435,44 @@ mod tests {
         assert_eq!((s.false_positive_rate.successes, s.false_positive_rate.n), (1, 1));
         assert_eq!(s.median_wall_s, 400.0);
         assert!(headline(&s)[0].contains("2 not measured, in no score"), "{}", headline(&s)[0]);
+    }
+
+    /// A single-effect case whose diagnosis's refit found its effect not detectable, but whose fit
+    /// from the truth's parameters does, is scored (here a miss at rank 2: top-1 1/2, top-3 2/2) and
+    /// listed; one that neither fit shows is scored apart; one not yet checked is scored apart too.
+    #[test]
+    fn an_effect_only_the_truth_started_fit_shows_is_scored_as_detectable() {
+        let scored = |id: &str, rank: usize, own: bool, from_truth: Option<bool>| CaseScore {
+            verdict: "explained".into(),
+            rank_of_truth: Some(rank),
+            detectable: Some(own),
+            detectable_from_truth: from_truth,
+            closure: 0.9,
+            oracle_closure: 0.9,
+            not_measured: None,
+            ..not_measured(&case(id, "leave_one_out", &["separate_arms"]), String::new(), 0.0)
+        };
+        let s = scores(
+            &[
+                scored("case-038", 1, true, None),
+                scored("case-039", 2, false, Some(true)),
+                scored("case-040", 1, false, Some(false)),
+                scored("case-041", 1, false, None),
+            ],
+            4,
+            1.0,
+        );
+        assert_eq!(s.detectable_cases, 2);
+        assert_eq!((s.top1.successes, s.top1.n, s.top3.successes), (1, 2, 2));
+        assert_eq!(s.detectable_only_from_truth, ["case-039 (separate_arms, strength 1, axis held out)"]);
+        assert_eq!(s.not_detectable_in_training.len(), 2);
+        assert!(headline(&s)[0].contains("1 of them only from the truth's parameters"), "{}", headline(&s)[0]);
+        let needs: Vec<bool> =
+            [scored("a", 1, true, None), scored("b", 1, false, None), scored("c", 1, false, Some(false))]
+                .iter()
+                .map(crate::gapbench::truth_start::needs_label)
+                .collect();
+        assert_eq!(needs, [false, true, false]);
     }
 
     /// A case score written before the field existed reads back as measured.
