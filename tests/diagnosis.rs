@@ -59,6 +59,28 @@ fn the_smoke_benchmark_names_withheld_effects_and_finds_no_gap_where_there_is_no
     {
         assert!(dir.path().join("cases/case-001/diagnosis").join(f).exists(), "{f}");
     }
+    // No candidate's own fit stalled short of an effect its true parameters show.
+    assert!(scores.detectable_only_from_truth.is_empty(), "{scores:?}");
+    truth_started_fit_reproduces_the_recorded_base(&dir.path().join("cases/case-001"), &cases);
+}
+
+/// The truth-started check (`gapbench::truth_start`) on the smoke benchmark's viscera case: the base
+/// re-evaluated from `diagnosis.json`'s recorded parameters has the diagnosis's own training χ², and
+/// the viscera fitted from their true parameters improve on it significantly and on their start.
+fn truth_started_fit_reproduces_the_recorded_base(
+    dir: &std::path::Path,
+    cases: &[ridesweep::gapbench::score::CaseScore],
+) {
+    let s = cases.iter().find(|c| c.case == "case-001").unwrap();
+    assert_eq!(s.truth, "wobbling_viscera");
+    let t = ridesweep::gapbench::truth_start::check(s, dir, &mut |l| println!("{l}")).unwrap();
+    println!("{t:?}");
+    let recorded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("diagnosis/diagnosis.json")).unwrap()).unwrap();
+    let base_chi2 = recorded["base"]["train_chi2"].as_f64().unwrap();
+    assert!((t.base_chi2 - base_chi2).abs() <= 1e-6 * base_chi2, "{} against {base_chi2}", t.base_chi2);
+    assert!(t.supported && t.lrt_p < 1e-3, "{t:?}");
+    assert!(t.candidate_chi2 <= t.start_chi2.min(t.base_chi2), "{t:?}");
 }
 
 /// Every problem of a bad diagnosis table is listed with its key and line: a candidate that is not a

@@ -225,7 +225,7 @@ pub fn run(
     rank(&mut scores);
     let best = scores.first().filter(|s| s.accepted).map(|s| s.name.clone());
     if let Some(best) = &best
-        && !explains(plan, scores.first().expect("a best"))
+        && !explains(&plan.settings.thresholds, scores.first().expect("a best"))
     {
         for partner in pair_partners(&scores, best) {
             let a = plan.candidates.iter().find(|c| &c.name == best).expect("a candidate");
@@ -385,17 +385,21 @@ fn fit_candidates(
         .zip(base)
         .enumerate()
         .map(|(f, (fold, b))| {
-            // From the base fit with the effect vanishing or at its default, and from the middle of
-            // the base ranges with the effect at its default (the base fit may have bent its
-            // parameters to stand in for the missing effect).
-            let [null, default] = starts_of(&cplan, &b.u);
+            // From the base fit and from the middle of the base ranges (the base fit may have bent
+            // its parameters to stand in for the missing effect), the effect at its default in both;
+            // not from the effect vanishing on the base fit. That start is the base's optimum, so it
+            // is the best start wherever the effect at its default fits worse on the bent base, and
+            // an optimiser started there stalls where the effect is small (seed 2028's case 003,
+            // head-in-space; seed 2027's case 039, separate arms). `keep_nested` then fits a
+            // candidate behind the base again from the base, and falls back to its vanishing point.
+            let [_, default] = starts_of(&cplan, &b.u);
             let [_, fresh] = starts_of(&cplan, &vec![0.5; b.u.len()]);
             let mut x0 = default;
             if nonlinear {
                 let points = plan.settings.time_domain_points;
                 x0 = fit::time_domain_start(&cplan, runner, fold, &x0, b.u.len(), points, seed ^ f as u64);
             }
-            fit_model(cplan.clone(), runner, fold, &cmodes, &[x0, fresh, null], seed.wrapping_add(f as u64))
+            fit_model(cplan.clone(), runner, fold, &cmodes, &[x0, fresh], seed.wrapping_add(f as u64))
         })
         .collect()
 }
@@ -556,12 +560,14 @@ fn rank(scores: &mut [CandidateScore]) {
 }
 
 /// Whether the candidate explains the gap: its fit is within the noise, or it closes at least
-/// `explained_closure` of the held-out gap with every parameter inside its valid range (one pinned at
-/// the edge of its range is the nearest library effect standing in for something else).
-fn explains(plan: &DiagnosisPlan, s: &CandidateScore) -> bool {
-    let t = &plan.settings.thresholds;
+/// `explained_closure` of the held-out gap at the lower end of its bootstrap 95 % interval (so that
+/// one closing about half of it on a few channels, and little on others, is only partial: the smoke
+/// benchmark's seat-frame resonance, fitted by a sensor mount at 6 Hz with muscle tension, closes
+/// 0.54, 95 % 0.17–0.81), with every parameter inside its valid range (one pinned at the edge of its
+/// range is the nearest library effect standing in for something else).
+fn explains(t: &spec::Thresholds, s: &CandidateScore) -> bool {
     let within_noise = s.p_fit_train >= t.fit_alpha && s.p_fit_heldout >= t.fit_alpha;
-    within_noise || (s.overall.closure >= t.explained_closure && !s.parameters.iter().any(|p| p.pinned))
+    within_noise || (s.closure_ci[0] >= t.explained_closure && !s.parameters.iter().any(|p| p.pinned))
 }
 
 /// Up to two partners for the best candidate: the next candidates with a positive held-out gain on
@@ -684,7 +690,7 @@ fn verdict(plan: &DiagnosisPlan, base: &BaseFit, scores: &[CandidateScore]) -> (
     match scores.first().filter(|s| s.accepted) {
         None if base_fits => ("no_gap", None),
         None => ("unexplained", None),
-        Some(best) if explains(plan, best) => ("explained", Some(best.name.clone())),
+        Some(best) if explains(t, best) => ("explained", Some(best.name.clone())),
         Some(best) => ("partially_explained", Some(best.name.clone())),
     }
 }
@@ -749,6 +755,35 @@ mod tests {
         rank(&mut scores);
         let order: Vec<(&str, usize)> = scores.iter().map(|s| (s.name.as_str(), s.rank)).collect();
         assert_eq!(order, [("spine_compression", 1), ("viscera", 2), ("pelvis_mobility", 3), ("foam", 4)]);
+    }
+
+    /// "Explained" by closure reads the lower end of its 95 % interval: the smoke benchmark's
+    /// seat-frame resonance, 0.54 (0.17–0.81), is not explained; 0.54 (0.51–0.81) is, unless a
+    /// parameter is pinned at the edge of its range; a fit within the noise is, whatever it closes.
+    #[test]
+    fn explained_by_closure_needs_the_lower_end_of_its_interval_above_the_threshold() {
+        let t = spec::Thresholds::default();
+        let with = |closure: f64, lo: f64, pinned: bool, p_fit: f64| {
+            let mut s = candidate("sensor_mounting", 100.0, true);
+            s.overall.closure = closure;
+            s.closure_ci = [lo, 0.81];
+            s.p_fit_train = p_fit;
+            s.p_fit_heldout = p_fit;
+            s.parameters.push(FittedParameter {
+                name: "feature.sensor_mounting.damping_ratio".into(),
+                value: 0.32,
+                sd: f64::NAN,
+                min: 0.05,
+                max: 1.0,
+                at_bound: pinned,
+                pinned,
+            });
+            explains(&t, &s)
+        };
+        assert!(!with(0.54, 0.17, false, 0.0));
+        assert!(with(0.54, 0.51, false, 0.0));
+        assert!(!with(0.54, 0.51, true, 0.0));
+        assert!(with(0.1, -0.2, false, 0.5));
     }
 
     /// Support is the likelihood-ratio test where the effect adds parameters, and ΔBIC where it adds

@@ -58,8 +58,8 @@ pub struct TruthStart {
 
 /// Fits `candidate` on the diagnosis's one fold from `truth` (its parameters' true values by name;
 /// one it does not list starts at its default), with the base parameters at `base`'s fit and at the
-/// middle of their ranges, keeping the effect vanishing on the base fit where that is better (so
-/// that the fit nests the base); then tests its training χ² against the base's.
+/// middle of their ranges, keeping the start or the effect vanishing on the base fit where either is
+/// better (so that the fit nests the base); then tests its training χ² against the base's.
 pub fn support_from_truth(
     plan: &DiagnosisPlan,
     runner: &Runner,
@@ -110,14 +110,20 @@ pub fn support_from_truth(
     let from_truth = fit_model(cplan.clone(), runner, fold, &modes, &starts, calibration.optimiser.seed ^ 0x7e57);
     let vanished = model_at(&cplan, &modes, runner, fold, vanishing_point(&cplan, &base_u));
     let evaluations = base_fit.evaluations + start.evaluations + from_truth.evaluations + vanished.evaluations;
-    let fitted = if vanished.train_chi2 < from_truth.train_chi2 { vanished } else { from_truth };
+    // The best of the three by the time-domain χ² each ends on (on corrected conditions a fit ends
+    // on its optimum's correction, which can leave its χ² above its start's).
+    let start_chi2 = start.train_chi2;
+    let fitted = [from_truth, start, vanished]
+        .into_iter()
+        .min_by(|a, b| a.train_chi2.total_cmp(&b.train_chi2))
+        .expect("three fits");
     let d = base_fit.train_chi2 - fitted.train_chi2;
     let k = fitted.k - base_fit.k;
     let lrt_p = if d > 0.0 { chi_bar_squared_p(d, k) } else { 1.0 };
     let delta_bic = d - k as f64 * (fitted.n_train as f64).ln();
     Ok(TruthStart {
         base_chi2: base_fit.train_chi2,
-        start_chi2: start.train_chi2,
+        start_chi2,
         candidate_chi2: fitted.train_chi2,
         lrt_p,
         supported: super::supported(k, delta_bic, lrt_p, plan.settings.thresholds.lrt_alpha),

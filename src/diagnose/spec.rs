@@ -71,7 +71,8 @@ pub struct Thresholds {
     pub lrt_alpha: f64,
     /// A fit is within the noise when its χ² test's p-value is at least this. Valid 0–0.5.
     pub fit_alpha: f64,
-    /// Gap-closure fraction at which one candidate (or a pair) counts as explaining the gap. Valid 0–1.
+    /// Gap-closure fraction at which one candidate (or a pair) counts as explaining the gap, at the
+    /// lower end of the closure's bootstrap 95 % interval. Valid 0–1.
     pub explained_closure: f64,
     /// Two candidates tie when their held-out gains differ by less than this many bootstrap standard
     /// deviations of the difference. Valid 0–10.
