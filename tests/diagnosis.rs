@@ -66,7 +66,8 @@ fn the_smoke_benchmark_names_withheld_effects_and_finds_no_gap_where_there_is_no
 
 /// The truth-started check (`gapbench::truth_start`) on the smoke benchmark's viscera case: the base
 /// re-evaluated from `diagnosis.json`'s recorded parameters has the diagnosis's own training χ², and
-/// the viscera fitted from their true parameters improve on it significantly and on their start.
+/// the viscera fitted from their true parameters improve on it significantly and on their start, and
+/// close more than half the held-out gap.
 fn truth_started_fit_reproduces_the_recorded_base(
     dir: &std::path::Path,
     cases: &[ridesweep::gapbench::score::CaseScore],
@@ -81,6 +82,9 @@ fn truth_started_fit_reproduces_the_recorded_base(
     assert!((t.base_chi2 - base_chi2).abs() <= 1e-6 * base_chi2, "{} against {base_chi2}", t.base_chi2);
     assert!(t.supported && t.lrt_p < 1e-3, "{t:?}");
     assert!(t.candidate_chi2 <= t.start_chi2.min(t.base_chi2), "{t:?}");
+    // The data were made with viscera: fitted from the truth they close more than half the held-out
+    // gap (1.16 at commit 985e0e5's smoke run; the diagnosis's own, shorter-run fit closes 0.80).
+    assert!(t.heldout_closure > 0.5, "{t:?}");
 }
 
 /// Every problem of a bad diagnosis table is listed with its key and line: a candidate that is not a

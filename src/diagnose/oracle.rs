@@ -53,6 +53,9 @@ pub struct TruthStart {
     pub lrt_p: f64,
     /// Whether the training data support the candidate (the diagnosis's own rule).
     pub supported: bool,
+    /// The fraction of the base's held-out gap the fit closes (as a diagnosis's candidate's
+    /// `overall.closure`).
+    pub heldout_closure: f64,
     pub evaluations: usize,
 }
 
@@ -121,12 +124,15 @@ pub fn support_from_truth(
     let k = fitted.k - base_fit.k;
     let lrt_p = if d > 0.0 { chi_bar_squared_p(d, k) } else { 1.0 };
     let delta_bic = d - k as f64 * (fitted.n_train as f64).ln();
+    let cells = super::cells(plan, std::slice::from_ref(&base_fit), std::slice::from_ref(&fitted));
+    let heldout_closure = super::gap_of("all", &cells.iter().collect::<Vec<_>>()).closure;
     Ok(TruthStart {
         base_chi2: base_fit.train_chi2,
         start_chi2,
         candidate_chi2: fitted.train_chi2,
         lrt_p,
         supported: super::supported(k, delta_bic, lrt_p, plan.settings.thresholds.lrt_alpha),
+        heldout_closure,
         evaluations,
     })
 }

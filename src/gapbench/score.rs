@@ -37,6 +37,8 @@ pub struct CaseScore {
     pub detectable_from_truth: Option<bool>,
     #[serde(deserialize_with = "f64_or_nan")]
     pub closure: f64,
+    /// The held-out closure of the truth effect refitted in the diagnosis; of its fit from the
+    /// truth's parameters where only that fit shows the effect (`truth_start`).
     #[serde(deserialize_with = "f64_or_nan")]
     pub oracle_closure: f64,
     pub covered: usize,

@@ -54,16 +54,22 @@ pub fn label(s: &mut CaseScore, dir: &Path, log: &mut dyn FnMut(&str)) -> anyhow
     match check(s, dir, log) {
         Ok(t) => {
             log(&format!(
-                "{}: {} fitted from its true parameters (training χ² {:.1} there): {:.1} against the base's {:.1} (p {:.2e}): {}",
+                "{}: {} fitted from its true parameters (training χ² {:.1} there): {:.1} against the base's {:.1} (p {:.2e}), held-out closure {:.2}: {}",
                 s.case,
                 s.truth,
                 t.start_chi2,
                 t.candidate_chi2,
                 t.base_chi2,
                 t.lrt_p,
+                t.heldout_closure,
                 if t.supported { "detectable (the diagnosis's own fit stopped short)" } else { "not detectable" }
             ));
             s.detectable_from_truth = Some(t.supported);
+            // Where only this fit shows the effect, it is the oracle (the truth effect refitted):
+            // the diagnosis's own refit stopped short, so its closure is no oracle's.
+            if t.supported {
+                s.oracle_closure = t.heldout_closure;
+            }
             super::write_case_score(dir, s)
         }
         Err(e) => {
