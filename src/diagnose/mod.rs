@@ -489,9 +489,7 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
     let folds = base.len() as f64;
     let d: f64 = base.iter().zip(fitted).map(|(b, c)| b.train_chi2 - c.train_chi2).sum::<f64>() / folds;
     let k = fitted[0].k - base[0].k;
-    let n_train = fitted[0].n_train as f64;
-    let delta_bic = d - k as f64 * n_train.ln();
-    let lrt_p = chi_bar_squared_p(d.max(0.0), k);
+    let (delta_bic, lrt_p, supported_in_training) = training_test(d, k, fitted[0].n_train, s.thresholds.lrt_alpha);
     let train_chi2 = fitted.iter().map(|f| f.train_chi2).sum::<f64>() / folds;
     let p_fit_train = chi2_survival(train_chi2, (fitted[0].n_train.saturating_sub(fitted[0].k)).max(1));
     let p_fit_heldout = chi2_survival(cells.iter().map(|c| c.candidate).sum(), overall.points.max(1));
@@ -513,7 +511,6 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
     for p in parameters.iter().filter(|p| p.at_bound) {
         notes.push(format!("{} ran to a bound ({} in {}–{})", p.name, p.value, p.min, p.max));
     }
-    let supported_in_training = supported(k, delta_bic, lrt_p, s.thresholds.lrt_alpha);
     let accepted = gain > s.thresholds.min_gain && lo > 0.0 && supported_in_training;
     CandidateScore {
         name: candidates.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + "),
@@ -538,6 +535,15 @@ fn score(plan: &DiagnosisPlan, base: &[ModelFit], candidates: &[Candidate], fitt
         evaluations: fitted.iter().map(|f| f.evaluations).sum(),
         notes,
     }
+}
+
+/// The training data's test of an effect that lowers the training χ² by `d` with `k` added
+/// parameters on `n_train` points: ΔBIC, the χ̄² likelihood-ratio p-value, and whether the data
+/// support it at `alpha` ([`supported`]).
+fn training_test(d: f64, k: usize, n_train: usize, alpha: f64) -> (f64, f64, bool) {
+    let delta_bic = d - k as f64 * (n_train as f64).ln();
+    let lrt_p = chi_bar_squared_p(d.max(0.0), k);
+    (delta_bic, lrt_p, supported(k, delta_bic, lrt_p, alpha))
 }
 
 /// Whether training data support an effect that adds `added_parameters` parameters: the χ̄²

@@ -8,7 +8,6 @@
 use super::candidates::Candidate;
 use super::fit::{candidate_plan, fit_model, model_at, starts_of, vanishing_point};
 use super::spec::DiagnosisPlan;
-use super::stats::chi_bar_squared_p;
 use crate::calibrate::fitting::Evaluation;
 use crate::solver::backend::Runner;
 
@@ -49,7 +48,7 @@ pub struct TruthStart {
     pub base_chi2: f64,
     pub start_chi2: f64,
     pub candidate_chi2: f64,
-    /// χ̄² likelihood-ratio p-value of the improvement (1 where there is none).
+    /// χ̄² likelihood-ratio p-value of the improvement.
     pub lrt_p: f64,
     /// Whether the training data support the candidate (the diagnosis's own rule).
     pub supported: bool,
@@ -122,8 +121,7 @@ pub fn support_from_truth(
         .expect("three fits");
     let d = base_fit.train_chi2 - fitted.train_chi2;
     let k = fitted.k - base_fit.k;
-    let lrt_p = if d > 0.0 { chi_bar_squared_p(d, k) } else { 1.0 };
-    let delta_bic = d - k as f64 * (fitted.n_train as f64).ln();
+    let (_, lrt_p, supported) = super::training_test(d, k, fitted.n_train, plan.settings.thresholds.lrt_alpha);
     let cells = super::cells(plan, std::slice::from_ref(&base_fit), std::slice::from_ref(&fitted));
     let heldout_closure = super::gap_of("all", &cells.iter().collect::<Vec<_>>()).closure;
     Ok(TruthStart {
@@ -131,7 +129,7 @@ pub fn support_from_truth(
         start_chi2,
         candidate_chi2: fitted.train_chi2,
         lrt_p,
-        supported: super::supported(k, delta_bic, lrt_p, plan.settings.thresholds.lrt_alpha),
+        supported,
         heldout_closure,
         evaluations,
     })
