@@ -271,3 +271,34 @@ fn every_feature_runs_within_one_percent_of_the_reference() {
     }
     assert!(failures.is_empty(), "{failures:?}");
 }
+
+/// The run that rerun recordings observe (`solver::run_observed`) steps with the chosen integrator:
+/// its frames are those of the batch's own ROS34PW2 run, sample for sample, and the observer sees each
+/// recorded step; RK4 at the same 4 ms step gives other frames (the two methods differ by their error).
+#[test]
+fn observed_runs_follow_the_chosen_integrator() {
+    let model = m50("erect_high");
+    let eq = equilibrium(&model);
+    let h = 4.0e-3;
+    let base = vertical_random(1.0, 4.0, 5).sample(h).base_motion(model.gravity_mps2);
+    let observe = |integrator| {
+        let step = ridesweep::solver::StepSettings { time_step_s: h, decimation: 5, integrator };
+        let mut seen = Vec::new();
+        let rec = ridesweep::solver::run_observed(&model, &eq, &base, step, &mut |n, _, frames| {
+            seen.push((n, frames[0].clone()))
+        });
+        (rec, seen)
+    };
+    let (ros, seen) = observe(Integrator::Ros34pw2);
+    let step = ridesweep::solver::StepSettings { time_step_s: h, decimation: 5, integrator: Integrator::Ros34pw2 };
+    let batch = run_batch_reduced(&[(model.clone(), eq.clone())], &base, step, Precision::F64, None).swap_remove(0);
+    assert_eq!(ros.status, ridesweep::solver::VariantStatus::Ok);
+    assert_eq!(ros.frames.len(), batch.frames.len());
+    assert_eq!(ros.frames, batch.frames, "the observed ROS34PW2 run differs from the batch's");
+    assert_eq!(seen.len(), ros.frames.len());
+    assert!(seen.iter().enumerate().all(|(k, (n, f))| *n == 5 * k && *f == ros.frames[k]));
+    let (rk4, _) = observe(Integrator::Rk4);
+    let head = OutputLayout::new(&model).find("head", Quantity::Accel, 2).unwrap();
+    let differ = rk4.frames.iter().zip(&ros.frames).any(|(a, b)| (a[head] - b[head]).abs() > 1e-6);
+    assert!(differ, "RK4 and ROS34PW2 gave the same head acceleration: the integrator was not used");
+}

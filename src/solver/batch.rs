@@ -3,7 +3,9 @@
 //! thread count, the grouping or the scheduling).
 
 use super::dynamics::{BaseMotion, Dynamics, group_by_structure};
-use super::integrate::{FrameSink, Integrator, Recording, Stepper, VariantStatus, run_lanes_into, run_variant_into};
+use super::integrate::{
+    FrameSink, Integrator, Observer, Recording, Stepper, VariantStatus, run_lanes_into, run_loop, run_variant_into,
+};
 use super::linear::{LinearModel, linearise};
 use super::reduce::FrameReducer;
 use super::request::StepSettings;
@@ -98,34 +100,72 @@ impl Run<'_> {
     /// `run_group` pads): for ROS34PW2 with each member's equilibrium Jacobian (`linear::linearise`
     /// at its initial state, once per member), factorised for this run's step.
     fn stepper<U: Real>(&self, dynamics: Dynamics<U>, members: &[(&Model, &State<f64>)]) -> Result<Stepper<U>, String> {
-        match self.integrator {
-            Integrator::Rk4 => Ok(Stepper::new(dynamics)),
-            Integrator::Ros34pw2 => {
-                let linear: Vec<LinearModel> = members.iter().map(|(m, s)| linearise(m, s)).collect();
-                let lanes: Vec<(&LinearModel, &State<f64>)> = (0..U::LANES)
-                    .map(|i| {
-                        let k = i.min(members.len() - 1);
-                        (&linear[k], members[k].1)
-                    })
-                    .collect();
-                let (n, n_z) = (dynamics.dof_count(), dynamics.controllers.len());
-                let part = ImplicitPart::new(&lanes, n, n_z, self.h).map_err(|e| e.to_string())?;
-                Ok(Stepper::rosenbrock(dynamics, part))
-            }
-        }
+        stepper_for(self.integrator, self.h, dynamics, members)
     }
 
     /// The recording of a variant that could not start.
     fn failed(&self, initial: &State<f64>, reason: String) -> Recording {
-        Recording {
-            sample_interval_s: self.h * self.decimation as f64,
-            frames: Vec::new(),
-            input: Vec::new(),
-            status: VariantStatus::Unstable { time_s: 0.0, reason },
-            final_state: initial.clone(),
-            streamed: Vec::new(),
-            reduced: None,
+        failed_recording(self.h * self.decimation as f64, initial, reason)
+    }
+}
+
+/// The stepper of `integrator` at step `h` (s) for `dynamics`, whose lanes are `members` padded with
+/// copies of the last: for ROS34PW2 with each member's equilibrium Jacobian (`linear::linearise` at its
+/// initial state, once per member), factorised for the step.
+pub fn stepper_for<U: Real>(
+    integrator: Integrator,
+    h: f64,
+    dynamics: Dynamics<U>,
+    members: &[(&Model, &State<f64>)],
+) -> Result<Stepper<U>, String> {
+    match integrator {
+        Integrator::Rk4 => Ok(Stepper::new(dynamics)),
+        Integrator::Ros34pw2 => {
+            let linear: Vec<LinearModel> = members.iter().map(|(m, s)| linearise(m, s)).collect();
+            let lanes: Vec<(&LinearModel, &State<f64>)> = (0..U::LANES)
+                .map(|i| {
+                    let k = i.min(members.len() - 1);
+                    (&linear[k], members[k].1)
+                })
+                .collect();
+            let (n, n_z) = (dynamics.dof_count(), dynamics.controllers.len());
+            let part = ImplicitPart::new(&lanes, n, n_z, h).map_err(|e| e.to_string())?;
+            Ok(Stepper::rosenbrock(dynamics, part))
         }
+    }
+}
+
+/// The recording of a variant that could not start (frames every `sample_interval_s`).
+fn failed_recording(sample_interval_s: f64, initial: &State<f64>, reason: String) -> Recording {
+    Recording {
+        sample_interval_s,
+        frames: Vec::new(),
+        input: Vec::new(),
+        status: VariantStatus::Unstable { time_s: 0.0, reason },
+        final_state: initial.clone(),
+        streamed: Vec::new(),
+        reduced: None,
+    }
+}
+
+/// Runs one variant in `f64` through `base` on the batch's own loop and stepper (`step`'s integrator,
+/// step and decimation, as [`run_batch_reduced`] runs it), calling `observe` at every recorded step
+/// with the workspace (link poses, contact forces) and the frame. For inspection (rerun recordings);
+/// the recording's status says whether and when the variant went unstable.
+pub fn run_observed(
+    model: &Model,
+    initial: &State<f64>,
+    base: &[BaseMotion<f64>],
+    step: StepSettings,
+    observe: &mut Observer<f64>,
+) -> Recording {
+    let StepSettings { time_step_s, decimation, integrator } = step;
+    match stepper_for(integrator, time_step_s, Dynamics::<f64>::new(model), &[(model, initial)]) {
+        Ok(stepper) => {
+            let timing = (time_step_s, decimation);
+            run_loop(stepper, &[initial], &[&model.nominal_q], base, timing, None, Some(observe)).swap_remove(0)
+        }
+        Err(reason) => failed_recording(time_step_s * decimation as f64, initial, reason),
     }
 }
 

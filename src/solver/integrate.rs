@@ -416,12 +416,30 @@ pub trait FrameSink: Send {
 /// given: the recordings then hold no frames and no input, and carry `reduced` and `streamed` (none
 /// for a lane that failed).
 pub fn run_lanes_into<T: Real>(
+    stepper: Stepper<T>,
+    initials: &[&State<f64>],
+    nominal_qs: &[&[f64]],
+    base: &[BaseMotion<f64>],
+    timing: (f64, usize),
+    sinks: Option<Vec<Box<dyn FrameSink>>>,
+) -> Vec<Recording> {
+    run_loop(stepper, initials, nominal_qs, base, timing, sinks, None)
+}
+
+/// A callback of the run loop at each recorded step: the step index, the workspace (the link poses,
+/// contact forces and accelerations of that step's state) and each lane's frame just recorded. For
+/// inspection (rerun recordings, `batch::run_observed`).
+pub type Observer<'a, T> = dyn FnMut(usize, &Workspace<T>, &[Vec<f64>]) + 'a;
+
+/// The one run loop: [`run_lanes_into`], calling `observe` at every recorded step when given.
+pub(super) fn run_loop<T: Real>(
     mut stepper: Stepper<T>,
     initials: &[&State<f64>],
     nominal_qs: &[&[f64]],
     base: &[BaseMotion<f64>],
     (time_step_s, decimation): (f64, usize),
     mut sinks: Option<Vec<Box<dyn FrameSink>>>,
+    mut observe: Option<&mut Observer<T>>,
 ) -> Vec<Recording> {
     let lanes = T::LANES;
     let _flush = SubnormalsFlushed::new();
@@ -456,6 +474,9 @@ pub fn run_lanes_into<T: Real>(
             }
             if sinks.is_none() {
                 input.push(row);
+            }
+            if let Some(observe) = observe.as_mut() {
+                observe(n, &stepper.ws, &scratch);
             }
         }
         previous.clone_from(&state);
@@ -502,36 +523,4 @@ pub fn run_lanes_into<T: Real>(
             }
         })
         .collect()
-}
-
-/// A callback of [`run_observed`]: step index, the model's dynamics (to write frames), workspace, state.
-pub type Observer<'a> = dyn FnMut(usize, &Dynamics<f64>, &Workspace<f64>, &State<f64>) + 'a;
-
-/// Runs one variant in f64 through `base` like [`run_lanes`], calling `observe(step, workspace, state)`
-/// every `every`-th step after the derivative evaluation (the workspace then holds that state's link
-/// poses, contact forces and accelerations). For inspection (rerun recordings), not for batches.
-/// Stops early, returning the step, where the state leaves the plausible range.
-pub fn run_observed(
-    model: &crate::model::Model,
-    initial: &State<f64>,
-    base: &[BaseMotion<f64>],
-    time_step_s: f64,
-    every: usize,
-    observe: &mut Observer,
-) -> Option<usize> {
-    let _flush = SubnormalsFlushed::new();
-    let mut stepper = Stepper::new(Dynamics::<f64>::new(model));
-    let mut state = initial.clone();
-    let range = PlausibleRange::default();
-    for n in 0..base.len().saturating_sub(1) {
-        stepper.evaluate(&mut state, &base[n]);
-        if n % every.max(1) == 0 {
-            observe(n, &stepper.dynamics, &stepper.ws, &state);
-        }
-        stepper.advance(&mut state, base, n, time_step_s);
-        if stepper.implausible(&state, 0, &model.nominal_q, &range).is_some() {
-            return Some(n + 1);
-        }
-    }
-    None
 }

@@ -15,10 +15,11 @@ pub mod request;
 pub mod rosenbrock;
 pub mod state;
 
+pub use batch::run_observed;
 pub use dynamics::{BaseMotion, Dynamics, Workspace};
 pub use equilibrium::{Equilibrium, solve_equilibrium};
 pub use integrate::{
-    DEFAULT_TIME_STEP_S, Integrator, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes, run_observed,
+    DEFAULT_TIME_STEP_S, Integrator, Observer, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes,
     run_variant,
 };
 pub use linear::{INPUT_AXES, LinearModel, linearise};

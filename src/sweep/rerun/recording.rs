@@ -2,7 +2,7 @@
 
 use super::{RerunTarget, equivalent_ellipsoid};
 use crate::solver::state::Quantity;
-use crate::solver::{OutputLayout, run_observed};
+use crate::solver::{OutputLayout, StepSettings, VariantStatus, run_observed};
 use crate::sweep::spec::SweepPlan;
 use crate::sweep::variant::{Variant, VariantKey, build_variant};
 use std::path::Path;
@@ -34,11 +34,8 @@ pub fn record(
         let links = log_bodies(&rec, &variant, &format!("{root}/seat"))?;
         log_label(&rec, &root, id, &variant)?;
         let unstable = log_motion(&rec, plan, &variant, slot, &root, &links)?;
-        if let Some(step) = unstable {
-            log(&format!(
-                "rerun: variant {id} went unstable at {:.3} s; recorded until then",
-                step as f64 * plan.time_step_s
-            ));
+        if let Some(time_s) = unstable {
+            log(&format!("rerun: variant {id} went unstable at {time_s:.3} s; recorded until then"));
         }
         if spectra.exists() {
             log_transmissibility(&rec, &root, id, &spectra)?;
@@ -115,9 +112,9 @@ fn log_label(rec: &rerun::RecordingStream, root: &str, id: u64, variant: &Varian
     Ok(())
 }
 
-/// Re-simulates `variant` (CPU, f64) and logs at `POSE_RATE_HZ` the seat's displacement, the bodies'
-/// poses, the head, chest and pelvis accelerations and the seat input; returns the step at which it
-/// went unstable, if it did.
+/// Logs the seat's displacement, every body's pose at `POSE_RATE_HZ`, the head, chest and pelvis
+/// accelerations and the seat input, stepping the variant as the sweep does (its integrator and step,
+/// `solver::run_observed`); returns the time (s) at which it went unstable, if it did.
 fn log_motion(
     rec: &rerun::RecordingStream,
     plan: &SweepPlan,
@@ -125,7 +122,7 @@ fn log_motion(
     slot: usize,
     root: &str,
     links: &[(usize, String, [f64; 3])],
-) -> anyhow::Result<Option<usize>> {
+) -> anyhow::Result<Option<f64>> {
     let seat = format!("{root}/seat");
     let motion = plan.excitations[variant.key.excitation].1.sample(plan.time_step_s);
     let base = motion.base_motion(variant.model.gravity_mps2);
@@ -136,60 +133,50 @@ fn log_motion(
         .filter_map(|(s, k)| layout.find(s, Quantity::Accel, k).map(|ch| (ch, layout.channels[ch].name.clone())))
         .collect();
     let every = ((1.0 / POSE_RATE_HZ) / plan.time_step_s).round().max(1.0) as usize;
-    let mut frame = vec![Vec::new()];
-    let mut surfaces: Option<Vec<Option<usize>>> = None;
+    let step = StepSettings { time_step_s: plan.time_step_s, decimation: every, integrator: plan.integrator };
     let mut failure: Option<anyhow::Error> = None;
-    let unstable = run_observed(
-        &variant.model,
-        &variant.initial,
-        &base,
-        plan.time_step_s,
-        every,
-        &mut |n, dynamics, ws, state| {
-            if failure.is_some() {
-                return;
-            }
-            let t = n as f64 * plan.time_step_s;
-            rec.set_duration_secs("sim_time", t);
-            let mut go = || -> anyhow::Result<()> {
-                let d = |k: usize| motion.axis(k).map_or(0.0, |m| m.displacement[n]) as f32;
+    let recording = run_observed(&variant.model, &variant.initial, &base, step, &mut |n, ws, frames| {
+        if failure.is_some() {
+            return;
+        }
+        rec.set_duration_secs("sim_time", n as f64 * plan.time_step_s);
+        let go = || -> anyhow::Result<()> {
+            let d = |k: usize| motion.axis(k).map_or(0.0, |m| m.displacement[n]) as f32;
+            rec.log(
+                seat.as_str(),
+                &rerun::Transform3D::from_translation([d(0), d(1) + slot as f32 * SEAT_SPACING_M, d(2)]),
+            )?;
+            for (i, name, _) in links.iter() {
+                let (r, p) = (ws.rot[*i].0, ws.pos[*i].0);
+                let m = rerun::datatypes::Mat3x3::from([
+                    [r[0][0] as f32, r[1][0] as f32, r[2][0] as f32],
+                    [r[0][1] as f32, r[1][1] as f32, r[2][1] as f32],
+                    [r[0][2] as f32, r[1][2] as f32, r[2][2] as f32],
+                ]);
                 rec.log(
-                    seat.as_str(),
-                    &rerun::Transform3D::from_translation([d(0), d(1) + slot as f32 * SEAT_SPACING_M, d(2)]),
+                    format!("{seat}/bodies/{name}"),
+                    &rerun::Transform3D::from_translation_mat3x3([p[0] as f32, p[1] as f32, p[2] as f32], m),
                 )?;
-                for (i, name, _) in links.iter() {
-                    let (r, p) = (ws.rot[*i].0, ws.pos[*i].0);
-                    let m = rerun::datatypes::Mat3x3::from([
-                        [r[0][0] as f32, r[1][0] as f32, r[2][0] as f32],
-                        [r[0][1] as f32, r[1][1] as f32, r[2][1] as f32],
-                        [r[0][2] as f32, r[1][2] as f32, r[2][2] as f32],
-                    ]);
-                    rec.log(
-                        format!("{seat}/bodies/{name}"),
-                        &rerun::Transform3D::from_translation_mat3x3([p[0] as f32, p[1] as f32, p[2] as f32], m),
-                    )?;
-                }
-                let surfaces = surfaces.get_or_insert_with(|| dynamics.contact_surfaces());
-                dynamics.write_frames(ws, &state.qd, &base[n], surfaces, &mut frame);
-                for (ch, name) in &traces {
-                    rec.log(format!("{root}/sensors/{name}"), &rerun::Scalars::single(frame[0][*ch]))?;
-                }
-                for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                    rec.log(
-                        format!("{root}/seat_input/accel_{axis}_mps2"),
-                        &rerun::Scalars::single(base[n].accel_mps2.0[k]),
-                    )?;
-                }
-                Ok(())
-            };
-            if let Err(e) = go() {
-                failure = Some(e);
             }
-        },
-    );
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(unstable),
+            for (ch, name) in &traces {
+                rec.log(format!("{root}/sensors/{name}"), &rerun::Scalars::single(frames[0][*ch]))?;
+            }
+            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                rec.log(
+                    format!("{root}/seat_input/accel_{axis}_mps2"),
+                    &rerun::Scalars::single(base[n].accel_mps2.0[k]),
+                )?;
+            }
+            Ok(())
+        };
+        if let Err(e) = go() {
+            failure = Some(e);
+        }
+    });
+    match (failure, recording.status) {
+        (Some(e), _) => Err(e),
+        (None, VariantStatus::Unstable { time_s, .. }) => Ok(Some(time_s)),
+        (None, VariantStatus::Ok) => Ok(None),
     }
 }
 
