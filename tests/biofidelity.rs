@@ -109,10 +109,10 @@ fn the_default_occupant_lies_inside_the_iso_5982_references() {
     assert!(iso.rating.overall >= 0.8, "ISO/TS 18571 rating {:?}", iso.rating);
     let am = &b.resonances[0];
     assert!((4.0..=6.0).contains(&am.model_hz[0]), "apparent-mass resonance {} Hz", am.model_hz[0]);
-    // The criterion of the literature is 1.3–1.8; the refit, which has no apparent-mass curve to train on
-    // (none of ISO 5982's or Fairley & Griffin's curves could be found), reaches 1.25 (README).
+    // The literature's 1.3–1.8 (Fairley & Griffin 1989; Mansfield & Maeda 2005), held out: the refit
+    // trains on the transmissibility alone.
     assert!(
-        (1.2..=1.8).contains(&am.model_peak_normalised[0]),
+        (1.3..=1.8).contains(&am.model_peak_normalised[0]),
         "normalised apparent mass peak {}",
         am.model_peak_normalised[0]
     );

@@ -644,7 +644,9 @@ fn a_population_file_turns_features_on_for_its_subjects() {
             "subjects = [\"M50\"]\nfile = \"tensed.toml\"",
         )
         .replace_once("duration_s = 60.0", "duration_s = 3.0")
-        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0");
+        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0")
+        // The default occupant tensed holds RK4 to 0.90 ms (0.5 ms: 200 Hz divides the solver rate).
+        .replace_once("time_step_s = 0.001", "time_step_s = 0.0005");
     let sweep = dir.path().join("s.toml");
     std::fs::write(&sweep, &text).unwrap();
     let out = dir.path().join("out");
@@ -652,8 +654,10 @@ fn a_population_file_turns_features_on_for_its_subjects() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v = read(&out.join("variants.parquet"));
     let col = v.column("features").unwrap().str().unwrap().clone();
-    assert_eq!(col.get(0), Some("spine_compression,head_in_space,seat_shear"), "the sweep's own subject");
-    assert_eq!(col.get(1), Some("spine_compression,head_in_space,seat_shear,muscle_tension"), "the file's subject");
+    // The default occupant has the wobbling viscera on (builtin:reference_fit).
+    let own = "spine_compression,head_in_space,seat_shear,wobbling_viscera";
+    assert_eq!(col.get(0), Some(own), "the sweep's own subject");
+    assert_eq!(col.get(1), Some(format!("{own},muscle_tension").as_str()), "the file's subject");
     std::fs::write(
         dir.path().join("tensed.toml"),
         "schema_version = 1\nname = \"tensed\"\nfeatures = [\"tense\"]\npercentiles = [\"M50\"]\n",
@@ -719,7 +723,8 @@ fn a_variant_exports_as_a_mujoco_model() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&xml).unwrap();
     assert!(text.starts_with("<mujoco model=\"quickstart variant 1 (M50)\">"), "{}", &text[..80]);
-    assert_eq!(text.matches("<joint ").count(), 26);
+    // Seed 001's 26 DOF and the default occupant's two visceral masses on three slides each.
+    assert_eq!(text.matches("<joint ").count(), 26 + 6);
     assert!(text.contains("<key name=\"equilibrium\" qpos=\""));
     assert!(String::from_utf8_lossy(&o.stderr).contains("warning: head_in_space"));
     let o = ridesweep(&["export", "sweeps/quickstart.toml", "--variant", "3", "--mjcf", xml.to_str().unwrap()]);

@@ -63,7 +63,10 @@ fn a_twelve_input_saltelli_study_over_seat_model_and_subject_parameters() {
         \"subject.mass_kg\" = { min = 60.0, max = 95.0 }\n\
         \"subject.stature_m\" = { min = 1.65, max = 1.90 }\n";
     let seat = format!("[seat.design]\nkind = \"saltelli\"\nbase_points = 16\nseed = 5\n{variables}");
-    let text = short_sweep(r#""M50""#, &seat, "").replace("duration_s = 4.0", "duration_s = 2.0");
+    // The default occupant braced (muscle_tension's stiffness up to 3) holds RK4 to 0.90 ms.
+    let text = short_sweep(r#""M50""#, &seat, "")
+        .replace("duration_s = 4.0", "duration_s = 2.0")
+        .replace("time_step_s = 0.001", "time_step_s = 0.0005");
     let (_, plan) = parse_sweep("s.toml", &text).unwrap();
     assert_eq!(plan.seats.len(), 16 * 14);
     let out = dir.path().join("s");

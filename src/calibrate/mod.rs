@@ -305,8 +305,9 @@ fn write_outputs(
         source: format!("ridesweep calibrate: {}", plan.name),
         ..Default::default()
     };
-    // The report's parameters are the final ones: shared values (fixed from the preliminary stage in a
-    // two-stage protocol) and per-condition values.
+    // The values held fixed in every condition, then the report's parameters, the final ones: shared
+    // values (fixed from the preliminary stage in a two-stage protocol) and per-condition values.
+    set.parameters.extend(plan.fixed.iter().cloned());
     for v in &report.parameters {
         match &v.condition_id {
             None => {

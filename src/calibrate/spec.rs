@@ -38,6 +38,11 @@ pub struct CalibrationSpec {
     /// about one refit per step of 1/40 of each range).
     #[serde(default)]
     pub profile: bool,
+    /// Model parameters held at these values in every condition and not fitted (a condition's own
+    /// `fixed_parameters` override them): part of the occupant fitted, so `calibrated.toml` carries
+    /// them beside the fitted values and reproduces that occupant.
+    #[serde(default)]
+    pub fixed_parameters: std::collections::BTreeMap<String, f64>,
     /// A gap diagnosis's own table (`ridesweep diagnose`, read by `diagnose::spec`); calibration
     /// ignores it, so that a diagnosis file is a calibration file.
     #[serde(default)]
@@ -78,6 +83,9 @@ pub struct ConditionSpec {
     /// `cushion` (default) or `rigid`: what the subject sat on (`model::SeatSurface`).
     #[serde(default)]
     pub surface: Option<String>,
+    /// `moving` (default) or `stationary`: where the subject's feet rested (`model::Feet`).
+    #[serde(default)]
+    pub feet: Option<String>,
     /// A subject name (`M50`, `ansur_M50` …).
     #[serde(default = "default_subject")]
     pub subject: String,
@@ -214,6 +222,8 @@ pub struct CalibrationPlan {
     pub welch_segment_s: f64,
     /// Whether the report gives profile-likelihood intervals (`joint` protocol).
     pub profile: bool,
+    /// The top-level `fixed_parameters` (name, value), written into `calibrated.toml`.
+    pub fixed: Vec<(String, f64)>,
 }
 
 /// Parses and validates a calibration file; `file` names it in messages and locates relative paths.
@@ -258,6 +268,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         time_step_s: spec.time_step_s,
         welch_segment_s: spec.welch_segment_s,
         profile: spec.profile,
+        fixed: spec.fixed_parameters.iter().map(|(n, v)| (n.clone(), *v)).collect(),
     })
 }
 
@@ -287,6 +298,7 @@ fn resolve_conditions(
     problems: &mut Vec<String>,
 ) -> Vec<Condition> {
     let ansur = crate::population::AnsurDerived::built_in();
+    let shared_fixed = fixed_parameter_problems("fixed_parameters", &spec.fixed_parameters, &spec.parameters, problems);
     let mut conditions = Vec::new();
     for (i, c) in spec.conditions.iter().enumerate() {
         let key = format!("conditions[{i}] (id {})", c.id);
@@ -318,6 +330,12 @@ fn resolve_conditions(
                 Err(e) => problems.push(format!("{key}.surface: {e}")),
             }
         }
+        if let (Some(p), Some(name)) = (posture.as_mut(), &c.feet) {
+            match crate::model::Feet::by_name(name) {
+                Ok(feet) => p.feet = feet,
+                Err(e) => problems.push(format!("{key}.feet: {e}")),
+            }
+        }
         let features = crate::model::Features::from_names(&c.features)
             .map_err(|e| problems.push(format!("{key}.features: {e}")))
             .ok();
@@ -345,7 +363,9 @@ fn resolve_conditions(
                 m.condition_ids()
             ));
         }
-        let fixed = fixed_parameter_problems(&key, c, &spec.parameters, problems);
+        let own = fixed_parameter_problems(&key, &c.fixed_parameters, &spec.parameters, problems);
+        let fixed: Vec<(String, f64)> =
+            shared_fixed.iter().filter(|(n, _)| !c.fixed_parameters.contains_key(n)).cloned().chain(own).collect();
         if let (Some(excitation), Some(posture), Some(subject), Some(features)) =
             (excitation, posture, subject, features)
         {
@@ -358,16 +378,21 @@ fn resolve_conditions(
     conditions
 }
 
-/// Condition `c`'s `fixed_parameters` (name, value), each a valid model parameter and value and not
-/// also one the fit moves; problems are listed under `key`.
+/// `fixed_parameters` (name, value) of a condition (`key` its key) or of the whole calibration
+/// (`key` = `fixed_parameters`), each a valid model parameter and value and not also one the fit
+/// moves; problems are listed under `key`.
 fn fixed_parameter_problems(
     key: &str,
-    c: &ConditionSpec,
+    fixed_parameters: &std::collections::BTreeMap<String, f64>,
     fitted: &[ParameterSpec],
     problems: &mut Vec<String>,
 ) -> Vec<(String, f64)> {
-    for (name, value) in &c.fixed_parameters {
-        let at = format!("{key}.fixed_parameters.\"{name}\"");
+    for (name, value) in fixed_parameters {
+        let at = if key == "fixed_parameters" {
+            format!("fixed_parameters.\"{name}\"")
+        } else {
+            format!("{key}.fixed_parameters.\"{name}\"")
+        };
         match crate::model::parameters::check_name(name) {
             Err(e) => problems.push(format!("{at}: {e}")),
             Ok(()) => problems.extend(crate::model::parameters::check(&at, name, *value).err()),
@@ -378,7 +403,7 @@ fn fixed_parameter_problems(
             ));
         }
     }
-    c.fixed_parameters.iter().map(|(n, v)| (n.clone(), *v)).collect()
+    fixed_parameters.iter().map(|(n, v)| (n.clone(), *v)).collect()
 }
 
 /// `[[parameters]]`: each parameter's name, group, bounds, scale and prior.

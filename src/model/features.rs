@@ -116,8 +116,9 @@ pub struct MuscleTension {
     /// (seed 000 gives no value). Valid 1–10.
     pub stiffness_factor: f64,
     /// Factor on every joint controller's derivative gain; chosen 1.3 for tensed, which keeps the RK4
-    /// stability limit above the default 1 ms step (1.07 ms; the neck's damping sets it: ×2 needs
-    /// 0.5 ms). Valid 1–10.
+    /// stability limit above the default 1 ms step with seed 001's values (1.07 ms; the neck's damping
+    /// sets it: ×2 needs 0.5 ms); on the default occupant (`builtin:reference_fit`) the limit is
+    /// 0.90 ms, so a tensed sweep needs `time_step_s` ≤ 0.9 ms or `integrator = "ros34pw2"`. Valid 1–10.
     pub damping_factor: f64,
 }
 
