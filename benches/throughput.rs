@@ -189,6 +189,8 @@ fn count_flops(model: &ridesweep::model::Model, eq: &ridesweep::solver::State<f6
         ang_vel_radps: ridesweep::math::Vec3::zero(),
         ang_acc_radps2: ridesweep::math::Vec3::zero(),
         gravity_mps2: ridesweep::math::Vec3::from_f64([0.0, 0.0, -9.81]),
+        floor_offset_m: ridesweep::math::Vec3::zero(),
+        floor_velocity_mps: ridesweep::math::Vec3::zero(),
     };
     FlopCounter::reset();
     stepper.step(&mut state, &rest, &rest, &rest, FlopCounter(h));

@@ -38,7 +38,14 @@ struct Motion { ang: vec3<f32>, lin: vec3<f32> }
 struct Force { ang: vec3<f32>, lin: vec3<f32> }
 const TAU: f32 = 6.2831853;
 
-struct Base { accel: vec3<f32>, ang_vel: vec3<f32>, ang_acc: vec3<f32>, gravity: vec3<f32> }
+struct Base {
+    accel: vec3<f32>,
+    ang_vel: vec3<f32>,
+    ang_acc: vec3<f32>,
+    gravity: vec3<f32>,
+    floor_offset: vec3<f32>,
+    floor_velocity: vec3<f32>,
+}
 
 var<private> variant: u32;
 
@@ -139,13 +146,17 @@ fn inertia_to_parent(i: Inertia, e: mat3x3<f32>, r: vec3<f32>) -> Inertia {
     return Inertia(a1 - b1 * rx + rx * transpose(b1) - rx * c1 * rx, b1 + rx * c1, c1);
 }
 
+fn base3(slot: u32) -> vec3<f32> { return vec3<f32>(base[slot], base[slot + 1u], base[slot + 2u]); }
+
 fn read_base(k: u32) -> Base {
     let o = k * BASE_FLOATS;
     return Base(
-        vec3<f32>(base[o], base[o + 1u], base[o + 2u]),
-        vec3<f32>(base[o + 3u], base[o + 4u], base[o + 5u]),
-        vec3<f32>(base[o + 6u], base[o + 7u], base[o + 8u]),
-        vec3<f32>(base[o + 9u], base[o + 10u], base[o + 11u]),
+        base3(o + BASE_ACCEL),
+        base3(o + BASE_ANG_VEL),
+        base3(o + BASE_ANG_ACC),
+        base3(o + BASE_GRAVITY),
+        base3(o + BASE_FLOOR_OFFSET),
+        base3(o + BASE_FLOOR_VELOCITY),
     );
 }
 
@@ -155,6 +166,8 @@ fn lerp_base(a: Base, b: Base) -> Base {
         a.ang_vel + (b.ang_vel - a.ang_vel) * 0.5,
         a.ang_acc + (b.ang_acc - a.ang_acc) * 0.5,
         a.gravity + (b.gravity - a.gravity) * 0.5,
+        a.floor_offset + (b.floor_offset - a.floor_offset) * 0.5,
+        a.floor_velocity + (b.floor_velocity - a.floor_velocity) * 0.5,
     );
 }
 
@@ -206,7 +219,8 @@ fn add_fext(i: u32, f: Force) {
 }
 
 // PID and head-in-space torques, contact forces (dynamics.rs `forces`).
-fn forces(seat_ang_vel: vec3<f32>, project: bool) {
+fn forces(b: Base, project: bool) {
+    let seat_ang_vel = b.ang_vel;
     for (var i = 0u; i < header.n_links; i++) {
         set1(lw(i, LW_TAU), 0.0);
         set_force(lw(i, LW_FEXT), Force(vec3<f32>(0.0), vec3<f32>(0.0)));
@@ -240,13 +254,17 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
         let v = wmotion(lw(link, LW_V));
         let v_abs = rot * (v.lin + cross(v.ang, point));
         var v_rel = v_abs - cross(seat_ang_vel, p);
-        // The surface in the seat frame (dynamics.rs `surface_at`): fixed for a seat surface, moving with
-        // its link for a body–body contact, whose velocity at the contact point is subtracted.
+        // The surface in the seat frame (dynamics.rs `surface_at`): fixed for a seat surface, moving by the
+        // seat's translation reversed for a stationary floor, moving with its link for a body–body
+        // contact; the surface's velocity at the contact point is subtracted.
         var normal = param3(o + CP_NORMAL);
         var t1 = param3(o + CP_TANGENT_1);
         var t2 = param3(o + CP_TANGENT_2);
         var surface = param3(o + CP_SURFACE_POINT);
-        var anchor = w3(cw(k, CW_ANCHOR));
+        let floor = b.floor_offset * param(o + CP_STATIONARY_FLOOR);
+        surface += floor;
+        var anchor = w3(cw(k, CW_ANCHOR)) + floor;
+        v_rel -= b.floor_velocity * param(o + CP_STATIONARY_FLOOR);
         var s_rot = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
         var s_pos = vec3<f32>(0.0);
         let on_body = surface_link != NO_PARENT;
@@ -286,7 +304,7 @@ fn forces(seat_ang_vel: vec3<f32>, project: bool) {
                     let elastic = ks * sqrt(d1 * d1 + d2 * d2);
                     let slide = select(0.0, 1.0 - limit / max(elastic, tiny), elastic > limit);
                     anchor += t1 * (d1 * slide) + t2 * (d2 * slide);
-                    set3(cw(k, CW_ANCHOR), select(anchor, transpose(s_rot) * (anchor - s_pos), on_body));
+                    set3(cw(k, CW_ANCHOR), select(anchor - floor, transpose(s_rot) * (anchor - s_pos), on_body));
                 }
                 let d = p - anchor;
                 let f1 = -(ks * dot(d, t1) + cs * dot(v_rel, t1));
@@ -393,7 +411,7 @@ fn accelerations(b: Base) {
 // One derivative evaluation at the stage state into the stage-s slopes (LW_KQ + s, LW_KQD + s, KW_KZ + s).
 fn derivative(b: Base, s: u32, project: bool) {
     kinematics(b.ang_vel);
-    forces(b.ang_vel, project);
+    forces(b, project);
     accelerations(b);
     for (var i = 0u; i < header.n_links; i++) {
         set1(lw(i, LW_KQ + s), w1(lw(i, LW_GQD)));

@@ -17,14 +17,19 @@ fn software_gpu() -> Option<GpuContext> {
 /// Occupants, postures and supports varied: three postures with high support at two seat settings,
 /// the low-support posture (another contact set), stick-slip friction (another contact law), and the
 /// reference condition on a rigid seat — no backrest, and a vertical board at the scapulae (other
-/// contact sets, the tissue's coefficients).
+/// contact sets, the tissue's coefficients) — and the feet on a stationary floor (the base record's
+/// floor offset).
 fn batch() -> Vec<(Model, State<f64>)> {
     let mut out = Vec::new();
     let mut push = |posture: &str, params: &EhmParameters| {
         let (name, rigid) = posture.strip_suffix(":rigid").map_or((posture, false), |p| (p, true));
+        let (name, stationary) = name.strip_suffix(":stationary").map_or((name, false), |p| (p, true));
         let mut posture = Posture::by_name(name).unwrap();
         if rigid {
             posture.surface = ridesweep::model::SeatSurface::Rigid;
+        }
+        if stationary {
+            posture.feet = ridesweep::model::Feet::Stationary;
         }
         let model = assemble_ehm(Subject::ehm_m50(), posture, params).unwrap();
         let eq = equilibrium(&model);
@@ -41,6 +46,7 @@ fn batch() -> Vec<(Model, State<f64>)> {
     push("erect_low", &EhmParameters::default());
     push("erect_no_backrest:rigid", &EhmParameters::default());
     push("erect_vertical_backrest:rigid", &EhmParameters::default());
+    push("erect_no_backrest:stationary", &EhmParameters::default());
     push(
         "erect_high",
         &EhmParameters { shear_mode: ShearMode::Friction { ramp_velocity_mps: 0.1 }, ..Default::default() },

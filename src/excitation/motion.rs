@@ -149,7 +149,8 @@ impl SampledMotion {
     }
 
     /// The base-motion samples the solver consumes, with gravity `g_mps2`. Translations are along the
-    /// seat's own axes (as seat-mounted accelerometers read them); rotations compose as
+    /// seat's own axes (as seat-mounted accelerometers read them), and a stationary floor moves relative
+    /// to the seat by the translation reversed (`BaseMotion::floor_offset_m`); rotations compose as
     /// R = Rz(yaw)·Ry(pitch)·Rx(roll), so gravity in seat axes is Rᵀ(0, 0, −g), and the angular
     /// velocity and acceleration in seat axes follow from the Cardan rates.
     pub fn base_motion(&self, g_mps2: f64) -> Vec<BaseMotion<f64>> {
@@ -163,6 +164,8 @@ impl SampledMotion {
                 let mut b = BaseMotion::at_rest(g_mps2);
                 for k in 0..3 {
                     b.accel_mps2.0[k] = get(k, 2, i);
+                    b.floor_offset_m.0[k] = -get(k, 0, i);
+                    b.floor_velocity_mps.0[k] = -get(k, 1, i);
                 }
                 let [phi, theta, psi] = [get(3, 0, i), get(4, 0, i), get(5, 0, i)];
                 let [dphi, dtheta, dpsi] = [get(3, 1, i), get(4, 1, i), get(5, 1, i)];

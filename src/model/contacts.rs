@@ -123,6 +123,7 @@ pub(super) fn place_contacts(
                 _ => Default::default(),
             },
             bonded: false,
+            on_stationary_floor: surface == Surface::Floor && model.posture.feet == super::Feet::Stationary,
         });
     }
     if let Some(arms) = &params.features.separate_arms {
@@ -176,6 +177,7 @@ fn hand_contacts(
             shear: shear_law(params.shear_mode, &cp),
             foam: Default::default(),
             bonded: false,
+            on_stationary_floor: false,
         });
     }
     Ok(contacts)
@@ -218,5 +220,6 @@ fn viscera_coupling(model: &Model, poses: &LinkPoses, v: &super::features::Wobbl
         shear: ShearLaw::None,
         foam: Default::default(),
         bonded: true,
+        on_stationary_floor: false,
     })
 }

@@ -58,6 +58,9 @@ pub struct ContactElement {
     /// spring-damper of the normal stiffness and damping, in tension as in compression (seed 000 §2.2:
     /// the springs between the two wobbling masses); the normal, shear and foam laws are then unused.
     pub bonded: bool,
+    /// The surface is a stationary floor (`model::Feet::Stationary`): it moves relative to the seat by
+    /// `solver::BaseMotion::floor_offset_m`, and the shear anchor is kept in the floor's frame.
+    pub on_stationary_floor: bool,
 }
 
 /// A contact without a shear law: normal force only.

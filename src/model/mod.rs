@@ -25,7 +25,7 @@ pub use elements::{
 };
 pub use error::ModelError;
 pub use features::Features;
-pub use posture::{BackSupport, Posture, SeatSurface};
+pub use posture::{BackSupport, Feet, Posture, SeatSurface};
 pub use topology::{BodyPlacement, JointKind, Link, MassProperties, Topology};
 
 use serde::Serialize;

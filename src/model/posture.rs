@@ -51,6 +51,39 @@ impl SeatSurface {
     }
 }
 
+/// Where the feet rest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Feet {
+    /// On a footrest that moves with the seat (the default; seed 001's rig and ISO 5982's condition).
+    Moving,
+    /// On a floor that stays still while the seat moves (a seat shaken apart from the floor, as in
+    /// many laboratory studies): the feet's contacts follow the floor, which moves relative to the seat
+    /// by the seat's translation reversed (`solver::BaseMotion::floor_offset_m`). Under a rotation of
+    /// the seat the floor turns with it (only the translation is taken away).
+    Stationary,
+}
+
+impl Feet {
+    /// Valid values of `[seat] feet`.
+    pub const NAMES: [&'static str; 2] = ["moving", "stationary"];
+
+    /// The feet called `name`, or a message with the valid names.
+    pub fn by_name(name: &str) -> Result<Feet, String> {
+        match name {
+            "moving" => Ok(Feet::Moving),
+            "stationary" => Ok(Feet::Stationary),
+            _ => Err(format!("\"{name}\" is not a place for the feet; valid: {}", Feet::NAMES.join(", "))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Feet::Moving => "moving",
+            Feet::Stationary => "stationary",
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Posture {
     pub name: String,
@@ -63,6 +96,9 @@ pub struct Posture {
     pub back_support: BackSupport,
     /// The seat's surface: cushion pads (default) or rigid (`[seat] surface`).
     pub surface: SeatSurface,
+    /// Where the feet rest: a footrest moving with the seat (default) or a stationary floor
+    /// (`[seat] feet`).
+    pub feet: Feet,
     /// Reference angles (rad) of degrees of freedom, by DOF name (`pelvis.pitch`, `knee_left.flexion`…);
     /// DOFs not named stay at 0.
     pub joint_angles_rad: Vec<(String, f64)>,
@@ -89,6 +125,7 @@ impl Posture {
             footrest_angle_deg: 5.0,
             back_support: BackSupport::High,
             surface: SeatSurface::Cushion,
+            feet: Feet::Moving,
             joint_angles_rad: vec![],
             locked_angles_rad: vec![],
         }

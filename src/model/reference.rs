@@ -65,6 +65,7 @@ fn seat_pad(
         shear,
         foam: Default::default(),
         bonded: false,
+        on_stationary_floor: false,
     }
 }
 

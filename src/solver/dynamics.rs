@@ -25,6 +25,11 @@ pub struct BaseMotion<T> {
     pub ang_acc_radps2: Vec3<T>,
     /// Gravitational acceleration expressed in seat axes (m/s²): `(0, 0, −9.81)` for a level seat.
     pub gravity_mps2: Vec3<T>,
+    /// Displacement (m) and velocity (m/s) of a stationary floor relative to the seat, in seat axes: the
+    /// seat's translation from its start reversed (`model::Feet::Stationary`; unused by a footrest that
+    /// moves with the seat).
+    pub floor_offset_m: Vec3<T>,
+    pub floor_velocity_mps: Vec3<T>,
 }
 
 impl BaseMotion<f64> {
@@ -35,6 +40,8 @@ impl BaseMotion<f64> {
             ang_vel_radps: Vec3::from_f64(self.ang_vel_radps.0),
             ang_acc_radps2: Vec3::from_f64(self.ang_acc_radps2.0),
             gravity_mps2: Vec3::from_f64(self.gravity_mps2.0),
+            floor_offset_m: Vec3::from_f64(self.floor_offset_m.0),
+            floor_velocity_mps: Vec3::from_f64(self.floor_velocity_mps.0),
         }
     }
 
@@ -75,6 +82,8 @@ impl<T: Real> BaseMotion<T> {
             ang_vel_radps: sum(&|b| b.ang_vel_radps),
             ang_acc_radps2: sum(&|b| b.ang_acc_radps2),
             gravity_mps2: sum(&|b| b.gravity_mps2),
+            floor_offset_m: sum(&|b| b.floor_offset_m),
+            floor_velocity_mps: sum(&|b| b.floor_velocity_mps),
         }
     }
 
@@ -86,6 +95,8 @@ impl<T: Real> BaseMotion<T> {
             ang_vel_radps: l(self.ang_vel_radps, o.ang_vel_radps),
             ang_acc_radps2: l(self.ang_acc_radps2, o.ang_acc_radps2),
             gravity_mps2: l(self.gravity_mps2, o.gravity_mps2),
+            floor_offset_m: l(self.floor_offset_m, o.floor_offset_m),
+            floor_velocity_mps: l(self.floor_velocity_mps, o.floor_velocity_mps),
         }
     }
 }
@@ -186,6 +197,9 @@ pub struct ContactConst<T> {
     pub stiffening: T,
     pub hysteresis: T,
     pub inv_hysteresis_velocity: T,
+    /// 1 for a contact on a stationary floor (`ContactElement::on_stationary_floor`), else 0: the factor
+    /// on the floor's offset and velocity.
+    pub stationary_floor: T,
 }
 
 /// A contact's surface in the seat frame at one instant (see [`Dynamics::surface_at`]).
@@ -259,6 +273,10 @@ pub struct Workspace<T> {
     pub contact_force: Vec<Vec3<T>>,
     pub contact_normal_force: Vec<T>,
     pub qdd: Vec<T>,
+    /// The stationary floor's offset (m) and velocity (m/s) relative to the seat at this evaluation
+    /// (`BaseMotion::floor_offset_m`).
+    pub floor_offset: Vec3<T>,
+    pub floor_velocity: Vec3<T>,
 }
 
 impl<T: Real> Workspace<T> {
@@ -283,6 +301,8 @@ impl<T: Real> Workspace<T> {
             contact_force: vec![Vec3::zero(); n_contacts],
             contact_normal_force: vec![T::zero(); n_contacts],
             qdd: vec![T::zero(); n],
+            floor_offset: Vec3::zero(),
+            floor_velocity: Vec3::zero(),
         }
     }
 }
@@ -394,6 +414,7 @@ fn lane_contacts<T: Real>(models: &[&Model]) -> Vec<ContactConst<T>> {
                 stiffening: f(&|m| m.contacts[k].foam.stiffening_per_m2),
                 hysteresis: f(&|m| m.contacts[k].foam.hysteresis),
                 inv_hysteresis_velocity: f(&|m| 1.0 / m.contacts[k].foam.hysteresis_velocity_mps),
+                stationary_floor: f(&|m| if m.contacts[k].on_stationary_floor { 1.0 } else { 0.0 }),
                 shear: match c.shear {
                     ShearLaw::None => ShearConst::None,
                     ShearLaw::Restraint { .. } => ShearConst::Restraint {
@@ -526,13 +547,17 @@ impl<T: Real> Dynamics<T> {
         seat_ang_vel: Vec3<T>,
     ) -> SurfaceState<T> {
         match c.surface_link {
-            None => SurfaceState {
-                normal: c.normal,
-                tangents: c.tangents,
-                point: c.surface_point,
-                anchor,
-                velocity: Vec3::zero(),
-            },
+            None => {
+                // A seat surface, or the stationary floor moving by the seat's translation reversed.
+                let offset = ws.floor_offset.scale(c.stationary_floor);
+                SurfaceState {
+                    normal: c.normal,
+                    tangents: c.tangents,
+                    point: c.surface_point + offset,
+                    anchor: anchor + offset,
+                    velocity: ws.floor_velocity.scale(c.stationary_floor),
+                }
+            }
             Some(s) => {
                 let (rot, pos) = (&ws.rot[s], ws.pos[s]);
                 let local = rot.tr_mul_vec(p - pos);
@@ -551,7 +576,7 @@ impl<T: Real> Dynamics<T> {
     #[inline]
     pub fn to_surface(&self, ws: &Workspace<T>, c: &ContactConst<T>, p: Vec3<T>) -> Vec3<T> {
         match c.surface_link {
-            None => p,
+            None => p - ws.floor_offset.scale(c.stationary_floor),
             Some(s) => ws.rot[s].tr_mul_vec(p - ws.pos[s]),
         }
     }
@@ -762,6 +787,8 @@ impl<T: Real> Dynamics<T> {
         zd: &mut [T],
     ) {
         self.kinematics(ws, q, qd, base.ang_vel_radps);
+        ws.floor_offset = base.floor_offset_m;
+        ws.floor_velocity = base.floor_velocity_mps;
         self.forces(ws, q, qd, z, anchors, base.ang_vel_radps, project_anchors);
         self.accelerations(ws, base);
         for (k, c) in self.controllers.iter().enumerate() {

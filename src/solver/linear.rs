@@ -43,6 +43,9 @@ struct Evaluator {
     n: usize,
     n_controllers: usize,
     gravity_mps2: f64,
+    /// Whether the feet stand on a stationary floor: the state then ends with the floor's offset and
+    /// velocity relative to the seat (m, m/s), driven by the seat's acceleration reversed.
+    floor: bool,
 }
 
 impl Evaluator {
@@ -70,7 +73,8 @@ impl Evaluator {
         let u: Vec<Lanes> = into_lanes(&(0..lanes).map(|l| &pick(l).1[..]).collect::<Vec<_>>());
         let (q, qd, z) = (&x[..n], &x[n..2 * n], &x[2 * n..2 * n + n_controllers]);
         let th = &x[2 * n + n_controllers..2 * n + n_controllers + 3];
-        let om = &x[2 * n + n_controllers + 3..];
+        let om = &x[2 * n + n_controllers + 3..2 * n + n_controllers + 6];
+        let floor = &x[2 * n + n_controllers + 6..];
         let r = Mat3::rotation(Vec3::from_f64([0.0, 0.0, 1.0]), th[2])
             .mul_mat(&Mat3::rotation(Vec3::from_f64([0.0, 1.0, 0.0]), th[1]))
             .mul_mat(&Mat3::rotation(Vec3::from_f64([1.0, 0.0, 0.0]), th[0]));
@@ -79,6 +83,8 @@ impl Evaluator {
             ang_vel_radps: Vec3::new(om[0], om[1], om[2]),
             ang_acc_radps2: Vec3::new(u[3], u[4], u[5]),
             gravity_mps2: r.tr_mul_vec(Vec3::from_f64([0.0, 0.0, -self.gravity_mps2])),
+            floor_offset_m: if self.floor { Vec3::new(floor[0], floor[1], floor[2]) } else { Vec3::zero() },
+            floor_velocity_mps: if self.floor { Vec3::new(floor[3], floor[4], floor[5]) } else { Vec3::zero() },
         };
         let mut zd = vec![Lanes::zero(); n_controllers];
         let mut anchors = self.anchors.clone();
@@ -95,6 +101,10 @@ impl Evaluator {
                 xdot.extend(lane(&zd));
                 xdot.extend(lane(om));
                 xdot.extend(&pick(l).1[3..]);
+                if self.floor {
+                    xdot.extend(lane(&floor[3..]));
+                    xdot.extend(pick(l).1[..3].iter().map(|a| -a));
+                }
                 (DVector::from_vec(xdot), DVector::from_vec(frame))
             })
             .collect()
@@ -102,13 +112,16 @@ impl Evaluator {
 }
 
 /// Linearises `model` about the equilibrium `state`: central differences of the dynamics function,
-/// a relative step of 1e-6 in each state (at least 1e-8) and 1e-4 in each input.
+/// a relative step of 1e-6 in each state (at least 1e-8) and 1e-4 in each input. The state is q, q̇,
+/// the controllers' integrals, the seat's rotation and its rate, and for feet on a stationary floor
+/// the floor's offset and velocity relative to the seat.
 pub fn linearise(model: &Model, state: &State<f64>) -> LinearModel {
     let dynamics = Dynamics::<Lanes>::new(model);
     let ws = Workspace::new(&dynamics);
     let surfaces = dynamics.contact_surfaces();
     let n = model.dof_count();
     let n_controllers = model.controllers.len();
+    let floor = model.contacts.iter().any(|c| c.on_stationary_floor);
     let mut ev = Evaluator {
         dynamics,
         ws,
@@ -117,8 +130,9 @@ pub fn linearise(model: &Model, state: &State<f64>) -> LinearModel {
         n,
         n_controllers,
         gravity_mps2: model.gravity_mps2,
+        floor,
     };
-    let nx = 2 * n + n_controllers + 6;
+    let nx = 2 * n + n_controllers + 6 + if floor { 6 } else { 0 };
     let mut x0 = DVector::zeros(nx);
     x0.as_mut_slice()[..n].copy_from_slice(&state.q);
     x0.as_mut_slice()[n..2 * n].copy_from_slice(&state.qd);

@@ -46,6 +46,7 @@ pub fn write_variants(
         ("posture".into(), s(&|v| v.model.posture.name.clone())),
         ("back_support".into(), s(&|v| format!("{:?}", v.model.posture.back_support).to_lowercase())),
         ("seat_surface".into(), s(&|v| v.model.posture.surface.name().to_string())),
+        ("feet".into(), s(&|v| v.model.posture.feet.name().to_string())),
         ("backrest_angle_deg".into(), x(&|v| v.model.posture.backrest_angle_deg)),
         ("features".into(), s(&|v| v.features.enabled().join(","))),
         ("feature_parameters_json".into(), s(&|v| serde_json::to_string(&v.features).unwrap_or_default())),

@@ -53,8 +53,9 @@ pub struct ModelSpec {
     #[serde(default)]
     pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
     /// A parameter set file (`model::parameters::ParameterSet`, such as a calibration's
-    /// `calibrated.toml`), relative to the sweep file: its shared parameters apply to every variant
-    /// (before the seat design's values, which override it).
+    /// `calibrated.toml`) relative to the sweep file, or a built-in set (`builtin:reference_fit`, the
+    /// default when absent; `builtin:seed001`; `builtin:calibrated_seed000`): its shared parameters
+    /// apply to every variant (before the seat design's values, which override it).
     pub parameters: Option<String>,
     /// Also apply this condition's (extrinsic) values from the parameter set.
     pub parameters_condition: Option<String>,
@@ -168,6 +169,9 @@ pub struct SeatSpec {
     /// `cushion` (default: the pads of seed 004, cushion and tissue lumped) or `rigid` (a rigid flat
     /// seat and backrest: the body's tissue alone), for every posture.
     pub surface: Option<String>,
+    /// `moving` (default: a footrest that moves with the seat) or `stationary` (a floor that stays
+    /// still while the seat moves: `model::Feet`), for every posture.
+    pub feet: Option<String>,
     /// Seat design variables fixed for every variant (`model::seat::SEAT_VARIABLES`).
     #[serde(default)]
     pub values: std::collections::BTreeMap<String, f64>,
@@ -555,20 +559,26 @@ fn resolve_population(population: &PopulationSpec, folder: &Path, problems: &mut
     subjects
 }
 
-/// `seat.postures`, by name, on `seat.surface`.
+/// The value named `name` under `key`, if given and valid (a bad name is a problem, and `None`).
+fn by_name_or<T>(
+    name: Option<&str>,
+    key: &str,
+    by_name: fn(&str) -> Result<T, String>,
+    problems: &mut Vec<String>,
+) -> Option<T> {
+    by_name(name?).map_err(|e| problems.push(format!("{key}: {e}"))).ok()
+}
+
+/// `seat.postures`, by name, on `seat.surface` with the feet as `seat.feet` says.
 fn resolve_postures(seat: &SeatSpec, problems: &mut Vec<String>) -> Vec<Posture> {
-    let surface = match seat.surface.as_deref().map(crate::model::SeatSurface::by_name) {
-        None => crate::model::SeatSurface::Cushion,
-        Some(Ok(surface)) => surface,
-        Some(Err(e)) => {
-            problems.push(format!("seat.surface: {e}"));
-            crate::model::SeatSurface::Cushion
-        }
-    };
+    let surface = by_name_or(seat.surface.as_deref(), "seat.surface", crate::model::SeatSurface::by_name, problems)
+        .unwrap_or(crate::model::SeatSurface::Cushion);
+    let feet = by_name_or(seat.feet.as_deref(), "seat.feet", crate::model::Feet::by_name, problems)
+        .unwrap_or(crate::model::Feet::Moving);
     seat.postures
         .iter()
         .filter_map(|p| {
-            Posture::by_name(p).map(|posture| Posture { surface, ..posture }).or_else(|| {
+            Posture::by_name(p).map(|posture| Posture { surface, feet, ..posture }).or_else(|| {
                 problems.push(format!(
                     "seat.postures: \"{p}\" is not a known posture; valid: {}",
                     Posture::BUILT_IN.join(", ")
@@ -689,18 +699,22 @@ fn resolve_seats(
     (seats, design)
 }
 
-/// `model.parameters` (a parameter set file relative to `folder`) and `model.parameters_condition`.
+/// The parameter set of a sweep that names none: the default occupant, refitted to the field's
+/// reference data (`sweeps/data/reference_fit.toml`).
+pub const DEFAULT_PARAMETERS: &str = "builtin:reference_fit";
+
+/// `model.parameters` (a parameter set file relative to `folder`, [`DEFAULT_PARAMETERS`] when absent)
+/// and `model.parameters_condition`.
 fn resolve_parameter_set(
     model: &ModelSpec,
     folder: &Path,
     problems: &mut Vec<String>,
 ) -> Option<(crate::model::parameters::ParameterSet, Option<String>)> {
-    let Some(name) = &model.parameters else {
-        if model.parameters_condition.is_some() {
-            problems.push("model.parameters_condition: give model.parameters (the parameter set file) too".into());
-        }
+    if model.parameters.is_none() && model.parameters_condition.is_some() {
+        problems.push("model.parameters_condition: give model.parameters (the parameter set file) too".into());
         return None;
-    };
+    }
+    let name = model.parameters.as_deref().unwrap_or(DEFAULT_PARAMETERS);
     let path = folder.join(name);
     match crate::model::parameters::ParameterSet::load(&path) {
         Ok(set) => {
@@ -824,6 +838,18 @@ mod tests {
     }
 
     #[test]
+    fn the_feet_are_named_and_a_bad_name_lists_the_valid_ones() {
+        let ok = good().replace("postures = [\"erect_high\"]", "postures = [\"erect_high\"]\nfeet = \"stationary\"");
+        let (_, plan) = parse_sweep("q.toml", &ok).unwrap();
+        assert_eq!(plan.postures[0].feet, crate::model::Feet::Stationary);
+        let err = parse_sweep("q.toml", &ok.replace("\"stationary\"", "\"floating\"")).unwrap_err().to_string();
+        assert!(
+            err.contains("seat.feet: \"floating\" is not a place for the feet; valid: moving, stationary"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn every_semantic_problem_is_reported_at_once() {
         let bad =
             good().replace("\"erect_high\"", "\"lounging\"").replace("precision = \"f64\"", "precision = \"f16\"");
@@ -831,6 +857,9 @@ mod tests {
         assert!(err.contains("2 problem(s)"), "{err}");
         assert!(err.contains("seat.postures: \"lounging\" is not a known posture; valid: erect_high"), "{err}");
         assert!(err.contains("solver.precision = \"f16\" is not valid; valid: f32, f64"), "{err}");
-        assert!(err.contains("line 12: seat.postures") && err.contains("line 29: solver.precision"), "{err}");
+        let line = |key: &str| bad.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+        let (postures, precision) = (line("postures ="), line("precision ="));
+        assert!(err.contains(&format!("line {postures}: seat.postures")), "{err}");
+        assert!(err.contains(&format!("line {precision}: solver.precision")), "{err}");
     }
 }

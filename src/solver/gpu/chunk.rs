@@ -230,16 +230,6 @@ pub(super) struct Collected {
     pub input: Vec<[f64; 6]>,
 }
 
-/// The seat motion `base` in the kernel's base layout (f32).
-fn base_samples(base: &[BaseMotion<f64>]) -> Vec<f32> {
-    base.iter()
-        .flat_map(|b| {
-            b.accel_mps2.0.into_iter().chain(b.ang_vel_radps.0).chain(b.ang_acc_radps2.0).chain(b.gravity_mps2.0)
-        })
-        .map(|v| v as f32)
-        .collect()
-}
-
 impl ChunkDevice<'_> {
     /// Runs every dispatch of the chunk through the seat motion `base`, reading each one's samples
     /// while the next runs.
@@ -284,7 +274,7 @@ impl ChunkDevice<'_> {
             self.queue.write_buffer(
                 &bufs.base,
                 0,
-                bytemuck::cast_slice(&base_samples(&base[first_step..=first_step + steps])),
+                bytemuck::cast_slice(&layout::pack_base(&base[first_step..=first_step + steps])),
             );
             // Outputs start as NaN, so that a kernel that wrote nothing cannot pass.
             if self.record_frames {

@@ -192,6 +192,7 @@ pub const CONTACT_PARAMS: &[(&str, usize)] = &[
     ("CP_STIFFENING", 1),              // foam law: stiffening s (1/m²)
     ("CP_HYSTERESIS", 1),              // foam law: hysteresis h
     ("CP_INV_HYSTERESIS_VELOCITY", 1), // foam law: 1/v_h (s/m)
+    ("CP_STATIONARY_FLOOR", 1),        // 1 on a stationary floor (moves by BASE_FLOOR_OFFSET), else 0
 ];
 pub const CONTROLLER_PARAMS: &[(&str, usize)] = &[
     ("CTL_REFERENCE", 1), // reference angle (rad) or position (m)
@@ -230,8 +231,17 @@ pub const TOPO_LINK_WORDS: usize = record_floats(TOPO_LINK);
 pub const TOPO_CONTACT_WORDS: usize = record_floats(TOPO_CONTACT);
 pub const TOPO_REDUCED_WORDS: usize = record_floats(TOPO_REDUCED);
 pub const TOPO_MOMENT_WORDS: usize = record_floats(TOPO_MOMENT);
-/// Floats per seat-motion sample: acceleration, angular velocity, angular acceleration, gravity.
-pub const BASE_FLOATS: usize = 12;
+/// One seat-motion sample (binding `base`, `[sample * BASE_FLOATS + field]`): `solver::BaseMotion`.
+pub const BASE_RECORD: &[(&str, usize)] = &[
+    ("BASE_ACCEL", 3),          // seat acceleration, gravity excluded (m/s², seat axes)
+    ("BASE_ANG_VEL", 3),        // seat angular velocity (rad/s)
+    ("BASE_ANG_ACC", 3),        // seat angular acceleration (rad/s²)
+    ("BASE_GRAVITY", 3),        // gravity in seat axes (m/s²)
+    ("BASE_FLOOR_OFFSET", 3),   // a stationary floor's offset relative to the seat (m)
+    ("BASE_FLOOR_VELOCITY", 3), // its velocity relative to the seat (m/s)
+];
+/// Floats per seat-motion sample.
+pub const BASE_FLOATS: usize = record_floats(BASE_RECORD);
 /// Invocations per workgroup (one variant each) unless a context asks for another size
 /// (`GpuContext::with_workgroup_size`; `cargo bench --bench throughput` measures 32 to 256).
 pub const WORKGROUP_SIZE: u32 = 64;
@@ -308,6 +318,23 @@ impl StateLayout {
                 .collect(),
         }
     }
+}
+
+/// The seat motion `base` in the kernel's base records (f32), one per sample.
+pub fn pack_base(base: &[crate::solver::BaseMotion<f64>]) -> Vec<f32> {
+    let mut out = Vec::with_capacity(base.len() * BASE_FLOATS);
+    let f = |v: crate::math::Vec3<f64>| v.0.map(|x| x as f32);
+    for b in base {
+        RecordWriter::new(BASE_RECORD, &mut out)
+            .put("BASE_ACCEL", f(b.accel_mps2))
+            .put("BASE_ANG_VEL", f(b.ang_vel_radps))
+            .put("BASE_ANG_ACC", f(b.ang_acc_radps2))
+            .put("BASE_GRAVITY", f(b.gravity_mps2))
+            .put("BASE_FLOOR_OFFSET", f(b.floor_offset_m))
+            .put("BASE_FLOOR_VELOCITY", f(b.floor_velocity_mps))
+            .done();
+    }
+    out
 }
 
 /// Appends the fields of one record of `record`, checking that they come in the table's order and
@@ -459,7 +486,7 @@ uniform_struct! {
 
 /// Every record the kernel reads by field name: the workspace's, the parameter vector's and the
 /// topology's.
-pub const RECORDS: [&[(&str, usize)]; 11] = [
+pub const RECORDS: [&[(&str, usize)]; 12] = [
     LINK_WORK,
     CONTACT_WORK,
     CONTROLLER_WORK,
@@ -471,6 +498,7 @@ pub const RECORDS: [&[(&str, usize)]; 11] = [
     TOPO_REDUCED,
     TOPO_MOMENT,
     MOMENT_SLOTS,
+    BASE_RECORD,
 ];
 
 /// The WGSL source of the kernel with its generated preamble: the `Header` struct, the sizing constants
@@ -735,6 +763,7 @@ fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal
             .put("CP_STIFFENING", [c.stiffening])
             .put("CP_HYSTERESIS", [c.hysteresis])
             .put("CP_INV_HYSTERESIS_VELOCITY", [c.inv_hysteresis_velocity])
+            .put("CP_STATIONARY_FLOOR", [c.stationary_floor])
             .done();
     }
     for c in &d.controllers {
@@ -860,13 +889,14 @@ pub(super) mod tests {
             "fn winertia(",
             "fn set_inertia(",
             "fn state3(",
+            "fn base3(",
             "state[st(slot",
         ];
         for (line_no, line) in kernel.lines().enumerate() {
             if helpers.iter().any(|h| line.contains(h)) || line.trim_start().starts_with("//") {
                 continue;
             }
-            for reader in ["param(", "param3(", "topology["] {
+            for reader in ["param(", "param3(", "topology[", "base["] {
                 let mut rest = line;
                 while let Some(k) = rest.find(reader) {
                     let inner = &rest[k + reader.len()..];
