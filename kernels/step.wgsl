@@ -1,14 +1,14 @@
 // step.wgsl — steps a batch of occupant variants in lockstep, one invocation per variant.
 //
-// CPU twin: src/solver/dynamics.rs (kinematics, forces, articulated-body algorithm) and
+// CPU twin: src/solver/dynamics/ (kinematics, forces, articulated-body algorithm) and
 // src/solver/integrate.rs (RK4, shear-anchor slip at the first stage, plausibility check, recording).
 // The host (src/solver/gpu/) prepends the generated preamble (checked in as kernels/generated/
 // step_preamble.wgsl, tested current), all from the Rust definitions in
-// src/solver/gpu/layout.rs: the `Header` struct, the bindings (`BINDINGS`, with `BIND_*`), the `*_FLOATS`
+// src/solver/gpu/layout/: the `Header` struct, the bindings (`BINDINGS`, with `BIND_*`), the `*_FLOATS`
 // and `*_WORDS` sizes, the record offsets of the workspace (`LW_*`, `CW_*`, `KW_*`), the parameter vector
 // (`LP_*`, `CP_*`, `CTL_*`) and the topology (`TL_*`, `TC_*`, `TR_*`), and the contact-law codes
 // (`LAW_*`, model::CONTACT_LAWS); then weighting.wgsl, with which the kernel weights and accumulates
-// the sensor signals of the metrics (ISO 2631-1) as it records them. The test in layout.rs checks that
+// the sensor signals of the metrics (ISO 2631-1) as it records them. The test in layout/tests.rs checks that
 // no parameter, topology or workspace offset is a bare number here; the base, status, state and frame
 // records are still indexed by hand (o + 3u …) and kept in step with the host by the parity tests.
 //
@@ -31,7 +31,7 @@
 //   7 work      storage array<f32>  read_write  workspace: [slot * nv + v], records per link, contact, controller,
 //                                               then ACC_FLOATS accumulator slots per streamed signal
 
-// The bindings above are declared in the generated preamble (layout.rs `BINDINGS`).
+// The bindings above are declared in the generated preamble (layout/schema.rs `BINDINGS`).
 
 struct Inertia { a: mat3x3<f32>, b: mat3x3<f32>, c: mat3x3<f32> }
 struct Motion { ang: vec3<f32>, lin: vec3<f32> }
@@ -171,7 +171,7 @@ fn lerp_base(a: Base, b: Base) -> Base {
     );
 }
 
-// Forward kinematics on the stage state (LW_GQ, LW_GQD) (dynamics.rs `kinematics`).
+// Forward kinematics on the stage state (LW_GQ, LW_GQD) (dynamics/kinematics.rs `kinematics`).
 fn kinematics(seat_ang_vel: vec3<f32>) {
     for (var i = 0u; i < header.n_links; i++) {
         let prismatic = link_prismatic(i);
@@ -218,7 +218,7 @@ fn add_fext(i: u32, f: Force) {
     set_force(lw(i, LW_FEXT), Force(old.ang + f.ang, old.lin + f.lin));
 }
 
-// PID and head-in-space torques, contact forces (dynamics.rs `forces`).
+// PID and head-in-space torques, contact forces (dynamics/forces.rs `forces`).
 fn forces(b: Base, project: bool) {
     let seat_ang_vel = b.ang_vel;
     for (var i = 0u; i < header.n_links; i++) {
@@ -254,7 +254,7 @@ fn forces(b: Base, project: bool) {
         let v = wmotion(lw(link, LW_V));
         let v_abs = rot * (v.lin + cross(v.ang, point));
         var v_rel = v_abs - cross(seat_ang_vel, p);
-        // The surface in the seat frame (dynamics.rs `surface_at`): fixed for a seat surface, moving by the
+        // The surface in the seat frame (dynamics/forces.rs `surface_at`): fixed for a seat surface, moving by the
         // seat's translation reversed for a stationary floor, moving with its link for a body–body
         // contact; the surface's velocity at the contact point is subtracted.
         var normal = param3(o + CP_NORMAL);
@@ -280,11 +280,11 @@ fn forces(b: Base, project: bool) {
             let vs = wmotion(lw(surface_link, LW_V));
             v_rel -= s_rot * (vs.lin + cross(vs.ang, local)) - cross(seat_ang_vel, p);
         }
-        // Bonded (dynamics.rs): a linear 3-D spring-damper to the surface point, in tension too.
+        // Bonded (dynamics/forces.rs): a linear 3-D spring-damper to the surface point, in tension too.
         var force = -(stiffness * (p - surface) + damping * v_rel);
         if law != LAW_BONDED {
             let depth = dot(surface - p, normal);
-            // Foam law (dynamics.rs): exactly k·δ when linear.
+            // Foam law (dynamics/forces.rs): exactly k·δ when linear.
             let rate = -dot(v_rel, normal);
             let r = rate * param(o + CP_INV_HYSTERESIS_VELOCITY);
             let stiffening = 1.0 + param(o + CP_STIFFENING) * depth * depth;
@@ -335,7 +335,7 @@ fn forces(b: Base, project: bool) {
     }
 }
 
-// Featherstone's articulated-body algorithm (dynamics.rs `accelerations`).
+// Featherstone's articulated-body algorithm (dynamics/aba.rs `accelerations`).
 fn accelerations(b: Base) {
     let n = header.n_links;
     for (var i = 0u; i < n; i++) {
@@ -550,7 +550,7 @@ fn hann_dft(k: u32, n: u32) -> f32 {
     return 0.0;
 }
 
-// Workspace slots of the spectra (solver/gpu/layout.rs `WorkLayout`): open segment a's input DFT at
+// Workspace slots of the spectra (solver/gpu/layout/schema.rs `WorkLayout`): open segment a's input DFT at
 // bin j, channel c's, their sums; the power sums per bin and channel. Complex values take two slots.
 fn sx_open(a: u32, j: u32) -> u32 { return header.work_spec_open_x + 2u * (a * header.spec_bins + j); }
 fn sy_open(a: u32, c: u32, j: u32) -> u32 {

@@ -1,4 +1,4 @@
-// Generated from src/solver/gpu/layout.rs — do not edit here.
+// Generated from src/solver/gpu/layout/ — do not edit here.
 struct Header {
     n_variants: u32,
     n_links: u32,

@@ -108,6 +108,16 @@ fn markdown(b: &Biofidelity) -> String {
             c.reference_peak.1,
         );
     }
+    resonance_table(&mut s, b);
+    dwell_tables(&mut s, b);
+    for (id, why) in &b.skipped {
+        let _ = writeln!(s, "\n- {id}: {why}");
+    }
+    s
+}
+
+/// The resonance tables' rows (peak frequencies per magnitude), if any.
+fn resonance_table(s: &mut String, b: &Biofidelity) {
     if !b.resonances.is_empty() {
         let _ = writeln!(
             s,
@@ -128,6 +138,10 @@ fn markdown(b: &Biofidelity) -> String {
             );
         }
     }
+}
+
+/// One table per sine-dwell reference: each row's measured and model head peaks.
+fn dwell_tables(s: &mut String, b: &Biofidelity) {
     for d in &b.dwells {
         let _ = writeln!(
             s,
@@ -152,10 +166,6 @@ fn markdown(b: &Biofidelity) -> String {
             );
         }
     }
-    for (id, why) in &b.skipped {
-        let _ = writeln!(s, "\n- {id}: {why}");
-    }
-    s
 }
 
 /// The ratings' inputs and scores in the form `scripts/iso18571_check.py` reads (`{"cases": [{name, x,

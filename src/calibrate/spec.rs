@@ -316,26 +316,7 @@ fn resolve_conditions(
                 c.subject
             ));
         }
-        let mut posture = Posture::by_name(&c.posture);
-        if posture.is_none() {
-            problems.push(format!(
-                "{key}.posture: \"{}\" is not valid; valid: {}",
-                c.posture,
-                Posture::BUILT_IN.join(", ")
-            ));
-        }
-        if let (Some(p), Some(name)) = (posture.as_mut(), &c.surface) {
-            match crate::model::SeatSurface::by_name(name) {
-                Ok(surface) => p.surface = surface,
-                Err(e) => problems.push(format!("{key}.surface: {e}")),
-            }
-        }
-        if let (Some(p), Some(name)) = (posture.as_mut(), &c.feet) {
-            match crate::model::Feet::by_name(name) {
-                Ok(feet) => p.feet = feet,
-                Err(e) => problems.push(format!("{key}.feet: {e}")),
-            }
-        }
+        let posture = condition_posture(&key, c, problems);
         let features = crate::model::Features::from_names(&c.features)
             .map_err(|e| problems.push(format!("{key}.features: {e}")))
             .ok();
@@ -376,6 +357,32 @@ fn resolve_conditions(
         problems.push("conditions is empty: give at least one [[conditions]]".into());
     }
     conditions
+}
+
+/// Condition `c`'s posture (by name) on its seat surface with its feet; problems are listed under
+/// `key`.
+fn condition_posture(key: &str, c: &ConditionSpec, problems: &mut Vec<String>) -> Option<Posture> {
+    let mut posture = Posture::by_name(&c.posture);
+    if posture.is_none() {
+        problems.push(format!(
+            "{key}.posture: \"{}\" is not valid; valid: {}",
+            c.posture,
+            Posture::BUILT_IN.join(", ")
+        ));
+    }
+    if let (Some(p), Some(name)) = (posture.as_mut(), &c.surface) {
+        match crate::model::SeatSurface::by_name(name) {
+            Ok(surface) => p.surface = surface,
+            Err(e) => problems.push(format!("{key}.surface: {e}")),
+        }
+    }
+    if let (Some(p), Some(name)) = (posture.as_mut(), &c.feet) {
+        match crate::model::Feet::by_name(name) {
+            Ok(feet) => p.feet = feet,
+            Err(e) => problems.push(format!("{key}.feet: {e}")),
+        }
+    }
+    posture
 }
 
 /// `fixed_parameters` (name, value) of a condition (`key` its key) or of the whole calibration

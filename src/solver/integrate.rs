@@ -496,14 +496,28 @@ pub(super) fn run_loop<T: Real>(
             break;
         }
     }
-    let sample_interval_s = time_step_s * decimation as f64;
+    let finals: Vec<State<f64>> =
+        last_good.into_iter().enumerate().map(|(lane, good)| good.unwrap_or_else(|| state.lane(lane))).collect();
+    recordings(time_step_s * decimation as f64, frames, &input, status, finals, sinks)
+}
+
+/// Each lane's recording: its frames (and the input beside them), status and final state, and what its
+/// sink reduced (none for a lane that failed).
+fn recordings(
+    sample_interval_s: f64,
+    frames: Vec<Vec<Vec<f64>>>,
+    input: &[[f64; 6]],
+    status: Vec<VariantStatus>,
+    finals: Vec<State<f64>>,
+    sinks: Option<Vec<Box<dyn FrameSink>>>,
+) -> Vec<Recording> {
     let mut sinks = sinks.map(|s| s.into_iter().map(Some).collect::<Vec<_>>());
     frames
         .into_iter()
         .zip(status)
-        .zip(last_good)
+        .zip(finals)
         .enumerate()
-        .map(|(lane, ((frames, status), good))| {
+        .map(|(lane, ((frames, status), final_state))| {
             let sink = sinks.as_mut().and_then(|s| s[lane].take());
             let (reduced, streamed) = match sink {
                 Some(sink) if status == VariantStatus::Ok => {
@@ -517,7 +531,7 @@ pub(super) fn run_loop<T: Real>(
                 input: input[..frames.len()].to_vec(),
                 frames,
                 status,
-                final_state: good.unwrap_or_else(|| state.lane(lane)),
+                final_state,
                 streamed,
                 reduced,
             }
