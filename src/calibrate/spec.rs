@@ -370,17 +370,17 @@ fn condition_posture(key: &str, c: &ConditionSpec, problems: &mut Vec<String>) -
             Posture::BUILT_IN.join(", ")
         ));
     }
-    if let (Some(p), Some(name)) = (posture.as_mut(), &c.surface) {
-        match crate::model::SeatSurface::by_name(name) {
-            Ok(surface) => p.surface = surface,
-            Err(e) => problems.push(format!("{key}.surface: {e}")),
-        }
-    }
-    if let (Some(p), Some(name)) = (posture.as_mut(), &c.feet) {
-        match crate::model::Feet::by_name(name) {
-            Ok(feet) => p.feet = feet,
-            Err(e) => problems.push(format!("{key}.feet: {e}")),
-        }
+    let surface = crate::input::by_name_or(
+        c.surface.as_deref(),
+        &format!("{key}.surface"),
+        crate::model::SeatSurface::by_name,
+        problems,
+    );
+    let feet =
+        crate::input::by_name_or(c.feet.as_deref(), &format!("{key}.feet"), crate::model::Feet::by_name, problems);
+    if let Some(p) = posture.as_mut() {
+        p.surface = surface.unwrap_or(p.surface);
+        p.feet = feet.unwrap_or(p.feet);
     }
     posture
 }

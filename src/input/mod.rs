@@ -87,6 +87,17 @@ pub fn report(file: &str, text: &str, problems: &[String]) -> String {
     format!("{file}: {} problem(s):\n  - {}", problems.len(), lines.join("\n  - "))
 }
 
+/// The value named `name` under `key`, if given and valid: a bad name is pushed to `problems` (with the
+/// valid names `by_name` lists) and gives `None`.
+pub fn by_name_or<T>(
+    name: Option<&str>,
+    key: &str,
+    by_name: fn(&str) -> Result<T, String>,
+    problems: &mut Vec<String>,
+) -> Option<T> {
+    by_name(name?).map_err(|e| problems.push(format!("{key}: {e}"))).ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -41,21 +41,12 @@ pub(super) fn resolve_population(
     subjects
 }
 
-/// The value named `name` under `key`, if given and valid (a bad name is a problem, and `None`).
-pub(super) fn by_name_or<T>(
-    name: Option<&str>,
-    key: &str,
-    by_name: fn(&str) -> Result<T, String>,
-    problems: &mut Vec<String>,
-) -> Option<T> {
-    by_name(name?).map_err(|e| problems.push(format!("{key}: {e}"))).ok()
-}
-
 /// `seat.postures`, by name, on `seat.surface` with the feet as `seat.feet` says.
 pub(super) fn resolve_postures(seat: &SeatSpec, problems: &mut Vec<String>) -> Vec<Posture> {
-    let surface = by_name_or(seat.surface.as_deref(), "seat.surface", crate::model::SeatSurface::by_name, problems)
-        .unwrap_or(crate::model::SeatSurface::Cushion);
-    let feet = by_name_or(seat.feet.as_deref(), "seat.feet", crate::model::Feet::by_name, problems)
+    let surface =
+        crate::input::by_name_or(seat.surface.as_deref(), "seat.surface", crate::model::SeatSurface::by_name, problems)
+            .unwrap_or(crate::model::SeatSurface::Cushion);
+    let feet = crate::input::by_name_or(seat.feet.as_deref(), "seat.feet", crate::model::Feet::by_name, problems)
         .unwrap_or(crate::model::Feet::Moving);
     seat.postures
         .iter()
