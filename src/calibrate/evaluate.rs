@@ -132,17 +132,7 @@ pub fn simulate_nonlinear(
     points: &[&Point],
 ) -> Vec<Result<Simulated, String>> {
     let built: Vec<Result<(Model, State<f64>), String>> = assignments.par_iter().map(|a| build(c, a)).collect();
-    let mut failed: Vec<Option<String>> = Vec::with_capacity(built.len());
-    let mut ok: Vec<(Model, State<f64>)> = Vec::with_capacity(built.len());
-    for b in built {
-        match b {
-            Ok(m) => {
-                ok.push(m);
-                failed.push(None);
-            }
-            Err(e) => failed.push(Some(e)),
-        }
-    }
+    let (ok, failed) = partition_built(built);
     let decimation = 2;
     let motion = c.excitation.sample(plan.time_step_s);
     let g = ok.first().map_or(9.81, |(m, _)| m.gravity_mps2);
@@ -195,15 +185,38 @@ pub fn simulate_nonlinear(
                 }
                 values
             };
-            let layout = OutputLayout::new(model);
-            let head_yaw_deg = layout.find(HEAD_SENSOR, Quantity::Orientation, 2).map_or(0.0, |ch| {
-                let s = series(ch);
-                let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
-                s.iter().fold(0.0, |a: f64, v| a.max((v - mean).abs())).to_degrees()
-            });
-            Ok(Simulated { values, head_yaw_deg })
+            Ok(Simulated { values, head_yaw_deg: head_yaw_deg(&OutputLayout::new(model), &series) })
         })
         .collect()
+}
+
+/// An occupant built for a batch: its model and initial state.
+type Built = (Model, State<f64>);
+
+/// The occupants that were built, and per assignment the reason it was not (`None`: built).
+fn partition_built(built: Vec<Result<Built, String>>) -> (Vec<Built>, Vec<Option<String>>) {
+    let mut failed: Vec<Option<String>> = Vec::with_capacity(built.len());
+    let mut ok: Vec<(Model, State<f64>)> = Vec::with_capacity(built.len());
+    for b in built {
+        match b {
+            Ok(m) => {
+                ok.push(m);
+                failed.push(None);
+            }
+            Err(e) => failed.push(Some(e)),
+        }
+    }
+    (ok, failed)
+}
+
+/// The head's largest yaw excursion from its mean (degrees) over the recorded `series`, 0 without a
+/// head orientation channel.
+fn head_yaw_deg(layout: &OutputLayout, series: &dyn Fn(usize) -> Vec<f64>) -> f64 {
+    layout.find(HEAD_SENSOR, Quantity::Orientation, 2).map_or(0.0, |ch| {
+        let s = series(ch);
+        let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
+        s.iter().fold(0.0, |a: f64, v| a.max((v - mean).abs())).to_degrees()
+    })
 }
 
 /// Welch's segment length in samples for `segment_s` at `fs`, at most the record's length.

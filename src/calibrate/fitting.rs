@@ -122,40 +122,10 @@ impl<'a> Fitter<'a> {
         // their excitation share it), then each condition's values from it.
         let linear_conditions: Vec<usize> =
             problem.conditions.iter().copied().filter(|c| !time_domain.contains(c)).collect();
-        let representative: Vec<usize> = linear_conditions
-            .iter()
-            .map(|&c| {
-                *linear_conditions
-                    .iter()
-                    .find(|&&r| same_occupant(&plan.conditions[r], &plan.conditions[c]))
-                    .expect("itself")
-            })
-            .collect();
-        let mut models: Vec<(usize, usize)> = Vec::new();
-        for (k, u) in us.iter().enumerate() {
-            for (&c, &r) in linear_conditions.iter().zip(&representative) {
-                let shared = problem.assignment(plan, u, c) == problem.assignment(plan, u, r);
-                let key = (k, if shared { r } else { c });
-                if !models.contains(&key) {
-                    models.push(key);
-                }
-            }
-        }
+        let (models, jobs) = linear_jobs(plan, problem, us, &linear_conditions);
         let built: Vec<Result<(crate::model::Model, crate::solver::LinearModel), String>> = models
             .par_iter()
             .map(|&(k, c)| linear_model_of(&plan.conditions[c], &problem.assignment(plan, &us[k], c)))
-            .collect();
-        let jobs: Vec<(usize, usize, usize)> = (0..us.len())
-            .flat_map(|k| {
-                let models = &models;
-                linear_conditions.iter().zip(&representative).map(move |(&c, &r)| {
-                    let m = models
-                        .iter()
-                        .position(|&key| key == (k, r))
-                        .filter(|_| problem.assignment(plan, &us[k], c) == problem.assignment(plan, &us[k], r));
-                    (k, c, m.unwrap_or_else(|| models.iter().position(|&key| key == (k, c)).expect("built")))
-                })
-            })
             .collect();
         let linear: Vec<Result<Simulated, String>> = jobs
             .par_iter()
@@ -317,4 +287,52 @@ impl<'a> Fitter<'a> {
         }
         sd
     }
+}
+
+/// A linearised occupant by (candidate, condition).
+type OccupantKey = (usize, usize);
+/// A (candidate, condition) and the index of its occupant among the built ones.
+type LinearJob = (usize, usize, usize);
+
+/// The linearised occupants to build for `us` over `linear_conditions` (candidate, condition: one per
+/// candidate and distinct occupant, conditions that differ only in their excitation sharing it), and
+/// each (candidate, condition)'s job with the index of its occupant among them.
+fn linear_jobs(
+    plan: &CalibrationPlan,
+    problem: &Problem,
+    us: &[Vec<f64>],
+    linear_conditions: &[usize],
+) -> (Vec<OccupantKey>, Vec<LinearJob>) {
+    let representative: Vec<usize> = linear_conditions
+        .iter()
+        .map(|&c| {
+            *linear_conditions
+                .iter()
+                .find(|&&r| same_occupant(&plan.conditions[r], &plan.conditions[c]))
+                .expect("itself")
+        })
+        .collect();
+    let mut models: Vec<(usize, usize)> = Vec::new();
+    for (k, u) in us.iter().enumerate() {
+        for (&c, &r) in linear_conditions.iter().zip(&representative) {
+            let shared = problem.assignment(plan, u, c) == problem.assignment(plan, u, r);
+            let key = (k, if shared { r } else { c });
+            if !models.contains(&key) {
+                models.push(key);
+            }
+        }
+    }
+    let jobs: Vec<(usize, usize, usize)> = (0..us.len())
+        .flat_map(|k| {
+            let models = &models;
+            linear_conditions.iter().zip(&representative).map(move |(&c, &r)| {
+                let m = models
+                    .iter()
+                    .position(|&key| key == (k, r))
+                    .filter(|_| problem.assignment(plan, &us[k], c) == problem.assignment(plan, &us[k], r));
+                (k, c, m.unwrap_or_else(|| models.iter().position(|&key| key == (k, c)).expect("built")))
+            })
+        })
+        .collect();
+    (models, jobs)
 }

@@ -1,11 +1,12 @@
 //! The candidate effects a diagnosis tries: each library feature that is off in the base model turned
-//! on (with its own parameters to fit, bounded by the feature's valid ranges of `model::features` and
-//! including the value at which it vanishes where it has one), and each feature that is on turned off.
+//! on (with its own parameters to fit, in the search ranges of `model::features::registry`, inside the
+//! feature's valid ranges and including the value at which it vanishes where it has one), and each feature that is on turned off.
 //! `sensor_mounting` is also offered on one measured sensor at a time (`sensor_mounting:head`), so
 //! that an artefact of one sensor can be told from an effect in the body.
 
 use crate::model::Features;
-use crate::model::features::{FEATURE_NAMES, SensorMounting};
+use crate::model::features::SensorMounting;
+use crate::model::features::registry::{self, FEATURES, FeatureSpec};
 
 /// One parameter a candidate brings, by its calibration name.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -34,73 +35,32 @@ pub struct Candidate {
     pub nonlinear: bool,
 }
 
-fn p(name: &str, min: f64, max: f64, log: bool) -> CandidateParameter {
-    CandidateParameter { name: name.to_string(), min, max, log }
+/// The parameters a feature of `registry` brings when it is turned on, in its search ranges.
+fn parameters_of(spec: &FeatureSpec) -> Vec<CandidateParameter> {
+    spec.parameters
+        .iter()
+        .filter_map(|q| {
+            let s = q.search?;
+            Some(CandidateParameter { name: q.key.to_string(), min: s.min, max: s.max, log: s.log })
+        })
+        .collect()
 }
 
-/// The parameters a feature brings when it is turned on, inside its valid range.
-fn parameters_of(feature: &str) -> Vec<CandidateParameter> {
-    match feature {
-        // The axial spine's stiffness (default 48 kN/m, seed 001 Table 2).
-        "spine_compression" => vec![p("gain.t12.axial.kp", 5_000.0, 200_000.0, true)],
-        // Head-in-space velocity gains (default 1.8 N·m·s/rad; 0 is the feature's null).
-        "head_in_space" => vec![p("his.pitch", 0.0, 10.0, false), p("his.roll", 0.0, 10.0, false)],
-        "seat_shear" => vec![p("seat.cushion_shear_stiffness_n_per_m", 1_000.0, 100_000.0, true)],
-        "wobbling_viscera" => vec![
-            p("feature.wobbling_viscera.thoracic_mass_kg", 0.0, 8.0, false),
-            p("feature.wobbling_viscera.abdominal_mass_kg", 0.0, 15.0, false),
-            p("feature.wobbling_viscera.natural_frequency_hz", 2.0, 12.0, true),
-            p("feature.wobbling_viscera.damping_ratio", 0.05, 1.0, true),
-        ],
-        "separate_arms" => vec![
-            p("feature.separate_arms.mass_fraction", 0.0, 1.0, false),
-            p("feature.separate_arms.shoulder_stiffness_nm_per_rad", 5.0, 300.0, true),
-        ],
-        "muscle_tension" => vec![
-            p("feature.muscle_tension.stiffness_factor", 1.0, 4.0, false),
-            p("feature.muscle_tension.damping_factor", 1.0, 2.0, false),
-        ],
-        "foam_nonlinearity" => vec![
-            p("feature.foam_nonlinearity.doubling_depth_m", 0.004, 0.5, true),
-            p("feature.foam_nonlinearity.hysteresis", 0.0, 0.6, false),
-        ],
-        "sensor_mounting" => vec![
-            p("feature.sensor_mounting.mass_kg", 0.0, 0.5, false),
-            p("feature.sensor_mounting.natural_frequency_hz", 4.0, 60.0, true),
-            p("feature.sensor_mounting.damping_ratio", 0.05, 1.0, true),
-        ],
-        "pelvis_mobility" => vec![
-            p("feature.pelvis_mobility.stiffness_nm_per_rad", 20.0, 10_000.0, true),
-            p("feature.pelvis_mobility.damping_nms_per_rad", 1.0, 400.0, true),
-        ],
-        "reflex_delay" => vec![
-            p("feature.reflex_delay.reflex_fraction", 0.0, 1.0, false),
-            p("feature.reflex_delay.delay_s", 0.01, 0.2, true),
-        ],
-        _ => Vec::new(),
-    }
-}
-
-/// The value of a candidate parameter at which its part of the effect vanishes, where it has one: 0
-/// for a mass, a share, a reflex fraction, a hysteresis and a head-in-space gain; 1 for a muscle
-/// tension factor.
+/// The value of a candidate parameter at which its part of the effect vanishes, where the registry
+/// gives one: 0 for a mass, a share, a reflex fraction, a hysteresis and a head-in-space gain; 1 for a
+/// muscle tension factor.
 pub fn vanishing_value(name: &str) -> Option<f64> {
-    let zero = ["mass_kg", "mass_fraction", "reflex_fraction", "hysteresis"];
-    if zero.iter().any(|n| name.ends_with(n)) || name.starts_with("his.") {
-        Some(0.0)
-    } else if name.ends_with("_factor") {
-        Some(1.0)
-    } else {
-        None
-    }
+    registry::parameter(FEATURES, name)?.vanishing
 }
-
-/// Features whose effect shows only in the time domain.
-const NONLINEAR: [&str; 2] = ["foam_nonlinearity", "seat_shear"];
 
 impl Candidate {
     /// The candidate `name` against base features `base`, or why it is not one.
     pub fn parse(name: &str, base: &Features) -> Result<Candidate, String> {
+        Candidate::parse_in(FEATURES, name, base)
+    }
+
+    /// The candidate `name` of the features of `registry` against base features `base`.
+    pub fn parse_in(registry: &[FeatureSpec], name: &str, base: &Features) -> Result<Candidate, String> {
         let (core, sensor) = match name.split_once(':') {
             Some((f, s)) => (f, Some(s.to_string())),
             None => (name, None),
@@ -109,11 +69,12 @@ impl Candidate {
             Some(rest) => (rest, false),
             None => (core, true),
         };
-        let feature = *FEATURE_NAMES.iter().find(|f| **f == feature).ok_or_else(|| {
-            format!("\"{name}\" is not a feature; valid: {} (no_<feature> to turn one off)", FEATURE_NAMES.join(", "))
+        let spec = registry::find(registry, feature).map_err(|_| {
+            let valid = registry::names(registry).join(", ");
+            format!("\"{name}\" is not a feature; valid: {valid} (no_<feature> to turn one off)")
         })?;
-        let is_on = base.enabled().contains(&feature);
-        if on == is_on {
+        let feature = spec.name;
+        if on == (spec.is_on)(base) {
             return Err(format!(
                 "\"{name}\": {feature} is already {} in the base model; valid: {}",
                 if on { "on" } else { "off" },
@@ -136,24 +97,30 @@ impl Candidate {
             feature,
             on,
             sensor,
-            parameters: if on { parameters_of(feature) } else { Vec::new() },
-            nonlinear: NONLINEAR.contains(&feature) && (feature != "seat_shear" || !on),
+            parameters: if on { parameters_of(spec) } else { Vec::new() },
+            nonlinear: spec.nonlinear_when(on),
         })
     }
 
     /// The default candidates against `base`: every feature turned the other way, and
     /// `sensor_mounting` on each of `measured_sensors` that can carry it when two or more do.
     pub fn library(base: &Features, measured_sensors: &[String]) -> Vec<Candidate> {
+        Candidate::library_in(FEATURES, base, measured_sensors)
+    }
+
+    /// [`Candidate::library`] over the features of `registry`.
+    pub fn library_in(registry: &[FeatureSpec], base: &Features, measured_sensors: &[String]) -> Vec<Candidate> {
         let mut out: Vec<Candidate> = Vec::new();
-        for f in FEATURE_NAMES {
-            let name = if base.enabled().contains(&f) { format!("no_{f}") } else { f.to_string() };
-            out.extend(Candidate::parse(&name, base));
+        for spec in registry {
+            let name = if (spec.is_on)(base) { format!("no_{}", spec.name) } else { spec.name.to_string() };
+            out.extend(Candidate::parse_in(registry, &name, base));
         }
         let mounted: Vec<String> =
             SensorMounting::default().sensors.into_iter().filter(|s| measured_sensors.contains(s)).collect();
-        if mounted.len() >= 2 && base.sensor_mounting.is_none() {
+        if mounted.len() >= 2 && base.sensor_mounting.is_none() && registry.iter().any(|s| s.name == "sensor_mounting")
+        {
             for s in mounted {
-                out.extend(Candidate::parse(&format!("sensor_mounting:{s}"), base));
+                out.extend(Candidate::parse_in(registry, &format!("sensor_mounting:{s}"), base));
             }
         }
         out
@@ -161,8 +128,13 @@ impl Candidate {
 
     /// `base` with this candidate's feature switched (at its defaults; its parameters then set by name).
     pub fn features(&self, base: &Features) -> Features {
+        self.features_in(FEATURES, base)
+    }
+
+    /// [`Candidate::features`] with the features of `registry`.
+    pub fn features_in(&self, registry: &[FeatureSpec], base: &Features) -> Features {
         let mut f = base.clone();
-        f.set(self.feature, self.on).expect("a library feature");
+        registry::switch(registry, &mut f, self.feature, self.on).expect("a candidate names a registry feature");
         if let (Some(s), Some(m)) = (&self.sensor, f.sensor_mounting.as_mut()) {
             m.sensors = vec![s.clone()];
         }

@@ -98,10 +98,8 @@ fn default_value(c: &crate::calibrate::spec::Condition, name: &str) -> Option<f6
         let (joint, primitive) = dof.split_once('.')?;
         return Some(crate::model::ehm_parameters::default_gains(joint, primitive).kp);
     }
-    let path = name.strip_prefix("feature.")?;
-    let (feature, parameter) = path.split_once('.')?;
-    let json = serde_json::to_value(&c.features).ok()?;
-    json.get(feature)?.get(parameter)?.as_f64()
+    let field = crate::model::features::registry::parameter(crate::model::features::registry::FEATURES, name)?.field?;
+    (field.get)(&c.features)
 }
 
 /// A fitter of `plan` on `fold`'s training conditions with `modes` per condition, the objective the

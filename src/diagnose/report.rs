@@ -275,6 +275,14 @@ fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature
     for c in &d.conditions {
         md.push_str(&format!("| {} | {:?} | {} |\n", c.condition_id, c.evaluation, c.reason));
     }
+    md.push_str(&candidates_markdown(d));
+    md.push_str("\nFiles: `diagnosis.json`, `gap_map.parquet`, `candidates.parquet`, `gap_map_base.svg`, `gap_map_best.svg`, `heldout.svg`.\n");
+    md
+}
+
+/// The candidates' table, and the best candidate's parameters and per-channel closure.
+fn candidates_markdown(d: &Diagnosis) -> String {
+    let mut md = String::new();
     md.push_str("\n## Candidates (those the training data support first, each group ranked by held-out log-likelihood gain)\n\n| rank | candidate | evaluation | held-out gain (nats, 95 %) | ΔBIC | LRT p | supported in training | G₀/G₁ | closure (95 %) | accepted | notes |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for s in &d.candidates {
         md.push_str(&format!(
@@ -317,6 +325,5 @@ fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature
             ));
         }
     }
-    md.push_str("\nFiles: `diagnosis.json`, `gap_map.parquet`, `candidates.parquet`, `gap_map_base.svg`, `gap_map_best.svg`, `heldout.svg`.\n");
     md
 }

@@ -4,11 +4,14 @@
 //! seat; a low-pass in the accelerometers' signal chain), or a perturbation of the base parameters.
 
 use crate::model::Features;
+use crate::model::features::registry::{FEATURES, FeatureSpec};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-/// The library effects a case can withhold (every feature of `model::features`).
-pub const LIBRARY: [&str; 10] = crate::model::features::FEATURE_NAMES;
+/// The library effects a case can withhold (every feature of the registry).
+pub fn library() -> Vec<&'static str> {
+    crate::model::features::registry::names(FEATURES)
+}
 
 /// An effect outside the library, applied to the truth's excitation or records.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -41,48 +44,25 @@ fn u(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()
 }
 
-/// Draws the parameters of `feature` at `strength`; `sensor` names one skin-mounted sensor for a
-/// sensor artefact.
+/// Draws the parameters of `feature` at `strength` by the registry's draws; `sensor` names one
+/// skin-mounted sensor for a sensor artefact.
 pub fn draw(feature: &str, strength: f64, sensor: Option<&str>, rng: &mut ChaCha8Rng) -> Withheld {
-    let s = strength;
-    let f = |name: &str| format!("feature.{feature}.{name}");
-    let parameters: Vec<(String, f64)> = match feature {
-        "spine_compression" => vec![("gain.t12.axial.kp".into(), (u(rng, 30_000.0, 70_000.0) / s).clamp(5e3, 2e5))],
-        "head_in_space" => vec![("his.pitch".into(), s * u(rng, 1.0, 3.0)), ("his.roll".into(), s * u(rng, 1.0, 3.0))],
-        "seat_shear" => vec![],
-        "wobbling_viscera" => vec![
-            (f("thoracic_mass_kg"), (s * u(rng, 3.0, 6.0)).min(8.0)),
-            (f("abdominal_mass_kg"), (s * u(rng, 6.0, 12.0)).min(15.0)),
-            (f("natural_frequency_hz"), u(rng, 3.5, 7.0)),
-            (f("damping_ratio"), u(rng, 0.2, 0.5)),
-        ],
-        "separate_arms" => vec![
-            (f("mass_fraction"), (s * u(rng, 0.6, 1.0)).min(1.0)),
-            (f("shoulder_stiffness_nm_per_rad"), u(rng, 15.0, 60.0)),
-        ],
-        // The damping factor stays at or below 1.3, where the default 1 ms step is stable.
-        "muscle_tension" => vec![
-            (f("stiffness_factor"), 1.0 + s * u(rng, 0.6, 1.2)),
-            (f("damping_factor"), 1.0 + (s * u(rng, 0.15, 0.3)).min(0.3)),
-        ],
-        "foam_nonlinearity" => vec![
-            (f("doubling_depth_m"), (u(rng, 0.012, 0.03) / s).clamp(0.004, 0.5)),
-            (f("hysteresis"), (s * u(rng, 0.1, 0.25)).min(0.6)),
-        ],
-        "sensor_mounting" => vec![
-            (f("mass_kg"), (s * u(rng, 0.05, 0.2)).min(0.5)),
-            (f("natural_frequency_hz"), u(rng, 8.0, 20.0)),
-            (f("damping_ratio"), u(rng, 0.1, 0.3)),
-        ],
-        "pelvis_mobility" => vec![
-            (f("stiffness_nm_per_rad"), (u(rng, 200.0, 600.0) / s).clamp(20.0, 10_000.0)),
-            (f("damping_nms_per_rad"), u(rng, 15.0, 50.0)),
-        ],
-        "reflex_delay" => {
-            vec![(f("reflex_fraction"), (s * u(rng, 0.4, 0.7)).min(1.0)), (f("delay_s"), u(rng, 0.02, 0.08))]
-        }
-        _ => vec![],
-    };
+    draw_in(FEATURES, feature, strength, sensor, rng)
+}
+
+/// [`draw`] over the features of `registry`.
+pub fn draw_in(
+    registry: &[FeatureSpec],
+    feature: &str,
+    strength: f64,
+    sensor: Option<&str>,
+    rng: &mut ChaCha8Rng,
+) -> Withheld {
+    let specs = registry.iter().filter(|s| s.name == feature).flat_map(|s| s.parameters);
+    let parameters: Vec<(String, f64)> = specs
+        .filter(|q| q.draw.is_some())
+        .filter_map(|q| Some((q.key.to_string(), q.drawn(strength, rng.random::<f64>())?)))
+        .collect();
     let candidate = match sensor {
         Some(sensor) => format!("{feature}:{sensor}"),
         None => feature.to_string(),
@@ -118,4 +98,72 @@ pub fn truth_features(withheld: &[Withheld]) -> Features {
 /// The base model's feature names for a case withholding `withheld` (default-on ones turned off).
 pub fn base_feature_names(withheld: &[Withheld]) -> Vec<String> {
     withheld.iter().filter(|w| on_by_default(&w.feature)).map(|w| format!("no_{}", w.feature)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::candidates::Candidate;
+    use crate::model::features::registry::{self, Draw, Field, Nonlinear, ParameterSpec};
+    use rand::SeedableRng;
+
+    /// A feature declared in the registry alone (here stored in the reflex delay's slot, which the test
+    /// registry leaves out) is switched by name, listed as on, range-checked, set by name, offered to the
+    /// diagnosis with its search range and nonlinearity, and drawn by the benchmark.
+    #[test]
+    fn a_feature_declared_in_the_registry_alone_reaches_every_tool() {
+        const SHARE: Field = Field {
+            get: |f| f.reflex_delay.as_ref().map(|r| r.reflex_fraction),
+            set: |f, v| {
+                if let Some(r) = f.reflex_delay.as_mut() {
+                    r.reflex_fraction = v
+                }
+            },
+        };
+        const SHARE_PARAMETER: &[ParameterSpec] =
+            &[ParameterSpec::field("feature.dummy_lag.share", "1", SHARE, 0.0, 1.0)
+                .search(0.0, 0.8, false)
+                .vanishing(0.0)
+                .draw(Draw::Scaled { lo: 0.2, hi: 0.4 })];
+        let dummy = FeatureSpec {
+            name: "dummy_lag",
+            is_on: |f| f.reflex_delay.is_some(),
+            switch: |f, on| f.reflex_delay = on.then(crate::model::features::ReflexDelay::default),
+            nonlinear: Nonlinear::Always,
+            parameters: SHARE_PARAMETER,
+        };
+        let reg: Vec<FeatureSpec> =
+            FEATURES.iter().filter(|s| s.name != "reflex_delay").copied().chain([dummy]).collect();
+        assert!(registry::names(&reg).contains(&"dummy_lag"));
+        let base = Features::default();
+        assert!(!registry::enabled(&reg, &base).contains(&"dummy_lag"));
+
+        let mut on = base.clone();
+        registry::switch(&reg, &mut on, "dummy_lag", true).unwrap();
+        assert!(registry::enabled(&reg, &on).contains(&"dummy_lag"));
+        let ranges = registry::ranges(&reg, &on);
+        let share = ranges.iter().find(|r| r.key == "dummy_lag.share").unwrap();
+        assert_eq!((share.value, share.min, share.max), (0.5, 0.0, 1.0));
+        let set = registry::with_parameter(&reg, &base, "dummy_lag.share", 2.0).unwrap();
+        assert!(registry::ranges(&reg, &set).iter().any(|r| r.key == "dummy_lag.share" && !r.contains_value()));
+        let e = registry::with_parameter(&reg, &base, "dummy_lag.lag", 1.0).unwrap_err();
+        assert!(e.contains("\"lag\" is not a parameter of dummy_lag; valid: share"), "{e}");
+
+        let lib = Candidate::library_in(&reg, &base, &[]);
+        let c = lib.iter().find(|c| c.name == "dummy_lag").expect("the dummy is a candidate");
+        assert!(c.nonlinear && c.on);
+        assert_eq!(c.parameters.len(), 1);
+        assert_eq!(
+            (c.parameters[0].name.as_str(), c.parameters[0].min, c.parameters[0].max),
+            ("feature.dummy_lag.share", 0.0, 0.8)
+        );
+        assert!(registry::enabled(&reg, &c.features_in(&reg, &base)).contains(&"dummy_lag"));
+
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let w = draw_in(&reg, "dummy_lag", 0.5, None, &mut rng);
+        assert_eq!(w.parameters.len(), 1);
+        let (key, v) = &w.parameters[0];
+        assert_eq!(key, "feature.dummy_lag.share");
+        assert!((0.1..=0.2).contains(v), "{v}");
+    }
 }

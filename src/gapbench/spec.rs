@@ -163,11 +163,11 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
         }
     }
     let effects =
-        spec.effects.clone().unwrap_or_else(|| super::effects::LIBRARY.iter().map(|s| s.to_string()).collect());
+        spec.effects.clone().unwrap_or_else(|| super::effects::library().iter().map(|s| s.to_string()).collect());
     for (i, e) in effects.iter().enumerate() {
-        if !super::effects::LIBRARY.contains(&e.as_str()) {
+        if !super::effects::library().contains(&e.as_str()) {
             problems
-                .push(format!("effects[{i}] = \"{e}\" is not valid; valid: {}", super::effects::LIBRARY.join(", ")));
+                .push(format!("effects[{i}] = \"{e}\" is not valid; valid: {}", super::effects::library().join(", ")));
         }
     }
     if !(2..=100).contains(&spec.subjects) {

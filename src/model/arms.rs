@@ -134,31 +134,9 @@ pub fn add_arms(
         let (upper_name, fore_name) = (format!("upper_arm_{side}"), format!("forearm_hand_{side}"));
         bodies.push(BodyRow::from_mass_properties(&upper_name, &upper_mp));
         bodies.push(BodyRow::from_mass_properties(&fore_name, &forearm_hand));
-        joints.push(JointRow {
-            name: format!("shoulder_{side}"),
-            parent: UPPER_TORSO.into(),
-            child: upper_name,
-            joint_type: JointType::Spherical,
-            position_printed_m: mirror_y(shoulder.0),
-        });
-        joints.push(JointRow {
-            name: format!("elbow_{side}"),
-            parent: format!("upper_arm_{side}"),
-            child: fore_name.clone(),
-            joint_type: JointType::Revolute,
-            position_printed_m: mirror_y(elbow.0),
-        });
+        joints.extend(arm_joints(side, shoulder, elbow));
         let femur = (joint_at(&format!("knee_{side}")) - joint_at(&format!("hip_{side}"))).normalized();
-        let z = v([0.0, 0.0, 1.0]);
-        let normal = (z - femur.scale(z.dot(femur))).normalized();
-        contacts.push(HandContact {
-            name: format!("hand_{side}"),
-            hand_body: fore_name,
-            thigh_body: thigh,
-            point_m: hand_com.0,
-            normal: normal.0,
-            tangents: [femur.0, normal.cross(femur).0],
-        });
+        contacts.push(hand_contact(side, fore_name, thigh, hand_com, femur));
     }
     let torso = &mut bodies[torso_index];
     let keep = (torso.mass_kg - taken) / torso.mass_kg;
@@ -166,6 +144,47 @@ pub fn add_arms(
     torso.inertia_kgm2 = torso.inertia_kgm2.map(|i| i * keep);
     torso.products_kgm2 = torso.products_kgm2.map(|i| i * keep);
     contacts
+}
+
+/// One side's spherical shoulder (upper torso to upper arm) and revolute elbow (upper arm to forearm).
+fn arm_joints(side: &str, shoulder: Vec3<f64>, elbow: Vec3<f64>) -> [JointRow; 2] {
+    [
+        JointRow {
+            name: format!("shoulder_{side}"),
+            parent: UPPER_TORSO.into(),
+            child: format!("upper_arm_{side}"),
+            joint_type: JointType::Spherical,
+            position_printed_m: mirror_y(shoulder.0),
+        },
+        JointRow {
+            name: format!("elbow_{side}"),
+            parent: format!("upper_arm_{side}"),
+            child: format!("forearm_hand_{side}"),
+            joint_type: JointType::Revolute,
+            position_printed_m: mirror_y(elbow.0),
+        },
+    ]
+}
+
+/// One side's hand resting on its thigh at the hand's centre `hand_com`: the normal the vertical made
+/// perpendicular to the femur's axis `femur`, the tangents along the femur and across it.
+fn hand_contact(
+    side: &str,
+    hand_body: String,
+    thigh_body: String,
+    hand_com: Vec3<f64>,
+    femur: Vec3<f64>,
+) -> HandContact {
+    let z = v([0.0, 0.0, 1.0]);
+    let normal = (z - femur.scale(z.dot(femur))).normalized();
+    HandContact {
+        name: format!("hand_{side}"),
+        hand_body,
+        thigh_body,
+        point_m: hand_com.0,
+        normal: normal.0,
+        tangents: [femur.0, normal.cross(femur).0],
+    }
 }
 
 #[cfg(test)]

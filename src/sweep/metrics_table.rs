@@ -97,12 +97,7 @@ pub fn write_metrics(
     let mut warnings = Vec::new();
     // Samples recorded (every variant that finished recorded them all, with its frames kept or not).
     let end = end.min(motion.len().saturating_sub(1).div_ceil(decimation));
-    // Seat surface: the seat pan moves with the seat base, so the base input is the seat's motion
-    // (at the recorded samples: every `decimation`-th step), the same for every variant.
-    let inputs: Vec<(usize, Vec<f64>)> = (0..6)
-        .map(|k| (k, (start..end).map(|i| base[i * decimation].input_row()[k]).collect::<Vec<f64>>()))
-        .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
-        .collect();
+    let inputs = seat_inputs(base, start..end, decimation);
     for (row, (model, r)) in models.iter().zip(recordings).enumerate() {
         if r.status != VariantStatus::Ok || end <= start + 1 {
             continue;
@@ -125,13 +120,7 @@ pub fn write_metrics(
             }
         }
         if dwell {
-            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                let Some(ch) = layout.find("head", Quantity::Accel, k) else { continue };
-                if let Some((f, a)) = first_fft_peak(&series(ch), fs, &FftPeakConfig::default()) {
-                    cols.set(row, &format!("head_fft_peak_{axis}_mps2"), a);
-                    cols.set(row, &format!("head_fft_peak_{axis}_hz"), f);
-                }
-            }
+            head_fft_peaks(&mut cols, row, &layout, &series, fs);
         }
         // The moments in `moment_signals` order: the seat force (where the model has it), then the DOFs'.
         let (force, dofs) = match layout.index(SEAT_PAN_FORCE) {
@@ -151,17 +140,29 @@ pub fn write_metrics(
     ];
     table.extend(cols.into_columns(rows));
     write_parquet(metrics_path, table)?;
-    write_parquet(
-        effort_path,
-        vec![
-            ("variant_id", ColumnData::U64(efforts.variant_id)),
-            ("dof", ColumnData::Str(efforts.dof)),
-            ("torque_sq_integral_n2m2s", ColumnData::F64(efforts.torque_sq_integral)),
-            ("absolute_work_j", ColumnData::F64(efforts.absolute_work)),
-            ("torque_rms_nm", ColumnData::F64(efforts.torque_rms)),
-        ],
-    )?;
+    efforts.write(effort_path)?;
     Ok(warnings)
+}
+
+/// The seat's input axes ISO 2631-1 weights at the seat and that move, at the recorded samples
+/// `window` (every `decimation`-th step of `base`): the seat pan moves with the seat base, so the base
+/// input is the seat's motion, the same for every variant.
+fn seat_inputs(base: &[BaseMotion<f64>], window: std::ops::Range<usize>, decimation: usize) -> Vec<(usize, Vec<f64>)> {
+    (0..6)
+        .map(|k| (k, window.clone().map(|i| base[i * decimation].input_row()[k]).collect::<Vec<f64>>()))
+        .filter(|(k, v)| comfort_weighting(Point::Seat, *k).is_some() && v.iter().any(|x| *x != 0.0))
+        .collect()
+}
+
+/// The first FFT peak of the head's acceleration on each axis (a dwell's response), into `row`.
+fn head_fft_peaks(cols: &mut Columns, row: usize, layout: &OutputLayout, series: &dyn Fn(usize) -> Vec<f64>, fs: f64) {
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let Some(ch) = layout.find("head", Quantity::Accel, k) else { continue };
+        if let Some((f, a)) = first_fft_peak(&series(ch), fs, &FftPeakConfig::default()) {
+            cols.set(row, &format!("head_fft_peak_{axis}_mps2"), a);
+            cols.set(row, &format!("head_fft_peak_{axis}_hz"), f);
+        }
+    }
 }
 
 /// The rows of `effort.parquet`: one per variant and controlled DOF.
@@ -172,6 +173,22 @@ struct EffortRows {
     torque_sq_integral: Vec<f64>,
     absolute_work: Vec<f64>,
     torque_rms: Vec<f64>,
+}
+
+impl EffortRows {
+    /// Writes `effort.parquet`.
+    fn write(self, path: &Path) -> anyhow::Result<()> {
+        write_parquet(
+            path,
+            vec![
+                ("variant_id", ColumnData::U64(self.variant_id)),
+                ("dof", ColumnData::Str(self.dof)),
+                ("torque_sq_integral_n2m2s", ColumnData::F64(self.torque_sq_integral)),
+                ("absolute_work_j", ColumnData::F64(self.absolute_work)),
+                ("torque_rms_nm", ColumnData::F64(self.torque_rms)),
+            ],
+        )
+    }
 }
 
 /// The seat surface's ISO 2631-1 statistics per axis and in total (the same for every variant).

@@ -48,18 +48,7 @@ pub fn evaluate_on_gpu(
     let dt = 1.0 / filters[0].sample_rate_hz;
     let (_, _, device, queue, _) = open_device(choice)?;
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("iso2631.wgsl"),
-        source: wgpu::ShaderSource::Wgsl(kernel_source().into()),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("iso2631"),
-        layout: None,
-        module: &module,
-        entry_point: Some("accumulate_main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
+    let pipeline = build_pipeline(&device);
     let coefficients: Vec<f32> = filters.iter().flat_map(pack_coefficients).collect();
     let storage = |label: &str, bytes: &[u8], usage: wgpu::BufferUsages| {
         device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage })
@@ -96,12 +85,7 @@ pub fn evaluate_on_gpu(
     let mut first = 0;
     while first < len {
         let count = CHUNK_SAMPLES.min(len - first);
-        let mut chunk = vec![0.0f32; n * count];
-        for (s, signal) in signals.iter().enumerate() {
-            for i in 0..count {
-                chunk[i * n + s] = signal[first + i] as f32;
-            }
-        }
+        let chunk = interleave(signals, first..first + count);
         let params = Params { n_signals: n as u32, n_samples: count as u32, decay, pad: 0 };
         queue.write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&chunk_buf, 0, bytemuck::cast_slice(&chunk));
@@ -121,6 +105,35 @@ pub fn evaluate_on_gpu(
     let index = queue.submit([encoder.finish()]);
     let state = read_buffer(&device, &read_buf, index)?;
     Ok((0..n).map(|s| StreamStats::from_slots(|k| state[k * n + s] as f64, len, dt)).collect())
+}
+
+/// The host-signal kernel's pipeline.
+fn build_pipeline(device: &wgpu::Device) -> wgpu::ComputePipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("iso2631.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(kernel_source().into()),
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("iso2631"),
+        layout: None,
+        module: &module,
+        entry_point: Some("accumulate_main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// The samples `window` of every signal, interleaved sample by sample (the kernel's `signals` layout:
+/// sample i of signal s at `i · n + s`), in `f32`.
+fn interleave(signals: &[Vec<f64>], window: std::ops::Range<usize>) -> Vec<f32> {
+    let n = signals.len();
+    let mut chunk = vec![0.0f32; n * window.len()];
+    for (s, signal) in signals.iter().enumerate() {
+        for (i, x) in signal[window.clone()].iter().enumerate() {
+            chunk[i * n + s] = *x as f32;
+        }
+    }
+    chunk
 }
 
 #[cfg(test)]

@@ -7,22 +7,11 @@
 //! The reference occupant (seed 001's EHM) has `spine_compression`, `head_in_space` and `seat_shear` on
 //! and the rest off.
 
-use super::tables::{BodyRow, JointRow, JointType};
-use serde::{Deserialize, Serialize};
+pub mod registry;
 
-/// Every feature of docs/design.md §4.2, in its order.
-pub const FEATURE_NAMES: [&str; 10] = [
-    "spine_compression",
-    "head_in_space",
-    "seat_shear",
-    "wobbling_viscera",
-    "separate_arms",
-    "muscle_tension",
-    "foam_nonlinearity",
-    "sensor_mounting",
-    "pelvis_mobility",
-    "reflex_delay",
-];
+use super::tables::{BodyRow, JointRow, JointType};
+use registry::FEATURES;
+use serde::{Deserialize, Serialize};
 
 /// The arms as bodies of their own (seed 000 §2.1 models arms and forearms; seed 001's conclusion names
 /// the lumped arms among its limitations; seed 004's DAViD rests the hands on the thighs): each upper arm
@@ -289,25 +278,7 @@ impl Features {
     /// These features with `value` set at `path` (`feature.parameter`), the feature turned on at its
     /// defaults first if it is off.
     pub fn with_parameter(&self, path: &str, value: f64) -> Result<Features, String> {
-        let (feature, parameter) = path.split_once('.').ok_or_else(|| {
-            format!("\"{path}\" is not feature.parameter (for example muscle_tension.stiffness_factor)")
-        })?;
-        let mut f = self.clone();
-        let mut json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
-        if json.get(feature).is_none_or(|v| v.is_null()) {
-            f.set(feature, true)?;
-            json = serde_json::to_value(&f).map_err(|e| e.to_string())?;
-        }
-        let table = json
-            .get_mut(feature)
-            .and_then(|v| v.as_object_mut())
-            .ok_or_else(|| format!("feature \"{feature}\" has no parameters"))?;
-        if !table.contains_key(parameter) {
-            let valid: Vec<&String> = table.keys().collect();
-            return Err(format!("\"{parameter}\" is not a parameter of {feature}; valid: {valid:?}"));
-        }
-        table.insert(parameter.to_string(), serde_json::json!(value));
-        serde_json::from_value(json).map_err(|e| e.to_string())
+        registry::with_parameter(FEATURES, self, path, value)
     }
 
     /// The reference features changed by a list of names: `muscle_tension` turns a feature on at its
@@ -333,47 +304,17 @@ impl Features {
 
     /// Turns one feature on (at its defaults) or off.
     pub fn set(&mut self, feature: &str, on: bool) -> Result<(), String> {
-        match feature {
-            "spine_compression" => self.spine_compression = on,
-            "head_in_space" => self.head_in_space = on,
-            "seat_shear" => self.seat_shear = on,
-            "muscle_tension" => self.muscle_tension = on.then(MuscleTension::default),
-            "pelvis_mobility" => self.pelvis_mobility = on.then(PelvisMobility::default),
-            "wobbling_viscera" => self.wobbling_viscera = on.then(WobblingViscera::default),
-            "separate_arms" => self.separate_arms = on.then(SeparateArms::default),
-            "sensor_mounting" => self.sensor_mounting = on.then(SensorMounting::default),
-            "foam_nonlinearity" => self.foam_nonlinearity = on.then(FoamNonlinearity::default),
-            "reflex_delay" => self.reflex_delay = on.then(ReflexDelay::default),
-            f => {
-                return Err(format!(
-                    "\"{f}\" is not a feature; valid: {} (prefix no_ to turn one off)",
-                    FEATURE_NAMES.join(", ")
-                ));
-            }
-        }
-        Ok(())
+        registry::switch(FEATURES, self, feature, on)
     }
 
-    /// The features that can be switched on (every feature of docs/design.md §4.2).
+    /// The features that can be switched on (every feature of the registry).
     pub fn built() -> Vec<&'static str> {
-        FEATURE_NAMES.to_vec()
+        registry::names(FEATURES)
     }
 
     /// The names of the features that are on.
     pub fn enabled(&self) -> Vec<&'static str> {
-        let on = [
-            self.spine_compression,
-            self.head_in_space,
-            self.seat_shear,
-            self.wobbling_viscera.is_some(),
-            self.separate_arms.is_some(),
-            self.muscle_tension.is_some(),
-            self.foam_nonlinearity.is_some(),
-            self.sensor_mounting.is_some(),
-            self.pelvis_mobility.is_some(),
-            self.reflex_delay.is_some(),
-        ];
-        FEATURE_NAMES.iter().zip(on).filter(|(_, on)| *on).map(|(n, _)| *n).collect()
+        registry::enabled(FEATURES, self)
     }
 
     /// Every parameter outside its plausible range, each with its key and the range.
@@ -387,54 +328,7 @@ impl Features {
 
     /// Each parameter of the features that are on, with its value and plausible range.
     pub fn parameter_ranges(&self) -> Vec<ParameterRange> {
-        let mut out = Vec::new();
-        let mut check = |key: &'static str, value: f64, min: f64, max: f64| {
-            out.push(ParameterRange { key, value, min, max });
-        };
-        if let Some(m) = &self.muscle_tension {
-            check("muscle_tension.stiffness_factor", m.stiffness_factor, 1.0, 10.0);
-            check("muscle_tension.damping_factor", m.damping_factor, 1.0, 10.0);
-        }
-        if let Some(p) = &self.pelvis_mobility {
-            check("pelvis_mobility.stiffness_nm_per_rad", p.stiffness_nm_per_rad, 10.0, 10_000.0);
-            check("pelvis_mobility.damping_nms_per_rad", p.damping_nms_per_rad, 0.0, 1_000.0);
-        }
-        if let Some(v) = &self.wobbling_viscera {
-            check("wobbling_viscera.thoracic_mass_kg", v.thoracic_mass_kg, 0.0, 8.0);
-            check("wobbling_viscera.abdominal_mass_kg", v.abdominal_mass_kg, 0.0, 15.0);
-            check("wobbling_viscera.natural_frequency_hz", v.natural_frequency_hz, 1.0, 20.0);
-            check("wobbling_viscera.damping_ratio", v.damping_ratio, 0.0, 2.0);
-            check("wobbling_viscera.coupling_ratio", v.coupling_ratio, 0.0, 5.0);
-        }
-        if let Some(a) = &self.separate_arms {
-            check("separate_arms.mass_fraction", a.mass_fraction, 0.0, 1.0);
-            check("separate_arms.shoulder_stiffness_nm_per_rad", a.shoulder_stiffness_nm_per_rad, 1.0, 1_000.0);
-            check("separate_arms.shoulder_damping_nms_per_rad", a.shoulder_damping_nms_per_rad, 0.0, 100.0);
-            check("separate_arms.elbow_stiffness_nm_per_rad", a.elbow_stiffness_nm_per_rad, 1.0, 1_000.0);
-            check("separate_arms.elbow_damping_nms_per_rad", a.elbow_damping_nms_per_rad, 0.0, 100.0);
-            check("separate_arms.hand_stiffness_n_per_m", a.hand_stiffness_n_per_m, 1e3, 1e6);
-            check("separate_arms.hand_damping_n_s_per_m", a.hand_damping_n_s_per_m, 0.0, 5_000.0);
-            check("separate_arms.hand_shear_stiffness_n_per_m", a.hand_shear_stiffness_n_per_m, 0.0, 1e6);
-            check("separate_arms.hand_shear_damping_n_s_per_m", a.hand_shear_damping_n_s_per_m, 0.0, 5_000.0);
-            check("separate_arms.hand_friction_coefficient", a.hand_friction_coefficient, 0.0, 5.0);
-        }
-        if let Some(f) = &self.foam_nonlinearity {
-            if f.doubling_depth_m != f64::INFINITY {
-                check("foam_nonlinearity.doubling_depth_m", f.doubling_depth_m, 0.002, 1.0);
-            }
-            check("foam_nonlinearity.hysteresis", f.hysteresis, 0.0, 0.8);
-            check("foam_nonlinearity.hysteresis_velocity_mps", f.hysteresis_velocity_mps, 1e-4, 1.0);
-        }
-        if let Some(r) = &self.reflex_delay {
-            check("reflex_delay.reflex_fraction", r.reflex_fraction, 0.0, 1.0);
-            check("reflex_delay.delay_s", r.delay_s, 0.005, 0.2);
-        }
-        if let Some(s) = &self.sensor_mounting {
-            check("sensor_mounting.mass_kg", s.mass_kg, 0.0, 0.5);
-            check("sensor_mounting.natural_frequency_hz", s.natural_frequency_hz, 2.0, 100.0);
-            check("sensor_mounting.damping_ratio", s.damping_ratio, 0.0, 2.0);
-        }
-        out
+        registry::ranges(FEATURES, self)
     }
 
     /// Edits the joint and body tables: locks or frees joints, and takes the visceral masses out of their
