@@ -687,7 +687,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if variant >= header.n_variants {
         return;
     }
-    if status[STATUS_FLOATS * variant] != 0.0 {
+    if status[STATUS_FLOATS * variant + STATUS_FLAG] != 0.0 {
         return;
     }
     let n = header.n_links;
@@ -768,8 +768,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             state[st(slot_z(k))] += h * sixth * (w1(kz) + 2.0 * w1(kz + 1u) + 2.0 * w1(kz + 2u) + w1(kz + 3u));
         }
         if implausible() {
-            status[STATUS_FLOATS * variant] = 1.0;
-            status[STATUS_FLOATS * variant + 1u] = f32(global_step + 1u) * h;
+            status[STATUS_FLOATS * variant + STATUS_FLAG] = 1.0;
+            status[STATUS_FLOATS * variant + STATUS_FAILED_AT] = f32(global_step + 1u) * h;
             for (var i = 0u; i < n; i++) {
                 state[st(slot_q(i))] = w1(lw(i, LW_PQ));
                 state[st(slot_qd(i))] = w1(lw(i, LW_PQD));
@@ -788,7 +788,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k <= header.decimation; k++) { canary += 1u; }
     // The word moves on only from where the previous dispatch left it, so that the last dispatch's word
     // says every dispatch ran to its end (a run without frames reads the status once, at the end).
-    let reached = STATUS_FLOATS * variant + 2u;
+    let reached = STATUS_FLOATS * variant + STATUS_REACHED;
     if canary == header.decimation + 1u && bitcast<u32>(status[reached]) == header.first_step {
         status[reached] = bitcast<f32>(header.first_step + header.steps);
     }

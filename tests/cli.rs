@@ -416,7 +416,8 @@ fn slurm_array_tasks_run_their_shards_and_shards_lists_what_is_left() {
     let o = ridesweep(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shard", "auto"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a task of a Slurm job array"));
     // An adapter asked for and not there is an error that lists the adapters, not a silent fallback.
-    let o = ridesweep(&["--adapter", "9", "run", "--out", out.to_str().unwrap(), "--backend", "auto"]);
+    let fresh = dir.path().join("adapter");
+    let o = ridesweep(&["--adapter", "9", "run", "--out", fresh.to_str().unwrap(), "--backend", "auto"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("--adapter 9: no adapter 9;"), "{stderr}");
 }
@@ -773,4 +774,87 @@ fn gapbench_score_only_scores_a_stopped_run_without_diagnosing_the_rest() {
     let o = ridesweep(&["gapbench", "sweeps/gapbench_smoke.toml", "--out", dir, "--shard", "3/2"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("3/2"), "{stderr}");
+}
+
+/// A short quickstart (one subject, 8 s) written into `dir` as `name`, for the tests of the run folder.
+fn short_sweep(dir: &Path, name: &str) -> std::path::PathBuf {
+    let text = quickstart_text()
+        .replace_once(r#"subjects = ["ansur_F05", "M50", "ansur_M95"]"#, r#"subjects = ["M50"]"#)
+        .replace_once("duration_s = 60.0", "duration_s = 8.0")
+        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0");
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A second run into the folder of a finished run is refused, naming the run and the ways on; with
+/// `--force` it clears the earlier run's files (a stale time history planted beside them goes too). The
+/// main metrics' table is a result: on stdout, also under `--quiet`, and the log on stderr.
+#[test]
+fn another_run_in_the_output_folder_is_refused_unless_forced_and_results_go_to_stdout() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = short_sweep(dir.path(), "s.toml");
+    let out = dir.path().join("out");
+    let (s, o) = (sweep.to_str().unwrap(), out.to_str().unwrap());
+    let first = ridesweep(&["run", s, "--out", o, "--backend", "cpu"]);
+    let (stdout, stderr) = (String::from_utf8_lossy(&first.stdout), String::from_utf8_lossy(&first.stderr));
+    assert!(first.status.success(), "{stderr}");
+    assert!(stdout.contains("the main metrics over the variants"), "stdout: {stdout}");
+    assert!(!stderr.contains("the main metrics"), "the table is not log: {stderr}");
+
+    let again = ridesweep(&["run", s, "--out", o, "--backend", "cpu"]);
+    let why = String::from_utf8_lossy(&again.stderr);
+    assert!(!again.status.success());
+    assert!(why.contains("holds another run (a finished run (manifest.json))") && why.contains("--force"), "{why}");
+
+    let stale = out.join("timeseries").join("stale.parquet");
+    std::fs::write(&stale, b"not this run's").unwrap();
+    let forced = ridesweep(&["--quiet", "run", s, "--out", o, "--backend", "cpu", "--force"]);
+    assert!(forced.status.success(), "{}", String::from_utf8_lossy(&forced.stderr));
+    assert!(!stale.exists(), "the forced run left the earlier run's file");
+    assert!(String::from_utf8_lossy(&forced.stdout).contains("the main metrics over the variants"));
+    assert!(forced.stderr.is_empty(), "--quiet: {}", String::from_utf8_lossy(&forced.stderr));
+    assert!(out.join("manifest.json").exists());
+}
+
+/// A run in which every variant went unstable (8 g at 5 Hz on a cushion that stiffens a hundredfold at
+/// 2 cm: the contact outruns RK4's 1 ms step) exits non-zero with the reason and the first failure,
+/// its tables written; `--allow-unstable` accepts it.
+#[test]
+fn a_run_with_every_variant_unstable_fails_with_the_reason_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = quickstart_text()
+        .replace_once(r#"subjects = ["ansur_F05", "M50", "ansur_M95"]"#, r#"subjects = ["M50"]"#)
+        .replace_once(
+            r#"parameters = "builtin:reference_fit""#,
+            "parameters = \"builtin:reference_fit\"\nfeatures = [\"foam_nonlinearity\"]\n\n[model.foam_nonlinearity]\ndoubling_depth_m = 0.002",
+        )
+        .replace_once(r#"kind = "random_wideband""#, r#"kind = "sine_dwell""#)
+        .replace_once("band_hz = [0.5, 20.0]\n", "frequency_hz = 5.0\n")
+        .replace_once("rms_mps2 = 1.0\n", "amplitude_g = 8.0\n")
+        .replace_once("settling_s = 5.0\nphase_in_s = 5.0\nduration_s = 60.0\nseed = 2026\n", "duration_s = 6.0\nramp_s = 1.0\ndrop_s = 1.0\n")
+        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0")
+        .replace_once("timeseries = true", "timeseries = false");
+    let sweep = dir.path().join("violent.toml");
+    std::fs::write(&sweep, text).unwrap();
+    let out = dir.path().join("out");
+    let o = run_cpu(&sweep, &out);
+    let why = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{why}");
+    assert!(why.contains("every one of the 1 variant(s) went unstable (the first, variant 0, at "), "{why}");
+    assert!(why.contains("--allow-unstable"), "{why}");
+    let status =
+        read(&out.join("variants.parquet")).column("status").unwrap().str().unwrap().get(0).map(str::to_string);
+    assert_eq!(status.as_deref(), Some("unstable"));
+    let o = ridesweep(&[
+        "run",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--force",
+        "--allow-unstable",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

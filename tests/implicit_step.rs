@@ -185,7 +185,7 @@ fn ros34pw2_follows_a_dwell_that_lifts_the_backrest_off() {
 /// (no seat motion) follows `e^{tA}` of the linear model, as closely as RK4 at a quarter of the step.
 #[test]
 fn a_small_free_vibration_follows_the_exact_linear_propagator() {
-    use ridesweep::solver::dynamics::BaseMotion;
+    use ridesweep::excitation::BaseMotion;
     let model = m50("erect_high");
     let eq = equilibrium(&model);
     let lin = ridesweep::solver::linearise(&model, &eq);

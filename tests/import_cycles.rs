@@ -311,13 +311,14 @@ fn the_checker_sees_a_planted_circle() {
 
 /// The layers of `ARCHITECTURE.md`, bottom first: a top-level module imports only from layers below
 /// its own.
-const LAYERS: [&[&str]; 11] = [
+const LAYERS: [&[&str]; 12] = [
     &["math", "input"],
     &["model"],
     &["metrics"],
+    &["excitation"],
     &["solver"],
     &["output"],
-    &["excitation", "plot", "population"],
+    &["plot", "population"],
     &["sweep"],
     &["calibrate", "study", "biofidelity"],
     &["diagnose"],

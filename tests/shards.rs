@@ -133,7 +133,7 @@ fn merged_and_sharded_runs_equal_the_unsharded_run_and_changed_inputs_are_named(
 
     // The population file changes: a resumed shard and the merge refuse, naming it.
     let killed = ridesweep(
-        &["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3"],
+        &["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3", "--force"],
         &[("RIDESWEEP_ABORT_AFTER_BATCHES", "1")],
     );
     assert!(!killed.status.success());
@@ -146,7 +146,7 @@ fn merged_and_sharded_runs_equal_the_unsharded_run_and_changed_inputs_are_named(
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success() && stderr.contains("resuming: 1 variant(s) already done"), "{stderr}");
     let killed = ridesweep(
-        &["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3"],
+        &["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3", "--force"],
         &[("RIDESWEEP_ABORT_AFTER_BATCHES", "1")],
     );
     assert!(!killed.status.success());
@@ -155,7 +155,7 @@ fn merged_and_sharded_runs_equal_the_unsharded_run_and_changed_inputs_are_named(
     let why =
         refused(&ridesweep(&["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3", "--resume"], &[]));
     assert!(why.contains("pop.toml (population.file) changed since the interrupted run"), "{why}");
-    ok(&ridesweep(&["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3"], &[]));
+    ok(&ridesweep(&["run", sweep, "--out", sharded_s, "--backend", "cpu", "--shard", "2/3", "--force"], &[]));
     let why = refused(&ridesweep(&["merge", sharded_s], &[]));
     assert!(why.contains("shard-2-of-3") && why.contains("pop.toml (population.file) changed"), "{why}");
     // The merged tables are older than shard 2 now: a study refuses them.

@@ -171,3 +171,6 @@ const BASE_ANG_ACC: u32 = 6u;
 const BASE_GRAVITY: u32 = 9u;
 const BASE_FLOOR_OFFSET: u32 = 12u;
 const BASE_FLOOR_VELOCITY: u32 = 15u;
+const STATUS_FLAG: u32 = 0u;
+const STATUS_FAILED_AT: u32 = 1u;
+const STATUS_REACHED: u32 = 2u;

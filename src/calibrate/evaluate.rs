@@ -13,7 +13,7 @@ use crate::metrics::fit::{SEED001_FIT_BANDS_HZ, seed000_objective, seed001_crite
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
 use crate::metrics::spectral::transfer_estimate;
 use crate::model::Model;
-use crate::solver::backend::{BatchRequest, Runner};
+use crate::solver::backend::Runner;
 use crate::solver::state::Quantity;
 use crate::solver::{LinearModel, OutputLayout, State, linearise, solve_equilibrium};
 use rayon::prelude::*;
@@ -135,19 +135,13 @@ pub fn simulate_nonlinear(
     let (ok, failed) = partition_built(built);
     let decimation = 2;
     let motion = c.excitation.sample(plan.time_step_s);
-    let g = ok.first().map_or(9.81, |(m, _)| m.gravity_mps2);
-    let base = motion.base_motion(g);
-    let request = BatchRequest {
-        variants: &ok,
-        base: &base,
-        step: crate::solver::StepSettings {
-            time_step_s: plan.time_step_s,
-            decimation,
-            integrator: crate::solver::Integrator::Rk4,
-        },
-        stream: None,
-        frames: true,
+    let base = crate::solver::base_for(&motion, &ok);
+    let step = crate::solver::StepSettings {
+        time_step_s: plan.time_step_s,
+        decimation,
+        integrator: crate::solver::Integrator::Rk4,
     };
+    let request = crate::solver::request_for(&ok, &base, step);
     let recordings = match runner.solver(crate::solver::batch::Precision::F64).run_batch(&request) {
         Ok(r) => r,
         Err(e) => return assignments.iter().map(|_| Err(e.to_string())).collect(),

@@ -144,13 +144,39 @@ pub fn info() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `ridesweep run [SWEEP] --out OUT …`: the sweep file, or the built-in quickstart.
-pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions) -> anyhow::Result<()> {
+/// What `run` checks around the job: whether it may clear a folder holding another run, and whether
+/// a run with every variant unstable is accepted.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunChecks {
+    pub force: bool,
+    pub allow_unstable: bool,
+}
+
+/// `ridesweep run [SWEEP] --out OUT …`: the sweep file, or the built-in quickstart. The main metrics'
+/// table goes to stdout, the log to stderr.
+pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, checks: RunChecks) -> anyhow::Result<()> {
     let plan = match sweep {
         Some(path) => load_sweep(path)?.1,
         None => parse_sweep("built-in quickstart", QUICKSTART)?.1,
     };
+    let target = options.shard.map_or_else(|| out.to_path_buf(), |s| out.join(s.folder()));
+    if !options.resume
+        && let Some(what) = crate::sweep::job::folder::earlier_run(&target)
+    {
+        if !checks.force {
+            anyhow::bail!(
+                "{}: holds another run ({what}); choose another --out, add --resume to continue it, or --force to clear it and run afresh",
+                target.display()
+            );
+        }
+        crate::sweep::job::folder::clear_run(&target)?;
+        log(&format!("--force: cleared {what} in {}", target.display()));
+    }
     let summary = run_job(&plan, out, options, &mut |line| log(line))?;
+    if !summary.population.is_empty() {
+        println!("the main metrics over the variants (summary.json):");
+        crate::sweep::summary::table(&summary.population).iter().for_each(|l| println!("{l}"));
+    }
     log(&format!(
         "{} variant(s), {} ok, {} unstable; wrote {} in {:.1} s",
         summary.variants,
@@ -159,7 +185,23 @@ pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions) -> anyhow::Re
         out.display(),
         summary.wall_s
     ));
+    if summary.variants > 0 && summary.ok == 0 && !checks.allow_unstable {
+        anyhow::bail!(
+            "every one of the {} variant(s) went unstable{}: no metric could be computed (variants.parquet records each one's status and failed_at_s); try a smaller solver.time_step_s or solver.integrator = \"ros34pw2\", or pass --allow-unstable to accept such a run",
+            summary.variants,
+            first_failure(&target).map_or(String::new(), |(id, t)| format!(" (the first, variant {id}, at {t:.3} s)"))
+        );
+    }
     Ok(())
+}
+
+/// The variant that went unstable first in the run in `dir`, and when (s).
+fn first_failure(dir: &Path) -> Option<(u64, f64)> {
+    use crate::output::parquet::{column_f64, column_u64, read_parquet};
+    let table = read_parquet(&dir.join("variants.parquet")).ok()?;
+    let ids = column_u64(&table, "variant_id").ok()?;
+    let at = column_f64(&table, "failed_at_s").ok()?;
+    ids.into_iter().zip(at).filter_map(|(id, t)| Some((id, t?))).min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// `ridesweep diagnose FILE --out OUT`.
@@ -389,7 +431,7 @@ fn population_table(subjects: &[Subject], out: Option<&std::path::Path>) -> anyh
         let mut state = eq.state.clone();
         let mut zd = vec![0.0; state.z.len()];
         let (q, qd, z) = (state.q.clone(), state.qd.clone(), state.z.clone());
-        let rest = crate::solver::BaseMotion::at_rest(model.gravity_mps2);
+        let rest = crate::excitation::BaseMotion::at_rest(model.gravity_mps2);
         dynamics.derivative(&mut ws, &q, &qd, &z, &mut state.anchors, &rest, false, &mut zd);
         let load: f64 = model
             .contacts

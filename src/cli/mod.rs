@@ -59,6 +59,12 @@ pub enum Command {
         /// The variant ids to record (comma-separated); default the first three.
         #[arg(long, value_delimiter = ',')]
         rerun_variants: Vec<u64>,
+        /// Run into a folder that holds another run: clear it first (without, such a folder is refused).
+        #[arg(long, conflicts_with = "resume")]
+        force: bool,
+        /// Exit 0 even when every variant went unstable (without, such a run exits 1 with the reason).
+        #[arg(long)]
+        allow_unstable: bool,
     },
     /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
     Info,
@@ -326,7 +332,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Info => commands::info(),
         Command::Shards { out, sweep } => commands::shards(&out, &sweep),
         Command::Merge { out } => commands::merge(&out),
-        Command::Run { sweep, out, backend, shard, resume, rerun, spawn, rerun_variants } => {
+        Command::Run { sweep, out, backend, shard, resume, rerun, spawn, rerun_variants, force, allow_unstable } => {
             let rerun = match (spawn, rerun) {
                 (true, _) => Some(crate::sweep::rerun::RerunTarget::Spawn),
                 (false, file) => file.map(crate::sweep::rerun::RerunTarget::File),
@@ -337,7 +343,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             let shard = run_shard(shard.as_deref(), &|s| format!("its variants, into {}", s.folder()))?;
             let options =
                 crate::sweep::RunOptions { backend, shard, resume, progress: !cli.quiet, rerun, rerun_variants };
-            commands::run(sweep.as_deref(), &out, &options)
+            commands::run(sweep.as_deref(), &out, &options, commands::RunChecks { force, allow_unstable })
         }
         Command::Diagnose { file, out, backend } => commands::diagnose(&file, &out, backend),
         Command::Gapbench { file, out, only, shard, score_only } => {

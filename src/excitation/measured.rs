@@ -80,7 +80,7 @@ impl TimeSeries {
     }
 
     fn read_parquet(source: &str, path: &Path) -> anyhow::Result<TimeSeries> {
-        let frame = crate::output::parquet::read_parquet(path)?;
+        let frame = crate::input::parquet::read_parquet(path)?;
         let mut names = Vec::new();
         let mut columns = Vec::new();
         for column in frame.columns() {

@@ -6,6 +6,7 @@
 //! (ISO 8608 through a quarter car), and `combined` (a sum of parts, for several axes at once).
 
 pub mod analytic;
+pub mod base;
 pub mod jet;
 pub mod measured;
 pub mod motion;
@@ -14,6 +15,7 @@ pub mod road;
 pub mod synth;
 
 pub use analytic::{HarmonicDisplacement, MultiSine, SineDwell, SweptSine, VehicleLongitudinal};
+pub use base::BaseMotion;
 pub use measured::{MeasuredExcitation, TimeSeries};
 pub use motion::{AXIS_NAMES, AxisMotion, SampledMotion, parse_axis};
 pub use random::RandomWideband;

@@ -1,8 +1,8 @@
 //! A sampled seat motion on any of the six seat axes, and the base-motion samples the solver consumes.
 
+use super::BaseMotion;
 use super::jet::Jet;
 use crate::math::{Mat3, Vec3};
-use crate::solver::BaseMotion;
 
 /// The seat axes by name: x fore, y left, z up (translations, m); roll, pitch, yaw about x, y, z
 /// (rotations, rad). Index order is the solver's (`INPUT_AXES`).

@@ -278,8 +278,7 @@ fn subject_estimates(
             ..floor.clone()
         };
     }
-    let g = variants.first().map_or(9.81, |(m, _)| m.gravity_mps2);
-    let recordings = run_batch(variants, &motion.base_motion(g), h_s, decimation, Precision::F64);
+    let recordings = run_batch(variants, &crate::solver::base_for(&motion, variants), h_s, decimation, Precision::F64);
     let fs = 1.0 / (h_s * decimation as f64);
     let (start, end) = (floor.analysis_start / decimation, floor.analysis_end / decimation);
     let measured_input: Vec<f64> = floor.acceleration(c.axis).iter().step_by(decimation).copied().collect();

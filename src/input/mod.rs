@@ -2,9 +2,11 @@
 //!
 //! Problems are written as `key.path[index].leaf = value is not valid …` (or `key.path: …`); `locate`
 //! prefixes each with the line of the deepest part of that path that the text spells out. The bounds
-//! on sizes that a file can set are in [`limits`]; delimited text files are read by [`table`].
+//! on sizes that a file can set are in [`limits`]; delimited text files are read by [`table`], Parquet
+//! files by [`parquet`].
 
 pub mod limits;
+pub mod parquet;
 pub mod table;
 
 /// The 1-based line of `path` (for example `sample.female.sd[1]` or `subjects[2].mass_kg`) in the TOML

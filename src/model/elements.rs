@@ -59,7 +59,7 @@ pub struct ContactElement {
     /// the springs between the two wobbling masses); the normal, shear and foam laws are then unused.
     pub bonded: bool,
     /// The surface is a stationary floor (`model::Feet::Stationary`): it moves relative to the seat by
-    /// `solver::BaseMotion::floor_offset_m`, and the shear anchor is kept in the floor's frame.
+    /// `excitation::BaseMotion::floor_offset_m`, and the shear anchor is kept in the floor's frame.
     pub on_stationary_floor: bool,
 }
 

@@ -58,7 +58,7 @@ pub enum Feet {
     Moving,
     /// On a floor that stays still while the seat moves (a seat shaken apart from the floor, as in
     /// many laboratory studies): the feet's contacts follow the floor, which moves relative to the seat
-    /// by the seat's translation reversed (`solver::BaseMotion::floor_offset_m`). Under a rotation of
+    /// by the seat's translation reversed (`excitation::BaseMotion::floor_offset_m`). Under a rotation of
     /// the seat the floor turns with it (only the translation is taken away).
     Stationary,
 }

@@ -35,11 +35,8 @@ pub fn write_parquet<S: AsRef<str>>(path: &Path, columns: Vec<(S, ColumnData)>) 
     std::fs::rename(&tmp, path).map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", path.display()))
 }
 
-/// Reads a Parquet file into a data frame (for tests and tools).
-pub fn read_parquet(path: &Path) -> anyhow::Result<DataFrame> {
-    let file = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    ParquetReader::new(file).finish().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
-}
+/// Reads a Parquet file into a data frame (`input::parquet`: a run's own tables are read as any input).
+pub use crate::input::parquet::read_parquet;
 
 /// Column `name` of `df` as optional numbers (any numeric type), or an error naming the column.
 pub fn column_f64(df: &DataFrame, name: &str) -> anyhow::Result<Vec<Option<f64>>> {

@@ -8,6 +8,16 @@ use super::gpu::{AdapterChoice, GpuContext, GpuError};
 use super::integrate::Recording;
 pub use super::request::BatchRequest;
 
+/// Why a solver could not run a batch. (An occupant that goes unstable is not an error: its recording
+/// says so in its status, and the rest of the batch runs on.) The CPU stepper cannot fail.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    /// The GPU solver failed: its device, its buffer layout, its kernel's result, or a request its
+    /// kernels cannot run (an integrator other than RK4).
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+}
+
 /// A solver of batches. Recordings come back in the variants' order, one each; an unstable variant
 /// is flagged in its own recording and the others go on.
 pub trait BatchSolver {
@@ -17,7 +27,7 @@ pub trait BatchSolver {
     /// Runs `request`. A solver that reduces in its kernel fills `Recording::streamed` for the
     /// request's `stream`; one that does not ([`BatchSolver::streams`] false) leaves the signals to
     /// be evaluated from the recording.
-    fn run_batch(&self, request: &BatchRequest) -> Result<Vec<Recording>, GpuError>;
+    fn run_batch(&self, request: &BatchRequest) -> Result<Vec<Recording>, SolverError>;
 
     /// Whether the solver weights and accumulates `BatchRequest::stream` itself.
     fn streams(&self) -> bool;
@@ -34,7 +44,7 @@ impl BatchSolver for CpuSolver {
         format!("cpu {:?}", self.precision)
     }
 
-    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, SolverError> {
         // Without frames asked for, the frames are reduced as they are recorded and not kept.
         let reduce = if r.frames { None } else { r.stream };
         Ok(run_batch_reduced(r.variants, r.base, r.step, self.precision, reduce))
@@ -50,8 +60,8 @@ impl BatchSolver for GpuContext {
         self.info.name.clone()
     }
 
-    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
-        self.run_request(r)
+    fn run_batch(&self, r: &BatchRequest) -> Result<Vec<Recording>, SolverError> {
+        Ok(self.run_request(r)?)
     }
 
     fn streams(&self) -> bool {
@@ -65,7 +75,7 @@ impl<S: BatchSolver + ?Sized> BatchSolver for &S {
         (**self).name()
     }
 
-    fn run_batch(&self, request: &BatchRequest) -> Result<Vec<Recording>, GpuError> {
+    fn run_batch(&self, request: &BatchRequest) -> Result<Vec<Recording>, SolverError> {
         (**self).run_batch(request)
     }
 

@@ -2,7 +2,7 @@
 //! rayon task per group of lanes, results in input order (so a batch's results do not depend on the
 //! thread count, the grouping or the scheduling).
 
-use super::dynamics::{BaseMotion, Dynamics, group_by_structure};
+use super::dynamics::{Dynamics, group_by_structure};
 use super::integrate::{
     FrameSink, Integrator, Observer, Recording, Stepper, VariantStatus, run_lanes_into, run_loop, run_variant_into,
 };
@@ -11,6 +11,7 @@ use super::reduce::FrameReducer;
 use super::request::StepSettings;
 use super::rosenbrock::ImplicitPart;
 use super::state::State;
+use crate::excitation::BaseMotion;
 use crate::math::Real;
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;

@@ -2,8 +2,9 @@
 //! positions of DOFs without integral action, and the integrator states of those with it, solved so that
 //! the occupant sits still under gravity. A run then starts with no settling transient.
 
-use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::dynamics::{Dynamics, Workspace};
 use super::state::State;
+use crate::excitation::BaseMotion;
 use crate::math::real::into_lanes;
 use crate::math::{Real, Vec3};
 use crate::model::{Model, ShearLaw};

@@ -5,9 +5,10 @@
 //! real axis, 2.83 along the imaginary axis): `linear::stability_limit_s` gives the limit for a model
 //! from its linearisation. The default step is justified by the convergence test in `tests/`.
 
-use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::dynamics::{Dynamics, Workspace};
 use super::rosenbrock::{ImplicitPart, Tableau};
 use super::state::State;
+use crate::excitation::BaseMotion;
 use crate::math::Real;
 
 /// Default time step (s): halving it changes the head vertical transmissibility by at most 0.2 % over

@@ -7,8 +7,9 @@
 //! are states so that a seat rotation also tilts gravity. Outputs are the channels of
 //! [`OutputLayout`]. Shear anchors are held (no slip at small amplitude).
 
-use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::dynamics::{Dynamics, Workspace};
 use super::state::{OutputLayout, State};
+use crate::excitation::BaseMotion;
 use crate::math::real::into_lanes;
 use crate::math::{Mat3, Real, Vec3};
 use crate::model::Model;

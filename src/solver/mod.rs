@@ -15,13 +15,15 @@ pub mod request;
 pub mod rosenbrock;
 pub mod state;
 
+/// The seat motion the steppers read, defined with the excitation that samples it.
+pub use crate::excitation::BaseMotion;
 pub use batch::run_observed;
-pub use dynamics::{BaseMotion, Dynamics, Workspace};
+pub use dynamics::{Dynamics, Workspace};
 pub use equilibrium::{Equilibrium, solve_equilibrium};
 pub use integrate::{
     DEFAULT_TIME_STEP_S, Integrator, Observer, Recording, Stepper, SubnormalsFlushed, VariantStatus, run_lanes,
     run_variant,
 };
 pub use linear::{INPUT_AXES, LinearModel, linearise};
-pub use request::StepSettings;
+pub use request::{StepSettings, base_for, request_for};
 pub use state::{Channel, OutputLayout, Quantity, State};

@@ -187,7 +187,7 @@ impl FrameReducer {
 pub fn initial_frame(
     model: &Model,
     initial: &super::State<f64>,
-    base: &[super::BaseMotion<f64>],
+    base: &[crate::excitation::BaseMotion<f64>],
     time_step_s: f64,
 ) -> Option<Vec<f64>> {
     let dynamics = super::Dynamics::<f64>::new(model);

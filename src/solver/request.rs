@@ -1,9 +1,9 @@
 //! One batch's work, as every solver takes it (`backend::BatchSolver`, `gpu::GpuContext`).
 
-use super::dynamics::BaseMotion;
 use super::integrate::Integrator;
 use super::linear::LinearModel;
 use super::state::State;
+use crate::excitation::{BaseMotion, SampledMotion};
 use crate::metrics::streaming::StreamPlan;
 use crate::model::Model;
 
@@ -44,4 +44,20 @@ pub struct BatchRequest<'a> {
     /// back only the reductions, the status words and the final state, and the CPU's memory does not
     /// grow with the record.
     pub frames: bool,
+}
+
+/// The batch `variants` through `base`, stepped as `step` says, with every frame kept and nothing
+/// streamed (set `stream` and `frames` on it to reduce as it runs).
+pub fn request_for<'a>(
+    variants: &'a [(Model, State<f64>)],
+    base: &'a [BaseMotion<f64>],
+    step: StepSettings,
+) -> BatchRequest<'a> {
+    BatchRequest { variants, base, step, stream: None, frames: true }
+}
+
+/// The sampled seat motion `motion` as the steppers read it for the batch `variants`: a batch shares
+/// one gravity, its first occupant's (9.81 m/s² for an empty batch).
+pub fn base_for(motion: &SampledMotion, variants: &[(Model, State<f64>)]) -> Vec<BaseMotion<f64>> {
+    motion.base_motion(variants.first().map_or(9.81, |(m, _)| m.gravity_mps2))
 }

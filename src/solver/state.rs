@@ -3,7 +3,8 @@
 use crate::math::{Real, Vec3};
 use crate::model::{Model, Surface};
 
-use super::dynamics::{BaseMotion, Dynamics, Workspace};
+use super::dynamics::{Dynamics, Workspace};
+use crate::excitation::BaseMotion;
 
 /// Integrated state: joint positions `q` (rad or m), velocities `qd`, controller integrator states `z`
 /// (∫(q − reference)dt, one per controller), and the shear anchors of the contacts (seat frame, m), which

@@ -3,10 +3,11 @@
 
 use super::spec::SweepPlan;
 use super::variant::Variant;
+use crate::excitation::BaseMotion;
 use crate::metrics::streaming::SpectraStream;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::reduce::{initial_frame, stream_spectrum_channels};
-use crate::solver::{BaseMotion, INPUT_AXES, OutputLayout, Recording, VariantStatus};
+use crate::solver::{INPUT_AXES, OutputLayout, Recording, VariantStatus};
 use std::path::Path;
 
 /// `variants.parquet` rows of a batch; `seat_variables` are the design and fixed seat variables of

@@ -7,6 +7,7 @@
 //! `iso2631_valid_to_hz`. Record at 500 Hz or more for the full 0.5–80 Hz band.
 
 use super::spec::SweepPlan;
+use crate::excitation::BaseMotion;
 use crate::excitation::{Excitation, SampledMotion};
 use crate::metrics::iso2631::{AXES, Point, PointReport, WeightedChannel, comfort_weighting, evaluate_point};
 use crate::metrics::peaks::{FftPeakConfig, first_fft_peak};
@@ -16,7 +17,7 @@ use crate::model::Model;
 use crate::output::parquet::{ColumnData, write_parquet};
 use crate::solver::reduce::{SEAT_PAN_FORCE, effort_channels};
 use crate::solver::state::Quantity;
-use crate::solver::{BaseMotion, OutputLayout, Recording, VariantStatus};
+use crate::solver::{OutputLayout, Recording, VariantStatus};
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -16,12 +16,11 @@
 //! `aba` (the articulated-body algorithm, the derivative, the energy).
 
 mod aba;
-mod base;
 mod forces;
 mod kinematics;
 mod tables;
 
-pub use base::BaseMotion;
+use crate::excitation::BaseMotion;
 pub use forces::SurfaceState;
 pub use tables::{
     ContactConst, ControllerConst, Dynamics, LinkConst, ShearConst, StructureMismatch, Workspace, group_by_structure,

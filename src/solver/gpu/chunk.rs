@@ -6,11 +6,12 @@
 
 use super::device::{GpuError, read_buffer};
 use super::layout::{self, BASE_FLOATS, PackedBatch, ReducedSignal, STATUS_FLOATS, StateLayout, binding};
+use crate::excitation::BaseMotion;
 use crate::metrics::iso2631::RUNNING_RMS_TAU_S;
 use crate::metrics::reduction::{MOMENT_FLOATS, MomentSums, Reduced, ReducedSpectra};
 use crate::metrics::streaming::{ACC_FLOATS, StreamPlan, StreamSignal, StreamStats, StreamedStats, pack_coefficients};
 use crate::metrics::weighting::WeightingFilter;
-use crate::solver::dynamics::{BaseMotion, Dynamics};
+use crate::solver::dynamics::Dynamics;
 use crate::solver::integrate::{PlausibleRange, Recording, VariantStatus};
 use crate::solver::reduce;
 use realfft::num_complex::Complex;
@@ -350,8 +351,9 @@ impl ChunkDevice<'_> {
             if failed.is_some() {
                 return Ok(());
             }
-            let flagged = status[STATUS_FLOATS * v] != 0.0;
-            let reached = status[STATUS_FLOATS * v + 2].to_bits() as usize;
+            let word = |name: &str| status[STATUS_FLOATS * v + layout::field_offset(layout::STATUS_RECORD, name)];
+            let flagged = word("STATUS_FLAG") != 0.0;
+            let reached = word("STATUS_REACHED").to_bits() as usize;
             if !flagged && reached != p.first_step + p.steps {
                 return Err(GpuError::Unwritten { variant: v, step: p.first_step, count: p.samples });
             }
@@ -370,7 +372,7 @@ impl ChunkDevice<'_> {
                 frames.push(frame);
             }
             if flagged {
-                *failed = Some(status[STATUS_FLOATS * v + 1] as f64);
+                *failed = Some(word("STATUS_FAILED_AT") as f64);
             }
             Ok(())
         })

@@ -98,7 +98,7 @@ pub(super) fn run_batches(
 pub(super) struct SteppedBatch<'p> {
     pub(super) excitation: &'p Excitation,
     pub(super) motion: crate::excitation::SampledMotion,
-    pub(super) base: Vec<crate::solver::BaseMotion<f64>>,
+    pub(super) base: Vec<crate::excitation::BaseMotion<f64>>,
     pub(super) stream: StreamPlan,
     pub(super) variants: Vec<Variant>,
     pub(super) recordings: Vec<Recording>,
@@ -120,23 +120,18 @@ pub(super) fn step_batch<'p>(
         .map(|id| build_variant(plan, id as u64, keys[id]))
         .collect::<anyhow::Result<_>>()?;
     let excitation = &plan.excitations[keys.get(ids.start).map_or(0, |k| k.excitation)].1;
-    let g = variants.first().map_or(9.81, |v| v.model.gravity_mps2);
     let motion = excitation.sample(plan.time_step_s);
-    let base = motion.base_motion(g);
     let batch: Vec<(Model, State<f64>)> = variants.iter().map(|v| (v.model.clone(), v.initial.clone())).collect();
+    let base = crate::solver::base_for(&motion, &batch);
     let t_run = Instant::now();
     let stream = crate::sweep::metrics_table::stream_plan(plan, excitation, &motion);
-    let request = BatchRequest {
-        variants: &batch,
-        base: &base,
-        step: crate::solver::StepSettings {
-            time_step_s: plan.time_step_s,
-            decimation: plan.decimation,
-            integrator: plan.integrator,
-        },
-        stream: Some(&stream),
-        frames: false,
+    let step = crate::solver::StepSettings {
+        time_step_s: plan.time_step_s,
+        decimation: plan.decimation,
+        integrator: plan.integrator,
     };
+    let request =
+        BatchRequest { stream: Some(&stream), frames: false, ..crate::solver::request_for(&batch, &base, step) };
     let with_frames: Vec<bool> = variants.iter().map(|v| frames_needed(plan, excitation, v.id)).collect();
     let mut recordings = run_split(&*job.runner.solver(plan.precision), &request, &with_frames)?;
     let run_s = t_run.elapsed().as_secs_f64();
@@ -209,7 +204,7 @@ pub(super) fn run_split(
     solver: &dyn crate::solver::backend::BatchSolver,
     request: &BatchRequest,
     with_frames: &[bool],
-) -> Result<Vec<Recording>, crate::solver::gpu::GpuError> {
+) -> Result<Vec<Recording>, crate::solver::backend::SolverError> {
     if let Some(&first) = with_frames.first()
         && with_frames.iter().all(|f| *f == first)
     {
@@ -245,7 +240,7 @@ pub(super) fn write_batch(
     parts: &PartStore,
     b: usize,
     (excitation, motion): (&Excitation, &crate::excitation::SampledMotion),
-    (stream, base): (&StreamPlan, &[crate::solver::BaseMotion<f64>]),
+    (stream, base): (&StreamPlan, &[crate::excitation::BaseMotion<f64>]),
     variants: &[Variant],
     recordings: &[Recording],
     seat_variables: &[String],

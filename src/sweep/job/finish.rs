@@ -32,14 +32,15 @@ pub(super) fn finish(
         }
     }
     let derived = write_derived(out_dir, log)?;
-    let summary = JobSummary {
+    let mut summary = JobSummary {
         variants: derived.variants,
         ok: derived.ok,
         unstable: derived.variants - derived.ok,
         simulated_s_per_variant: plan.max_duration_s(),
         wall_s: started.at.elapsed().as_secs_f64(),
+        population: Vec::new(),
     };
-    let (population, plots) = (&derived.population, &derived.plots);
+    let plots = &derived.plots;
     // The manifest, which marks the run complete, comes once every output it lists is in place; a run
     // killed before it resumes here (its parts are all done).
     let mut manifest = manifest(plan, &job, options, started, &summary)?;
@@ -52,10 +53,6 @@ pub(super) fn finish(
     manifest["outputs"] = promised_outputs(out_dir, plots).into();
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     job.parts.remove()?;
-    if !population.is_empty() {
-        log("the main metrics over the variants (summary.json):");
-        crate::sweep::summary::table(population).iter().for_each(|l| log(l));
-    }
     if let Some(target) = &options.rerun {
         let chosen: Vec<u64> = if options.rerun_variants.is_empty() {
             derived.ids.iter().copied().take(3).collect()
@@ -64,6 +61,7 @@ pub(super) fn finish(
         };
         crate::sweep::rerun::record(plan, &job.keys, &chosen, out_dir, target, log)?;
     }
+    summary.population = derived.population;
     Ok(summary)
 }
 

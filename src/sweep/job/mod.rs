@@ -7,6 +7,7 @@
 
 mod batches;
 mod finish;
+pub mod folder;
 mod resume;
 
 use batches::*;
@@ -32,6 +33,8 @@ pub struct JobSummary {
     pub unstable: usize,
     pub simulated_s_per_variant: f64,
     pub wall_s: f64,
+    /// The main metrics over the variants (`summary.json`; empty for a run resumed when complete).
+    pub population: Vec<crate::sweep::summary::MetricSummary>,
 }
 
 /// A deterministic slice of a sweep's variants (docs/design.md §9): shard `index` of `count` (1-based) runs the

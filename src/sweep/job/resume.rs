@@ -76,5 +76,6 @@ pub(super) fn completed_summary(plan: &SweepPlan, manifest: &serde_json::Value, 
         unstable: count("unstable"),
         simulated_s_per_variant: plan.max_duration_s(),
         wall_s: started.at.elapsed().as_secs_f64(),
+        population: Vec::new(),
     }
 }

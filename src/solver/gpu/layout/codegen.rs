@@ -120,7 +120,7 @@ uniform_struct! {
 
 /// Every record the kernel reads by field name: the workspace's, the parameter vector's and the
 /// topology's.
-pub const RECORDS: [&[(&str, usize)]; 12] = [
+pub const RECORDS: [&[(&str, usize)]; 13] = [
     LINK_WORK,
     CONTACT_WORK,
     CONTROLLER_WORK,
@@ -133,6 +133,7 @@ pub const RECORDS: [&[(&str, usize)]; 12] = [
     TOPO_MOMENT,
     MOMENT_SLOTS,
     BASE_RECORD,
+    STATUS_RECORD,
 ];
 
 /// The WGSL source of the kernel with its generated preamble: the `Header` struct, the sizing constants

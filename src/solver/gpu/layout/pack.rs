@@ -7,7 +7,7 @@ use crate::solver::dynamics::{Dynamics, ShearConst};
 use crate::solver::state::State;
 
 /// The seat motion `base` in the kernel's base records (f32), one per sample.
-pub fn pack_base(base: &[crate::solver::BaseMotion<f64>]) -> Vec<f32> {
+pub fn pack_base(base: &[crate::excitation::BaseMotion<f64>]) -> Vec<f32> {
     let mut out = Vec::with_capacity(base.len() * BASE_FLOATS);
     let f = |v: crate::math::Vec3<f64>| v.0.map(|x| x as f32);
     for b in base {
@@ -87,29 +87,19 @@ pub fn pack(
     let d0 = &dynamics[0];
     let n = d0.links.len();
     let (nk, nc, nh, ns) = (d0.contacts.len(), d0.controllers.len(), d0.head_in_space.len(), d0.sensors.len());
-    let mut topology = structure_words(d0, reduced);
+    let (mut topology, topo) = structure_words(d0, reduced);
     for (variant, d) in dynamics.iter().enumerate().skip(1) {
-        if structure_words(d, reduced) != topology {
+        if structure_words(d, reduced).0 != topology {
             return Err(LayoutError::Structure { variant, what: "tree, elements or sensors" });
         }
     }
     let nv = dynamics.len();
-    let per_variant: Vec<Vec<f32>> =
-        dynamics.iter().zip(nominals).map(|(d, nom)| parameter_values(d, nom, reduced)).collect();
+    let (per_variant, param): (Vec<Vec<f32>>, Vec<ParamSections>) =
+        dynamics.iter().zip(nominals).map(|(d, nom)| parameter_values(d, nom, reduced)).unzip();
+    let param = param[0];
     let params = interleave(&per_variant);
     let state_layout = StateLayout { links: n, controllers: nc, contacts: nk };
     let state = interleave(&initials.iter().map(|s| state_layout.pack(s)).collect::<Vec<_>>());
-    let topo_contacts = TOPO_LINK_WORDS * n;
-    let topo_controllers = topo_contacts + TOPO_CONTACT_WORDS * nk;
-    let topo_his = topo_controllers + nc;
-    let topo_sensors = topo_his + nh;
-    let param_contacts = n * LINK_FLOATS;
-    let param_controllers = param_contacts + nk * CONTACT_FLOATS;
-    let param_his = param_controllers + nc * CONTROLLER_FLOATS;
-    let param_sensors = param_his + nh;
-    let param_nominal = param_sensors + 3 * ns;
-    let topo_reduced = topo_sensors + ns + 1;
-    let param_reduced = param_nominal + n;
     let work = WorkLayout::new(n, nk, nc, reductions.sizes());
     let spectra = reduction_words(reductions, &mut topology);
     let header = Header {
@@ -123,19 +113,19 @@ pub fn pack(
         n_channels: crate::solver::OutputLayout::channel_count(ns, d0.channel_controllers) as u32,
         n_channel_controllers: d0.channel_controllers as u32,
         topo_links: 0,
-        topo_contacts: topo_contacts as u32,
-        topo_controllers: topo_controllers as u32,
-        topo_his: topo_his as u32,
-        topo_sensors: topo_sensors as u32,
+        topo_contacts: topo.contacts as u32,
+        topo_controllers: topo.controllers as u32,
+        topo_his: topo.his as u32,
+        topo_sensors: topo.sensors as u32,
         param_links: 0,
-        param_contacts: param_contacts as u32,
-        param_controllers: param_controllers as u32,
-        param_his: param_his as u32,
-        param_sensors: param_sensors as u32,
-        param_nominal: param_nominal as u32,
+        param_contacts: param.contacts as u32,
+        param_controllers: param.controllers as u32,
+        param_his: param.his as u32,
+        param_sensors: param.sensors as u32,
+        param_nominal: param.nominal as u32,
         n_reduced: reduced.len() as u32,
-        topo_reduced: topo_reduced as u32,
-        param_reduced: param_reduced as u32,
+        topo_reduced: topo.reduced as u32,
+        param_reduced: param.reduced as u32,
         state_qd: state_layout.qd() as u32,
         state_z: state_layout.z() as u32,
         state_anchors: state_layout.anchors() as u32,
@@ -196,16 +186,41 @@ fn interleave(per_variant: &[Vec<f32>]) -> Vec<f32> {
     out
 }
 
+/// Where each section of the topology starts (words; the links' at 0), as [`structure_words`] pushed
+/// it: the header's `topo_*` offsets come from the packing itself, so that they cannot drift from it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct TopologySections {
+    contacts: usize,
+    controllers: usize,
+    his: usize,
+    sensors: usize,
+    reduced: usize,
+}
+
+/// Where each section of one variant's parameters starts (floats; the links' at 0), as
+/// [`parameter_values`] pushed it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct ParamSections {
+    contacts: usize,
+    controllers: usize,
+    his: usize,
+    sensors: usize,
+    nominal: usize,
+    reduced: usize,
+}
+
 /// The topology words of a structure: the link, contact and streamed-signal records, the
-/// controllers', head-in-space loops' and sensors' links, and the head's link.
-fn structure_words(d: &Dynamics<f32>, reduced: &[ReducedSignal]) -> Vec<u32> {
+/// controllers', head-in-space loops' and sensors' links, and the head's link; and where each starts.
+fn structure_words(d: &Dynamics<f32>, reduced: &[ReducedSignal]) -> (Vec<u32>, TopologySections) {
     let mut t = Vec::new();
+    let mut at = TopologySections::default();
     for l in &d.links {
         RecordWriter::new(TOPO_LINK, &mut t)
             .put("TL_PARENT", [l.parent.map_or(NO_PARENT, |p| p as u32)])
             .put("TL_PRISMATIC", [u32::from(l.prismatic)])
             .done();
     }
+    at.contacts = t.len();
     for c in &d.contacts {
         // A body–body contact has no seat surface: its index is past the seat surfaces'.
         let surfaces = &crate::solver::state::SURFACES;
@@ -217,23 +232,28 @@ fn structure_words(d: &Dynamics<f32>, reduced: &[ReducedSignal]) -> Vec<u32> {
             .put("TC_SURFACE_LINK", [c.surface_link.map_or(NO_PARENT, |l| l as u32)])
             .done();
     }
+    at.controllers = t.len();
     t.extend(d.controllers.iter().map(|c| c.dof as u32));
+    at.his = t.len();
     t.extend(d.head_in_space.iter().map(|(dof, _)| *dof as u32));
+    at.sensors = t.len();
     t.extend(d.sensors.iter().map(|(link, _)| *link as u32));
     t.push(d.head_link as u32);
+    at.reduced = t.len();
     for r in reduced {
         RecordWriter::new(TOPO_REDUCED, &mut t)
             .put("TR_SENSOR", [r.sensor as u32])
             .put("TR_AXIS", [r.axis as u32])
             .done();
     }
-    t
+    (t, at)
 }
 
 /// One variant's parameter vector: the link, contact and controller records, the head-in-space gains,
 /// the sensor points, the nominal posture and the streamed signals' filter coefficients.
-fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal]) -> Vec<f32> {
+fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal]) -> (Vec<f32>, ParamSections) {
     let mut p = Vec::new();
+    let mut at = ParamSections::default();
     let flat = |m: &crate::math::Mat3<f32>| m.0.into_iter().flatten();
     for l in &d.links {
         RecordWriter::new(LINK_PARAMS, &mut p)
@@ -244,6 +264,7 @@ fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal
             .put("LP_INERTIA_C", flat(&l.inertia.c))
             .done();
     }
+    at.contacts = p.len();
     for c in &d.contacts {
         let shear = match c.shear {
             ShearConst::None => [0.0; 3],
@@ -267,6 +288,7 @@ fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal
             .put("CP_STATIONARY_FLOOR", [c.stationary_floor])
             .done();
     }
+    at.controllers = p.len();
     for c in &d.controllers {
         RecordWriter::new(CONTROLLER_PARAMS, &mut p)
             .put("CTL_REFERENCE", [c.reference])
@@ -276,11 +298,15 @@ fn parameter_values(d: &Dynamics<f32>, nominal: &[f64], reduced: &[ReducedSignal
             .put("CTL_LEAK", [c.leak])
             .done();
     }
+    at.his = p.len();
     p.extend(d.head_in_space.iter().map(|(_, g)| *g));
+    at.sensors = p.len();
     for (_, point) in &d.sensors {
         p.extend(point.0);
     }
+    at.nominal = p.len();
     p.extend(nominal.iter().map(|v| *v as f32));
+    at.reduced = p.len();
     p.extend(reduced.iter().flat_map(|r| r.coefficients));
-    p
+    (p, at)
 }

@@ -228,7 +228,7 @@ pub const TOPO_LINK_WORDS: usize = record_floats(TOPO_LINK);
 pub const TOPO_CONTACT_WORDS: usize = record_floats(TOPO_CONTACT);
 pub const TOPO_REDUCED_WORDS: usize = record_floats(TOPO_REDUCED);
 pub const TOPO_MOMENT_WORDS: usize = record_floats(TOPO_MOMENT);
-/// One seat-motion sample (binding `base`, `[sample * BASE_FLOATS + field]`): `solver::BaseMotion`.
+/// One seat-motion sample (binding `base`, `[sample * BASE_FLOATS + field]`): `excitation::BaseMotion`.
 pub const BASE_RECORD: &[(&str, usize)] = &[
     ("BASE_ACCEL", 3),          // seat acceleration, gravity excluded (m/s², seat axes)
     ("BASE_ANG_VEL", 3),        // seat angular velocity (rad/s)
@@ -242,8 +242,20 @@ pub const BASE_FLOATS: usize = record_floats(BASE_RECORD);
 /// Invocations per workgroup (one variant each) unless a context asks for another size
 /// (`GpuContext::with_workgroup_size`; `cargo bench --bench throughput` measures 32 to 256).
 pub const WORKGROUP_SIZE: u32 = 64;
-/// Floats per variant in the status buffer: flag, time of failure, the step the dispatch reached (bits).
-pub const STATUS_FLOATS: usize = 3;
+/// One variant's status words (binding `status`, `[variant * STATUS_FLOATS + field]`).
+pub const STATUS_RECORD: &[(&str, usize)] = &[
+    ("STATUS_FLAG", 1),      // non-zero once the variant went unstable
+    ("STATUS_FAILED_AT", 1), // the time it did (s)
+    ("STATUS_REACHED", 1),   // the step the dispatches reached (u32 bits): the loop canary's word
+];
+/// Floats per variant in the status buffer.
+pub const STATUS_FLOATS: usize = record_floats(STATUS_RECORD);
+
+/// The offset of field `name` in `record` (the same offset the kernel's generated constant holds).
+pub fn field_offset(record: &[(&str, usize)], name: &str) -> usize {
+    let at = record.iter().position(|(n, _)| *n == name).unwrap_or_else(|| panic!("no record field \"{name}\""));
+    record[..at].iter().map(|(_, floats)| floats).sum()
+}
 /// `parent` of a link attached to the seat.
 pub const NO_PARENT: u32 = u32::MAX;
 

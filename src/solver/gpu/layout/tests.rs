@@ -109,7 +109,7 @@ fn the_kernel_reads_buffers_by_generated_names_only() {
         if helpers.iter().any(|h| line.contains(h)) || line.trim_start().starts_with("//") {
             continue;
         }
-        for reader in ["param(", "param3(", "topology[", "base["] {
+        for reader in ["param(", "param3(", "topology[", "base[", "status[", "state[", "frames["] {
             let mut rest = line;
             while let Some(k) = rest.find(reader) {
                 let inner = &rest[k + reader.len()..];
