@@ -136,3 +136,21 @@ fn a_salib_problem_file_defines_the_design() {
     assert!(err.contains("his.pich") && err.contains("not a model parameter"), "{err}");
     assert!(err.contains("\"age\" is not a subject measure; valid: stature_m, mass_kg, sitting_height_m"), "{err}");
 }
+
+/// The design-space map of a seat design under a base excitation colours the designs by the body's
+/// response, which differs between them, not by the seat's input (the same at every design): the
+/// shipped seat_design sweep's buttock stiffness and damping grid.
+#[test]
+fn the_design_map_colours_designs_by_a_body_metric_that_differs_between_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/seat_design.toml");
+    let (_, plan) = ridesweep::sweep::load_sweep(&sweep).unwrap();
+    let out = dir.path().join("r");
+    ridesweep::sweep::run_job(&plan, &out, &ridesweep::sweep::RunOptions::cpu(), &mut |_| {}).unwrap();
+    let map = svg(&out.join("plots/design_space.svg"));
+    assert!(!map.contains("seat_vibration_total_value_mps2"), "the seat input coloured the map");
+    assert!(map.contains("Design space: population P50 of pelvis_vibration_total_value_mps2"));
+    let legend = map.split("P50: ").nth(1).expect("a colour legend");
+    let numbers: Vec<f64> = legend.split([' ', '<']).filter_map(|w| w.parse::<f64>().ok()).take(2).collect::<Vec<_>>();
+    assert!(numbers.len() == 2 && numbers[1] > numbers[0] * 1.05, "legend {numbers:?}: the designs differ");
+}

@@ -106,6 +106,13 @@ impl Row<'_> {
 
     /// A spread > 0 and an axis of the kind.
     fn check(&self, point: &Point, kind: MeasuredKind, problems: &mut Vec<String>) {
+        if !(point.value.is_finite() && point.value > 0.0) {
+            let column = if kind == MeasuredKind::DwellPeaks { "head_peak_acc_mps2" } else { "gain" };
+            problems.push(format!(
+                "{}: line {}, column {column}: {} is not valid — no measurement gives it; valid: a finite value > 0",
+                self.file, self.line, point.value
+            ));
+        }
         if point.spread.is_finite() && point.spread <= 0.0 {
             problems.push(format!(
                 "{}: line {}: the spread is {} — measured data need a spread > 0 (the between-subject standard deviation)",
@@ -224,6 +231,9 @@ mod tests {
         let bad = good.replace("0.985,0.24", "0.985,0");
         let err = Measured::parse("t.csv", &bad, MeasuredKind::DwellPeaks).unwrap_err();
         assert!(err.contains("line 3") && err.contains("need a spread > 0"), "{err}");
+        let zero = good.replace("0.985,0.24", "0,0.24");
+        let err = Measured::parse("t.csv", &zero, MeasuredKind::DwellPeaks).unwrap_err();
+        assert!(err.contains("line 3, column head_peak_acc_mps2: 0 is not valid"), "{err}");
         let err = Measured::parse("t.csv", "condition_id,gain\n", MeasuredKind::TransferFunction).unwrap_err();
         assert!(err.contains("the header lacks"), "{err}");
     }

@@ -12,15 +12,19 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "ridesweep", version, about = "Population variant sweeps of seated-occupant vibration comfort")]
+#[command(
+    name = "ridesweep",
+    version = concat!(env!("CARGO_PKG_VERSION"), " (", env!("RIDESWEEP_GIT_REV"), ")"),
+    about = "Population variant sweeps of seated-occupant vibration comfort"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
     /// Worker threads for the commands that compute (default: one per core, or RAYON_NUM_THREADS).
-    #[arg(long, global = true, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=4096))]
+    #[arg(short = 'j', long, global = true, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=4096))]
     pub threads: Option<u16>,
     /// No progress bar or log lines on standard error: only results (standard output) and errors.
-    #[arg(long, global = true)]
+    #[arg(short, long, global = true)]
     pub quiet: bool,
     /// The GPU adapter for --backend gpu, auto or software-gpu: its index as `ridesweep info` lists
     /// them, or part of its name or PCI bus id (default: the card CUDA_VISIBLE_DEVICES binds, else the
@@ -36,7 +40,7 @@ pub enum Command {
         /// The sweep file (TOML); without one, the built-in quickstart (sweeps/quickstart.toml).
         sweep: Option<PathBuf>,
         /// Output folder.
-        #[arg(long, default_value = "out")]
+        #[arg(short, long, default_value = "out")]
         out: PathBuf,
         /// auto: a real GPU if there is one, else the CPU; gpu: a real GPU or fail; cpu; software-gpu:
         /// the WGSL kernels on Mesa lavapipe.
@@ -89,7 +93,7 @@ pub enum Command {
     Population {
         /// The population file (TOML; see populations/).
         path: PathBuf,
-        #[arg(long)]
+        #[arg(short, long)]
         out: Option<PathBuf>,
     },
     /// Evaluate measured acceleration records by ISO 2631-1:1997: a_w, MTVV, VDV, crest factor and
@@ -127,7 +131,7 @@ pub enum Command {
     Biofidelity {
         /// Reference files or folders of them (default: every file of references/).
         references: Vec<PathBuf>,
-        #[arg(long, default_value = "out/biofidelity")]
+        #[arg(short, long, default_value = "out/biofidelity")]
         out: PathBuf,
         /// The parameter set of every occupant: builtin:reference_fit (the default occupant),
         /// builtin:seed001 (seed 001's values, before the refit), builtin:calibrated_seed000, or a file.
@@ -148,7 +152,7 @@ pub enum Command {
     Calibrate {
         /// The calibration file (TOML): the measured data, the parameters to fit and their bounds.
         file: PathBuf,
-        #[arg(long, default_value = "out/calibration")]
+        #[arg(short, long, default_value = "out/calibration")]
         out: PathBuf,
         /// Where nonlinear evaluations run (auto, gpu, cpu, software-gpu); linearised ones use the CPU.
         #[arg(long, value_enum, default_value = "cpu")]
@@ -161,7 +165,7 @@ pub enum Command {
     Diagnose {
         /// The diagnosis file: a calibration file with a [diagnosis] table.
         file: PathBuf,
-        #[arg(long, default_value = "out/diagnosis")]
+        #[arg(short, long, default_value = "out/diagnosis")]
         out: PathBuf,
         /// Where time-domain evaluations run (auto, gpu, cpu, software-gpu); linearised ones use the CPU.
         #[arg(long, value_enum, default_value = "cpu")]
@@ -173,7 +177,7 @@ pub enum Command {
     Gapbench {
         /// The benchmark file (TOML): scenario families, seeds, strengths and hold-outs.
         file: PathBuf,
-        #[arg(long, default_value = "out/gapbench")]
+        #[arg(short, long, default_value = "out/gapbench")]
         out: PathBuf,
         /// Run only the cases whose id contains this text.
         #[arg(long)]

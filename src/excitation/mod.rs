@@ -107,7 +107,8 @@ impl Excitation {
     /// then its length against `input::limits::MAX_STEPS_PER_VARIANT`.
     pub fn validate(&self, time_step_s: f64) -> Result<(), String> {
         self.validate_values(time_step_s)?;
-        crate::input::limits::check_duration("duration_s", self.total_duration_s(), time_step_s)
+        crate::input::limits::check_duration("duration_s", self.total_duration_s(), time_step_s)?;
+        self.sample(time_step_s).check_peak_acceleration()
     }
 
     fn validate_values(&self, time_step_s: f64) -> Result<(), String> {

@@ -95,6 +95,29 @@ pub struct SampledMotion {
 }
 
 impl SampledMotion {
+    /// Why the motion is not one a seated person meets: a translational acceleration that is not
+    /// finite, or a peak beyond `input::limits::MAX_SEAT_ACCEL_MPS2` (100 g), naming the axis, the peak
+    /// and its time.
+    pub fn check_peak_acceleration(&self) -> Result<(), String> {
+        let limit = crate::input::limits::MAX_SEAT_ACCEL_MPS2;
+        for (axis, m) in self.axes.iter().filter(|(axis, _)| *axis < 3) {
+            let beyond = m.acceleration.iter().position(|a| !a.is_finite());
+            let peak =
+                (0..m.acceleration.len()).max_by(|&i, &j| m.acceleration[i].abs().total_cmp(&m.acceleration[j].abs()));
+            if let Some(i) = beyond.or(peak.filter(|&i| m.acceleration[i].abs() > limit)) {
+                let a = m.acceleration[i];
+                return Err(format!(
+                    "{} acceleration: |a| = {:.4e} m/s² ({:.0} g) at {:.3} s is not valid; valid: at most 100 g ({limit:.0} m/s²) — check the record's unit",
+                    AXIS_NAMES[*axis],
+                    a.abs(),
+                    a.abs() / 9.80665,
+                    i as f64 * self.time_step_s
+                ));
+            }
+        }
+        Ok(())
+    }
+
     pub fn single(
         time_step_s: f64,
         axis: usize,
@@ -196,6 +219,22 @@ impl SampledMotion {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A sine dwell of 150 g (a record in the wrong unit) is refused at validation, naming the axis, the
+    /// peak and the bound; 50 g passes (the sine's peak: A = amplitude_g · 9.80665 m/s²).
+    #[test]
+    fn an_excitation_beyond_100_g_is_refused_by_axis() {
+        let dwell = |g: f64| {
+            let text = format!(
+                "kind = \"sine_dwell\"\naxis = \"z\"\nfrequency_hz = 5.0\namplitude_g = {g}\nduration_s = 4.0\nramp_s = 1.0\ndrop_s = 1.0\n"
+            );
+            crate::excitation::Excitation::from_toml(&toml::from_str(&text).unwrap()).unwrap()
+        };
+        assert_eq!(dwell(50.0).validate(1e-3), Ok(()));
+        let err = dwell(150.0).validate(1e-3).unwrap_err();
+        assert!(err.starts_with("z acceleration: |a| = 1.4710e3 m/s² (150 g)"), "{err}");
+        assert!(err.contains("valid: at most 100 g (981 m/s²)"), "{err}");
+    }
 
     /// A pure pitch tilts gravity forward by sin θ and spins about y.
     #[test]

@@ -17,6 +17,10 @@ pub const MAX_STEPS_PER_VARIANT: f64 = 2.0e7;
 /// Bytes of sampled seat motion per solver step and moving axis (three `f64`).
 const MOTION_BYTES_PER_STEP_AXIS: f64 = 24.0;
 /// Most subjects a population file may draw, and most points of a seat design: 10⁶.
+/// The largest seat acceleration an excitation may reach (m/s²): 100 g. Ride vibration stays below
+/// about 2 g and seat shock tests below 20–60 g for milliseconds; a record beyond 100 g is a unit
+/// mistake (mm/s² read as m/s², a g record read as m/s² ×9.81 …), not a motion a seated person meets.
+pub const MAX_SEAT_ACCEL_MPS2: f64 = 100.0 * 9.80665;
 pub const MAX_SUBJECTS: usize = 1_000_000;
 /// Most points of one seat design (grid, sample or sensitivity design): 10⁶.
 pub const MAX_DESIGN_POINTS: usize = 1_000_000;

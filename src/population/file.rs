@@ -187,6 +187,12 @@ fn listed_subjects(listed: &[SubjectSpec], problems: &mut Vec<String>) -> Vec<Su
     let mut subjects = Vec::new();
     for (k, s) in listed.iter().enumerate() {
         let key = format!("subjects[{k}]");
+        if s.label.trim().is_empty() {
+            problems.push(format!(
+                "{key}.label = \"{}\" is not valid; valid: a non-empty name (it labels the subject's rows)",
+                s.label
+            ));
+        }
         let sex = parse_sex(&s.sex);
         if sex.is_none() {
             problems.push(format!("{key}.sex = \"{}\" is not valid; valid: female, male", s.sex));
@@ -544,9 +550,11 @@ truncate = ["F05", "M95"]
             .replace("sex = \"female\"", "sex = \"other\"")
             .replace("\"M95\"]\n\n[[", "\"M150\"]\n\n[[")
             .replace("female_fraction = 0.5", "female_fraction = 1.5")
-            .replace("mass_kg = 61.0", "mass_kg = -61.0");
+            .replace("mass_kg = 61.0", "mass_kg = -61.0")
+            .replacen("label = \"", "label = \" \" # was \"", 1);
         let err = load_population("p.toml", &bad).unwrap_err().to_string();
-        assert!(err.contains("4 problem(s)"), "{err}");
+        assert!(err.contains("5 problem(s)"), "{err}");
+        assert!(err.contains("subjects[0].label = \" \" is not valid; valid: a non-empty name"), "{err}");
         assert!(err.contains("subjects[0].sex = \"other\" is not valid; valid: female, male"), "{err}");
         assert!(err.contains("subjects[0].mass_kg = -61 is not valid; valid: 30–250"), "{err}");
         assert!(err.contains("percentiles[1]: \"M150\": the percentile must be between 0 and 100"), "{err}");

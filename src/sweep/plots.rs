@@ -1,7 +1,7 @@
 //! The plots of a run, written as SVG into `OUT/plots/` from its tables: the head's transmissibility
 //! along the excitation axis with the population's P5–P95 band (per excitation with a broadband
 //! spectrum), the distribution of each main metric, and, for a seat design over two or more variables,
-//! a design-space map of the population median of the first main metric.
+//! a design-space map of the population median of the first main body metric that differs between designs.
 
 use crate::output::parquet::{column_f64, column_str, column_u64};
 use crate::plot::{Chart, Layer, PALETTE, histograms};
@@ -215,8 +215,12 @@ fn group_chart(axis: &str, label: &str, groups: &BTreeMap<String, BTreeMap<i64, 
     chart
 }
 
-/// The population median of the first main metric the run has, at each design point, over the first
-/// two seat design variables.
+/// The design points (first two seat variables) and the population median of a metric at each.
+type PointMedians = (Vec<(f64, f64)>, Vec<f64>);
+
+/// The population median of the first main body metric that differs between the designs (else the
+/// first the run has; never the seat's input), at each design point, over the first two seat design
+/// variables.
 fn design_space_map(
     folder: &Path,
     variants: &polars::prelude::DataFrame,
@@ -231,21 +235,40 @@ fn design_space_map(
     if seat_columns.len() < 2 {
         return Ok(None);
     }
-    let Some(metric) = super::summary::MAIN_METRICS.iter().find(|m| column_f64(metrics, m).is_ok()) else {
-        return Ok(None);
-    };
     let point = column_u64(variants, "design_point")?;
     let (a, b) = (column_f64(variants, &seat_columns[0])?, column_f64(variants, &seat_columns[1])?);
-    let values = column_f64(metrics, metric)?;
-    let mut by_point: BTreeMap<u64, ((f64, f64), Vec<f64>)> = BTreeMap::new();
-    for i in 0..point.len() {
-        let entry = by_point.entry(point[i]).or_insert(((a[i].unwrap_or(f64::NAN), b[i].unwrap_or(f64::NAN)), vec![]));
-        if let Some(v) = values[i] {
-            entry.1.push(v);
+    let medians_of = |metric: &str| -> anyhow::Result<PointMedians> {
+        let values = column_f64(metrics, metric)?;
+        let mut by_point: BTreeMap<u64, ((f64, f64), Vec<f64>)> = BTreeMap::new();
+        for i in 0..point.len() {
+            let entry =
+                by_point.entry(point[i]).or_insert(((a[i].unwrap_or(f64::NAN), b[i].unwrap_or(f64::NAN)), vec![]));
+            if let Some(v) = values[i] {
+                entry.1.push(v);
+            }
+        }
+        Ok(by_point.values().filter(|(_, v)| !v.is_empty()).map(|(xy, v)| (*xy, percentile(v, 50.0))).unzip())
+    };
+    // The body's response, never the seat's input (the same at every design under a base excitation),
+    // and a metric that differs between the designs where one does.
+    let body: Vec<&str> = super::summary::MAIN_METRICS
+        .iter()
+        .copied()
+        .filter(|m| *m != "seat_vibration_total_value_mps2" && column_f64(metrics, m).is_ok())
+        .collect();
+    let mut chosen = None;
+    for metric in &body {
+        let (points, medians) = medians_of(metric)?;
+        let (lo, hi) = medians.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+        let varies = hi - lo > 1e-9 * hi.abs().max(lo.abs());
+        if chosen.is_none() || varies {
+            chosen = Some((*metric, points, medians));
+        }
+        if varies {
+            break;
         }
     }
-    let (points, medians): (Vec<(f64, f64)>, Vec<f64>) =
-        by_point.values().filter(|(_, v)| !v.is_empty()).map(|(xy, v)| (*xy, percentile(v, 50.0))).unzip();
+    let Some((metric, points, medians)) = chosen else { return Ok(None) };
     let name = |c: &str| c.trim_start_matches(crate::model::seat::SEAT_COLUMN_PREFIX).to_string();
     let mut chart = Chart::new(
         &format!("Design space: population P50 of {metric}"),
