@@ -435,6 +435,19 @@ fn every_shipped_sweep_file_validates() {
         }
     }
     assert!(checked >= 9, "{checked} sweep files");
+    // A population file is recognised as one, and a bad one reports its problem by key.
+    let o = ridesweep(&["validate", "populations/ansur_mixed.toml"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && stdout.contains("valid population; 206 subject(s)"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("pop.toml");
+    std::fs::write(&bad, "schema_version = 1\nname = \"p\"\npercentiles = [\"M150\"]\n").unwrap();
+    let o = ridesweep(&["validate", bad.to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("percentiles[0]"));
 }
 
 /// Seed 000's sine dwell writes the comfort measures and the first FFT peaks; the seat's a_w is the
@@ -815,6 +828,12 @@ fn another_run_in_the_output_folder_is_refused_unless_forced_and_results_go_to_s
     assert!(String::from_utf8_lossy(&forced.stdout).contains("the main metrics over the variants"));
     assert!(forced.stderr.is_empty(), "--quiet: {}", String::from_utf8_lossy(&forced.stderr));
     assert!(out.join("manifest.json").exists());
+    // --json: the same summary as summary.json, on stdout.
+    let json = ridesweep(&["-q", "run", s, "-o", o, "--backend", "cpu", "--force", "--json"]);
+    let printed: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON on stdout");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(printed, written);
 }
 
 /// A run in which every variant went unstable (8 g at 5 Hz on a cushion that stiffens a hundredfold at
@@ -857,4 +876,35 @@ fn a_run_with_every_variant_unstable_fails_with_the_reason_unless_allowed() {
         "--allow-unstable",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// `init diagnose --from LAB.csv` writes a diagnosis file that validates: seed 000's dwell peaks give
+/// their five relaxed cases as sine dwells (the tensed one left out, with the reason), ISO 5982's two
+/// bands two conditions on a rigid seat without a backrest; an existing file is never overwritten.
+#[test]
+fn init_diagnose_writes_a_diagnosis_file_that_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    for (data, conditions) in [("seed000_head_peak_acceleration.csv", 5), ("iso5982_bands_measured.csv", 2)] {
+        let out = dir.path().join(format!("{data}.toml"));
+        let from = format!("sweeps/data/{data}");
+        let o = ridesweep(&["init", "diagnose", "--from", &from, "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = ridesweep(&["validate", out.to_str().unwrap()]);
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            stdout.contains(&format!("valid diagnosis; {conditions} condition(s)")),
+            "{stdout}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let text = std::fs::read_to_string(&out).unwrap();
+        if conditions == 5 {
+            assert!(
+                text.contains("frequency_hz = 10, amplitude_g = 0.2") && text.contains("Case 6 (tensed) is left out")
+            );
+        } else {
+            assert!(text.contains(r#"surface = "rigid""#) && text.contains("band_hz = [0.5, 20.0]"));
+        }
+        let again = ridesweep(&["init", "diagnose", "--from", &from, "-o", out.to_str().unwrap()]);
+        assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("init never overwrites"));
+    }
 }

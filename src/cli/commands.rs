@@ -144,17 +144,18 @@ pub fn info() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// What `run` checks around the job: whether it may clear a folder holding another run, and whether
-/// a run with every variant unstable is accepted.
+/// The command line's choices around the job: whether it may clear a folder holding another run,
+/// whether a run with every variant unstable is accepted, and whether the result prints as JSON.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct RunChecks {
+pub struct RunFlags {
     pub force: bool,
     pub allow_unstable: bool,
+    pub json: bool,
 }
 
 /// `ridesweep run [SWEEP] --out OUT …`: the sweep file, or the built-in quickstart. The main metrics'
 /// table goes to stdout, the log to stderr.
-pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, checks: RunChecks) -> anyhow::Result<()> {
+pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, flags: RunFlags) -> anyhow::Result<()> {
     let plan = match sweep {
         Some(path) => load_sweep(path)?.1,
         None => parse_sweep("built-in quickstart", QUICKSTART)?.1,
@@ -163,7 +164,7 @@ pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, checks: RunCh
     if !options.resume
         && let Some(what) = crate::sweep::job::folder::earlier_run(&target)
     {
-        if !checks.force {
+        if !flags.force {
             anyhow::bail!(
                 "{}: holds another run ({what}); choose another --out, add --resume to continue it, or --force to clear it and run afresh",
                 target.display()
@@ -173,7 +174,9 @@ pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, checks: RunCh
         log(&format!("--force: cleared {what} in {}", target.display()));
     }
     let summary = run_job(&plan, out, options, &mut |line| log(line))?;
-    if !summary.population.is_empty() {
+    if flags.json {
+        println!("{}", serde_json::to_string_pretty(&summary.population)?);
+    } else if !summary.population.is_empty() {
         println!("the main metrics over the variants (summary.json):");
         crate::sweep::summary::table(&summary.population).iter().for_each(|l| println!("{l}"));
     }
@@ -185,7 +188,7 @@ pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, checks: RunCh
         out.display(),
         summary.wall_s
     ));
-    if summary.variants > 0 && summary.ok == 0 && !checks.allow_unstable {
+    if summary.variants > 0 && summary.ok == 0 && !flags.allow_unstable {
         anyhow::bail!(
             "every one of the {} variant(s) went unstable{}: no metric could be computed (variants.parquet records each one's status and failed_at_s); try a smaller solver.time_step_s or solver.integrator = \"ros34pw2\", or pass --allow-unstable to accept such a run",
             summary.variants,
@@ -344,6 +347,12 @@ pub fn validate(file: &Path) -> anyhow::Result<()> {
             plan.candidates.len(),
             plan.calibration.measured.points.len()
         )
+    } else if !table.contains_key("population")
+        && ["subjects", "percentiles", "sample"].iter().any(|k| table.contains_key(*k))
+    {
+        let subjects = crate::population::load_population(&name, &text)?;
+        let women = subjects.iter().filter(|s| s.sex == crate::model::Sex::Female).count();
+        format!("valid population; {} subject(s), {women} women and {} men", subjects.len(), subjects.len() - women)
     } else if table.contains_key("measured") {
         let plan = crate::calibrate::spec::parse_calibration(&name, &text)?;
         format!(

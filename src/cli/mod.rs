@@ -1,6 +1,7 @@
 //! The command line: thin wrappers over the library.
 
 mod commands;
+mod init;
 mod iso2631;
 mod model_show;
 
@@ -69,6 +70,9 @@ pub enum Command {
         /// Exit 0 even when every variant went unstable (without, such a run exits 1 with the reason).
         #[arg(long)]
         allow_unstable: bool,
+        /// Print the main metrics over the variants as JSON (summary.json's rows) instead of a table.
+        #[arg(long)]
+        json: bool,
     },
     /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
     Info,
@@ -216,6 +220,25 @@ pub enum Command {
         #[command(subcommand)]
         command: ModelCommand,
     },
+    /// Start an input file from data you have.
+    Init {
+        #[command(subcommand)]
+        command: InitCommand,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum InitCommand {
+    /// A diagnosis file for a measured file (transfer functions or dwell peaks; docs/measured-data.md):
+    /// one condition per condition id, to complete with what the lab ran.
+    Diagnose {
+        /// The measured file (CSV or TSV).
+        #[arg(long)]
+        from: PathBuf,
+        /// The diagnosis file to write (never over an existing file).
+        #[arg(short, long, default_value = "diagnose.toml")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -336,7 +359,19 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Info => commands::info(),
         Command::Shards { out, sweep } => commands::shards(&out, &sweep),
         Command::Merge { out } => commands::merge(&out),
-        Command::Run { sweep, out, backend, shard, resume, rerun, spawn, rerun_variants, force, allow_unstable } => {
+        Command::Run {
+            sweep,
+            out,
+            backend,
+            shard,
+            resume,
+            rerun,
+            spawn,
+            rerun_variants,
+            force,
+            allow_unstable,
+            json,
+        } => {
             let rerun = match (spawn, rerun) {
                 (true, _) => Some(crate::sweep::rerun::RerunTarget::Spawn),
                 (false, file) => file.map(crate::sweep::rerun::RerunTarget::File),
@@ -347,7 +382,7 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             let shard = run_shard(shard.as_deref(), &|s| format!("its variants, into {}", s.folder()))?;
             let options =
                 crate::sweep::RunOptions { backend, shard, resume, progress: !cli.quiet, rerun, rerun_variants };
-            commands::run(sweep.as_deref(), &out, &options, commands::RunChecks { force, allow_unstable })
+            commands::run(sweep.as_deref(), &out, &options, commands::RunFlags { force, allow_unstable, json })
         }
         Command::Diagnose { file, out, backend } => commands::diagnose(&file, &out, backend),
         Command::Gapbench { file, out, only, shard, score_only } => {
@@ -367,6 +402,10 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Study { command } => commands::study(command),
         Command::Export { sweep, variant, mjcf } => commands::export_mjcf(sweep.as_deref(), variant, &mjcf),
         Command::Validate { sweep } => commands::validate(&sweep),
+        Command::Init { command: InitCommand::Diagnose { from, out } } => {
+            println!("{}", init::init_diagnose(&from, &out)?);
+            Ok(())
+        }
         Command::Model { command: ModelCommand::Show { posture, features, subject, json } } => {
             commands::model_show(&posture, &features, &subject, json)
         }
