@@ -908,3 +908,58 @@ fn init_diagnose_writes_a_diagnosis_file_that_validates() {
         assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("init never overwrites"));
     }
 }
+
+/// `compare LAB.csv OUT`: ISO 5982's seat-to-head transmissibility (40 points) over a run of one
+/// occupant; at 5 Hz, a bin of the run's 2 s Welch segments, the model's P5, P50 and P95 are that
+/// occupant's own gain read from spectra.parquet; the chart is drawn and a measured channel the run
+/// lacks is refused by line.
+#[test]
+fn compare_puts_measured_curves_over_the_runs_population() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = short_sweep(dir.path(), "s.toml");
+    let out = dir.path().join("out");
+    assert!(run_cpu(&sweep, &out).status.success());
+    let o = ridesweep(&["compare", "sweeps/data/reference_fit_measured.csv", out.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("iso5982_z: head accel z: ") && stdout.contains(" of 40 measured points inside"),
+        "{stdout}"
+    );
+    let spectra = read(&out.join("spectra.parquet"));
+    let s = |c: &str| spectra.column(c).unwrap().str().unwrap().clone();
+    let (sensor, quantity, axis, method) = (s("sensor"), s("quantity"), s("output_axis"), s("method"));
+    let (freq, gain) =
+        (spectra.column("freq_hz").unwrap().f64().unwrap(), spectra.column("gain").unwrap().f64().unwrap());
+    let at_5hz = (0..spectra.height())
+        .find(|&i| {
+            sensor.get(i) == Some("head")
+                && quantity.get(i) == Some("accel")
+                && axis.get(i) == Some("z")
+                && method.get(i) == Some("welch_h1")
+                && (freq.get(i).unwrap() - 5.0).abs() < 1e-9
+        })
+        .map(|i| gain.get(i).unwrap())
+        .expect("a 5 Hz bin");
+    let table = read(&out.join("compare/compare.parquet"));
+    assert_eq!(table.height(), 40);
+    let f = table.column("freq_hz").unwrap().f64().unwrap();
+    let k = (0..40).find(|&i| (f.get(i).unwrap() - 5.0).abs() < 1e-9).unwrap();
+    for q in ["model_p5", "model_p50", "model_p95"] {
+        let v = table.column(q).unwrap().f64().unwrap().get(k).unwrap();
+        assert!((v - at_5hz).abs() <= 1e-12 * at_5hz, "{q} = {v} against the run's {at_5hz}");
+    }
+    assert!(out.join("compare/compare_iso5982_z_head_accel_z.svg").exists());
+    let lab = dir.path().join("lab.csv");
+    std::fs::write(
+        &lab,
+        "condition_id,sensor,quantity,output_axis,freq_hz,gain,spread\nc,thigh_left,apparent_mass,z,5,1.0,0.1\n",
+    )
+    .unwrap();
+    let o = ridesweep(&["compare", lab.to_str().unwrap(), out.to_str().unwrap()]);
+    let why = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && why.contains("line 2: the run in") && why.contains("thigh_left apparent_mass z"),
+        "{why}"
+    );
+}

@@ -220,6 +220,17 @@ pub enum Command {
         #[command(subcommand)]
         command: ModelCommand,
     },
+    /// Measured transfer functions (mean ± spread; docs/measured-data.md) over a finished run's
+    /// population: the model's P5, P50 and P95 at each measured frequency, into OUT/compare/.
+    Compare {
+        /// The measured file (transfer_function form).
+        lab: PathBuf,
+        /// The run's output folder.
+        out: PathBuf,
+        /// The run's estimates to compare: welch_h1 (the time-domain solver) or linearised.
+        #[arg(long, default_value = "welch_h1", value_parser = ["welch_h1", "linearised"])]
+        method: String,
+    },
     /// Start an input file from data you have.
     Init {
         #[command(subcommand)]
@@ -402,6 +413,15 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Study { command } => commands::study(command),
         Command::Export { sweep, variant, mjcf } => commands::export_mjcf(sweep.as_deref(), variant, &mjcf),
         Command::Validate { sweep } => commands::validate(&sweep),
+        Command::Compare { lab, out, method } => {
+            let c = crate::diagnose::compare::compare(&lab, &out, &method)?;
+            c.lines().iter().for_each(|l| println!("{l}"));
+            commands::log(&format!(
+                "wrote {}",
+                c.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")
+            ));
+            Ok(())
+        }
         Command::Init { command: InitCommand::Diagnose { from, out } } => {
             println!("{}", init::init_diagnose(&from, &out)?);
             Ok(())

@@ -17,6 +17,7 @@
 //! its own to fit an extrinsic value with).
 
 pub mod candidates;
+pub mod compare;
 pub mod fit;
 pub mod gapmap;
 pub mod oracle;
