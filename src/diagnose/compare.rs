@@ -40,12 +40,7 @@ impl Comparison {
     /// A line per measured curve: its points inside the model's P5–P95 band and the r.m.s. of
     /// ln(P50 / measured).
     pub fn lines(&self) -> Vec<String> {
-        let mut by_curve: BTreeMap<Curve, Vec<&ComparedPoint>> = BTreeMap::new();
-        for p in &self.points {
-            let key = (p.condition_id.clone(), p.sensor.clone(), p.quantity.clone(), p.output_axis.clone());
-            by_curve.entry(key).or_default().push(p);
-        }
-        by_curve
+        by_curve(&self.points)
             .iter()
             .map(|((c, s, q, a), pts)| {
                 let inside = pts.iter().filter(|p| p.model[0] <= p.measured && p.measured <= p.model[2]).count();
@@ -57,6 +52,16 @@ impl Comparison {
             })
             .collect()
     }
+}
+
+/// The points grouped by measured curve, in the order of their keys.
+fn by_curve(points: &[ComparedPoint]) -> BTreeMap<Curve, Vec<&ComparedPoint>> {
+    let mut out: BTreeMap<Curve, Vec<&ComparedPoint>> = BTreeMap::new();
+    for p in points {
+        let key = (p.condition_id.clone(), p.sensor.clone(), p.quantity.clone(), p.output_axis.clone());
+        out.entry(key).or_default().push(p);
+    }
+    out
 }
 
 /// Compares the transfer functions of `lab` with the run in `run` (its `spectra.parquet`, estimates of
@@ -159,13 +164,8 @@ fn write_table(path: &Path, points: &[ComparedPoint]) -> anyhow::Result<()> {
 
 /// One chart per measured curve: the model's P5–P95 band and P50, the measured mean ± one spread.
 fn write_charts(folder: &Path, points: &[ComparedPoint]) -> anyhow::Result<Vec<PathBuf>> {
-    let mut by_curve: BTreeMap<Curve, Vec<&ComparedPoint>> = BTreeMap::new();
-    for p in points {
-        let key = (p.condition_id.clone(), p.sensor.clone(), p.quantity.clone(), p.output_axis.clone());
-        by_curve.entry(key).or_default().push(p);
-    }
     let mut files = Vec::new();
-    for ((c, s, q, a), pts) in by_curve {
+    for ((c, s, q, a), pts) in by_curve(points) {
         let mut chart =
             Chart::new(&format!("{c}: {s} {q} {a}, measured and the run's population"), "frequency (Hz)", "gain");
         chart.x_log = true;
