@@ -963,3 +963,15 @@ fn compare_puts_measured_curves_over_the_runs_population() {
         "{why}"
     );
 }
+
+/// `completions bash` prints a completion script that knows the commands and their flags.
+#[test]
+fn completions_know_the_commands() {
+    let o = ridesweep(&["completions", "bash"]);
+    let script = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    for word in ["_ridesweep", "compare", "diagnose", "--allow-unstable", "--force"] {
+        assert!(script.contains(word), "{word} not in the bash completions");
+    }
+    assert!(!ridesweep(&["completions", "tcsh"]).status.success());
+}

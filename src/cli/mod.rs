@@ -231,6 +231,11 @@ pub enum Command {
         #[arg(long, default_value = "welch_h1", value_parser = ["welch_h1", "linearised"])]
         method: String,
     },
+    /// Print a shell completion script: `ridesweep completions bash > ~/.local/share/bash-completion/completions/ridesweep`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
     /// Start an input file from data you have.
     Init {
         #[command(subcommand)]
@@ -420,6 +425,11 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
                 "wrote {}",
                 c.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")
             ));
+            Ok(())
+        }
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "ridesweep", &mut std::io::stdout());
             Ok(())
         }
         Command::Init { command: InitCommand::Diagnose { from, out } } => {
