@@ -41,37 +41,37 @@ pub enum Command {
         /// The sweep file (TOML); without one, the built-in quickstart (sweeps/quickstart.toml).
         sweep: Option<PathBuf>,
         /// Output folder.
-        #[arg(short, long, default_value = "out")]
+        #[arg(short, long, default_value = "out", help_heading = "Output")]
         out: PathBuf,
         /// auto: a real GPU if there is one, else the CPU; gpu: a real GPU or fail; cpu; software-gpu:
         /// the WGSL kernels on Mesa lavapipe.
-        #[arg(long, value_enum, default_value = "auto")]
+        #[arg(long, value_enum, default_value = "auto", help_heading = "Where it runs")]
         backend: Backend,
         /// Run only shard I of N (a deterministic contiguous slice of the variants), writing into
         /// OUT/shard-I-of-N/; the shards' tables together are the whole run. `auto`: this task's
         /// shard of the Slurm job array (also taken without the flag inside an array of several tasks).
-        #[arg(long, value_name = "I/N|auto")]
+        #[arg(long, value_name = "I/N|auto", help_heading = "Where it runs")]
         shard: Option<String>,
         /// Continue an interrupted run in OUT: only the batches it had not finished are run.
-        #[arg(long)]
+        #[arg(long, help_heading = "Output")]
         resume: bool,
         /// Write a rerun recording of chosen variants (bodies in 3-D, sensor traces, transmissibility).
-        #[arg(long, value_name = "FILE.rrd")]
+        #[arg(long, value_name = "FILE.rrd", help_heading = "Recording")]
         rerun: Option<PathBuf>,
         /// Stream the recording to a rerun viewer (spawned if none is listening) instead of a file.
-        #[arg(long, conflicts_with = "rerun")]
+        #[arg(long, conflicts_with = "rerun", help_heading = "Recording")]
         spawn: bool,
         /// The variant ids to record (comma-separated); default the first three.
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', help_heading = "Recording")]
         rerun_variants: Vec<u64>,
         /// Run into a folder that holds another run: clear it first (without, such a folder is refused).
-        #[arg(long, conflicts_with = "resume")]
+        #[arg(long, conflicts_with = "resume", help_heading = "Output")]
         force: bool,
         /// Exit 0 even when every variant went unstable (without, such a run exits 1 with the reason).
-        #[arg(long)]
+        #[arg(long, help_heading = "Output")]
         allow_unstable: bool,
         /// Print the main metrics over the variants as JSON (summary.json's rows) instead of a table.
-        #[arg(long)]
+        #[arg(long, help_heading = "Output")]
         json: bool,
     },
     /// List the Vulkan adapters, their limits, and which backend `auto` would pick.
