@@ -30,13 +30,16 @@ def cli(*args: str) -> None:
 
 
 def run(sweep: PathLike | None, out: PathLike, *, backend: str = "cpu", resume: bool = False,
-        quiet: bool = True) -> dict[str, object]:
+        force: bool = False, quiet: bool = True) -> dict[str, object]:
     """Runs the sweep file ``sweep`` (None: the built-in quickstart) into ``out`` and returns its tables
-    (see :func:`open_run`)."""
+    (see :func:`open_run`). A folder that holds another run is refused unless ``resume`` continues it
+    or ``force`` clears it first."""
     args = ["--quiet"] if quiet else []
     args += ["run"] + ([str(sweep)] if sweep is not None else []) + ["--out", str(out), "--backend", backend]
     if resume:
         args.append("--resume")
+    if force:
+        args.append("--force")
     cli(*args)
     return open_run(out)
 
