@@ -789,14 +789,10 @@ fn gapbench_score_only_scores_a_stopped_run_without_diagnosing_the_rest() {
     assert!(!o.status.success() && stderr.contains("3/2"), "{stderr}");
 }
 
-/// A short quickstart (one subject, 8 s) written into `dir` as `name`, for the tests of the run folder.
+/// The tests' short sweep (`common::short_sweep`: M50, 4 s, 2 s Welch segments) written into `dir` as `name`.
 fn short_sweep(dir: &Path, name: &str) -> std::path::PathBuf {
-    let text = quickstart_text()
-        .replace_once(r#"subjects = ["ansur_F05", "M50", "ansur_M95"]"#, r#"subjects = ["M50"]"#)
-        .replace_once("duration_s = 60.0", "duration_s = 8.0")
-        .replace_once("welch_segment_s = 10.24", "welch_segment_s = 2.0");
     let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
+    std::fs::write(&path, common::short_sweep(r#""M50""#, "", "")).unwrap();
     path
 }
 
@@ -821,6 +817,7 @@ fn another_run_in_the_output_folder_is_refused_unless_forced_and_results_go_to_s
     assert!(why.contains("holds another run (a finished run (manifest.json))") && why.contains("--force"), "{why}");
 
     let stale = out.join("timeseries").join("stale.parquet");
+    std::fs::create_dir_all(stale.parent().unwrap()).unwrap();
     std::fs::write(&stale, b"not this run's").unwrap();
     let forced = ridesweep(&["--quiet", "run", s, "--out", o, "--backend", "cpu", "--force"]);
     assert!(forced.status.success(), "{}", String::from_utf8_lossy(&forced.stderr));

@@ -104,7 +104,7 @@ pub fn compare(lab: &Path, run: &Path, method: &str) -> anyhow::Result<Compariso
 
 /// Per spectra channel the measured file reads: each frequency bin's P5, P50 and P95 over the variants.
 fn population_bands(spectra: &Path, measured: &Measured, method: &str) -> anyhow::Result<Bands> {
-    let wanted: Vec<Channel> =
+    let wanted: std::collections::BTreeSet<Channel> =
         measured.points.iter().map(|p| (p.sensor.clone(), p.quantity.clone(), p.axis.clone())).collect();
     let mut gains: BTreeMap<Channel, BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
     crate::sweep::batch_tables::SpectraColumns::scan(spectra, &mut |sp| {

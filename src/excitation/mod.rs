@@ -125,10 +125,11 @@ impl Excitation {
                 if c.parts.is_empty() {
                     return Err("parts: a combined excitation needs at least one part".to_string());
                 }
+                // The parts' values; the length and the peak are checked once, on the sum.
                 c.parts
                     .iter()
                     .enumerate()
-                    .try_for_each(|(i, p)| p.validate(time_step_s).map_err(|e| format!("parts[{i}].{e}")))
+                    .try_for_each(|(i, p)| p.validate_values(time_step_s).map_err(|e| format!("parts[{i}].{e}")))
             }
         }
     }

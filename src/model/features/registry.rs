@@ -116,19 +116,13 @@ impl ParameterSpec {
 
     /// The value drawn at `strength` from `u01`, uniform on 0–1 (`None`: not drawn).
     pub fn drawn(&self, strength: f64, u01: f64) -> Option<f64> {
-        let (lo, hi) = match self.draw? {
-            Draw::Free { lo, hi }
-            | Draw::Scaled { lo, hi }
-            | Draw::Inverse { lo, hi }
-            | Draw::AboveNull { lo, hi, .. } => (lo, hi),
-        };
-        let u = lo + (hi - lo) * u01;
+        let u = |lo: f64, hi: f64| lo + (hi - lo) * u01;
         let search = self.search.unwrap_or(Search { min: f64::NEG_INFINITY, max: f64::INFINITY, log: false });
         Some(match self.draw? {
-            Draw::Free { .. } => u,
-            Draw::Scaled { .. } => (strength * u).min(search.max),
-            Draw::Inverse { .. } => (u / strength).clamp(search.min, search.max),
-            Draw::AboveNull { cap, .. } => self.vanishing.unwrap_or(0.0) + (strength * u).min(cap),
+            Draw::Free { lo, hi } => u(lo, hi),
+            Draw::Scaled { lo, hi } => (strength * u(lo, hi)).min(search.max),
+            Draw::Inverse { lo, hi } => (u(lo, hi) / strength).clamp(search.min, search.max),
+            Draw::AboveNull { lo, hi, cap } => self.vanishing.unwrap_or(0.0) + (strength * u(lo, hi)).min(cap),
         })
     }
 }

@@ -347,13 +347,16 @@ impl ChunkDevice<'_> {
         let status = self.read(&bufs.status_reads[p.set], p.index.clone())?;
         let frames_out = if self.record_frames { self.read(&bufs.frames_reads[p.set], p.index)? } else { Vec::new() };
         let recorded = if self.record_frames { p.samples } else { 0 };
+        let offset = |name: &str| layout::field_offset(layout::STATUS_RECORD, name);
+        let (flag, failed_at, reached_at) =
+            (offset("STATUS_FLAG"), offset("STATUS_FAILED_AT"), offset("STATUS_REACHED"));
         out.frames.par_iter_mut().zip(out.failed.par_iter_mut()).enumerate().try_for_each(|(v, (frames, failed))| {
             if failed.is_some() {
                 return Ok(());
             }
-            let word = |name: &str| status[STATUS_FLOATS * v + layout::field_offset(layout::STATUS_RECORD, name)];
-            let flagged = word("STATUS_FLAG") != 0.0;
-            let reached = word("STATUS_REACHED").to_bits() as usize;
+            let word = |field: usize| status[STATUS_FLOATS * v + field];
+            let flagged = word(flag) != 0.0;
+            let reached = word(reached_at).to_bits() as usize;
             if !flagged && reached != p.first_step + p.steps {
                 return Err(GpuError::Unwritten { variant: v, step: p.first_step, count: p.samples });
             }
@@ -372,7 +375,7 @@ impl ChunkDevice<'_> {
                 frames.push(frame);
             }
             if flagged {
-                *failed = Some(word("STATUS_FAILED_AT") as f64);
+                *failed = Some(word(failed_at) as f64);
             }
             Ok(())
         })
