@@ -231,6 +231,17 @@ pub enum Command {
         #[arg(long, default_value = "welch_h1", value_parser = ["welch_h1", "linearised"])]
         method: String,
     },
+    /// One self-contained HTML report of a finished run and its studies (no script, no network): the
+    /// population's metrics, the ISO 2631-1 comfort reaction at P5, P50 and P95 and SEAT per seat
+    /// design, every chart of the run and its studies, the references where the run poses their
+    /// condition, and the run's inputs and manifest.
+    Report {
+        /// The run's output folder.
+        out: PathBuf,
+        /// The HTML file to write (default OUT/report.html).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// Print a shell completion script: `ridesweep completions bash > ~/.local/share/bash-completion/completions/ridesweep`.
     Completions {
         /// The shell.
@@ -418,6 +429,12 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
         Command::Study { command } => commands::study(command),
         Command::Export { sweep, variant, mjcf } => commands::export_mjcf(sweep.as_deref(), variant, &mjcf),
         Command::Validate { sweep } => commands::validate(&sweep),
+        Command::Report { out, output } => {
+            let written = crate::report::write_report(&out, output.as_deref(), &mut |line| commands::log(line))?;
+            commands::log(&format!("{} chart(s)", written.figures.len()));
+            println!("{}", written.path.display());
+            Ok(())
+        }
         Command::Compare { lab, out, method } => {
             let c = crate::diagnose::compare::compare(&lab, &out, &method)?;
             c.lines().iter().for_each(|l| println!("{l}"));

@@ -263,7 +263,48 @@ fn heat(t: f64) -> String {
     format!("rgb({},{},{})", r as u8, g as u8, b as u8)
 }
 
+/// A population's curve over frequency: its members' values at each frequency (keys in mHz), drawn as
+/// the P5–P95 band (where it has at least `band_from` members) and the P50 line.
+pub struct PopulationCurve<'a> {
+    pub by_mhz: &'a std::collections::BTreeMap<i64, Vec<f64>>,
+    pub colour: &'a str,
+    /// The band's legend entry (empty: none).
+    pub band_label: String,
+    pub line_label: String,
+    pub dashed: bool,
+    pub band_from: usize,
+}
+
+impl PopulationCurve<'_> {
+    /// The most members at any frequency.
+    pub fn members(&self) -> usize {
+        self.by_mhz.values().map(Vec::len).max().unwrap_or(0)
+    }
+}
+
 impl Chart {
+    /// Adds a population's P5–P95 band and P50 line.
+    pub fn push_population(&mut self, c: PopulationCurve) {
+        use crate::population::percentile;
+        let x: Vec<f64> = c.by_mhz.keys().map(|f| *f as f64 / 1000.0).collect();
+        let p = |q: f64| c.by_mhz.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
+        if c.members() >= c.band_from {
+            self.layers.push(Layer::Band {
+                x: x.clone(),
+                lower: p(5.0),
+                upper: p(95.0),
+                colour: c.colour.into(),
+                label: c.band_label,
+            });
+        }
+        self.layers.push(Layer::Line {
+            points: x.into_iter().zip(p(50.0)).collect(),
+            colour: c.colour.into(),
+            label: c.line_label,
+            dashed: c.dashed,
+        });
+    }
+
     pub fn new(title: &str, x_label: &str, y_label: &str) -> Chart {
         Chart {
             title: title.into(),

@@ -4,7 +4,7 @@
 //! a design-space map of the population median of the first main body metric that differs between designs.
 
 use crate::output::parquet::{column_f64, column_str, column_u64};
-use crate::plot::{Chart, Layer, PALETTE, histograms};
+use crate::plot::{Chart, Layer, PALETTE, PopulationCurve, histograms};
 use crate::population::percentile;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -100,26 +100,17 @@ fn transmissibility_plots(
             &format!("head accel {axis} / seat accel {axis}"),
         );
         chart.x_log = true;
-        for (k, (m, by_f)) in by_method.iter().enumerate() {
-            let x: Vec<f64> = by_f.keys().map(|f| *f as f64 / 1000.0).collect();
-            let p = |q: f64| by_f.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
-            let colour = PALETTE[k % PALETTE.len()].to_string();
-            let n = by_f.values().next().map_or(0, |g| g.len());
-            if n > 1 {
-                chart.layers.push(Layer::Band {
-                    x: x.clone(),
-                    lower: p(5.0),
-                    upper: p(95.0),
-                    colour: colour.clone(),
-                    label: format!("{m} P5–P95"),
-                });
-            }
-            chart.layers.push(Layer::Line {
-                points: x.iter().copied().zip(p(50.0)).collect(),
-                colour,
-                label: format!("{m} P50 (n = {n}{})", sampled.note()),
+        for (k, (m, by_mhz)) in by_method.iter().enumerate() {
+            let mut curve = PopulationCurve {
+                by_mhz,
+                colour: PALETTE[k % PALETTE.len()],
+                band_label: format!("{m} P5–P95"),
+                line_label: String::new(),
                 dashed: m == "linearised",
-            });
+                band_from: 2,
+            };
+            curve.line_label = format!("{m} P50 (n = {}{})", curve.members(), sampled.note());
+            chart.push_population(curve);
         }
         let path = folder.join(format!("transmissibility_head_{axis}_excitation_{e}.svg"));
         chart.write(&path)?;
@@ -194,23 +185,19 @@ fn group_chart(axis: &str, label: &str, groups: &BTreeMap<String, BTreeMap<i64, 
     );
     chart.x_log = true;
     use crate::population::percentile::{BANDS, band_name};
-    for (group, by_f) in groups {
-        let x: Vec<f64> = by_f.keys().map(|f| *f as f64 / 1000.0).collect();
-        let p = |q: f64| by_f.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
-        let n = by_f.values().next().map_or(0, |g| g.len());
+    for (group, by_mhz) in groups {
         // A colour per stature band, the same for both sexes (told apart by the dashes).
         let band = BANDS.iter().position(|b| group.ends_with(&band_name(*b))).unwrap_or(0);
-        let colour = PALETTE[band % PALETTE.len()].to_string();
-        if n > 2 {
-            let (lower, upper) = (p(5.0), p(95.0));
-            chart.layers.push(Layer::Band { x: x.clone(), lower, upper, colour: colour.clone(), label: String::new() });
-        }
-        chart.layers.push(Layer::Line {
-            points: x.iter().copied().zip(p(50.0)).collect(),
-            colour,
-            label: format!("{group} (n = {n})"),
+        let mut curve = PopulationCurve {
+            by_mhz,
+            colour: PALETTE[band % PALETTE.len()],
+            band_label: String::new(),
+            line_label: String::new(),
             dashed: group.starts_with("male"),
-        });
+            band_from: 3,
+        };
+        curve.line_label = format!("{group} (n = {})", curve.members());
+        chart.push_population(curve);
     }
     chart
 }

@@ -50,7 +50,11 @@ pub(super) fn finish(
         manifest["device_readback_variants"] = readback.variants.into();
         manifest["device_frame_variants"] = readback.frame_variants.into();
     }
-    manifest["outputs"] = promised_outputs(out_dir, plots).into();
+    // The sweep as this run read it, so that the folder says what made it.
+    write_atomically(&out_dir.join(SWEEP_COPY), plan.source_text.as_bytes())?;
+    let mut outputs = promised_outputs(out_dir, plots);
+    outputs.push(SWEEP_COPY.to_string());
+    manifest["outputs"] = outputs.into();
     write_atomically(&out_dir.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     job.parts.remove()?;
     if let Some(target) = &options.rerun {
@@ -64,6 +68,9 @@ pub(super) fn finish(
     summary.population = derived.population;
     Ok(summary)
 }
+
+/// The copy of the sweep file in a run's folder.
+pub const SWEEP_COPY: &str = "sweep.toml";
 
 /// What a run folder's tables give once they are in place: its variant and ok counts, the
 /// population summary (written as `summary.json`) and the plots (drawn into `plots/`).

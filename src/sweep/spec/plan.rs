@@ -35,6 +35,8 @@ pub struct SweepPlan {
     pub parameter_set: Option<(crate::model::parameters::ParameterSet, Option<String>)>,
     /// The files the sweep read, hashed, and the binary that read them.
     pub inputs: crate::sweep::inputs::RunInputs,
+    /// The sweep file's text as the run read it (kept in the run's folder as `sweep.toml`).
+    pub source_text: String,
 }
 
 /// Which variants' time histories are written.
@@ -189,6 +191,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
         batch_variants: spec.solver.batch_variants,
         parameter_set,
         inputs,
+        source_text: text.to_string(),
     };
     Ok((spec, plan))
 }
