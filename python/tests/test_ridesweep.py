@@ -76,8 +76,9 @@ def test_errors_are_exceptions_with_the_command_lines_text(tmp_path):
         ridesweep.model("M51")
     bad = tmp_path / "bad.toml"
     bad.write_text("schema_version = 1\n[population]\nsubjects = []\n")
-    with pytest.raises(RuntimeError, match="bad.toml"):
+    with pytest.raises(ridesweep.ValidationError, match="bad.toml") as caught:
         ridesweep.run(bad, tmp_path / "out")
+    assert caught.value.file.endswith("bad.toml") and caught.value.problems, caught.value
     with pytest.raises(RuntimeError, match="no manifest.json"):
         ridesweep.open_run(tmp_path / "nothing")
 

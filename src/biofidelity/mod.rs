@@ -58,7 +58,13 @@ pub struct ResonanceResult {
     pub id: String,
     pub magnitude_mps2_rms: Vec<f64>,
     pub reference_hz: Vec<f64>,
+    /// The median over the occupants of each one's resonance frequency (the peak of its apparent mass
+    /// above 1 Hz, refined by a parabola through the peak bin and its neighbours), as the literature
+    /// reports a group's resonance (Hz), per magnitude.
     pub model_hz: Vec<f64>,
+    /// The peak frequency of the population's mean apparent mass (Hz), per magnitude: the mean of
+    /// occupants whose resonances differ can have a flat top whose highest point jumps between them.
+    pub model_mean_curve_hz: Vec<f64>,
     /// The model's peak of the mean vertical apparent mass normalised by its value at 0.5 Hz, per
     /// magnitude.
     pub model_peak_normalised: Vec<f64>,
@@ -229,6 +235,7 @@ fn resonances(
         magnitude_mps2_rms: vec![],
         reference_hz: vec![],
         model_hz: vec![],
+        model_mean_curve_hz: vec![],
         model_peak_normalised: vec![],
         reference_fall_hz: 0.0,
         model_fall_hz: 0.0,
@@ -251,13 +258,37 @@ fn resonances(
         let (f_peak, m_peak) = peak(&freqs[above..], &mean[above..]);
         result.magnitude_mps2_rms.push(magnitude);
         result.reference_hz.push(table.number(row, f).map_err(anyhow::Error::msg)?);
-        result.model_hz.push(f_peak);
+        let mut individual: Vec<f64> = curves.iter().filter_map(resonance_hz).collect();
+        result.model_hz.push(if individual.is_empty() { f64::NAN } else { median(&mut individual) });
+        result.model_mean_curve_hz.push(f_peak);
         result.model_peak_normalised.push(m_peak / mean[0]);
     }
     let fall = |v: &[f64]| v.first().zip(v.last()).map_or(0.0, |(a, b)| a - b);
     result.reference_fall_hz = fall(&result.reference_hz);
     result.model_fall_hz = fall(&result.model_hz);
     Ok(result)
+}
+
+/// One occupant's resonance frequency (Hz): the highest point of its apparent mass above 1 Hz, between
+/// the neighbouring bins by the vertex of the parabola through the three; None for a curve with no
+/// interior peak there.
+fn resonance_hz(c: &OccupantCurve) -> Option<f64> {
+    let (f, v) = (&c.freq_hz, &c.value);
+    let first = f.iter().position(|x| *x >= 1.0)?;
+    let k = (first..v.len()).filter(|&i| v[i].is_finite()).max_by(|&a, &b| v[a].total_cmp(&v[b]))?;
+    if k == 0 || k + 1 >= v.len() {
+        return None;
+    }
+    let (h, y0, y1, y2) = ((f[k + 1] - f[k - 1]) / 2.0, v[k - 1], v[k], v[k + 1]);
+    let curvature = y0 - 2.0 * y1 + y2;
+    let shift = if curvature < 0.0 { (0.5 * (y0 - y2) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
+    Some(f[k] + shift * h)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 /// The model's mean head peak per sine-dwell case of `r` (columns `case`, `excitation_axis`, `freq_hz`,
@@ -389,4 +420,30 @@ pub fn biofidelity(
     result.wall_s = started.elapsed().as_secs_f64();
     report::write_outputs(&result, out)?;
     Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A base-driven single-degree-of-freedom apparent mass |1 + 2iζr| / |1 − r² + 2iζr| peaks at
+    /// r = √(√(1 + 8ζ²) − 1) / (2ζ) (the closed form of its maximum); sampled at Welch-like 0.1 Hz
+    /// bins, the parabola's vertex finds it to well within a bin.
+    #[test]
+    fn an_occupants_resonance_is_the_sdof_closed_form_between_bins() {
+        let (fn_hz, zeta) = (5.17, 0.35);
+        let freq_hz: Vec<f64> = (0..200).map(|k| 0.1 * k as f64).collect();
+        let value = freq_hz
+            .iter()
+            .map(|f| {
+                let r = f / fn_hz;
+                ((1.0 + (2.0 * zeta * r).powi(2)) / ((1.0 - r * r).powi(2) + (2.0 * zeta * r).powi(2))).sqrt()
+            })
+            .collect();
+        let c = OccupantCurve { subject: "x".into(), mass_kg: 1.0, freq_hz, value };
+        let exact = fn_hz * ((1.0 + 8.0 * zeta * zeta).sqrt() - 1.0).sqrt() / (2.0 * zeta);
+        let found = resonance_hz(&c).unwrap();
+        assert!((found - exact).abs() < 0.01, "{found} Hz against {exact} Hz");
+        assert_eq!(median(&mut [3.0, 1.0, 2.0, 10.0]), 2.5);
+    }
 }

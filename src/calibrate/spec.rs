@@ -254,7 +254,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         problems.extend(channel_problems(m, &conditions, spec.time_step_s));
     }
     if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+        return Err(crate::input::report(file, text, &problems).into());
     }
     Ok(CalibrationPlan {
         name: spec.name,

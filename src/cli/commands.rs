@@ -151,6 +151,9 @@ pub struct RunFlags {
     pub force: bool,
     pub allow_unstable: bool,
     pub json: bool,
+    /// Print the main metrics' table (or its JSON) on stdout: the command line's result; the Python
+    /// package returns the run instead.
+    pub print: bool,
 }
 
 /// `ridesweep run [SWEEP] --out OUT …`: the sweep file, or the built-in quickstart. The main metrics'
@@ -160,6 +163,21 @@ pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, flags: RunFla
         Some(path) => load_sweep(path)?.1,
         None => parse_sweep("built-in quickstart", QUICKSTART)?.1,
     };
+    run_plan(&plan, out, options, flags)
+}
+
+/// `run` of a sweep given as text, read as the file `name` (whose folder resolves the files it names;
+/// the file need not exist): the Python package's `Sweep.run`.
+pub fn run_text(name: &str, text: &str, out: &Path, options: &RunOptions, flags: RunFlags) -> anyhow::Result<()> {
+    run_plan(&parse_sweep(name, text)?.1, out, options, flags)
+}
+
+fn run_plan(
+    plan: &crate::sweep::spec::SweepPlan,
+    out: &Path,
+    options: &RunOptions,
+    flags: RunFlags,
+) -> anyhow::Result<()> {
     let target = options.shard.map_or_else(|| out.to_path_buf(), |s| out.join(s.folder()));
     if !options.resume
         && let Some(what) = crate::sweep::job::folder::earlier_run(&target)
@@ -173,10 +191,10 @@ pub fn run(sweep: Option<&Path>, out: &Path, options: &RunOptions, flags: RunFla
         crate::sweep::job::folder::clear_run(&target)?;
         log(&format!("--force: cleared {what} in {}", target.display()));
     }
-    let summary = run_job(&plan, out, options, &mut |line| log(line))?;
-    if flags.json {
+    let summary = run_job(plan, out, options, &mut |line| log(line))?;
+    if flags.print && flags.json {
         println!("{}", serde_json::to_string_pretty(&summary.population)?);
-    } else if !summary.population.is_empty() {
+    } else if flags.print && !summary.population.is_empty() {
         println!("the main metrics over the variants (summary.json):");
         crate::sweep::summary::table(&summary.population).iter().for_each(|l| println!("{l}"));
     }
@@ -334,6 +352,15 @@ pub fn study(command: StudyCommand) -> anyhow::Result<()> {
 pub fn validate(file: &Path) -> anyhow::Result<()> {
     let text = read_text(file)?;
     let name = file.display().to_string();
+    let line = validate_text(&name, &text)?;
+    println!("{name}: {line}");
+    Ok(())
+}
+
+/// What `validate` says of an input file's `text` read as `name` (its folder resolves the files it
+/// names): its kind and size, or every problem.
+pub fn validate_text(name: &str, text: &str) -> anyhow::Result<String> {
+    let (name, text) = (name.to_string(), text.to_string());
     let table = toml::from_str::<toml::Table>(&text).unwrap_or_default();
     let line = if table.contains_key("diagnosis") && !table.contains_key("measured") {
         let bench = crate::gapbench::spec::parse_bench(&name, &text)?;
@@ -375,8 +402,7 @@ pub fn validate(file: &Path) -> anyhow::Result<()> {
             crate::sweep::variant::expand(&plan).len()
         )
     };
-    println!("{name}: {line}");
-    Ok(())
+    Ok(line)
 }
 
 /// `ridesweep model show --posture P --features F --subject S`: the assembled occupant's tables.

@@ -328,7 +328,7 @@ pub enum ModelCommand {
     },
 }
 
-pub use commands::{model_json, write_population};
+pub use commands::{RunFlags, model_json, run_text, validate_text, write_population};
 pub use iso2631::{Unit, evaluate_json};
 
 /// Parses `args` (the program name first) as the command line and runs it, as the binary does: `--help`
@@ -409,7 +409,12 @@ pub fn main_with(cli: Cli) -> anyhow::Result<()> {
             let shard = run_shard(shard.as_deref(), &|s| format!("its variants, into {}", s.folder()))?;
             let options =
                 crate::sweep::RunOptions { backend, shard, resume, progress: !cli.quiet, rerun, rerun_variants };
-            commands::run(sweep.as_deref(), &out, &options, commands::RunFlags { force, allow_unstable, json })
+            commands::run(
+                sweep.as_deref(),
+                &out,
+                &options,
+                commands::RunFlags { force, allow_unstable, json, print: true },
+            )
         }
         Command::Diagnose { file, out, backend } => commands::diagnose(&file, &out, backend),
         Command::Gapbench { file, out, only, shard, score_only } => {

@@ -123,7 +123,7 @@ struct File {
 /// Parses and validates a diagnosis file; `file` names it in messages and locates relative paths.
 pub fn parse_diagnosis(file: &str, text: &str) -> anyhow::Result<DiagnosisPlan> {
     let mut calibration = parse_calibration(file, text)?;
-    let parsed: File = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let parsed: File = toml::from_str(text).map_err(|e| crate::input::toml_error(file, e))?;
     let settings = parsed.diagnosis.ok_or_else(|| {
         anyhow::anyhow!("{file}: no [diagnosis] table; a diagnosis file is a calibration file with one (holdout or folds, candidates, thresholds)")
     })?;
@@ -132,7 +132,7 @@ pub fn parse_diagnosis(file: &str, text: &str) -> anyhow::Result<DiagnosisPlan> 
     let candidates = candidates(&settings, &calibration, &mut problems);
     check_settings(&settings, &mut problems);
     if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+        return Err(crate::input::report(file, text, &problems).into());
     }
     let n = settings.subjects;
     for p in &mut calibration.measured.points {

@@ -265,9 +265,9 @@ pub fn explain_parse_error(
         for (path, value) in excitations(&document) {
             if let Err((key, message)) = Excitation::from_toml(&value) {
                 let problem = format!("{}: {message}", join_key(&path, &key));
-                return anyhow::anyhow!("{}", crate::input::report(file, text, &[problem]));
+                return crate::input::report(file, text, &[problem]).into();
             }
         }
     }
-    anyhow::anyhow!("{file}: {error}")
+    crate::input::toml_error(file, error).into()
 }

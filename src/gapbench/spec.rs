@@ -139,7 +139,7 @@ fn reference_problems(parameters: &[toml::Table]) -> Vec<String> {
 
 /// Parses and validates a benchmark file.
 pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
-    let spec: BenchSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let spec: BenchSpec = toml::from_str(text).map_err(|e| crate::input::toml_error(file, e))?;
     let mut problems = Vec::new();
     if spec.schema_version != 1 {
         problems.push(format!("schema_version = {} is not supported; valid: 1", spec.schema_version));
@@ -214,7 +214,7 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
         }
     }
     if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+        return Err(crate::input::report(file, text, &problems).into());
     }
     Ok(Bench { spec, effects })
 }

@@ -75,7 +75,7 @@ fn matching(want: &[String], have: &[String]) -> usize {
 }
 
 /// Prefixes each problem with its line: `file: N problem(s):` then `line L, key …` per problem.
-pub fn report(file: &str, text: &str, problems: &[String]) -> String {
+pub fn report(file: &str, text: &str, problems: &[String]) -> InputProblems {
     let lines: Vec<String> = problems
         .iter()
         .map(|p| {
@@ -86,7 +86,34 @@ pub fn report(file: &str, text: &str, problems: &[String]) -> String {
             }
         })
         .collect();
-    format!("{file}: {} problem(s):\n  - {}", problems.len(), lines.join("\n  - "))
+    InputProblems { file: file.to_string(), problems: lines, unparsed: false }
+}
+
+/// Every problem found in one input file, each with its line where the key is found: the error of a
+/// file that does not validate (the Python package raises it as `ValidationError` with `.problems`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputProblems {
+    pub file: String,
+    pub problems: Vec<String>,
+    /// The file did not parse into its tables: its one problem is the TOML parser's message.
+    pub unparsed: bool,
+}
+
+impl std::fmt::Display for InputProblems {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.unparsed {
+            return write!(f, "{}: {}", self.file, self.problems.join("\n"));
+        }
+        write!(f, "{}: {} problem(s):\n  - {}", self.file, self.problems.len(), self.problems.join("\n  - "))
+    }
+}
+
+impl std::error::Error for InputProblems {}
+
+/// A TOML file that does not parse into its tables: the parser's message (which shows the line) as
+/// the file's one problem.
+pub fn toml_error(file: &str, error: toml::de::Error) -> InputProblems {
+    InputProblems { file: file.to_string(), problems: vec![error.to_string().trim_end().to_string()], unparsed: true }
 }
 
 /// The value named `name` under `key`, if given and valid: a bad name is pushed to `problems` (with the
@@ -120,8 +147,10 @@ mod tests {
 
     #[test]
     fn report_prefixes_lines() {
-        let r =
+        let problems =
             report("p.toml", TEXT, &["subjects[1].mass_kg = -1 is not valid".into(), "the population is empty".into()]);
+        assert_eq!(problems.problems.len(), 2);
+        let r = problems.to_string();
         assert!(r.contains("p.toml: 2 problem(s)") && r.contains("line 10: subjects[1].mass_kg = -1"), "{r}");
         assert!(r.contains("  - the population is empty"), "{r}");
     }

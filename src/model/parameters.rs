@@ -178,7 +178,7 @@ impl ParameterSet {
 
     /// Parses a parameter set; `file` names it in messages.
     pub fn parse(file: &str, text: &str) -> anyhow::Result<ParameterSet> {
-        let set: ParameterSet = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let set: ParameterSet = toml::from_str(text).map_err(|e| crate::input::toml_error(file, e))?;
         let problems: Vec<String> = set
             .parameters
             .iter()
@@ -191,7 +191,7 @@ impl ParameterSet {
             .filter_map(|(key, name, value)| check(&key, name, value).err())
             .collect();
         if !problems.is_empty() {
-            anyhow::bail!("{}", crate::input::report(file, text, &problems));
+            return Err(crate::input::report(file, text, &problems).into());
         }
         Ok(set)
     }

@@ -142,7 +142,7 @@ fn parse_sex(s: &str) -> Option<Sex> {
 
 /// Parses and expands a population file into subjects; `file` names it in messages.
 pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
-    let spec: PopulationSpec = toml::from_str(text).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let spec: PopulationSpec = toml::from_str(text).map_err(|e| crate::input::toml_error(file, e))?;
     let ansur = AnsurDerived::built_in();
     let mut problems = Vec::new();
     if spec.schema_version != SCHEMA_VERSION {
@@ -177,7 +177,7 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         subjects.iter_mut().for_each(|s| s.scaling = rules.clone());
     }
     if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+        return Err(crate::input::report(file, text, &problems).into());
     }
     Ok(subjects)
 }

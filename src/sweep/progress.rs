@@ -3,7 +3,45 @@
 //! printed per batch.
 
 use std::io::{IsTerminal, Write};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
+
+/// The progress of the run in this process and a request to stop it, for a caller on another thread:
+/// the Python package polls it for a notebook's progress bar and asks for a stop on Ctrl-C. A run
+/// checks the request before each batch and stops with its finished batches kept (`--resume` finishes
+/// it).
+pub struct RunControl {
+    done: AtomicUsize,
+    total: AtomicUsize,
+    stop: AtomicBool,
+}
+
+/// The one [`RunControl`] of this process.
+pub static CONTROL: RunControl =
+    RunControl { done: AtomicUsize::new(0), total: AtomicUsize::new(0), stop: AtomicBool::new(false) };
+
+impl RunControl {
+    /// Asks the running run (or the next one) to stop before its next batch.
+    pub fn request_stop(&self) {
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    pub fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    /// (variants done, variants in the run) of the latest run.
+    pub fn counts(&self) -> (usize, usize) {
+        (self.done.load(Ordering::SeqCst), self.total.load(Ordering::SeqCst))
+    }
+
+    /// Clears the counts and the stop request for a new run.
+    pub fn reset(&self) {
+        self.done.store(0, Ordering::SeqCst);
+        self.total.store(0, Ordering::SeqCst);
+        self.stop.store(false, Ordering::SeqCst);
+    }
+}
 
 pub struct Progress {
     total: usize,
@@ -19,6 +57,8 @@ pub struct Progress {
 impl Progress {
     /// A bar over `total` variants; `enabled` false keeps it silent (tests, `--quiet`).
     pub fn new(total: usize, already_done: usize, enabled: bool) -> Progress {
+        CONTROL.total.store(total, Ordering::SeqCst);
+        CONTROL.done.store(already_done, Ordering::SeqCst);
         Progress {
             total,
             done: already_done,
@@ -34,6 +74,7 @@ impl Progress {
     pub fn advance(&mut self, variants: usize, duration_s: f64) {
         self.done += variants;
         self.done_here += variants;
+        CONTROL.done.store(self.done, Ordering::SeqCst);
         self.simulated_s += variants as f64 * duration_s;
         if !self.enabled {
             return;

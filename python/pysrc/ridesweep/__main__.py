@@ -8,7 +8,7 @@ from . import _ridesweep
 def main() -> int:
     try:
         _ridesweep.cli(["ridesweep", *sys.argv[1:]])
-    except RuntimeError as e:
+    except (RuntimeError, ValueError) as e:  # ValidationError is a ValueError
         print(f"error: {e}", file=sys.stderr)
         return 1
     return 0

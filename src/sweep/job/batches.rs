@@ -53,6 +53,15 @@ pub(super) fn run_batches(
             if parts.is_done(b) {
                 continue;
             }
+            if crate::sweep::progress::CONTROL.stop_requested() {
+                if let Some(p) = pending.take() {
+                    done.complete(parts, p)?.iter().for_each(|w| log(w));
+                }
+                let (d, t) = crate::sweep::progress::CONTROL.counts();
+                anyhow::bail!(
+                    "stopped on request after {d} of {t} variants; the finished batches are kept: run it again with --resume to finish"
+                );
+            }
             let stepped = step_batch(plan, job, range.clone())?;
             run_s += stepped.run_s;
             frame_variants += stepped.frame_variants;

@@ -167,7 +167,7 @@ pub fn parse_sweep(file: &str, text: &str) -> anyhow::Result<(SweepSpec, SweepPl
     }
     let inputs = input_files(file, text, &spec, &excitations, folder);
     if !problems.is_empty() {
-        anyhow::bail!("{}", crate::input::report(file, text, &problems));
+        return Err(crate::input::report(file, text, &problems).into());
     }
     let plan = SweepPlan {
         name: spec.name.clone(),
