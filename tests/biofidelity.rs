@@ -123,6 +123,38 @@ fn the_default_occupant_lies_inside_the_iso_5982_references() {
     }
 }
 
+/// The resonance's fall with magnitude, held out (Fairley & Griffin 1989: about 6 → 4 Hz over 0.25–2.0
+/// m/s²; Matsumoto & Griffin 2002: 5.25 → 4.25 Hz over 0.35–1.4 m/s²): the default occupant's
+/// resonance barely moves; `builtin:reference_fit_thixotropic` falls by about the literature's amount
+/// while its ISO 5982 transmissibility stays within the standard's (60-s records, as the command's
+/// default; docs/magnitude.md has the numbers at 60 and 90 s).
+#[test]
+fn the_thixotropic_occupants_resonance_falls_with_magnitude() {
+    let root = common::repo_root();
+    let refs = ridesweep::biofidelity::load_references(&[
+        root.join("references/fairley_griffin_1989_resonance_vs_magnitude.csv"),
+        root.join("references/matsumoto_griffin_2002_resonance_vs_magnitude.csv"),
+        root.join("references/iso5982_2001_seated_z_transmissibility.csv"),
+    ])
+    .unwrap();
+    let fall = |set: &str| {
+        let settings = SimulationSettings { parameters: Some(set.into()), duration_s: 60.0, ..Default::default() };
+        let out = tempfile::tempdir().unwrap();
+        let b = ridesweep::biofidelity::biofidelity(&refs, &settings, out.path(), &mut |_| {}).unwrap();
+        let falls: Vec<f64> = b.resonances.iter().map(|r| r.model_fall_hz).collect();
+        (falls, b.curves[0].rating.overall, b.curves[0].model_peak)
+    };
+    let (default, _, _) = fall("builtin:reference_fit");
+    assert!(default.iter().all(|f| f.abs() < 0.3), "the default occupant's resonance falls {default:?} Hz");
+    let (falls, rating, (f, peak)) = fall("builtin:reference_fit_thixotropic");
+    assert!((1.5..=2.3).contains(&falls[0]), "Fairley & Griffin: falls {} Hz (reference 2.0)", falls[0]);
+    assert!((0.7..=1.3).contains(&falls[1]), "Matsumoto & Griffin: falls {} Hz (reference 1.0)", falls[1]);
+    assert!(
+        rating >= 0.8 && (4.0..=5.5).contains(&f) && (1.3..=1.7).contains(&peak),
+        "ISO 5982: {rating}, {peak} at {f} Hz"
+    );
+}
+
 #[test]
 fn a_bad_reference_file_is_refused_by_line_with_what_is_valid() {
     let dir = tempfile::tempdir().unwrap();

@@ -138,6 +138,7 @@ pub enum Command {
         #[arg(short, long, default_value = "out/biofidelity")]
         out: PathBuf,
         /// The parameter set of every occupant: builtin:reference_fit (the default occupant),
+        /// builtin:reference_fit_thixotropic (with the resonance's fall with magnitude),
         /// builtin:seed001 (seed 001's values, before the refit), builtin:calibrated_seed000, or a file.
         #[arg(long, default_value = "builtin:reference_fit")]
         parameters: String,

@@ -134,10 +134,14 @@ fn apply_tissue(rest: &str, value: f64, params: &mut EhmParameters) -> Result<()
 const BUILTIN_SEED000: &str = include_str!("../../sweeps/data/calibrated_seed000.toml");
 /// The default occupant: the refit to ISO 5982:2001 (`ridesweep calibrate sweeps/calibrate_reference.toml`).
 const BUILTIN_REFERENCE_FIT: &str = include_str!("../../sweeps/data/reference_fit.toml");
+/// The refit with `muscle_thixotropy` tuned to the fall of the resonance with magnitude
+/// (`docs/magnitude.md`).
+const BUILTIN_REFERENCE_FIT_THIXOTROPIC: &str = include_str!("../../sweeps/data/reference_fit_thixotropic.toml");
 
 /// The built-in parameter sets, by the name after `builtin:`: the default occupant's refit to the
-/// field's reference data, the seed 000 calibration, and seed 001's own values (no change).
-pub const BUILTIN_SETS: [&str; 3] = ["reference_fit", "calibrated_seed000", "seed001"];
+/// field's reference data, the same with the resonance's fall with magnitude, the seed 000
+/// calibration, and seed 001's own values (no change).
+pub const BUILTIN_SETS: [&str; 4] = ["reference_fit", "reference_fit_thixotropic", "calibrated_seed000", "seed001"];
 
 /// A named parameter set (a calibration's result, or a hand-written one): `[parameters]` applies to
 /// every variant; `[conditions.<id>]` tables hold per-condition (extrinsic) values.
@@ -164,6 +168,9 @@ impl ParameterSet {
             return match builtin {
                 "calibrated_seed000" => Self::parse("builtin:calibrated_seed000", BUILTIN_SEED000),
                 "reference_fit" => Self::parse("builtin:reference_fit", BUILTIN_REFERENCE_FIT),
+                "reference_fit_thixotropic" => {
+                    Self::parse("builtin:reference_fit_thixotropic", BUILTIN_REFERENCE_FIT_THIXOTROPIC)
+                }
                 "seed001" => Ok(ParameterSet { source: "seed 001's reference values".into(), ..Default::default() }),
                 other => {
                     let valid: Vec<String> = BUILTIN_SETS.iter().map(|b| format!("builtin:{b}")).collect();

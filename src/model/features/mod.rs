@@ -157,8 +157,8 @@ impl Default for ReflexDelay {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MuscleThixotropy {
-    /// The short-range stiffness at rest as a multiple of each controller's kp (1); chosen 1.5.
-    /// Valid 0–5.
+    /// The short-range stiffness at rest as a multiple of each controller's kp (1); chosen 1.5
+    /// (`builtin:reference_fit_thixotropic`: 7.5 on the spine's axial DOF). Valid 0–10.
     pub stiffness_ratio: f64,
     /// Recent rotation rate at which the short-range stiffness of a revolute joint halves (rad/s);
     /// chosen 0.05. Valid 0.0001–10.

@@ -50,7 +50,8 @@ pub struct ModelSpec {
     pub sweep: std::collections::BTreeMap<String, Vec<f64>>,
     /// A parameter set file (`model::parameters::ParameterSet`, such as a calibration's
     /// `calibrated.toml`) relative to the sweep file, or a built-in set (`builtin:reference_fit`, the
-    /// default when absent; `builtin:seed001`; `builtin:calibrated_seed000`): its shared parameters
+    /// default when absent; `builtin:reference_fit_thixotropic`; `builtin:seed001`;
+    /// `builtin:calibrated_seed000`): its shared parameters
     /// apply to every variant (before the seat design's values, which override it).
     pub parameters: Option<String>,
     /// Also apply this condition's (extrinsic) values from the parameter set.
