@@ -184,7 +184,8 @@ pub struct SolverSpec {
     /// `rk4` (default; the step bounded by its stability limit) or `ros34pw2` (linearly implicit
     /// Rosenbrock-W, the step set by accuracy; CPU only).
     pub integrator: Option<String>,
-    /// `f32` or `f64`.
+    /// `f32` or `f64` (default: the CPU stepper's reference precision; a GPU steps in f32).
+    #[serde(default = "default_precision")]
     pub precision: String,
     /// Variants per batch (default: as many as keep one batch's recordings within 256 MiB, at most
     /// 1024). Results do not depend on it; memory and the granularity of `--resume` do.
@@ -198,7 +199,8 @@ pub struct OutputSpec {
     pub sample_rate_hz: f64,
     /// Welch segment length for the spectra (s).
     pub welch_segment_s: f64,
-    /// Whether to write the time histories (`timeseries/`, one file per batch).
+    /// Whether to write the time histories (`timeseries/`, one file per batch); default false.
+    #[serde(default)]
     pub timeseries: bool,
     /// Only these variants' time histories (implies `timeseries`).
     pub timeseries_variants: Option<Vec<u64>>,
@@ -276,4 +278,8 @@ impl SpectraSelection {
         kept.dedup();
         kept
     }
+}
+
+fn default_precision() -> String {
+    "f64".into()
 }
