@@ -46,10 +46,49 @@ pub struct CaseScore {
     #[serde(deserialize_with = "f64_or_nan")]
     pub wall_s: f64,
     pub evaluations: usize,
+    /// The statistics a case's ease is measured by: of the top candidate, and of the truth's candidate
+    /// where the case has one (absent in records scored before they were kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub top_statistics: Option<CandidateStatistics>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth_statistics: Option<CandidateStatistics>,
     /// Why the case could not be measured (its verdict is then `not_measured`, and it is left out of
     /// every score); absent for a measured case.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub not_measured: Option<String>,
+}
+
+/// One candidate's test statistics in a case: the likelihood-ratio statistic and its p-value on the
+/// training conditions, the held-out log-likelihood gain with its bootstrap 95 % interval (nats),
+/// the held-out closure with its interval, and its parameters' values and Laplace sds.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct CandidateStatistics {
+    pub name: String,
+    pub lrt_statistic: f64,
+    pub lrt_p: f64,
+    pub added_parameters: usize,
+    pub heldout_gain_nats: f64,
+    pub heldout_gain_ci: [f64; 2],
+    pub closure: f64,
+    pub closure_ci: [f64; 2],
+    /// (name, value, Laplace sd) per fitted parameter.
+    pub parameters: Vec<(String, f64, f64)>,
+}
+
+impl CandidateStatistics {
+    fn of(c: &crate::diagnose::CandidateScore) -> CandidateStatistics {
+        CandidateStatistics {
+            name: c.name.clone(),
+            lrt_statistic: c.lrt_statistic,
+            lrt_p: c.lrt_p,
+            added_parameters: c.added_parameters,
+            heldout_gain_nats: c.heldout_gain_nats,
+            heldout_gain_ci: c.heldout_gain_ci,
+            closure: c.overall.closure,
+            closure_ci: c.closure_ci,
+            parameters: c.parameters.iter().map(|p| (p.name.clone(), p.value, p.sd)).collect(),
+        }
+    }
 }
 
 /// The verdict of a case whose truth could not be measured.
@@ -95,6 +134,8 @@ pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
         coverable,
         wall_s: d.cost.wall_s,
         evaluations: d.cost.model_evaluations,
+        top_statistics: d.candidates.first().map(CandidateStatistics::of),
+        truth_statistics: oracle.map(|o| CandidateStatistics::of(o)),
         ..undiagnosed(case)
     }
 }
@@ -127,6 +168,8 @@ fn undiagnosed(case: &Case) -> CaseScore {
         coverable: 0,
         wall_s: f64::NAN,
         evaluations: 0,
+        top_statistics: None,
+        truth_statistics: None,
         not_measured: None,
     }
 }
@@ -188,7 +231,15 @@ pub struct Scores {
     pub mean_reciprocal_rank: f64,
     /// Truth → top-1 candidate → count (detectable single-effect cases).
     pub confusion: BTreeMap<String, BTreeMap<String, usize>>,
+    /// `explained` or `partially_explained` on a negative (null, parameter-only, null with noise).
     pub false_positive_rate: Rate,
+    /// Any verdict but `no_gap` on a negative: a structural gap claimed where the truth has none
+    /// (`unexplained` among them), what a user reads as a false alarm.
+    pub false_gap_rate: Rate,
+    /// `explained` naming the truth, and the truth alone, on detectable single-effect cases.
+    pub verdict_accuracy: Rate,
+    /// The verdicts on detectable single-effect cases, counted.
+    pub single_verdicts: BTreeMap<String, usize>,
     pub open_set_rejection: Rate,
     /// The pair cases scored, and the set precision and recall of their named effects.
     pub pair_cases: usize,
@@ -253,6 +304,12 @@ pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64)
     let negatives: Vec<&CaseScore> =
         cases.iter().filter(|c| c.family == "null" || c.family == "parameter_only").collect();
     let fp = negatives.iter().filter(|c| c.verdict == "explained" || c.verdict == "partially_explained").count();
+    let false_gaps = negatives.iter().filter(|c| c.verdict != "no_gap").count();
+    let right = detectable.iter().filter(|c| c.verdict == "explained" && c.named == c.truth).count();
+    let mut single_verdicts: BTreeMap<String, usize> = BTreeMap::new();
+    for c in &detectable {
+        *single_verdicts.entry(c.verdict.clone()).or_default() += 1;
+    }
     let outside: Vec<&CaseScore> = cases.iter().filter(|c| c.family == "out_of_library").collect();
     let rejected = outside.iter().filter(|c| c.verdict == "unexplained" || c.verdict == "partially_explained").count();
     let pairs: Vec<&CaseScore> = cases.iter().filter(|c| c.family == "pairs").collect();
@@ -295,6 +352,9 @@ pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64)
             / detectable.len().max(1) as f64,
         confusion,
         false_positive_rate: rate(fp, negatives.len()),
+        false_gap_rate: rate(false_gaps, negatives.len()),
+        verdict_accuracy: rate(right, detectable.len()),
+        single_verdicts,
         open_set_rejection: rate(rejected, outside.len()),
         pair_cases: pairs.len(),
         pair_precision: tp as f64 / predicted.max(1) as f64,
@@ -370,7 +430,16 @@ pub fn headline(s: &Scores) -> Vec<String> {
             }
         ),
         format!("top-1 {}; top-3 {}; MRR {:.2}", r(&s.top1), r(&s.top3), s.mean_reciprocal_rank),
-        format!("false positives on null and parameter-only cases: {}", r(&s.false_positive_rate)),
+        format!(
+            "false gaps (any verdict but no_gap) on null and parameter-only cases: {}; of them explained or partially explained: {}",
+            r(&s.false_gap_rate),
+            r(&s.false_positive_rate)
+        ),
+        format!(
+            "verdict accuracy (explained, naming the truth alone) on detectable single effects: {}; verdicts {}",
+            r(&s.verdict_accuracy),
+            s.single_verdicts.iter().map(|(v, n)| format!("{v} {n}")).collect::<Vec<_>>().join(", ")
+        ),
         format!("open-set rejection on out-of-library cases: {}", r(&s.open_set_rejection)),
         if s.pair_cases == 0 {
             "pairs: no cases".to_string()
@@ -437,6 +506,49 @@ mod tests {
         assert_eq!((s.false_positive_rate.successes, s.false_positive_rate.n), (1, 1));
         assert_eq!(s.median_wall_s, 400.0);
         assert!(headline(&s)[0].contains("2 not measured, in no score"), "{}", headline(&s)[0]);
+    }
+
+    /// A false gap is any verdict but `no_gap` on a negative (so `unexplained` counts, which the
+    /// false-positive rate leaves out); a verdict is right only when it is `explained` and names the
+    /// truth alone (a pair naming it, a partial explanation and a miss are not).
+    #[test]
+    fn false_gaps_and_verdicts_count_what_a_user_reads() {
+        let negative = |id: &str, verdict: &str| CaseScore {
+            verdict: verdict.into(),
+            not_measured: None,
+            ..not_measured(
+                &case(id, if id.ends_with('0') { "null" } else { "parameter_only" }, &[]),
+                String::new(),
+                0.0,
+            )
+        };
+        let single = |id: &str, verdict: &str, named: &str| CaseScore {
+            verdict: verdict.into(),
+            named: named.into(),
+            rank_of_truth: Some(1),
+            detectable: Some(true),
+            not_measured: None,
+            ..not_measured(&case(id, "leave_one_out", &["reflex_delay"]), String::new(), 0.0)
+        };
+        let s = scores(
+            &[
+                negative("case-000", "unexplained"),
+                negative("case-001", "no_gap"),
+                negative("case-010", "partially_explained"),
+                negative("case-011", "no_gap"),
+                single("case-020", "explained", "reflex_delay"),
+                single("case-021", "explained", "reflex_delay + muscle_tension"),
+                single("case-022", "partially_explained", "reflex_delay"),
+                single("case-023", "explained", "muscle_tension"),
+            ],
+            8,
+            1.0,
+        );
+        assert_eq!((s.false_gap_rate.successes, s.false_gap_rate.n), (2, 4));
+        assert_eq!((s.false_positive_rate.successes, s.false_positive_rate.n), (1, 4));
+        assert_eq!((s.verdict_accuracy.successes, s.verdict_accuracy.n), (1, 4));
+        assert_eq!(s.single_verdicts["explained"], 3);
+        assert!(headline(&s).iter().any(|l| l.starts_with("false gaps") && l.contains("50 % (2/4")));
     }
 
     /// A single-effect case whose diagnosis's refit found its effect not detectable, but whose fit
