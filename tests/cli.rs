@@ -220,7 +220,7 @@ fn population_prints_and_writes_the_expanded_population() {
     let o = ridesweep(&["population", "populations/ansur_mixed.toml", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.lines().any(|l| l.contains(" F05 ") && l.contains("female")), "{stdout}");
+    assert!(stdout.lines().any(|l| l.contains(" ansur_F05 ") && l.contains("female")), "{stdout}");
     let df = read(&out);
     assert_eq!(df.height(), 206);
     // The model's body masses sum to each subject's mass.
@@ -239,11 +239,11 @@ fn population_prints_and_writes_the_expanded_population() {
         assert!((t - m).abs() < 1e-9 * m, "row {i}: body masses {t} vs {m}");
     }
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, "schema_version = 1\nname = \"x\"\npercentiles = [\"F05\", \"X10\"]\n").unwrap();
+    std::fs::write(&bad, "schema_version = 1\nname = \"x\"\npercentiles = [\"ansur_F05\", \"ansur_X10\"]\n").unwrap();
     let o = ridesweep(&["population", bad.to_str().unwrap()]);
     assert!(!o.status.success());
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("percentiles[1]: \"X10\" is not a percentile label"), "{stderr}");
+    assert!(stderr.contains("percentiles[1]: \"ansur_X10\" is not a percentile label"), "{stderr}");
 }
 
 /// A measured record: 20 s at 500 Hz of a 4 Hz vertical sine of 1 m/s² peak and a 1 Hz fore-aft sine of
@@ -454,7 +454,7 @@ fn every_shipped_sweep_file_validates() {
     );
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("pop.toml");
-    std::fs::write(&bad, "schema_version = 1\nname = \"p\"\npercentiles = [\"M150\"]\n").unwrap();
+    std::fs::write(&bad, "schema_version = 1\nname = \"p\"\npercentiles = [\"ansur_M150\"]\n").unwrap();
     let o = ridesweep(&["validate", bad.to_str().unwrap()]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("percentiles[0]"));
 }
@@ -655,7 +655,7 @@ fn a_population_file_turns_features_on_for_its_subjects() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("tensed.toml"),
-        "schema_version = 1\nname = \"tensed\"\nfeatures = [\"muscle_tension\"]\npercentiles = [\"M50\"]\n",
+        "schema_version = 1\nname = \"tensed\"\nfeatures = [\"muscle_tension\"]\npercentiles = [\"ansur_M50\"]\n",
     )
     .unwrap();
     let text = quickstart_text()
@@ -680,7 +680,7 @@ fn a_population_file_turns_features_on_for_its_subjects() {
     assert_eq!(col.get(1), Some(format!("{own},muscle_tension").as_str()), "the file's subject");
     std::fs::write(
         dir.path().join("tensed.toml"),
-        "schema_version = 1\nname = \"tensed\"\nfeatures = [\"tense\"]\npercentiles = [\"M50\"]\n",
+        "schema_version = 1\nname = \"tensed\"\nfeatures = [\"tense\"]\npercentiles = [\"ansur_M50\"]\n",
     )
     .unwrap();
     let o = ridesweep(&["validate", sweep.to_str().unwrap()]);

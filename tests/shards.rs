@@ -66,8 +66,11 @@ fn assert_same_study(a: &Path, b: &Path) -> usize {
 /// A Morris design over two seat variables (6 seats) for the subjects of a population file: 12 variants
 /// of 4 s, one per batch.
 fn sweep_with_population(dir: &Path) -> PathBuf {
-    std::fs::write(dir.join("pop.toml"), "schema_version = 1\nname = \"two\"\npercentiles = [\"F05\", \"M95\"]\n")
-        .unwrap();
+    std::fs::write(
+        dir.join("pop.toml"),
+        "schema_version = 1\nname = \"two\"\npercentiles = [\"ansur_F05\", \"ansur_M95\"]\n",
+    )
+    .unwrap();
     let design = r#"
 [seat.design]
 kind = "morris"

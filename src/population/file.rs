@@ -132,6 +132,23 @@ fn parse_label(label: &str) -> Result<(Sex, f64), String> {
     }
 }
 
+/// An ANSUR II percentile subject as a sweep names it (`ansur_F05`, `ansur_M95`): one name per
+/// subject in every file, since `M50` alone is seed 001's 75.3 kg man, not ANSUR's 84.4 kg one.
+fn percentile_name(name: &str) -> Result<(Sex, f64), String> {
+    match name.strip_prefix("ansur_") {
+        Some(label) => parse_label(label).map_err(|e| {
+            e.replacen(&format!("\"{label}\""), &format!("\"{name}\""), 1)
+                .replace("like F05 or M95", "like ansur_F05 or ansur_M95")
+        }),
+        None if parse_label(name).is_ok() => Err(format!(
+            "\"{name}\": write \"ansur_{name}\" (ANSUR II's percentile subject, as a sweep names it; \"M50\" alone is seed 001's 75.3 kg man)"
+        )),
+        None => Err(format!(
+            "\"{name}\" is not a percentile subject; valid: ansur_ then F or M and a percentile 1–99, like ansur_F05 or ansur_M95"
+        )),
+    }
+}
+
 fn parse_sex(s: &str) -> Option<Sex> {
     match s {
         "female" => Some(Sex::Female),
@@ -149,9 +166,9 @@ pub fn load_population(file: &str, text: &str) -> anyhow::Result<Vec<Subject>> {
         problems.push(format!("schema_version = {} is not supported; valid: {SCHEMA_VERSION}", spec.schema_version));
     }
     let mut subjects = listed_subjects(&spec.subjects, &mut problems);
-    for (k, label) in spec.percentiles.iter().enumerate() {
-        match parse_label(label).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
-            Ok(s) => subjects.push(s),
+    for (k, name) in spec.percentiles.iter().enumerate() {
+        match percentile_name(name).and_then(|(sex, p)| percentile_subject(&ansur, sex, p)) {
+            Ok(s) => subjects.push(Subject { label: name.clone(), ..s }),
             Err(e) => problems.push(format!("percentiles[{k}]: {e}")),
         }
     }
@@ -480,7 +497,7 @@ mod tests {
     const GOOD: &str = r#"
 schema_version = 1
 name = "test"
-percentiles = ["F05", "M95"]
+percentiles = ["ansur_F05", "ansur_M95"]
 
 [[subjects]]
 label = "a"
@@ -548,7 +565,7 @@ truncate = ["F05", "M95"]
     fn every_problem_of_a_bad_population_file_is_reported_with_its_key() {
         let bad = GOOD
             .replace("sex = \"female\"", "sex = \"other\"")
-            .replace("\"M95\"]\n\n[[", "\"M150\"]\n\n[[")
+            .replace("\"ansur_M95\"]\n\n[[", "\"ansur_M150\"]\n\n[[")
             .replace("female_fraction = 0.5", "female_fraction = 1.5")
             .replace("mass_kg = 61.0", "mass_kg = -61.0")
             .replacen("label = \"", "label = \" \" # was \"", 1);
@@ -557,7 +574,7 @@ truncate = ["F05", "M95"]
         assert!(err.contains("subjects[0].label = \" \" is not valid; valid: a non-empty name"), "{err}");
         assert!(err.contains("subjects[0].sex = \"other\" is not valid; valid: female, male"), "{err}");
         assert!(err.contains("subjects[0].mass_kg = -61 is not valid; valid: 30–250"), "{err}");
-        assert!(err.contains("percentiles[1]: \"M150\": the percentile must be between 0 and 100"), "{err}");
+        assert!(err.contains("percentiles[1]: \"ansur_M150\": the percentile must be between 0 and 100"), "{err}");
         assert!(err.contains("sample.female_fraction = 1.5 is not valid; valid: 0–1"), "{err}");
         for located in [
             "line 8: subjects[0].sex",
