@@ -321,7 +321,7 @@ const LAYERS: [&[&str]; 12] = [
     &["plot", "population"],
     &["sweep"],
     &["calibrate", "study", "biofidelity"],
-    &["diagnose"],
+    &["diagnose", "report"],
     &["export", "gapbench"],
     &["cli"],
 ];

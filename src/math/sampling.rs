@@ -1,4 +1,5 @@
-//! Space-filling samples of the unit hypercube shared by the population designs and the seat designs.
+//! Space-filling samples of the unit hypercube shared by the population designs and the seat designs,
+//! and the percentile of a sample.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -51,6 +52,16 @@ impl UnitRange {
         };
         u.clamp(0.0, 1.0)
     }
+}
+
+/// The `p`-th percentile (0–100) of `values` by linear interpolation between order statistics
+/// (numpy's default, the method of `data/README.md`).
+pub fn percentile(values: &[f64], p: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let pos = p / 100.0 * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
 }
 
 #[cfg(test)]

@@ -285,7 +285,7 @@ impl PopulationCurve<'_> {
 impl Chart {
     /// Adds a population's P5–P95 band and P50 line.
     pub fn push_population(&mut self, c: PopulationCurve) {
-        use crate::population::percentile;
+        use crate::math::sampling::percentile;
         let x: Vec<f64> = c.by_mhz.keys().map(|f| *f as f64 / 1000.0).collect();
         let p = |q: f64| c.by_mhz.values().map(|g| percentile(g, q)).collect::<Vec<f64>>();
         if c.members() >= c.band_from {

@@ -44,15 +44,7 @@ pub fn read_ansur(path: &Path) -> anyhow::Result<Vec<AnsurSubject>> {
     Ok(out)
 }
 
-/// The `p`-th percentile (0–100) of `values` by linear interpolation between order statistics
-/// (numpy's default, the method of `data/README.md`).
-pub fn percentile(values: &[f64], p: f64) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    let pos = p / 100.0 * (v.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
-}
+pub use crate::math::sampling::percentile;
 
 /// Mean and covariance of (stature m, ln mass, sitting height m), and the sample size.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
