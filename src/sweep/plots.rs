@@ -185,9 +185,13 @@ fn group_chart(axis: &str, label: &str, groups: &BTreeMap<String, BTreeMap<i64, 
     );
     chart.x_log = true;
     use crate::population::percentile::{BANDS, band_name};
-    for (group, by_mhz) in groups {
+    let band_of = |group: &str| BANDS.iter().position(|b| group.ends_with(&band_name(*b))).unwrap_or(0);
+    // The legend in stature order within each sex (as text, P5–P25 would sort after P50–P75).
+    let mut ordered: Vec<(&String, &BTreeMap<i64, Vec<f64>>)> = groups.iter().collect();
+    ordered.sort_by_key(|(group, _)| (group.starts_with("male"), band_of(group)));
+    for (group, by_mhz) in ordered {
         // A colour per stature band, the same for both sexes (told apart by the dashes).
-        let band = BANDS.iter().position(|b| group.ends_with(&band_name(*b))).unwrap_or(0);
+        let band = band_of(group);
         let mut curve = PopulationCurve {
             by_mhz,
             colour: PALETTE[band % PALETTE.len()],
@@ -270,7 +274,28 @@ fn design_space_map(
 
 #[cfg(test)]
 mod tests {
-    use super::PlotSample;
+    use super::*;
+
+    /// The legend runs in stature order within each sex, women first (as text, `P50–P75` sorts
+    /// before `P5–P25`).
+    #[test]
+    fn the_group_legend_is_in_stature_order() {
+        let curve: BTreeMap<i64, Vec<f64>> = [(1000, vec![1.0]), (2000, vec![1.2])].into_iter().collect();
+        let groups: BTreeMap<String, BTreeMap<i64, Vec<f64>>> =
+            ["male P5–P25", "female P50–P75", "female P5–P25", "male P0–P5", "female P95–P100"]
+                .iter()
+                .map(|g| (g.to_string(), curve.clone()))
+                .collect();
+        let labels: Vec<String> = group_chart("z", "x", &groups)
+            .layers
+            .iter()
+            .filter_map(|l| match l {
+                Layer::Line { label, .. } => Some(label.split(" (").next().unwrap().to_string()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(labels, ["female P5–P25", "female P50–P75", "female P95–P100", "male P0–P5", "male P5–P25"]);
+    }
 
     #[test]
     fn plots_of_a_large_run_hold_a_bounded_sample() {
