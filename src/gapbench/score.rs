@@ -64,29 +64,35 @@ pub struct CaseScore {
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CandidateStatistics {
     pub name: String,
-    pub lrt_statistic: f64,
-    pub lrt_p: f64,
+    /// Each number is `None` (JSON `null`) where it was not finite.
+    pub lrt_statistic: Option<f64>,
+    pub lrt_p: Option<f64>,
     pub added_parameters: usize,
-    pub heldout_gain_nats: f64,
-    pub heldout_gain_ci: [f64; 2],
-    pub closure: f64,
-    pub closure_ci: [f64; 2],
+    pub heldout_gain_nats: Option<f64>,
+    pub heldout_gain_ci: [Option<f64>; 2],
+    pub closure: Option<f64>,
+    pub closure_ci: [Option<f64>; 2],
     /// (name, value, Laplace sd) per fitted parameter.
-    pub parameters: Vec<(String, f64, f64)>,
+    pub parameters: Vec<(String, Option<f64>, Option<f64>)>,
+}
+
+/// A number, or `None` where it is not finite (so that it reads back from JSON).
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
 }
 
 impl CandidateStatistics {
     fn of(c: &crate::diagnose::CandidateScore) -> CandidateStatistics {
         CandidateStatistics {
             name: c.name.clone(),
-            lrt_statistic: c.lrt_statistic,
-            lrt_p: c.lrt_p,
+            lrt_statistic: finite(c.lrt_statistic),
+            lrt_p: finite(c.lrt_p),
             added_parameters: c.added_parameters,
-            heldout_gain_nats: c.heldout_gain_nats,
-            heldout_gain_ci: c.heldout_gain_ci,
-            closure: c.overall.closure,
-            closure_ci: c.closure_ci,
-            parameters: c.parameters.iter().map(|p| (p.name.clone(), p.value, p.sd)).collect(),
+            heldout_gain_nats: finite(c.heldout_gain_nats),
+            heldout_gain_ci: c.heldout_gain_ci.map(finite),
+            closure: finite(c.overall.closure),
+            closure_ci: c.closure_ci.map(finite),
+            parameters: c.parameters.iter().map(|p| (p.name.clone(), finite(p.value), finite(p.sd))).collect(),
         }
     }
 }
@@ -506,6 +512,33 @@ mod tests {
         assert_eq!((s.false_positive_rate.successes, s.false_positive_rate.n), (1, 1));
         assert_eq!(s.median_wall_s, 400.0);
         assert!(headline(&s)[0].contains("2 not measured, in no score"), "{}", headline(&s)[0]);
+    }
+
+    /// A case's statistics read back from its JSON where a number was not finite (an infinite sd, a
+    /// NaN closure), as `case_score.json` is read by `--score-only` and the tests.
+    #[test]
+    fn case_statistics_with_non_finite_numbers_read_back() {
+        let stats = CandidateStatistics {
+            name: "reflex_delay".into(),
+            lrt_statistic: finite(12.5),
+            lrt_p: finite(f64::NAN),
+            added_parameters: 2,
+            heldout_gain_nats: finite(3.0),
+            heldout_gain_ci: [finite(f64::NEG_INFINITY), finite(5.0)],
+            closure: finite(f64::NAN),
+            closure_ci: [finite(0.1), finite(0.9)],
+            parameters: vec![("feature.reflex_delay.delay_s".into(), finite(0.04), finite(f64::INFINITY))],
+        };
+        let score = CaseScore {
+            top_statistics: Some(stats.clone()),
+            truth_statistics: Some(stats),
+            ..not_measured(&case("case-001", "leave_one_out", &["reflex_delay"]), String::new(), 1.0)
+        };
+        let back: CaseScore = serde_json::from_str(&serde_json::to_string(&score).unwrap()).unwrap();
+        let s = back.truth_statistics.unwrap();
+        assert_eq!((s.lrt_statistic, s.lrt_p, s.closure), (Some(12.5), None, None));
+        assert_eq!(s.heldout_gain_ci, [None, Some(5.0)]);
+        assert_eq!(s.parameters[0].2, None);
     }
 
     /// A false gap is any verdict but `no_gap` on a negative (so `unexplained` counts, which the
