@@ -87,22 +87,36 @@ fn the_rigid_seats_contacts_follow_their_linear_law_at_rest() {
     }
 }
 
+/// `ridesweep biofidelity` of the references `files` (under `references/`) with the parameter set `set`
+/// and records of `duration_s` (the command's default where None), and the folder it wrote.
+fn score(
+    files: &[&str],
+    set: &str,
+    duration_s: Option<f64>,
+) -> (ridesweep::biofidelity::Biofidelity, tempfile::TempDir) {
+    let root = common::repo_root();
+    let paths: Vec<_> = files.iter().map(|f| root.join("references").join(f)).collect();
+    let refs = ridesweep::biofidelity::load_references(&paths).unwrap();
+    let mut settings = SimulationSettings { parameters: Some(set.into()), ..Default::default() };
+    if let Some(d) = duration_s {
+        settings.duration_s = d;
+    }
+    let out = tempfile::tempdir().unwrap();
+    let b = ridesweep::biofidelity::biofidelity(&refs, &settings, out.path(), &mut |_| {}).unwrap();
+    (b, out)
+}
+
 /// The default occupant on the time-domain solver (9 ANSUR II subjects of 49–93 kg, 1 m/s² random,
 /// rigid seat, no backrest): seat-to-head transmissibility peak 1.3–1.7 at 4–5.5 Hz and an ISO/TS
 /// 18571 rating of at least 0.8 against ISO 5982:2001, and a normalised apparent mass peaking between
 /// 4 and 6 Hz (Fairley & Griffin 1989: f0 = 5 Hz, damping ratio 0.475).
 #[test]
 fn the_default_occupant_lies_inside_the_iso_5982_references() {
-    let root = common::repo_root();
-    let refs = ridesweep::biofidelity::load_references(&[
-        root.join("references/iso5982_2001_seated_z_transmissibility.csv"),
-        root.join("references/mansfield_maeda_2005_apparent_mass_z_back_off.csv"),
-    ])
-    .unwrap();
-    let settings =
-        SimulationSettings { parameters: Some("builtin:reference_fit".into()), duration_s: 30.0, ..Default::default() };
-    let out = tempfile::tempdir().unwrap();
-    let b = ridesweep::biofidelity::biofidelity(&refs, &settings, out.path(), &mut |_| {}).unwrap();
+    let (b, out) = score(
+        &["iso5982_2001_seated_z_transmissibility.csv", "mansfield_maeda_2005_apparent_mass_z_back_off.csv"],
+        "builtin:reference_fit",
+        Some(30.0),
+    );
     let iso = &b.curves[0];
     let (f, peak) = iso.model_peak;
     assert!((4.0..=5.5).contains(&f) && (1.3..=1.7).contains(&peak), "transmissibility peak {peak:.3} at {f} Hz");
@@ -130,17 +144,13 @@ fn the_default_occupant_lies_inside_the_iso_5982_references() {
 /// default; docs/magnitude.md has the numbers at 60 and 90 s).
 #[test]
 fn the_thixotropic_occupants_resonance_falls_with_magnitude() {
-    let root = common::repo_root();
-    let refs = ridesweep::biofidelity::load_references(&[
-        root.join("references/fairley_griffin_1989_resonance_vs_magnitude.csv"),
-        root.join("references/matsumoto_griffin_2002_resonance_vs_magnitude.csv"),
-        root.join("references/iso5982_2001_seated_z_transmissibility.csv"),
-    ])
-    .unwrap();
     let fall = |set: &str| {
-        let settings = SimulationSettings { parameters: Some(set.into()), duration_s: 60.0, ..Default::default() };
-        let out = tempfile::tempdir().unwrap();
-        let b = ridesweep::biofidelity::biofidelity(&refs, &settings, out.path(), &mut |_| {}).unwrap();
+        let files = [
+            "fairley_griffin_1989_resonance_vs_magnitude.csv",
+            "matsumoto_griffin_2002_resonance_vs_magnitude.csv",
+            "iso5982_2001_seated_z_transmissibility.csv",
+        ];
+        let (b, _out) = score(&files, set, Some(60.0));
         let falls: Vec<f64> = b.resonances.iter().map(|r| r.model_fall_hz).collect();
         (falls, b.curves[0].rating.overall, b.curves[0].model_peak)
     };
@@ -174,14 +184,7 @@ fn a_bad_reference_file_is_refused_by_line_with_what_is_valid() {
 /// within one between-subject standard deviation of the measured means.
 #[test]
 fn the_default_occupant_meets_seed_000s_vertical_dwells() {
-    let refs =
-        ridesweep::biofidelity::load_references(
-            &[common::repo_root().join("references/seed000_table4_head_peaks.csv")],
-        )
-        .unwrap();
-    let settings = SimulationSettings { parameters: Some("builtin:reference_fit".into()), ..Default::default() };
-    let out = tempfile::tempdir().unwrap();
-    let b = ridesweep::biofidelity::biofidelity(&refs, &settings, out.path(), &mut |_| {}).unwrap();
+    let (b, _out) = score(&["seed000_table4_head_peaks.csv"], "builtin:reference_fit", None);
     let vertical: Vec<_> = b.dwells[0].rows.iter().filter(|r| r.excitation_axis == "z" && r.head_axis == "z").collect();
     assert_eq!(vertical.len(), 3);
     for r in vertical {

@@ -35,6 +35,20 @@ fn validate_text(name: &str, text: &str) -> PyResult<String> {
     ridesweep::cli::validate_text(name, text).map_err(error)
 }
 
+/// A sweep's tables given as JSON (a Python dict through `json.dumps`) written as TOML by the `toml`
+/// crate that reads sweep files, so that `Sweep.from_dict` gives the text a file would hold.
+#[pyfunction]
+fn toml_text(json: &str) -> PyResult<String> {
+    let value: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| PyValueError::new_err(format!("a sweep's tables: {e}")))?;
+    let table = toml::Table::try_from(value).map_err(|e| {
+        PyValueError::new_err(format!(
+            "a sweep's tables cannot be TOML: {e}; valid: str, int, float, bool, and lists and dicts of them (no None)"
+        ))
+    })?;
+    toml::to_string(&table).map_err(|e| PyValueError::new_err(format!("a sweep's tables cannot be TOML: {e}")))
+}
+
 /// Runs a sweep given as text, read as the file `name`, into `out` (as `ridesweep run`).
 #[pyfunction]
 #[pyo3(signature = (name, text, out, backend="cpu", resume=false, force=false, allow_unstable=false))]
@@ -153,6 +167,7 @@ fn _ridesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add_function(wrap_pyfunction!(validate_text, m)?)?;
     m.add_function(wrap_pyfunction!(run_text, m)?)?;
+    m.add_function(wrap_pyfunction!(toml_text, m)?)?;
     m.add_function(wrap_pyfunction!(run_counts, m)?)?;
     m.add_function(wrap_pyfunction!(request_stop, m)?)?;
     m.add_function(wrap_pyfunction!(reset_control, m)?)?;

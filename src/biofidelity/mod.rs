@@ -10,6 +10,7 @@ pub mod reference;
 mod report;
 pub mod simulate;
 
+use crate::population::percentile;
 use rating::Rating;
 use reference::Reference;
 use serde::Serialize;
@@ -258,8 +259,8 @@ fn resonances(
         let (f_peak, m_peak) = peak(&freqs[above..], &mean[above..]);
         result.magnitude_mps2_rms.push(magnitude);
         result.reference_hz.push(table.number(row, f).map_err(anyhow::Error::msg)?);
-        let mut individual: Vec<f64> = curves.iter().filter_map(resonance_hz).collect();
-        result.model_hz.push(if individual.is_empty() { f64::NAN } else { median(&mut individual) });
+        let individual: Vec<f64> = curves.iter().filter_map(resonance_hz).collect();
+        result.model_hz.push(if individual.is_empty() { f64::NAN } else { percentile(&individual, 50.0) });
         result.model_mean_curve_hz.push(f_peak);
         result.model_peak_normalised.push(m_peak / mean[0]);
     }
@@ -283,12 +284,6 @@ fn resonance_hz(c: &OccupantCurve) -> Option<f64> {
     let curvature = y0 - 2.0 * y1 + y2;
     let shift = if curvature < 0.0 { (0.5 * (y0 - y2) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
     Some(f[k] + shift * h)
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 /// The model's mean head peak per sine-dwell case of `r` (columns `case`, `excitation_axis`, `freq_hz`,
@@ -444,6 +439,7 @@ mod tests {
         let exact = fn_hz * ((1.0 + 8.0 * zeta * zeta).sqrt() - 1.0).sqrt() / (2.0 * zeta);
         let found = resonance_hz(&c).unwrap();
         assert!((found - exact).abs() < 0.01, "{found} Hz against {exact} Hz");
-        assert_eq!(median(&mut [3.0, 1.0, 2.0, 10.0]), 2.5);
+        // The group's resonance is the median of the occupants' (of an even count, the middle two's mean).
+        assert_eq!(percentile(&[3.0, 1.0, 2.0, 10.0], 50.0), 2.5);
     }
 }

@@ -360,13 +360,12 @@ pub fn validate(file: &Path) -> anyhow::Result<()> {
 /// What `validate` says of an input file's `text` read as `name` (its folder resolves the files it
 /// names): its kind and size, or every problem.
 pub fn validate_text(name: &str, text: &str) -> anyhow::Result<String> {
-    let (name, text) = (name.to_string(), text.to_string());
-    let table = toml::from_str::<toml::Table>(&text).unwrap_or_default();
+    let table = toml::from_str::<toml::Table>(text).unwrap_or_default();
     let line = if table.contains_key("diagnosis") && !table.contains_key("measured") {
-        let bench = crate::gapbench::spec::parse_bench(&name, &text)?;
+        let bench = crate::gapbench::spec::parse_bench(name, text)?;
         format!("valid withheld-effect benchmark; {} case(s)", crate::gapbench::cases::cases(&bench).len())
     } else if table.contains_key("diagnosis") {
-        let plan = crate::diagnose::spec::parse_diagnosis(&name, &text)?;
+        let plan = crate::diagnose::spec::parse_diagnosis(name, text)?;
         format!(
             "valid diagnosis; {} condition(s), {} fold(s), {} candidate(s), {} measured point(s)",
             plan.calibration.conditions.len(),
@@ -377,11 +376,11 @@ pub fn validate_text(name: &str, text: &str) -> anyhow::Result<String> {
     } else if !table.contains_key("population")
         && ["subjects", "percentiles", "sample"].iter().any(|k| table.contains_key(*k))
     {
-        let subjects = crate::population::load_population(&name, &text)?;
+        let subjects = crate::population::load_population(name, text)?;
         let women = subjects.iter().filter(|s| s.sex == crate::model::Sex::Female).count();
         format!("valid population; {} subject(s), {women} women and {} men", subjects.len(), subjects.len() - women)
     } else if table.contains_key("measured") {
-        let plan = crate::calibrate::spec::parse_calibration(&name, &text)?;
+        let plan = crate::calibrate::spec::parse_calibration(name, text)?;
         format!(
             "valid calibration; {} condition(s), {} parameter(s), {} measured point(s)",
             plan.conditions.len(),
@@ -389,7 +388,7 @@ pub fn validate_text(name: &str, text: &str) -> anyhow::Result<String> {
             plan.measured.points.len()
         )
     } else {
-        let (_, plan) = parse_sweep(&name, &text)?;
+        let (_, plan) = parse_sweep(name, text)?;
         let joint = plan.design.as_ref().is_some_and(|d| d.pairing == crate::sweep::design::Pairing::Joint);
         format!(
             "valid; {} excitation(s) × {} subject(s) × {} seat(s){} × {} posture(s) × {} feature set(s) = {} variant(s)",

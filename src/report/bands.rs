@@ -51,50 +51,51 @@ fn push_band(chart: &mut Chart, label: &str, by_mhz: &BTreeMap<i64, Vec<f64>>, c
 /// The report's band charts the run has: the apparent mass by sex where the run has a vertical
 /// excitation, and the ISO 5982 comparison where a variant sits in its condition.
 pub fn figures(run: &RunTables) -> anyhow::Result<Vec<Figure>> {
-    Ok(iso5982(run)?.into_iter().chain(apparent_mass(run)?).collect())
+    let sexes: BTreeMap<u64, String> = run.ids.iter().copied().zip(run.variant_str("sex")?).collect();
+    let (postures, surfaces) = (run.variant_str("posture")?, run.variant_str("seat_surface")?);
+    let in_condition: BTreeSet<u64> = (0..run.ids.len())
+        .filter(|&i| postures[i] == "erect_no_backrest" && surfaces[i] == "rigid")
+        .map(|i| run.ids[i])
+        .collect();
+    // One scan of the spectra for both charts: the apparent mass by sex (`am <sex>`) and the head's
+    // vertical transmissibility in ISO 5982's condition (`iso`).
+    let groups = grouped(run, &|sp, i| {
+        let vertical = sp.input_axis[i] == "z" && sp.output_axis[i] == "z";
+        if vertical && sp.sensor[i] == "seat_pan" && sp.quantity[i] == "apparent_mass" {
+            sexes.get(&sp.variant_id[i]).map(|sex| format!("am {sex}"))
+        } else if sp.is_head_transmissibility(i) && vertical && in_condition.contains(&sp.variant_id[i]) {
+            Some("iso".to_string())
+        } else {
+            None
+        }
+    })?;
+    let by_sex: Grouped = groups
+        .iter()
+        .filter_map(|(g, by_f)| g.strip_prefix("am ").map(|sex| (sex.to_string(), by_f.clone())))
+        .collect();
+    Ok(groups.get("iso").map(iso5982).transpose()?.into_iter().chain(apparent_mass(&by_sex)).collect())
 }
 
 /// The seat pan's vertical apparent mass by sex.
-fn apparent_mass(run: &RunTables) -> anyhow::Result<Option<Figure>> {
-    let sexes: BTreeMap<u64, String> = run.ids.iter().copied().zip(run.variant_str("sex")?).collect();
-    let groups = grouped(run, &|sp, i| {
-        let wanted = sp.sensor[i] == "seat_pan"
-            && sp.quantity[i] == "apparent_mass"
-            && sp.input_axis[i] == "z"
-            && sp.output_axis[i] == "z";
-        wanted.then(|| sexes.get(&sp.variant_id[i]).cloned()).flatten()
-    })?;
+fn apparent_mass(groups: &Grouped) -> Option<Figure> {
     if groups.is_empty() {
-        return Ok(None);
+        return None;
     }
     let mut chart = Chart::new("Seat-pan apparent mass z/z by sex (Welch H1)", "frequency (Hz)", "apparent mass (kg)");
     chart.x_log = true;
     for (k, (sex, by_f)) in groups.iter().enumerate() {
         push_band(&mut chart, sex, by_f, PALETTE[k % PALETTE.len()]);
     }
-    Ok(Some(Figure {
+    Some(Figure {
         id: "bands__apparent_mass_seat_pan_z_by_sex".into(),
         caption: "The seat pan's vertical apparent mass (force over the seat's acceleration) by sex: each group's P5–P95 band and P50".into(),
         svg: chart.to_svg(),
-    }))
+    })
 }
 
-/// The head's vertical transmissibility in ISO 5982:2001's condition against the standard.
-fn iso5982(run: &RunTables) -> anyhow::Result<Option<Figure>> {
-    let (postures, surfaces) = (run.variant_str("posture")?, run.variant_str("seat_surface")?);
-    let in_condition: BTreeSet<u64> = (0..run.ids.len())
-        .filter(|&i| postures[i] == "erect_no_backrest" && surfaces[i] == "rigid")
-        .map(|i| run.ids[i])
-        .collect();
-    if in_condition.is_empty() {
-        return Ok(None);
-    }
-    let groups = grouped(run, &|sp, i| {
-        let wanted =
-            sp.is_head_transmissibility(i) && sp.input_axis[i] == "z" && in_condition.contains(&sp.variant_id[i]);
-        wanted.then(|| "model".to_string())
-    })?;
-    let Some(by_f) = groups.get("model") else { return Ok(None) };
+/// The head's vertical transmissibility of the variants in ISO 5982:2001's condition against the
+/// standard.
+fn iso5982(by_f: &BTreeMap<i64, Vec<f64>>) -> anyhow::Result<Figure> {
     let n = by_f.values().map(Vec::len).max().unwrap_or(0);
     let reference = parse_reference(ISO5982.0, ISO5982.1).map_err(anyhow::Error::msg)?;
     let mut chart = Chart::new(
@@ -120,7 +121,7 @@ fn iso5982(run: &RunTables) -> anyhow::Result<Option<Figure>> {
         label: "ISO 5982:2001 mean".into(),
         dashed: true,
     });
-    Ok(Some(Figure {
+    Ok(Figure {
         id: "bands__iso5982_2001_head_z".into(),
         caption: format!(
             "The {n} variant(s) in ISO 5982:2001's condition (erect_no_backrest, rigid seat) against the standard's idealised seated transmissibility ({}, {})",
@@ -128,5 +129,5 @@ fn iso5982(run: &RunTables) -> anyhow::Result<Option<Figure>> {
             reference.key("location")
         ),
         svg: chart.to_svg(),
-    }))
+    })
 }

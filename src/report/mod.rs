@@ -12,8 +12,8 @@ mod html;
 use crate::study::RunTables;
 use std::path::{Path, PathBuf};
 
-/// One chart of the report: its id (the file stem of the SVG it came from, or `reference_…`), the
-/// section it belongs to and its SVG.
+/// One chart of the report: its id (`<folder>__<file stem>` of the SVG it came from, or `bands__…`
+/// for the report's own), its caption and its SVG.
 pub struct Figure {
     pub id: String,
     pub caption: String,
@@ -40,16 +40,16 @@ pub fn write_report(out_dir: &Path, file: Option<&Path>, log: &mut dyn FnMut(&st
     Ok(Written { path, figures: figures.into_iter().map(|f| f.id).collect() })
 }
 
-/// Where a chart goes in the page: the responses first, then the designs, the sensitivity, the
-/// comfort shares, and the metrics' distributions last.
+/// Where a chart goes in the page: the responses first, then the designs (the run's map and the
+/// design study), the sensitivity, the comfort shares, and the metrics' distributions last.
 fn rank(id: &str) -> usize {
     if id.contains("__distribution_") {
-        return 6;
+        return 5;
     }
-    ["transmissibility", "bands__", "design", "study_design", "study_sensitivity", "study_comfort"]
+    ["transmissibility", "bands__", "design", "study_sensitivity", "study_comfort"]
         .iter()
         .position(|p| id.contains(p))
-        .unwrap_or(6)
+        .unwrap_or(5)
 }
 
 fn read_json(path: &Path) -> anyhow::Result<serde_json::Value> {
@@ -59,9 +59,9 @@ fn read_json(path: &Path) -> anyhow::Result<serde_json::Value> {
     serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: not valid JSON: {e}", path.display()))
 }
 
-/// The sweep the run resolved (`OUT/sweep.toml`), where the run kept it.
+/// The sweep file as the run read it (`OUT/sweep.toml`), where the run kept it.
 fn sweep_text(out_dir: &Path) -> Option<String> {
-    std::fs::read_to_string(out_dir.join("sweep.toml")).ok()
+    std::fs::read_to_string(out_dir.join(crate::sweep::job::SWEEP_COPY)).ok()
 }
 
 /// Every SVG chart of the run (`OUT/plots/`) and of its studies (`OUT/study_*/`), in name order.

@@ -21,7 +21,6 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 import polars as pl
 
 from . import _ridesweep
-from ._toml import dumps as _toml_dumps
 
 __version__: str = _ridesweep.__version__
 ValidationError = _ridesweep.ValidationError
@@ -122,7 +121,8 @@ class Sweep:
     def from_dict(cls, sweep: Mapping[str, Any], folder: PathLike = ".") -> "Sweep":
         """A sweep from the tables of a sweep file as a dict (``{"population": {"subjects": [...]}, ...}``),
         its relative paths read from ``folder``."""
-        return cls(_toml_dumps(sweep), pathlib.Path(folder) / "sweep-from-dict.toml")
+        text = _ridesweep.toml_text(json.dumps(sweep, default=_plain))
+        return cls(text, pathlib.Path(folder) / "sweep-from-dict.toml")
 
     def run(self, out: PathLike, *, backend: str = "cpu", resume: bool = False, force: bool = False,
             allow_unstable: bool = False, progress: bool = True) -> Run:
@@ -136,6 +136,13 @@ class Sweep:
 
     def __repr__(self) -> str:
         return f"Sweep({self.name!r}: {self.description})"
+
+
+def _plain(value: Any) -> Any:
+    """A numpy scalar or array as the Python value JSON takes (for ``Sweep.from_dict``)."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"a sweep value of type {type(value).__name__} ({value!r}): valid: str, int, float, bool, lists and dicts of them")
 
 
 def _with_control(call, progress: bool) -> None:

@@ -11,9 +11,9 @@ pub mod folder;
 mod resume;
 
 use batches::*;
-pub use finish::peak_resident_memory_bytes;
 pub(crate) use finish::write_derived;
 use finish::*;
+pub use finish::{SWEEP_COPY, peak_resident_memory_bytes};
 use resume::*;
 pub(crate) use resume::{promised_outputs, read_manifest};
 
