@@ -143,14 +143,11 @@ pub fn simulate_nonlinear(
 ) -> Vec<Result<Simulated, String>> {
     let built: Vec<Result<(Model, State<f64>), String>> = assignments.par_iter().map(|a| build(c, a)).collect();
     let (ok, failed) = partition_built(built);
-    let decimation = 2;
+    // Frames at 500 Hz or the step's rate, whichever is slower.
+    let decimation = ((0.002 / plan.time_step_s).round() as usize).max(1);
     let motion = c.excitation.sample(plan.time_step_s);
     let base = crate::solver::base_for(&motion, &ok);
-    let step = crate::solver::StepSettings {
-        time_step_s: plan.time_step_s,
-        decimation,
-        integrator: crate::solver::Integrator::Rk4,
-    };
+    let step = crate::solver::StepSettings { time_step_s: plan.time_step_s, decimation, integrator: plan.integrator };
     let request = crate::solver::request_for(&ok, &base, step);
     let recordings = match runner.solver(crate::solver::batch::Precision::F64).run_batch(&request) {
         Ok(r) => r,

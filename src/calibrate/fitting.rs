@@ -7,7 +7,8 @@
 
 use super::channels::ConditionInput;
 use super::evaluate::{
-    Simulated, chi_squared, evaluate_linear, linear_model_of, objective, same_occupant, simulate_nonlinear,
+    Simulated, chi_squared, evaluate_linear, linear_model_of, log_residual, objective, same_occupant,
+    simulate_nonlinear,
 };
 use super::measured::Point;
 use super::optim;
@@ -57,6 +58,23 @@ impl Problem {
 /// A per-condition score of a simulation: the objective, or χ².
 pub type Score = fn(&CalibrationPlan, &ConditionInput, &[&Point], &Result<Simulated, String>) -> f64;
 
+/// The standardised residuals of one condition whose sum of squares is its [`Score`] (`None` where
+/// the simulation failed), for the least-squares optimiser.
+pub type ResidualScore = fn(&CalibrationPlan, &[&Point], &Result<Simulated, String>) -> Option<Vec<f64>>;
+
+/// The residuals of seed 001's `log_gain` objective: log residuals over √n, so that their sum of
+/// squares is the objective's mean.
+fn log_gain_residuals(_: &CalibrationPlan, points: &[&Point], sim: &Result<Simulated, String>) -> Option<Vec<f64>> {
+    let scale = 1.0 / (points.len().max(1) as f64).sqrt();
+    log_residuals(points, sim).map(|r| r.into_iter().map(|x| x * scale).collect())
+}
+
+/// The standardised log residuals ([`log_residual`]) at the points.
+pub fn log_residuals(points: &[&Point], sim: &Result<Simulated, String>) -> Option<Vec<f64>> {
+    let s = sim.as_ref().ok()?;
+    Some(points.iter().zip(&s.values).map(|(p, v)| log_residual(p, *v)).collect())
+}
+
 /// How one condition's candidates are evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -84,6 +102,8 @@ pub struct Fitter<'a> {
     pub objective: Score,
     /// χ² of the likelihood the uncertainty is taken from.
     pub likelihood: Score,
+    /// The objective as residuals, where it is a sum of squares (the least-squares optimiser needs it).
+    pub residual: Option<ResidualScore>,
 }
 
 impl<'a> Fitter<'a> {
@@ -100,6 +120,7 @@ impl<'a> Fitter<'a> {
             corrections: vec![Vec::new(); plan.conditions.len()],
             objective,
             likelihood: |_, _, pts, sim| chi_squared(pts, sim),
+            residual: (plan.objective == "log_gain").then_some(log_gain_residuals as ResidualScore),
         }
     }
 
@@ -178,6 +199,39 @@ impl<'a> Fitter<'a> {
             .collect()
     }
 
+    /// Per candidate: the objective's residuals over the problem's conditions, then the priors' (their
+    /// sum of squares is [`Fitter::objectives`]); `None` where a simulation failed or the objective is
+    /// not a sum of squares.
+    pub fn residuals(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
+        let Some(residual) = self.residual else { return vec![None; us.len()] };
+        let plan = self.plan;
+        let sims = self.simulate(problem, us);
+        sims.iter()
+            .zip(us)
+            .map(|(per_condition, u)| {
+                let mut out = Vec::new();
+                for (&c, sim) in problem.conditions.iter().zip(per_condition) {
+                    let pts: Vec<&Point> = self.points[c].iter().collect();
+                    out.extend(residual(plan, &pts, sim)?);
+                }
+                out.extend(problem.slots.iter().zip(u).filter_map(|(slot, x)| {
+                    let p = &plan.parameters[slot.index];
+                    p.prior.map(|[m, sd]| (p.value(*x) - m) / sd)
+                }));
+                Some(out)
+            })
+            .collect()
+    }
+
+    /// Whether `problem` is minimised by least squares: the plan asks for it, the objective is a sum
+    /// of squares and no condition is evaluated on the time-domain solver (whose residual is not smooth
+    /// in the parameters: CMA-ES minimises those).
+    fn least_squares(&self, problem: &Problem) -> bool {
+        self.plan.optimiser.kind == "levenberg_marquardt"
+            && self.residual.is_some()
+            && problem.conditions.iter().all(|&c| self.evaluation[c] != Evaluation::TimeDomain)
+    }
+
     /// The objective per candidate (plus the priors).
     pub fn objectives(&mut self, problem: &Problem, us: &[Vec<f64>]) -> Vec<f64> {
         self.scores(problem, us, self.objective)
@@ -210,11 +264,16 @@ impl<'a> Fitter<'a> {
                 stall: o.stall_generations,
                 seed: seed.wrapping_add(start as u64),
             };
-            let mut f = |us: &[Vec<f64>]| self.objectives(problem, us);
-            let r = if o.kind == "genetic" {
-                optim::genetic(d, &x0, &settings, &mut f)
+            let r = if self.least_squares(problem) {
+                let mut r = |us: &[Vec<f64>]| self.residuals(problem, us);
+                optim::levenberg_marquardt(d, &x0, &settings, &mut r)
             } else {
-                optim::cmaes(d, &x0, 0.25, &settings, &mut f)
+                let mut f = |us: &[Vec<f64>]| self.objectives(problem, us);
+                if o.kind == "genetic" {
+                    optim::genetic(d, &x0, &settings, &mut f)
+                } else {
+                    optim::cmaes(d, &x0, 0.25, &settings, &mut f)
+                }
             };
             evaluations += r.evaluations;
             if best.as_ref().is_none_or(|b| r.best_f < b.best_f) {

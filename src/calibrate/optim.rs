@@ -1,4 +1,8 @@
-//! Optimisers over the unit hypercube that evaluate a whole generation at once (one batch): CMA-ES
+//! Optimisers over the unit hypercube that evaluate a whole generation at once (one batch): a
+//! projected Levenberg–Marquardt method on a residual vector for smooth least-squares problems
+//! (Kanzow, Yamashita & Fukushima 2004, "Levenberg–Marquardt methods with strong local convergence
+//! properties for solving nonlinear equations with convex constraints"; the Jacobian by forward
+//! differences, its columns one batch), CMA-ES
 //! (Hansen 2016, "The CMA Evolution Strategy: A Tutorial", default strategy parameters; points outside
 //! [0, 1] are evaluated at their projection plus a quadratic penalty) and a real-coded genetic algorithm
 //! comparable to seed 000's (tournament selection, blend crossover BLX-0.5, Gaussian mutation, two
@@ -76,6 +80,114 @@ fn project(u: &[f64]) -> (Vec<f64>, f64) {
     let clamped: Vec<f64> = u.iter().map(|x| x.clamp(0.0, 1.0)).collect();
     let penalty = u.iter().zip(&clamped).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
     (clamped, penalty)
+}
+
+/// A residual evaluator: points in [0, 1]^d → the residual vector per point (`None`: the simulation
+/// failed there). The objective is the residuals' sum of squares.
+pub type Residuals<'a> = dyn FnMut(&[Vec<f64>]) -> Vec<Option<Vec<f64>>> + 'a;
+
+/// The objective of failed simulations (as the calibration's).
+const FAILED: f64 = 1e12;
+/// The forward-difference step of the Jacobian in the unit coordinate.
+const JACOBIAN_STEP_U: f64 = 1e-5;
+
+fn sum_of_squares(r: &Option<Vec<f64>>) -> f64 {
+    r.as_ref().map_or(FAILED, |r| r.iter().map(|x| x * x).sum::<f64>().min(FAILED))
+}
+
+/// The forward-difference Jacobian of the residuals `r0` at `u` (one batch of `u.len()` points; the
+/// step goes inward at the upper bound). A column whose point failed is zero (that parameter is held
+/// for the iteration).
+fn jacobian(u: &[f64], r0: &[f64], residuals: &mut Residuals, evaluations: &mut usize) -> DMatrix<f64> {
+    let d = u.len();
+    let steps: Vec<f64> =
+        u.iter().map(|&x| if x + JACOBIAN_STEP_U > 1.0 { -JACOBIAN_STEP_U } else { JACOBIAN_STEP_U }).collect();
+    let points: Vec<Vec<f64>> = (0..d)
+        .map(|i| {
+            let mut p = u.to_vec();
+            p[i] += steps[i];
+            p
+        })
+        .collect();
+    *evaluations += d;
+    let mut j = DMatrix::<f64>::zeros(r0.len(), d);
+    for (i, r) in residuals(&points).into_iter().enumerate() {
+        if let Some(r) = r.filter(|r| r.len() == r0.len()) {
+            for (k, (a, b)) in r.iter().zip(r0).enumerate() {
+                j[(k, i)] = (a - b) / steps[i];
+            }
+        }
+    }
+    j
+}
+
+/// The Levenberg–Marquardt step at damping `lambda` over the free parameters (those not at a bound
+/// the gradient pushes against), projected onto the box.
+fn damped_step(u: &[f64], j: &DMatrix<f64>, r: &[f64], lambda: f64) -> Vec<f64> {
+    let g = j.transpose() * DVector::from_column_slice(r);
+    let free: Vec<usize> =
+        (0..u.len()).filter(|&i| !((u[i] <= 0.0 && g[i] > 0.0) || (u[i] >= 1.0 && g[i] < 0.0))).collect();
+    let jtj = j.transpose() * j;
+    let n = free.len();
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    let mut b = DVector::<f64>::zeros(n);
+    for (p, &i) in free.iter().enumerate() {
+        b[p] = -g[i];
+        for (q, &k) in free.iter().enumerate() {
+            a[(p, q)] = jtj[(i, k)];
+        }
+        a[(p, p)] += lambda * jtj[(i, i)].max(1e-12);
+    }
+    let mut next = u.to_vec();
+    if let Some(delta) = a.cholesky().map(|c| c.solve(&b)) {
+        for (p, &i) in free.iter().enumerate() {
+            next[i] = (u[i] + delta[p]).clamp(0.0, 1.0);
+        }
+    }
+    next
+}
+
+/// Projected Levenberg–Marquardt from `start`: each iteration (a "generation") takes one Jacobian
+/// and tries damped steps until one lowers the sum of squares (the damping divided by 3 on success,
+/// multiplied by 4 on failure, Nielsen's rule in its simplest form). It stops at `s.target`, when an
+/// accepted step lowers the objective by less than 10⁻⁸ of it (or `s.stall` iterations in a row by
+/// less than 10⁻⁶), when no damping up to 10⁸ finds a lower point, or at `s.max_generations`.
+pub fn levenberg_marquardt(d: usize, start: &[f64], s: &Settings, residuals: &mut Residuals) -> OptimResult {
+    let mut u: Vec<f64> = start.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+    let mut r = residuals(std::slice::from_ref(&u)).swap_remove(0);
+    let mut f = sum_of_squares(&r);
+    let (mut evaluations, mut history, mut stalled, mut lambda) = (1, Vec::new(), 0, 1e-3);
+    while let Some(r0) = r.clone().filter(|_| history.len() < s.max_generations && f >= s.target && d > 0) {
+        let j = jacobian(&u, &r0, residuals, &mut evaluations);
+        let mut accepted = None;
+        while lambda <= 1e8 {
+            let next = damped_step(&u, &j, &r0, lambda);
+            if next == u {
+                break;
+            }
+            let rn = residuals(std::slice::from_ref(&next)).swap_remove(0);
+            evaluations += 1;
+            let fn_ = sum_of_squares(&rn);
+            if fn_ < f {
+                lambda = (lambda / 3.0).max(1e-12);
+                accepted = Some((next, rn, fn_));
+                break;
+            }
+            lambda *= 4.0;
+        }
+        let Some((next, rn, fn_)) = accepted else {
+            history.push(f);
+            break;
+        };
+        let gain = f - fn_;
+        stalled = if gain < 1e-6 * f { stalled + 1 } else { 0 };
+        (u, r, f) = (next, rn, fn_);
+        history.push(f);
+        if gain < 1e-8 * f || stalled >= s.stall {
+            break;
+        }
+    }
+    OptimResult { best_u: u, best_f: f, generations: history.len(), evaluations, history }
 }
 
 /// CMA-ES from `start` with step size `sigma0` (in units of the hypercube).
@@ -205,6 +317,36 @@ mod tests {
         assert!((r.best_u[2] - 0.55).abs() < 1e-5);
         // Reproducible by seed.
         assert_eq!(r.best_u, cmaes(3, &[0.5; 3], 0.3, &settings(1), &mut ellipsoid).best_u);
+    }
+
+    /// The Rosenbrock function as residuals (10(y − x²), 1 − x) scaled into the box, its minimum at
+    /// u = (0.75, 0.75), and a linear least-squares problem whose unconstrained minimum lies outside the
+    /// box (the constrained one on its face, known in closed form).
+    #[test]
+    fn levenberg_marquardt_solves_rosenbrock_and_stops_on_the_boundary() {
+        let mut s = settings(0);
+        s.max_generations = 200;
+        s.stall = 10;
+        s.target = 0.0;
+        let rosenbrock = &mut |p: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
+            p.iter()
+                .map(|u| {
+                    let (x, y) = (4.0 * u[0] - 2.0, 4.0 * u[1] - 2.0);
+                    Some(vec![10.0 * (y - x * x), 1.0 - x])
+                })
+                .collect()
+        };
+        let r = levenberg_marquardt(2, &[0.2, 0.8], &s, rosenbrock);
+        assert!(r.best_f < 1e-12, "{r:?}");
+        assert!((r.best_u[0] - 0.75).abs() < 1e-6 && (r.best_u[1] - 0.75).abs() < 1e-6, "{r:?}");
+        // min (x − 1.5)² + (y − 0.3)² + (x + y − 1)² over the box: x at its bound 1, then
+        // y = argmin (y − 0.3)² + y² = 0.15.
+        let linear = &mut |p: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
+            p.iter().map(|u| Some(vec![u[0] - 1.5, u[1] - 0.3, u[0] + u[1] - 1.0])).collect()
+        };
+        let r = levenberg_marquardt(2, &[0.5, 0.5], &s, linear);
+        assert!((r.best_u[0] - 1.0).abs() < 1e-9 && (r.best_u[1] - 0.15).abs() < 1e-4, "{r:?}");
+        assert!(r.evaluations < 100, "{}", r.evaluations);
     }
 
     #[test]

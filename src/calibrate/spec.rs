@@ -31,6 +31,10 @@ pub struct CalibrationSpec {
     pub evaluation: String,
     #[serde(default = "default_time_step")]
     pub time_step_s: f64,
+    /// The time-domain solver's integrator: `rk4` (default) or `ros34pw2` (L-stable, for steps of a
+    /// few ms: `solver::rosenbrock`).
+    #[serde(default = "default_integrator")]
+    pub integrator: String,
     /// Welch's segment length (s) of time-domain transfer functions; default 4 (0.25 Hz bins).
     #[serde(default = "default_welch_segment")]
     pub welch_segment_s: f64,
@@ -61,6 +65,9 @@ fn default_evaluation() -> String {
 }
 fn default_time_step() -> f64 {
     0.001
+}
+fn default_integrator() -> String {
+    "rk4".into()
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -125,7 +132,8 @@ pub struct ParameterSpec {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OptimiserSpec {
-    /// `cmaes` or `genetic`.
+    /// `cmaes`, `genetic` or `levenberg_marquardt` (least squares: needs `objective = "log_gain"`;
+    /// conditions evaluated on the time-domain solver are minimised by CMA-ES).
     pub kind: String,
     /// Candidates per generation (default: CMA-ES 4 + ⌊3 ln d⌋; genetic 50, seed 000's).
     pub population: Option<usize>,
@@ -219,6 +227,8 @@ pub struct CalibrationPlan {
     pub two_stage: bool,
     pub nonlinear: bool,
     pub time_step_s: f64,
+    /// The time-domain solver's integrator.
+    pub integrator: crate::solver::Integrator,
     /// Welch's segment length (s) of time-domain transfer functions.
     pub welch_segment_s: f64,
     /// Whether the report gives profile-likelihood intervals (`joint` protocol).
@@ -267,6 +277,7 @@ pub fn parse_calibration(file: &str, text: &str) -> anyhow::Result<CalibrationPl
         two_stage: spec.protocol == "two_stage",
         nonlinear: spec.evaluation == "nonlinear",
         time_step_s: spec.time_step_s,
+        integrator: crate::solver::Integrator::parse(&spec.integrator).expect("no problems"),
         welch_segment_s: spec.welch_segment_s,
         profile: spec.profile,
         fixed: spec.fixed_parameters.iter().map(|(n, v)| (n.clone(), *v)).collect(),
@@ -476,10 +487,17 @@ fn resolve_parameters(specs: &[ParameterSpec], problems: &mut Vec<String>) -> Ve
     parameters
 }
 
+/// The optimisers `[optimiser] kind` names.
+pub const OPTIMISERS: [&str; 3] = ["cmaes", "genetic", "levenberg_marquardt"];
+
 /// `[optimiser]`: its kind and sizes.
 fn optimiser_problems(optimiser: &OptimiserSpec, problems: &mut Vec<String>) {
-    if !["cmaes", "genetic"].contains(&optimiser.kind.as_str()) {
-        problems.push(format!("optimiser.kind = \"{}\" is not valid; valid: cmaes, genetic", optimiser.kind));
+    if !OPTIMISERS.contains(&optimiser.kind.as_str()) {
+        problems.push(format!(
+            "optimiser.kind = \"{}\" is not valid; valid: {}",
+            optimiser.kind,
+            OPTIMISERS.join(", ")
+        ));
     }
     // The optimiser's sizes set the run's length: each is bounded so that a typo cannot run for ever.
     if let Some(p) = optimiser.population
@@ -535,6 +553,13 @@ fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems:
         problems.push(format!("objective = \"{}\" needs measured.kind = \"{name}\"", spec.objective));
     }
     optimiser_problems(&spec.optimiser, problems);
+    if spec.optimiser.kind == "levenberg_marquardt" && spec.objective != "log_gain" {
+        problems.push(format!(
+            "optimiser.kind = \"levenberg_marquardt\" minimises a sum of squares: it needs objective = \"log_gain\", \
+             not \"{}\" (or use kind = \"cmaes\")",
+            spec.objective
+        ));
+    }
     if !["joint", "two_stage"].contains(&spec.protocol.as_str()) {
         problems.push(format!("protocol = \"{}\" is not valid; valid: joint, two_stage", spec.protocol));
     }
@@ -543,6 +568,9 @@ fn check_settings(spec: &CalibrationSpec, measured: Option<&Measured>, problems:
     }
     if let Err(e) = crate::input::limits::check_time_step("time_step_s", spec.time_step_s) {
         problems.push(e);
+    }
+    if crate::solver::Integrator::parse(&spec.integrator).is_none() {
+        problems.push(format!("integrator = \"{}\" is not valid; valid: rk4, ros34pw2", spec.integrator));
     }
     if !(spec.welch_segment_s.is_finite() && spec.welch_segment_s > 0.0) {
         problems.push(format!("welch_segment_s = {} is not valid; valid: a length > 0 s", spec.welch_segment_s));

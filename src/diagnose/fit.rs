@@ -7,7 +7,7 @@
 use super::candidates::Candidate;
 use super::spec::Fold;
 use crate::calibrate::evaluate::{Simulated, log_chi_squared};
-use crate::calibrate::fitting::{Evaluation, Fitter, Problem, Slot};
+use crate::calibrate::fitting::{Evaluation, Fitter, Problem, Slot, log_residuals};
 use crate::calibrate::spec::{CalibrationPlan, FitParameter};
 use crate::math::sampling::UnitRange;
 use crate::solver::backend::Runner;
@@ -113,6 +113,7 @@ fn fitter_of<'a>(
     let mut fitter = Fitter::new(plan, runner);
     fitter.objective = |_, _, pts, sim| log_chi_squared(pts, sim);
     fitter.likelihood = fitter.objective;
+    fitter.residual = Some(|_, pts, sim| log_residuals(pts, sim));
     fitter.evaluation = modes.to_vec();
     let slots: Vec<Slot> = (0..plan.parameters.len()).map(|index| Slot { index, condition: None }).collect();
     (fitter, Problem { conditions: fold.train.clone(), slots, fixed: vec![] })
