@@ -104,11 +104,21 @@ excitation = {{ kind = "random_wideband", axis = "z", band_hz = [0.5, 20.0], rms
 }
 
 /// Data made by the model from known parameters with 3 % noise: calibration recovers each within
-/// three of its reported (Laplace) standard deviations, and the standard deviations are small.
+/// three of its reported (Laplace) standard deviations, and the standard deviations are small; with
+/// CMA-ES and with least squares (Levenberg–Marquardt), the latter in under a fifth of the model
+/// evaluations.
 #[test]
 fn calibration_recovers_known_parameters_within_their_uncertainty() {
+    let cmaes = recovers_known_parameters("cmaes");
+    let least_squares = recovers_known_parameters("levenberg_marquardt");
+    println!("model evaluations: CMA-ES {cmaes}, Levenberg–Marquardt {least_squares}");
+    assert!(least_squares * 5 < cmaes, "{least_squares} against {cmaes}");
+}
+
+/// The recovery check with optimiser `kind`; returns the model evaluations.
+fn recovers_known_parameters(kind: &str) -> u64 {
     let dir = tempfile::tempdir().unwrap();
-    let text = synthetic_calibration(dir.path(), 0.03);
+    let text = synthetic_calibration(dir.path(), 0.03).replace_once("kind = \"cmaes\"", &format!("kind = \"{kind}\""));
     let file = dir.path().join("synthetic.toml");
     std::fs::write(&file, &text).unwrap();
     let plan = parse_calibration(file.to_str().unwrap(), &text).unwrap();
@@ -116,7 +126,7 @@ fn calibration_recovers_known_parameters_within_their_uncertainty() {
     let report = calibrate(&plan, &out, &mut |_| {}).unwrap();
     for (name, truth, _, _) in TRUTH {
         let v = report.parameters.iter().find(|p| p.name == name).unwrap();
-        println!("{name}: {:.1} ± {:.1} (truth {truth})", v.value, v.sd);
+        println!("{kind}: {name}: {:.1} ± {:.1} (truth {truth})", v.value, v.sd);
         assert!(v.sd.is_finite() && v.sd < 0.5 * truth, "{name}: sd {}", v.sd);
         assert!((v.value - truth).abs() < 3.0 * v.sd, "{name}: {} ± {} vs {truth}", v.value, v.sd);
         assert!(!v.at_bound);
@@ -125,13 +135,13 @@ fn calibration_recovers_known_parameters_within_their_uncertainty() {
         serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap()).unwrap();
     assert_eq!(json["conditions"][0]["condition_id"], "z");
     assert!(json["conditions"][0]["objective"].as_f64().unwrap() < 2.0, "χ²/n of 3 % noise ≈ 1");
-    assert!(json["evaluations"].as_u64().unwrap() > 100);
     // The calibrated set loads, and sets what was fitted.
     let set = ridesweep::model::parameters::ParameterSet::load(&out.join("calibrated.toml")).unwrap();
     assert_eq!(set.parameters.len(), 3);
     let fit = ridesweep::output::parquet::read_parquet(&out.join("fit.parquet")).unwrap();
     assert_eq!(fit.height(), 120);
     assert!(out.join("report.md").exists() && out.join("fit.svg").exists());
+    json["evaluations"].as_u64().unwrap()
 }
 
 /// Seed 000's two-stage protocol on its Table 4 data (the shipped `sweeps/calibrate_seed000.toml`):
@@ -178,6 +188,14 @@ fn bad_calibration_input_lists_every_problem() {
         "need a spread > 0",
         "names no excitation",
     ] {
+        assert!(err.contains(needle), "missing {needle:?} in\n{err}");
+    }
+    // Least squares needs a sum-of-squares objective; the integrator is one of the solver's.
+    let text = calibration_text("nospread.csv", "seed001", params)
+        .replace_once("kind = \"cmaes\"", "kind = \"levenberg_marquardt\"")
+        .replace_once("evaluation = \"linearised\"", "evaluation = \"linearised\"\nintegrator = \"euler\"");
+    let err = parse_calibration(file.to_str().unwrap(), &text).unwrap_err().to_string();
+    for needle in ["it needs objective = \"log_gain\", not \"seed001\"", "integrator = \"euler\" is not valid"] {
         assert!(err.contains(needle), "missing {needle:?} in\n{err}");
     }
 }

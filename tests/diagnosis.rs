@@ -95,7 +95,7 @@ fn bad_diagnosis_input_lists_every_problem() {
     let text = std::fs::read_to_string(&path).unwrap();
     let bad = text.replace_once(
         "folds = \"leave_one_condition_out\"",
-        "holdout = [\"3\", \"9\"]\ncandidates = [\"wobbly\", \"head_in_space\", \"wobbling_viscera\"]\nthresholds = { implausibility = 50.0, fit_alpha = -1.0 }",
+        "holdout = [\"3\", \"9\"]\ncandidates = [\"wobbly\", \"head_in_space\", \"wobbling_viscera\"]\nthresholds = { implausibility = 50.0, fit_alpha = -1.0 }\ncalibration = \"bootstrap\"\nreplicates = 40",
     );
     let err = parse_diagnosis(path.to_str().unwrap(), &bad).unwrap_err().to_string();
     println!("{err}");
@@ -105,7 +105,8 @@ fn bad_diagnosis_input_lists_every_problem() {
         "diagnosis.candidates[1]: \"head_in_space\": head_in_space is already on in the base model; valid: no_head_in_space",
         "diagnosis.thresholds.implausibility = 50 is not valid; valid: 1–10",
         "diagnosis.thresholds.fit_alpha = -1 is not valid; valid: 0–0.5",
-        "5 problem(s)",
+        "diagnosis.replicates = 40 cannot reach thresholds.lrt_alpha = 0.01",
+        "6 problem(s)",
     ] {
         assert!(err.contains(needle), "missing {needle:?} in\n{err}");
     }

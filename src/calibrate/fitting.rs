@@ -243,36 +243,46 @@ impl<'a> Fitter<'a> {
     }
 
     /// Minimises `problem` with the plan's optimiser and multistart, the first start from `x0` (the
-    /// middle of every range where `None`).
+    /// middle of every range where `None`). CMA-ES and the genetic algorithm take their further starts
+    /// at random; least squares, a local method, from the best points of a Latin-hypercube screen of
+    /// [`SCREEN_PER_PARAMETER`]·d points (one batch), so that its starts lie in distinct good basins.
     pub fn minimise_from(&mut self, problem: &Problem, seed: u64, x0: Option<&[f64]>) -> optim::OptimResult {
         use rand::{RngExt, SeedableRng};
         let o = &self.plan.optimiser;
         let d = problem.slots.len();
-        let mut best: Option<optim::OptimResult> = None;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xca1);
+        let first = x0.map_or_else(|| vec![0.5; d], <[f64]>::to_vec);
+        let least_squares = self.least_squares(problem);
+        let mut starts = vec![first];
         let mut evaluations = 0;
-        for start in 0..o.starts.max(1) {
-            let x0: Vec<f64> = match (start, x0) {
-                (0, Some(x)) => x.to_vec(),
-                (0, None) => vec![0.5; d],
-                _ => (0..d).map(|_| rng.random::<f64>()).collect(),
-            };
+        if least_squares && o.starts > 1 {
+            let screen = crate::math::sampling::latin_hypercube(SCREEN_PER_PARAMETER * d, d, &mut rng);
+            let f = self.objectives(problem, &screen);
+            evaluations += screen.len();
+            let mut order: Vec<usize> = (0..screen.len()).collect();
+            order.sort_by(|&a, &b| f[a].total_cmp(&f[b]));
+            starts.extend(order.iter().take(o.starts - 1).map(|&i| screen[i].clone()));
+        } else {
+            starts.extend((1..o.starts).map(|_| (0..d).map(|_| rng.random::<f64>()).collect()));
+        }
+        let mut best: Option<optim::OptimResult> = None;
+        for (k, x0) in starts.iter().enumerate() {
             let settings = optim::Settings {
                 population: o.population,
                 max_generations: o.max_generations,
                 target: o.target,
                 stall: o.stall_generations,
-                seed: seed.wrapping_add(start as u64),
+                seed: seed.wrapping_add(k as u64),
             };
-            let r = if self.least_squares(problem) {
+            let r = if least_squares {
                 let mut r = |us: &[Vec<f64>]| self.residuals(problem, us);
-                optim::levenberg_marquardt(d, &x0, &settings, &mut r)
+                optim::levenberg_marquardt(d, x0, &settings, &mut r)
             } else {
                 let mut f = |us: &[Vec<f64>]| self.objectives(problem, us);
                 if o.kind == "genetic" {
-                    optim::genetic(d, &x0, &settings, &mut f)
+                    optim::genetic(d, x0, &settings, &mut f)
                 } else {
-                    optim::cmaes(d, &x0, 0.25, &settings, &mut f)
+                    optim::cmaes(d, x0, 0.25, &settings, &mut f)
                 }
             };
             evaluations += r.evaluations;
@@ -347,6 +357,9 @@ impl<'a> Fitter<'a> {
         sd
     }
 }
+
+/// Latin-hypercube points per free parameter in the screen that places least squares' further starts.
+pub const SCREEN_PER_PARAMETER: usize = 10;
 
 /// A linearised occupant by (candidate, condition).
 type OccupantKey = (usize, usize);

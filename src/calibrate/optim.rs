@@ -125,9 +125,14 @@ fn jacobian(u: &[f64], r0: &[f64], residuals: &mut Residuals, evaluations: &mut 
 /// the gradient pushes against), projected onto the box.
 fn damped_step(u: &[f64], j: &DMatrix<f64>, r: &[f64], lambda: f64) -> Vec<f64> {
     let g = j.transpose() * DVector::from_column_slice(r);
-    let free: Vec<usize> =
-        (0..u.len()).filter(|&i| !((u[i] <= 0.0 && g[i] > 0.0) || (u[i] >= 1.0 && g[i] < 0.0))).collect();
     let jtj = j.transpose() * j;
+    // A parameter the residuals do not depend on (a zero column) is held: it would make the system
+    // singular at small damping.
+    let largest = (0..u.len()).map(|i| jtj[(i, i)]).fold(0.0, f64::max);
+    let free: Vec<usize> = (0..u.len())
+        .filter(|&i| jtj[(i, i)] > 1e-14 * largest)
+        .filter(|&i| !((u[i] <= 0.0 && g[i] > 0.0) || (u[i] >= 1.0 && g[i] < 0.0)))
+        .collect();
     let n = free.len();
     let mut a = DMatrix::<f64>::zeros(n, n);
     let mut b = DVector::<f64>::zeros(n);
@@ -136,7 +141,7 @@ fn damped_step(u: &[f64], j: &DMatrix<f64>, r: &[f64], lambda: f64) -> Vec<f64> 
         for (q, &k) in free.iter().enumerate() {
             a[(p, q)] = jtj[(i, k)];
         }
-        a[(p, p)] += lambda * jtj[(i, i)].max(1e-12);
+        a[(p, p)] += lambda * jtj[(i, i)];
     }
     let mut next = u.to_vec();
     if let Some(delta) = a.cholesky().map(|c| c.solve(&b)) {
@@ -147,45 +152,77 @@ fn damped_step(u: &[f64], j: &DMatrix<f64>, r: &[f64], lambda: f64) -> Vec<f64> 
     next
 }
 
+/// The sum of squares of the linear model r + J·(next − u): the reduction the step predicts.
+fn predicted(u: &[f64], next: &[f64], j: &DMatrix<f64>, r: &[f64]) -> f64 {
+    let delta = DVector::from_iterator(u.len(), next.iter().zip(u).map(|(a, b)| a - b));
+    (DVector::from_column_slice(r) + j * delta).norm_squared()
+}
+
+/// Rejected steps in a row after which an iteration gives up (the damping then 2¹⁰–2⁴⁵ times larger).
+const MAX_REJECTED: usize = 10;
+
 /// Projected Levenberg–Marquardt from `start`: each iteration (a "generation") takes one Jacobian
-/// and tries damped steps until one lowers the sum of squares (the damping divided by 3 on success,
-/// multiplied by 4 on failure, Nielsen's rule in its simplest form). It stops at `s.target`, when an
-/// accepted step lowers the objective by less than 10⁻⁸ of it (or `s.stall` iterations in a row by
-/// less than 10⁻⁶), when no damping up to 10⁸ finds a lower point, or at `s.max_generations`.
+/// and tries damped steps until one lowers the sum of squares, the damping updated by the ratio ρ
+/// of the actual to the predicted reduction (Nielsen 1999: ×max(⅓, 1 − (2ρ − 1)³) on success, ×ν
+/// with ν doubling on failure). It stops at `s.target`; where the step predicts a reduction below
+/// 10⁻⁸ of the objective (a stationary point on the box); after three accepted steps in a row that
+/// lower it by less than 10⁻⁴ of it (or `s.stall`, if fewer); after [`MAX_REJECTED`] rejected steps in
+/// a row; or at `s.max_generations`.
 pub fn levenberg_marquardt(d: usize, start: &[f64], s: &Settings, residuals: &mut Residuals) -> OptimResult {
     let mut u: Vec<f64> = start.iter().map(|x| x.clamp(0.0, 1.0)).collect();
     let mut r = residuals(std::slice::from_ref(&u)).swap_remove(0);
     let mut f = sum_of_squares(&r);
-    let (mut evaluations, mut history, mut stalled, mut lambda) = (1, Vec::new(), 0, 1e-3);
-    while let Some(r0) = r.clone().filter(|_| history.len() < s.max_generations && f >= s.target && d > 0) {
+    let (mut evaluations, mut history, mut stalled) = (1, Vec::new(), 0);
+    let (mut lambda, mut nu) = (1e-3, 2.0);
+    let stall = s.stall.max(1);
+    'iterations: while let Some(r0) = r.clone().filter(|_| history.len() < s.max_generations && f >= s.target && d > 0)
+    {
         let j = jacobian(&u, &r0, residuals, &mut evaluations);
-        let mut accepted = None;
-        while lambda <= 1e8 {
+        let mut rejected = 0;
+        let (next, rn, fn_) = loop {
             let next = damped_step(&u, &j, &r0, lambda);
-            if next == u {
-                break;
+            let predicted_reduction = f - predicted(&u, &next, &j, &r0);
+            if next != u && predicted_reduction <= 1e-8 * f {
+                history.push(f);
+                break 'iterations;
             }
-            let rn = residuals(std::slice::from_ref(&next)).swap_remove(0);
-            evaluations += 1;
-            let fn_ = sum_of_squares(&rn);
+            // No step (the damped system was singular): damp more, without evaluating.
+            let (rn, fn_) = if next == u {
+                (None, f64::INFINITY)
+            } else {
+                evaluations += 1;
+                let rn = residuals(std::slice::from_ref(&next)).swap_remove(0);
+                let fn_ = sum_of_squares(&rn);
+                (rn, fn_)
+            };
             if fn_ < f {
-                lambda = (lambda / 3.0).max(1e-12);
-                accepted = Some((next, rn, fn_));
-                break;
+                let rho = (f - fn_) / predicted_reduction;
+                lambda = (lambda * (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3))).max(1e-12);
+                nu = 2.0;
+                break (next, rn, fn_);
             }
-            lambda *= 4.0;
-        }
-        let Some((next, rn, fn_)) = accepted else {
-            history.push(f);
-            break;
+            rejected += 1;
+            if rejected >= MAX_REJECTED {
+                history.push(f);
+                break 'iterations;
+            }
+            lambda *= nu;
+            nu *= 2.0;
         };
         let gain = f - fn_;
         stalled = if gain < 1e-6 * f { stalled + 1 } else { 0 };
         (u, r, f) = (next, rn, fn_);
         history.push(f);
-        if gain < 1e-8 * f || stalled >= s.stall {
+        if stalled >= stall {
             break;
         }
+    }
+    if std::env::var_os("LM_TRACE").is_some() {
+        eprintln!(
+            "LM d={d} iterations={} evaluations={evaluations} f={f:.3} first={:?}",
+            history.len(),
+            history.first()
+        );
     }
     OptimResult { best_u: u, best_f: f, generations: history.len(), evaluations, history }
 }

@@ -16,6 +16,7 @@
 //! Every parameter is shared by the conditions in a diagnosis (a held-out condition has no data of
 //! its own to fit an extrinsic value with).
 
+pub mod calibration;
 pub mod candidates;
 pub mod compare;
 pub mod fit;
@@ -113,10 +114,13 @@ pub fn run(
     let fits_all = Fits { base, candidates: scored };
     add_uncertainty(plan, runner, &fits_all, &mut scores);
     let ties = ties(plan, &fits_all, &mut scores);
-    let base_fit = base_summary(plan, &fits_all.base);
+    let mut base_fit = base_summary(plan, &fits_all.base);
+    let test_calibration = (plan.settings.calibration == "bootstrap")
+        .then(|| calibration::calibrate_tests(plan, runner, &fits_all, &mut base_fit, &mut scores, log));
     let (verdict, effect) = verdict(plan, &base_fit, &scores);
     let evaluations =
-        fits_all.base.iter().chain(fits_all.candidates.iter().flat_map(|c| &c.1)).map(|f| f.evaluations).sum();
+        fits_all.base.iter().chain(fits_all.candidates.iter().flat_map(|c| &c.1)).map(|f| f.evaluations).sum::<usize>()
+            + test_calibration.as_ref().map_or(0, |t| t.evaluations);
     let largest_misses = gapmap::largest_misses(plan, &fits_all, 5);
     let mut diagnosis = Diagnosis {
         name: base_plan.name.clone(),
@@ -130,6 +134,7 @@ pub fn run(
         ties,
         largest_misses,
         thresholds: plan.settings.thresholds.clone(),
+        test_calibration,
         cost: Cost { model_evaluations: evaluations, fits, wall_s: started.elapsed().as_secs_f64() },
     };
     diagnosis.summary = report::summary(&diagnosis);

@@ -276,7 +276,35 @@ fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature
         md.push_str(&format!("| {} | {:?} | {} |\n", c.condition_id, c.evaluation, c.reason));
     }
     md.push_str(&candidates_markdown(d));
+    md.push_str(&test_calibration_markdown(d));
     md.push_str("\nFiles: `diagnosis.json`, `gap_map.parquet`, `candidates.parquet`, `gap_map_base.svg`, `gap_map_best.svg`, `heldout.svg`.\n");
+    md
+}
+
+/// The bootstrap's reading of the training tests, where it was asked for.
+fn test_calibration_markdown(d: &Diagnosis) -> String {
+    let Some(t) = &d.test_calibration else { return String::new() };
+    let mut md = format!(
+        "\n## The tests, calibrated by a parametric bootstrap ({} replicates of the design from the base fit, time-domain solver, {:.0} s)\n\n| test | statistic | p (table) | p (bootstrap) | table's type-I error at 0.01 |\n|---|---|---|---|---|\n",
+        t.replicates, t.wall_s
+    );
+    md.push_str(&format!(
+        "| base fit, training χ² | {:.1} | {:.2e} | {:.3} | {:.3} |\n| base fit, held-out χ² | {:.1} | {:.2e} | {:.3} | {:.3} |\n",
+        t.base_train_chi2,
+        t.p_fit_train_asymptotic,
+        t.p_fit_train_bootstrap,
+        t.fit_train_type_i_error_asymptotic,
+        t.base_heldout_chi2,
+        t.p_fit_heldout_asymptotic,
+        t.p_fit_heldout_bootstrap,
+        t.fit_heldout_type_i_error_asymptotic
+    ));
+    if let Some(c) = &t.candidate {
+        md.push_str(&format!(
+            "| `{c}`, likelihood ratio (bootstrap critical value at 0.01: {:.1}) | {:.1} | {:.2e} | {:.3} | {:.3} |\n",
+            t.lrt_critical_99, t.lrt_statistic, t.lrt_p_asymptotic, t.lrt_p_bootstrap, t.lrt_type_i_error_asymptotic
+        ));
+    }
     md
 }
 

@@ -124,6 +124,8 @@ pub struct Diagnosis {
     pub ties: Vec<Tie>,
     pub largest_misses: Vec<String>,
     pub thresholds: spec::Thresholds,
+    /// The bootstrap's reading of the training tests (`calibration = "bootstrap"`).
+    pub test_calibration: Option<calibration::TestCalibration>,
     pub cost: Cost,
 }
 

@@ -35,10 +35,24 @@ pub struct DiagnosisSpec {
     /// parameters, Latin hypercube); default 8. Valid 1–1,000.
     #[serde(default = "default_td_points")]
     pub time_domain_points: usize,
+    /// How the training tests are read: `asymptotic` (default: χ̄² for the likelihood ratio, χ² for
+    /// the fits) or `bootstrap` (against their distributions over replicates of the design made from
+    /// the fitted base by the time-domain solver: `diagnose::calibration`).
+    #[serde(default = "default_calibration")]
+    pub calibration: String,
+    /// Replicates of the bootstrap calibration; default 200. Valid 20–10,000.
+    #[serde(default = "default_replicates")]
+    pub replicates: usize,
     #[serde(default)]
     pub thresholds: Thresholds,
 }
 
+fn default_calibration() -> String {
+    "asymptotic".into()
+}
+fn default_replicates() -> usize {
+    200
+}
 fn one() -> f64 {
     1.0
 }
@@ -290,4 +304,17 @@ fn check_settings(s: &DiagnosisSpec, problems: &mut Vec<String>) {
     range("discrepancy", s.discrepancy, 0.0, 1.0);
     range("bootstrap", s.bootstrap as f64, 50.0, 100_000.0);
     range("time_domain_points", s.time_domain_points as f64, 1.0, 1_000.0);
+    range("replicates", s.replicates as f64, 20.0, 10_000.0);
+    // A bootstrap p-value is at least 1/(R + 1): fewer replicates could never reject at lrt_alpha.
+    let needed = (1.0 / t.lrt_alpha - 1.0).ceil();
+    if s.calibration == "bootstrap" && t.lrt_alpha > 0.0 && (s.replicates as f64) < needed {
+        problems.push(format!(
+            "diagnosis.replicates = {} cannot reach thresholds.lrt_alpha = {} (a bootstrap p-value is at least 1/(replicates + 1)); valid: at least {needed}",
+            s.replicates, t.lrt_alpha
+        ));
+    }
+    if !["asymptotic", "bootstrap"].contains(&s.calibration.as_str()) {
+        problems
+            .push(format!("diagnosis.calibration = \"{}\" is not valid; valid: asymptotic, bootstrap", s.calibration));
+    }
 }

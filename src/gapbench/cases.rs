@@ -260,6 +260,12 @@ fn diagnosis_file(bench: &Bench, case: &Case, subjects: usize) -> anyhow::Result
     root.insert("objective".into(), Value::String("log_gain".into()));
     root.insert("evaluation".into(), Value::String("linearised".into()));
     root.insert("welch_segment_s".into(), Value::Float(s.welch_segment_s));
+    if let Some(dt) = s.time_step_s {
+        root.insert("time_step_s".into(), Value::Float(dt));
+    }
+    if let Some(integrator) = &s.integrator {
+        root.insert("integrator".into(), Value::String(integrator.clone()));
+    }
     let mut measured = toml::Table::new();
     measured.insert("file".into(), Value::String("measured.csv".into()));
     measured.insert("kind".into(), Value::String("transfer_function".into()));

@@ -62,6 +62,11 @@ pub struct BenchSpec {
     pub parameters: Vec<toml::Table>,
     /// The diagnosis's optimiser (a calibration file's `[optimiser]`).
     pub optimiser: toml::Table,
+    /// The diagnosis's time-domain step and integrator (a calibration file's `time_step_s` and
+    /// `integrator`; default its defaults). The truth data are the f64 RK4 solver's at 1 ms whatever
+    /// these say.
+    pub time_step_s: Option<f64>,
+    pub integrator: Option<String>,
     /// Extra `[diagnosis]` settings of every case (candidates, thresholds, discrepancy …).
     #[serde(default)]
     pub diagnosis: toml::Table,
@@ -207,6 +212,14 @@ pub fn parse_bench(file: &str, text: &str) -> anyhow::Result<Bench> {
     problems
         .extend(crate::calibrate::spec::fit_setting_problems(&fitted_parameters(&spec.parameters), &spec.optimiser));
     problems.extend(crate::diagnose::spec::setting_problems(&spec.diagnosis));
+    if let Some(dt) = spec.time_step_s
+        && let Err(e) = crate::input::limits::check_time_step("time_step_s", dt)
+    {
+        problems.push(e.to_string());
+    }
+    if let Some(i) = spec.integrator.as_deref().filter(|i| crate::solver::Integrator::parse(i).is_none()) {
+        problems.push(format!("integrator = \"{i}\" is not valid; valid: rk4, ros34pw2"));
+    }
     let ansur = crate::population::AnsurDerived::built_in();
     for (i, b) in spec.stature_band.iter().enumerate() {
         if crate::population::named_subject(&ansur, &format!("ansur_{b}")).is_none() {
@@ -232,7 +245,8 @@ mod tests {
             .replacen("max = 150000.0", "max = 0.0", 1)
             .replacen("reference = 140.0", "reference = 5000.0", 1)
             .replacen("kind = \"cmaes\"", "kind = \"nelder_mead\"", 1)
-            .replacen("discrepancy = 0.03", "discrepancy = 5.0", 1);
+            .replacen("discrepancy = 0.03", "discrepancy = 5.0", 1)
+            .replacen("welch_segment_s = 4.0", "welch_segment_s = 4.0\ntime_step_s = 0.5\nintegrator = \"euler\"", 1);
         let err = super::parse_bench("gapbench.toml", &bad).unwrap_err().to_string();
         for expected in [
             "strengths is empty",
@@ -240,6 +254,8 @@ mod tests {
             "parameters[1].reference = 5000 is not valid; valid: a number within min–max (20–2000)",
             "optimiser.kind = \"nelder_mead\" is not valid",
             "diagnosis.discrepancy = 5 is not valid",
+            "time_step_s = 0.5 is not valid",
+            "integrator = \"euler\" is not valid; valid: rk4, ros34pw2",
         ] {
             assert!(err.contains(expected), "{expected:?} not in {err}");
         }
