@@ -127,3 +127,34 @@ fn bad_diagnosis_input_lists_every_problem() {
     let err = parse_diagnosis(file.to_str().unwrap(), calib).unwrap_err().to_string();
     assert!(err.contains("line 3: sensor \"knee\", quantity \"accel\", output_axis \"z\" is not a channel"), "{err}");
 }
+
+/// The bootstrap calibration of the tests on the reference diagnosis (`sweeps/diagnose_reference.toml`,
+/// ISO 5982's transmissibility): the null replicates of the base fit set the likelihood ratio's
+/// critical value, the strong effect the χ̄² table accepts (statistic 375) stays far above it (beyond
+/// every replicate: its p-value extrapolated below 1/100), the verdict is the asymptotic one, and the
+/// report gives both readings.
+#[test]
+fn the_bootstrap_calibration_keeps_a_strong_effect_and_sets_its_critical_value() {
+    let path = root().join("sweeps/diagnose_reference.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace_once("discrepancy = 0.05", "discrepancy = 0.05\ncalibration = \"bootstrap\"\nreplicates = 99");
+    let plan = parse_diagnosis(path.to_str().unwrap(), &text).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let d = ridesweep::diagnose::diagnose(&plan, dir.path(), ridesweep::solver::backend::Backend::Cpu, &mut |l| {
+        println!("{l}")
+    })
+    .unwrap();
+    let t = d.test_calibration.as_ref().expect("calibrated");
+    println!("{t:?}");
+    assert_eq!(d.verdict, "explained");
+    assert_eq!(d.effect.as_deref(), Some("wobbling_viscera"));
+    assert_eq!(t.candidate.as_deref(), Some("wobbling_viscera"));
+    assert_eq!(t.replicates, 99);
+    assert!(t.lrt_p_bootstrap < 0.01, "{}", t.lrt_p_bootstrap);
+    assert!(t.lrt_critical_99.is_finite() && t.lrt_critical_99 > 0.0 && t.lrt_critical_99 < 0.2 * t.lrt_statistic);
+    // The base misses the standard's curve: its fit is rejected by the bootstrap too.
+    assert!(t.p_fit_train_bootstrap < 1e-3 && t.p_fit_heldout_bootstrap < 1e-3, "{t:?}");
+    let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(report.contains("calibrated by a parametric bootstrap (99 replicates"), "{report}");
+}

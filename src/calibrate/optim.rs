@@ -165,9 +165,9 @@ const MAX_REJECTED: usize = 10;
 /// and tries damped steps until one lowers the sum of squares, the damping updated by the ratio ρ
 /// of the actual to the predicted reduction (Nielsen 1999: ×max(⅓, 1 − (2ρ − 1)³) on success, ×ν
 /// with ν doubling on failure). It stops at `s.target`; where the step predicts a reduction below
-/// 10⁻⁸ of the objective (a stationary point on the box); after three accepted steps in a row that
-/// lower it by less than 10⁻⁴ of it (or `s.stall`, if fewer); after [`MAX_REJECTED`] rejected steps in
-/// a row; or at `s.max_generations`.
+/// 10⁻⁸ of the objective (a stationary point on the box); after `s.stall` accepted steps in a row
+/// that lower it by less than 10⁻⁶ of it; after [`MAX_REJECTED`] rejected steps in a row; or at
+/// `s.max_generations`.
 pub fn levenberg_marquardt(d: usize, start: &[f64], s: &Settings, residuals: &mut Residuals) -> OptimResult {
     let mut u: Vec<f64> = start.iter().map(|x| x.clamp(0.0, 1.0)).collect();
     let mut r = residuals(std::slice::from_ref(&u)).swap_remove(0);
@@ -216,13 +216,6 @@ pub fn levenberg_marquardt(d: usize, start: &[f64], s: &Settings, residuals: &mu
         if stalled >= stall {
             break;
         }
-    }
-    if std::env::var_os("LM_TRACE").is_some() {
-        eprintln!(
-            "LM d={d} iterations={} evaluations={evaluations} f={f:.3} first={:?}",
-            history.len(),
-            history.first()
-        );
     }
     OptimResult { best_u: u, best_f: f, generations: history.len(), evaluations, history }
 }

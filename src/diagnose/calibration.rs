@@ -20,6 +20,8 @@ use rand_distr::{Distribution, StandardNormal};
 /// What the bootstrap made of the tests (in `diagnosis.json`).
 #[derive(Clone, Debug, Serialize)]
 pub struct TestCalibration {
+    /// Replicates made: `replicates`, or fewer where every statistic was reached by ten of them
+    /// (sequential stopping, Besag & Clifford 1991).
     pub replicates: usize,
     /// The base's training χ² (mean over folds) and held-out χ² (sum), with their χ²-table and
     /// bootstrap p-values.
@@ -47,6 +49,9 @@ pub struct TestCalibration {
     pub wall_s: f64,
 }
 
+/// Replicates at or above an observed statistic after which the bootstrap stops (every statistic).
+const EXCEEDANCES: usize = 10;
+
 /// The bootstrap p-value of `observed` among `replicates`: (1 + #{t ≥ observed}) / (1 + R)
 /// (Davison & Hinkley 1997, eq. 4.11); NaN without replicates.
 pub fn bootstrap_p(observed: f64, replicates: &[f64]) -> f64 {
@@ -55,6 +60,34 @@ pub fn bootstrap_p(observed: f64, replicates: &[f64]) -> f64 {
     }
     let above = replicates.iter().filter(|&&t| t >= observed).count();
     (1 + above) as f64 / (1 + replicates.len()) as f64
+}
+
+/// The bootstrap p-value of `observed`, its tail extrapolated where the observed is beyond every
+/// replicate (the Monte Carlo p-value is then only its floor 1/(R + 1), which a threshold below it
+/// could never pass): the share of positive replicates times the upper tail of a scaled χ², a·χ²_ν,
+/// fitted to the positive replicates by their mean and variance (Satterthwaite 1946: a = var/(2·mean),
+/// ν = 2·mean²/var), by the Wilson–Hilferty cube-root normal approximation for real ν; never above the
+/// floor. With fewer than 10 positive replicates the floor stands.
+pub fn tail_p(observed: f64, replicates: &[f64]) -> f64 {
+    let floor = bootstrap_p(observed, replicates);
+    if replicates.iter().any(|&t| t >= observed) {
+        return floor;
+    }
+    let positive: Vec<f64> = replicates.iter().copied().filter(|&t| t > 0.0).collect();
+    if positive.len() < 10 {
+        return floor;
+    }
+    let n = positive.len() as f64;
+    let mean = positive.iter().sum::<f64>() / n;
+    let var = positive.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    if var <= 0.0 {
+        return floor;
+    }
+    let (a, nu) = (var / (2.0 * mean), 2.0 * mean * mean / var);
+    let x = observed / a;
+    let z = ((x / nu).cbrt() - (1.0 - 2.0 / (9.0 * nu))) / (2.0 / (9.0 * nu)).sqrt();
+    let tail = crate::population::percentile::normal_cdf(-z);
+    (n / replicates.len() as f64 * tail).min(floor)
 }
 
 /// The `q` quantile of `values` (nearest rank), NaN where empty.
@@ -153,7 +186,10 @@ pub(super) fn calibrate_tests(
         .zip(&fits.base)
         .map(|(fold, b)| model_at(&b.plan, &time_domain, runner, fold, b.u.clone()).values)
         .collect();
-    let top = top_candidate(fits, scores);
+    // A candidate whose statistic is not positive has p = 1 whatever the replicates say.
+    let observed_lrt = scores.first().map_or(f64::NAN, |s| s.lrt_statistic);
+    let top = top_candidate(fits, scores).filter(|_| observed_lrt > 0.0);
+    let observed = [base.train_chi2, base.heldout_chi2, observed_lrt];
     let seed = plan.calibration.optimiser.seed ^ 0xb007;
     let r = plan.settings.replicates;
     let mut stats: Vec<[f64; 3]> = Vec::with_capacity(r);
@@ -162,10 +198,23 @@ pub(super) fn calibrate_tests(
         let (s, e) = replicate_statistics(plan, runner, fits, top, &centres, seed.wrapping_add(k as u64));
         stats.push(s);
         evaluations += e;
+        // Sequential stopping (Besag & Clifford 1991): once every statistic has been reached by
+        // EXCEEDANCES replicates, its p-value is far above any threshold and more replicates change
+        // no decision.
+        let tested = if top.is_some() { 3 } else { 2 };
+        let settled = (0..tested).all(|i| stats.iter().filter(|x| x[i] >= observed[i]).count() >= EXCEEDANCES);
+        if settled {
+            log(&format!(
+                "bootstrap calibration: every statistic reached by {EXCEEDANCES} of {} replicates; stopped",
+                k + 1
+            ));
+            break;
+        }
         if (k + 1) % 50 == 0 {
             log(&format!("bootstrap calibration: {} of {r} replicates", k + 1));
         }
     }
+    let r = stats.len();
     let column = |i: usize| -> Vec<f64> { stats.iter().map(|s| s[i]).filter(|x| x.is_finite()).collect() };
     let share = |values: Vec<f64>, p: &dyn Fn(f64) -> f64| -> f64 {
         values.iter().filter(|&&t| p(t) < 0.01).count() as f64 / values.len().max(1) as f64
@@ -177,10 +226,10 @@ pub(super) fn calibrate_tests(
         replicates: r,
         base_train_chi2: base.train_chi2,
         p_fit_train_asymptotic: base.p_fit_train,
-        p_fit_train_bootstrap: bootstrap_p(base.train_chi2, &column(0)),
+        p_fit_train_bootstrap: tail_p(base.train_chi2, &column(0)),
         base_heldout_chi2: base.heldout_chi2,
         p_fit_heldout_asymptotic: base.p_fit_heldout,
-        p_fit_heldout_bootstrap: bootstrap_p(base.heldout_chi2, &column(1)),
+        p_fit_heldout_bootstrap: tail_p(base.heldout_chi2, &column(1)),
         candidate: None,
         lrt_statistic: f64::NAN,
         lrt_p_asymptotic: f64::NAN,
@@ -194,15 +243,16 @@ pub(super) fn calibrate_tests(
     };
     base.p_fit_train = out.p_fit_train_bootstrap;
     base.p_fit_heldout = out.p_fit_heldout_bootstrap;
-    if let Some(s) = scores.first_mut().filter(|_| top.is_some()) {
+    if let Some(s) = scores.first_mut() {
         out.candidate = Some(s.name.clone());
         out.lrt_statistic = s.lrt_statistic;
         out.lrt_p_asymptotic = s.lrt_p;
-        out.lrt_p_bootstrap = bootstrap_p(s.lrt_statistic, &column(2));
+        out.lrt_p_bootstrap = if top.is_some() { tail_p(s.lrt_statistic, &column(2)) } else { 1.0 };
         s.lrt_p = out.lrt_p_bootstrap;
         let t = &plan.settings.thresholds;
-        // Where nothing is added (ΔBIC decides asymptotically) the bootstrap's test decides too.
-        s.supported_in_training = s.lrt_p < t.lrt_alpha;
+        // A Monte Carlo test rejecting at p ≤ α is exact where α(R + 1) is whole (Davison & Hinkley
+        // 1997, §4.2.1). Where nothing is added (ΔBIC decides asymptotically) it decides too.
+        s.supported_in_training = s.lrt_p <= t.lrt_alpha;
         s.accepted = s.heldout_gain_nats > t.min_gain && s.heldout_gain_ci[0] > 0.0 && s.supported_in_training;
         s.notes.push(format!(
             "training test calibrated by a {r}-replicate parametric bootstrap: p {:.3} (χ̄² table {:.2e})",
@@ -265,6 +315,23 @@ mod tests {
         println!("type-I error at α = 0.05: bootstrap {boot}, χ²₁ table {table}");
         assert!((0.025..=0.08).contains(&boot), "bootstrap type-I error {boot}");
         assert!(table < 0.04, "χ²₁ table {table}: conservative on the boundary");
+    }
+
+    /// Replicates drawn from 3·χ²₄: an observed 75, beyond all of them, takes the scaled χ²'s tail,
+    /// within a factor e of the true P(χ²₄ > 25) = e^(−12.5)·(1 + 12.5) = 5.0·10⁻⁵, not the floor 1/401.
+    #[test]
+    fn the_tail_beyond_every_replicate_is_extrapolated_by_a_scaled_chi_squared() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut normal = move || -> f64 { StandardNormal.sample(&mut rng) };
+        let reps: Vec<f64> = (0..400).map(|_| 3.0 * (0..4).map(|_| normal().powi(2)).sum::<f64>()).collect();
+        let far = 3.0 * 25.0;
+        let truth = stats::chi2_survival(25.0, 4);
+        let p = tail_p(far, &reps);
+        assert!(p < bootstrap_p(far, &reps) && p > 0.0, "{p}");
+        println!("extrapolated {p:.3e}, true {truth:.3e}");
+        assert!((p.ln() - truth.ln()).abs() < 1.0, "{p} against {truth}");
+        // Inside the replicates the Monte Carlo p-value stands.
+        assert_eq!(tail_p(3.0, &reps), bootstrap_p(3.0, &reps));
     }
 
     #[test]
