@@ -277,12 +277,7 @@ pub fn objective(
         _ => {
             // Weighted log-gain error: mean of ((ln s − ln m) / (spread/m))².
             let n = points.len().max(1) as f64;
-            points
-                .iter()
-                .zip(&sim.values)
-                .map(|(p, s)| ((s.max(1e-12).ln() - p.value.ln()) / (p.spread / p.value)).powi(2))
-                .sum::<f64>()
-                / n
+            points.iter().zip(&sim.values).map(|(p, s)| log_residual(p, *s).powi(2)).sum::<f64>() / n
         }
     }
 }

@@ -43,15 +43,16 @@ impl Problem {
         out
     }
 
+    /// The standardised residual (value − mean)/sd of every free parameter with a prior, at `u`.
+    fn prior_residuals<'p>(&'p self, plan: &'p CalibrationPlan, u: &'p [f64]) -> impl Iterator<Item = f64> + 'p {
+        self.slots.iter().zip(u).filter_map(|(s, x)| {
+            let p = &plan.parameters[s.index];
+            p.prior.map(|[m, sd]| (p.value(*x) - m) / sd)
+        })
+    }
+
     fn prior(&self, plan: &CalibrationPlan, u: &[f64]) -> f64 {
-        self.slots
-            .iter()
-            .zip(u)
-            .filter_map(|(s, x)| {
-                let p = &plan.parameters[s.index];
-                p.prior.map(|[m, sd]| ((p.value(*x) - m) / sd).powi(2))
-            })
-            .sum()
+        self.prior_residuals(plan, u).map(|r| r * r).sum()
     }
 }
 
@@ -214,10 +215,7 @@ impl<'a> Fitter<'a> {
                     let pts: Vec<&Point> = self.points[c].iter().collect();
                     out.extend(residual(plan, &pts, sim)?);
                 }
-                out.extend(problem.slots.iter().zip(u).filter_map(|(slot, x)| {
-                    let p = &plan.parameters[slot.index];
-                    p.prior.map(|[m, sd]| (p.value(*x) - m) / sd)
-                }));
+                out.extend(problem.prior_residuals(plan, u));
                 Some(out)
             })
             .collect()

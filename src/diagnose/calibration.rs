@@ -118,11 +118,7 @@ fn replicate(plan: &CalibrationPlan, centres: &[Vec<f64>], rng: &mut ChaCha8Rng)
 
 /// The top candidate's fits and its members, where it has them.
 fn top_candidate<'a>(fits: &'a Fits, scores: &[CandidateScore]) -> Option<(&'a [Candidate], &'a [ModelFit])> {
-    let name = &scores.first()?.name;
-    fits.candidates
-        .iter()
-        .find(|(cs, _)| &cs.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + ") == name)
-        .map(|(cs, f)| (cs.as_slice(), f.as_slice()))
+    report::entry_of(fits, &scores.first()?.name).map(|(cs, f)| (cs.as_slice(), f.as_slice()))
 }
 
 /// One replicate's statistics: the base's training χ² (mean over folds) and held-out χ² (sum), and
@@ -165,6 +161,94 @@ fn replicate_statistics(
     ([train / folds, heldout, lrt], evaluations)
 }
 
+/// The replicates' statistics ([`replicate_statistics`]) until `plan`'s count, or until every
+/// statistic tested (the third only with a `top` candidate) has been reached by [`EXCEEDANCES`] of
+/// them (sequential stopping, Besag & Clifford 1991: its p-value is then far above any threshold and
+/// more replicates change no decision); and the model evaluations they took.
+fn run_replicates(
+    plan: &DiagnosisPlan,
+    runner: &crate::solver::backend::Runner,
+    fits: &Fits,
+    top: Option<(&[Candidate], &[ModelFit])>,
+    observed: [f64; 3],
+    log: &mut dyn FnMut(&str),
+) -> (Vec<[f64; 3]>, usize) {
+    let n = plan.calibration.conditions.len();
+    let time_domain = vec![Evaluation::TimeDomain; n];
+    // The replicates' centres: the base fit of each fold on the time-domain solver, every condition.
+    let centres: Vec<Vec<Vec<f64>>> = plan
+        .folds
+        .iter()
+        .zip(&fits.base)
+        .map(|(fold, b)| model_at(&b.plan, &time_domain, runner, fold, b.u.clone()).values)
+        .collect();
+    let seed = plan.calibration.optimiser.seed ^ 0xb007;
+    let r = plan.settings.replicates;
+    let tested = if top.is_some() { 3 } else { 2 };
+    let mut stats: Vec<[f64; 3]> = Vec::with_capacity(r);
+    let mut evaluations = n * plan.folds.len();
+    for k in 0..r {
+        let (s, e) = replicate_statistics(plan, runner, fits, top, &centres, seed.wrapping_add(k as u64));
+        stats.push(s);
+        evaluations += e;
+        if (0..tested).all(|i| stats.iter().filter(|x| x[i] >= observed[i]).count() >= EXCEEDANCES) {
+            log(&format!(
+                "bootstrap calibration: every statistic reached by {EXCEEDANCES} of {} replicates; stopped",
+                k + 1
+            ));
+            break;
+        }
+        if (k + 1) % 50 == 0 {
+            log(&format!("bootstrap calibration: {} of {r} replicates", k + 1));
+        }
+    }
+    (stats, evaluations)
+}
+
+/// What the replicates `stats` make of the base's fit tests (`base` as observed) and of the top
+/// candidate's likelihood-ratio test (`top`: its score, and whether its statistic was replicated).
+fn read_replicates(
+    stats: &[[f64; 3]],
+    base: &BaseFit,
+    base_parameters: usize,
+    top: Option<(&CandidateScore, bool)>,
+) -> TestCalibration {
+    let column = |i: usize| -> Vec<f64> { stats.iter().map(|s| s[i]).filter(|x| x.is_finite()).collect() };
+    // The share of replicates (all under the base) a table's test rejects at 0.01.
+    let share = |i: usize, p: &dyn Fn(f64) -> f64| -> f64 {
+        let values = column(i);
+        values.iter().filter(|&&t| p(t) < 0.01).count() as f64 / values.len().max(1) as f64
+    };
+    let k = top.map_or(0, |(s, _)| s.added_parameters);
+    let train_dof = base.train_points.saturating_sub(base_parameters).max(1);
+    let heldout_dof = base.heldout_points.max(1);
+    TestCalibration {
+        replicates: stats.len(),
+        base_train_chi2: base.train_chi2,
+        p_fit_train_asymptotic: base.p_fit_train,
+        p_fit_train_bootstrap: tail_p(base.train_chi2, &column(0)),
+        base_heldout_chi2: base.heldout_chi2,
+        p_fit_heldout_asymptotic: base.p_fit_heldout,
+        p_fit_heldout_bootstrap: tail_p(base.heldout_chi2, &column(1)),
+        candidate: top.map(|(s, _)| s.name.clone()),
+        lrt_statistic: top.map_or(f64::NAN, |(s, _)| s.lrt_statistic),
+        lrt_p_asymptotic: top.map_or(f64::NAN, |(s, _)| s.lrt_p),
+        // A candidate whose statistic is not positive has p = 1 whatever the replicates say.
+        lrt_p_bootstrap: top.map_or(
+            f64::NAN,
+            |(s, replicated)| {
+                if replicated { tail_p(s.lrt_statistic, &column(2)) } else { 1.0 }
+            },
+        ),
+        lrt_critical_99: quantile(&column(2), 0.99),
+        lrt_type_i_error_asymptotic: share(2, &|t| stats::chi_bar_squared_p(t.max(0.0), k)),
+        fit_train_type_i_error_asymptotic: share(0, &|t| stats::chi2_survival(t, train_dof)),
+        fit_heldout_type_i_error_asymptotic: share(1, &|t| stats::chi2_survival(t, heldout_dof)),
+        evaluations: 0,
+        wall_s: 0.0,
+    }
+}
+
 /// Calibrates the base's fit tests and the top candidate's likelihood-ratio test by the bootstrap,
 /// and reads them so: `base`'s p-values and the top candidate's `lrt_p`, support and acceptance are
 /// replaced by the bootstrap's (the ranking is then redone).
@@ -177,103 +261,45 @@ pub(super) fn calibrate_tests(
     log: &mut dyn FnMut(&str),
 ) -> TestCalibration {
     let started = Instant::now();
-    let n = plan.calibration.conditions.len();
-    let time_domain = vec![Evaluation::TimeDomain; n];
-    // The replicates' centres: the base fit of each fold on the time-domain solver, every condition.
-    let centres: Vec<Vec<Vec<f64>>> = plan
-        .folds
-        .iter()
-        .zip(&fits.base)
-        .map(|(fold, b)| model_at(&b.plan, &time_domain, runner, fold, b.u.clone()).values)
-        .collect();
-    // A candidate whose statistic is not positive has p = 1 whatever the replicates say.
     let observed_lrt = scores.first().map_or(f64::NAN, |s| s.lrt_statistic);
     let top = top_candidate(fits, scores).filter(|_| observed_lrt > 0.0);
     let observed = [base.train_chi2, base.heldout_chi2, observed_lrt];
-    let seed = plan.calibration.optimiser.seed ^ 0xb007;
-    let r = plan.settings.replicates;
-    let mut stats: Vec<[f64; 3]> = Vec::with_capacity(r);
-    let mut evaluations = n * plan.folds.len();
-    for k in 0..r {
-        let (s, e) = replicate_statistics(plan, runner, fits, top, &centres, seed.wrapping_add(k as u64));
-        stats.push(s);
-        evaluations += e;
-        // Sequential stopping (Besag & Clifford 1991): once every statistic has been reached by
-        // EXCEEDANCES replicates, its p-value is far above any threshold and more replicates change
-        // no decision.
-        let tested = if top.is_some() { 3 } else { 2 };
-        let settled = (0..tested).all(|i| stats.iter().filter(|x| x[i] >= observed[i]).count() >= EXCEEDANCES);
-        if settled {
-            log(&format!(
-                "bootstrap calibration: every statistic reached by {EXCEEDANCES} of {} replicates; stopped",
-                k + 1
-            ));
-            break;
-        }
-        if (k + 1) % 50 == 0 {
-            log(&format!("bootstrap calibration: {} of {r} replicates", k + 1));
-        }
-    }
-    let r = stats.len();
-    let column = |i: usize| -> Vec<f64> { stats.iter().map(|s| s[i]).filter(|x| x.is_finite()).collect() };
-    let share = |values: Vec<f64>, p: &dyn Fn(f64) -> f64| -> f64 {
-        values.iter().filter(|&&t| p(t) < 0.01).count() as f64 / values.len().max(1) as f64
-    };
-    let k = scores.first().map_or(0, |s| s.added_parameters);
-    let train_dof = base.train_points.saturating_sub(fits.base[0].k).max(1);
-    let heldout_dof = base.heldout_points.max(1);
-    let mut out = TestCalibration {
-        replicates: r,
-        base_train_chi2: base.train_chi2,
-        p_fit_train_asymptotic: base.p_fit_train,
-        p_fit_train_bootstrap: tail_p(base.train_chi2, &column(0)),
-        base_heldout_chi2: base.heldout_chi2,
-        p_fit_heldout_asymptotic: base.p_fit_heldout,
-        p_fit_heldout_bootstrap: tail_p(base.heldout_chi2, &column(1)),
-        candidate: None,
-        lrt_statistic: f64::NAN,
-        lrt_p_asymptotic: f64::NAN,
-        lrt_p_bootstrap: f64::NAN,
-        lrt_critical_99: quantile(&column(2), 0.99),
-        lrt_type_i_error_asymptotic: share(column(2), &|t| stats::chi_bar_squared_p(t.max(0.0), k)),
-        fit_train_type_i_error_asymptotic: share(column(0), &|t| stats::chi2_survival(t, train_dof)),
-        fit_heldout_type_i_error_asymptotic: share(column(1), &|t| stats::chi2_survival(t, heldout_dof)),
-        evaluations,
-        wall_s: 0.0,
-    };
+    let (stats, evaluations) = run_replicates(plan, runner, fits, top, observed, log);
+    let mut out = read_replicates(&stats, base, fits.base[0].k, scores.first().map(|s| (s, top.is_some())));
+    out.evaluations = evaluations;
     base.p_fit_train = out.p_fit_train_bootstrap;
     base.p_fit_heldout = out.p_fit_heldout_bootstrap;
     if let Some(s) = scores.first_mut() {
-        out.candidate = Some(s.name.clone());
-        out.lrt_statistic = s.lrt_statistic;
-        out.lrt_p_asymptotic = s.lrt_p;
-        out.lrt_p_bootstrap = if top.is_some() { tail_p(s.lrt_statistic, &column(2)) } else { 1.0 };
         s.lrt_p = out.lrt_p_bootstrap;
         let t = &plan.settings.thresholds;
         // A Monte Carlo test rejecting at p ≤ α is exact where α(R + 1) is whole (Davison & Hinkley
         // 1997, §4.2.1). Where nothing is added (ΔBIC decides asymptotically) it decides too.
         s.supported_in_training = s.lrt_p <= t.lrt_alpha;
-        s.accepted = s.heldout_gain_nats > t.min_gain && s.heldout_gain_ci[0] > 0.0 && s.supported_in_training;
+        s.accepted = accepts(t, s.heldout_gain_nats, s.heldout_gain_ci[0], s.supported_in_training);
         s.notes.push(format!(
-            "training test calibrated by a {r}-replicate parametric bootstrap: p {:.3} (χ̄² table {:.2e})",
-            out.lrt_p_bootstrap, out.lrt_p_asymptotic
+            "training test calibrated by a {}-replicate parametric bootstrap: p {:.3} (χ̄² table {:.2e})",
+            out.replicates, out.lrt_p_bootstrap, out.lrt_p_asymptotic
         ));
     }
     rank(scores);
     out.wall_s = started.elapsed().as_secs_f64();
-    log(&format!(
-        "bootstrap calibration ({r} replicates, {:.0} s): the tables' type-I error at 0.01 {:.3} (likelihood ratio), {:.3} and {:.3} (training and held-out fit); base fit p {:.3} (training), {:.3} (held out){}",
-        out.wall_s,
-        out.lrt_type_i_error_asymptotic,
-        out.fit_train_type_i_error_asymptotic,
-        out.fit_heldout_type_i_error_asymptotic,
-        out.p_fit_train_bootstrap,
-        out.p_fit_heldout_bootstrap,
-        out.candidate
-            .as_ref()
-            .map_or(String::new(), |c| format!("; {c}: likelihood-ratio p {:.3}", out.lrt_p_bootstrap))
-    ));
+    log(&summary(&out));
     out
+}
+
+/// The calibration in one log line.
+fn summary(t: &TestCalibration) -> String {
+    format!(
+        "bootstrap calibration ({} replicates, {:.0} s): the tables' type-I error at 0.01 {:.3} (likelihood ratio), {:.3} and {:.3} (training and held-out fit); base fit p {:.3} (training), {:.3} (held out){}",
+        t.replicates,
+        t.wall_s,
+        t.lrt_type_i_error_asymptotic,
+        t.fit_train_type_i_error_asymptotic,
+        t.fit_heldout_type_i_error_asymptotic,
+        t.p_fit_train_bootstrap,
+        t.p_fit_heldout_bootstrap,
+        t.candidate.as_ref().map_or(String::new(), |c| format!("; {c}: likelihood-ratio p {:.3}", t.lrt_p_bootstrap))
+    )
 }
 
 #[cfg(test)]

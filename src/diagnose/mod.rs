@@ -112,11 +112,12 @@ pub fn run(
         rank(&mut scores);
     }
     let fits_all = Fits { base, candidates: scored };
-    add_uncertainty(plan, runner, &fits_all, &mut scores);
-    let ties = ties(plan, &fits_all, &mut scores);
+    // The tests are calibrated before the uncertainty and the ties, which read the final ranking.
     let mut base_fit = base_summary(plan, &fits_all.base);
     let test_calibration = (plan.settings.calibration == "bootstrap")
         .then(|| calibration::calibrate_tests(plan, runner, &fits_all, &mut base_fit, &mut scores, log));
+    add_uncertainty(plan, runner, &fits_all, &mut scores);
+    let ties = ties(plan, &fits_all, &mut scores);
     let (verdict, effect) = verdict(plan, &base_fit, &scores);
     let evaluations =
         fits_all.base.iter().chain(fits_all.candidates.iter().flat_map(|c| &c.1)).map(|f| f.evaluations).sum::<usize>()

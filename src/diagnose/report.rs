@@ -2,6 +2,7 @@
 //! `candidates.parquet`, `report.md` in plain words, and the plots (the gap map as a channel × band
 //! heatmap before and after; measured against base and best on the held-out conditions).
 
+use super::candidates::Candidate;
 use super::fit::ModelFit;
 use super::gapmap::{self, MapRow};
 use super::spec::DiagnosisPlan;
@@ -13,10 +14,12 @@ use std::path::Path;
 
 /// The fits of the named candidate (or pair).
 pub fn fits_of<'a>(fits: &'a Fits, name: &str) -> Option<&'a [ModelFit]> {
-    fits.candidates
-        .iter()
-        .find(|(cs, _)| cs.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + ") == name)
-        .map(|(_, f)| f.as_slice())
+    entry_of(fits, name).map(|(_, f)| f.as_slice())
+}
+
+/// The candidate (or pair) `name`'s members and fits on every fold.
+pub fn entry_of<'a>(fits: &'a Fits, name: &str) -> Option<&'a (Vec<Candidate>, Vec<ModelFit>)> {
+    fits.candidates.iter().find(|(cs, _)| cs.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + ") == name)
 }
 
 /// The verdict and its figures in a few sentences.

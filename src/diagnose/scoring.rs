@@ -115,7 +115,7 @@ pub(super) fn score(
     for p in parameters.iter().filter(|p| p.at_bound) {
         notes.push(format!("{} ran to a bound ({} in {}–{})", p.name, p.value, p.min, p.max));
     }
-    let accepted = gain > s.thresholds.min_gain && lo > 0.0 && supported_in_training;
+    let accepted = accepts(&s.thresholds, gain, lo, supported_in_training);
     CandidateScore {
         name: candidates.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(" + "),
         rank: 0,
@@ -155,6 +155,12 @@ pub(super) fn training_test(d: f64, k: usize, n_train: usize, alpha: f64) -> (f6
 /// where nothing is added (a feature turned off, which no likelihood-ratio test can score).
 pub(super) fn supported(added_parameters: usize, delta_bic: f64, lrt_p: f64, alpha: f64) -> bool {
     if added_parameters == 0 { delta_bic > 0.0 } else { lrt_p < alpha }
+}
+
+/// Whether a candidate is accepted: its held-out gain above `min_gain`, the gain's 95 % interval
+/// above zero (lower end `gain_lo`), and the training data's support.
+pub(super) fn accepts(t: &spec::Thresholds, gain: f64, gain_lo: f64, supported_in_training: bool) -> bool {
+    gain > t.min_gain && gain_lo > 0.0 && supported_in_training
 }
 
 /// Ranks the candidates: those the training data support first, each group by held-out gain. A
