@@ -93,9 +93,9 @@ fn truth_started_fit_reproduces_the_recorded_base(
 fn bad_diagnosis_input_lists_every_problem() {
     let path = root().join("sweeps/diagnose_seed000.toml");
     let text = std::fs::read_to_string(&path).unwrap();
-    let bad = text.replace_once(
+    let bad = text.replace_once("kind = \"levenberg_marquardt\"", "kind = \"cmaes\"").replace_once(
         "folds = \"leave_one_condition_out\"",
-        "holdout = [\"3\", \"9\"]\ncandidates = [\"wobbly\", \"head_in_space\", \"wobbling_viscera\"]\nthresholds = { implausibility = 50.0, fit_alpha = -1.0 }\ncalibration = \"bootstrap\"\nreplicates = 40",
+        "holdout = [\"3\", \"9\"]\ncandidates = [\"wobbly\", \"head_in_space\", \"wobbling_viscera\"]\nthresholds = { implausibility = 50.0, fit_alpha = -1.0 }\ncalibration = \"bootstrap\"\nreplicates = 40\nscreen = 0",
     );
     let err = parse_diagnosis(path.to_str().unwrap(), &bad).unwrap_err().to_string();
     println!("{err}");
@@ -106,7 +106,9 @@ fn bad_diagnosis_input_lists_every_problem() {
         "diagnosis.thresholds.implausibility = 50 is not valid; valid: 1–10",
         "diagnosis.thresholds.fit_alpha = -1 is not valid; valid: 0–0.5",
         "diagnosis.replicates = 40 cannot reach thresholds.lrt_alpha = 0.01",
-        "6 problem(s)",
+        "diagnosis.screen = 0 is not valid; valid: 1–1000",
+        "diagnosis.screen needs least squares (its short fits are Gauss–Newton steps), but optimiser.kind = \"cmaes\"",
+        "8 problem(s)",
     ] {
         assert!(err.contains(needle), "missing {needle:?} in\n{err}");
     }
@@ -199,4 +201,40 @@ fn the_power_of_the_design_rises_with_strength_and_replicates_detect_a_strong_ef
     let removal = p.candidates.iter().find(|c| c.candidate == "no_head_in_space").unwrap();
     assert!(removal.note.as_deref().is_some_and(|n| n.contains("no strength")), "{removal:?}");
     assert!(dir.path().join("power.json").exists() && dir.path().join("power.md").exists());
+}
+
+/// The screen (`[diagnosis] screen = 3`) on the reference diagnosis: the verdict and the effect named
+/// are those of every candidate fitted in full, the linear candidates' fits (screen included) cost
+/// fewer evaluations, the five linear candidates screened out say so in their notes (the two
+/// nonlinear ones are always fitted in full), and each diagnosis's phases add up to its cost.
+#[test]
+fn a_screen_keeps_the_verdict_with_fewer_evaluations_and_says_what_it_left_out() {
+    let path = root().join("sweeps/diagnose_reference.toml");
+    let run = |extra: &str| {
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace_once("discrepancy = 0.05", &format!("discrepancy = 0.05\nintervals = \"laplace\"\n{extra}"));
+        let plan = parse_diagnosis(path.to_str().unwrap(), &text).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let backend = ridesweep::solver::backend::Backend::Cpu;
+        ridesweep::diagnose::diagnose(&plan, dir.path(), backend, &mut |l| println!("{l}")).unwrap()
+    };
+    let full = run("");
+    let screened = run("screen = 3");
+    let phase = |d: &ridesweep::diagnose::Diagnosis, name: &str| {
+        d.cost.phases.iter().filter(|p| p.name == name).map(|p| p.model_evaluations).sum::<usize>()
+    };
+    for d in [&full, &screened] {
+        assert_eq!(d.cost.phases.iter().map(|p| p.model_evaluations).sum::<usize>(), d.cost.model_evaluations);
+    }
+    assert_eq!((screened.verdict.as_str(), screened.effect.as_deref()), ("explained", Some("wobbling_viscera")));
+    assert_eq!((full.verdict.as_str(), full.effect.as_deref()), ("explained", Some("wobbling_viscera")));
+    let fitting = |d| phase(d, "screen") + phase(d, "candidate fits");
+    assert!(fitting(&screened) < fitting(&full), "{} against {}", fitting(&screened), fitting(&full));
+    let out: Vec<&str> = (screened.candidates.iter())
+        .filter(|c| c.notes.iter().any(|n| n.starts_with("screened out")))
+        .map(|c| c.name.as_str())
+        .collect();
+    assert_eq!(out.len(), 5, "{out:?}");
+    assert!(!out.contains(&"wobbling_viscera") && !out.contains(&"foam_nonlinearity"), "{out:?}");
 }

@@ -133,13 +133,16 @@ impl<'a> Fitter<'a> {
         let mut out: Vec<Vec<Result<Simulated, String>>> = vec![Vec::new(); us.len()];
         let time_domain: Vec<usize> =
             problem.conditions.iter().copied().filter(|&c| self.evaluation[c] == Evaluation::TimeDomain).collect();
-        let mut nonlinear: Vec<Vec<Result<Simulated, String>>> = Vec::new();
-        for &c in &time_domain {
-            let cond = &plan.conditions[c];
-            let assignments: Vec<Vec<(String, f64)>> = us.iter().map(|u| problem.assignment(plan, u, c)).collect();
-            let pts: Vec<&Point> = self.points[c].iter().collect();
-            nonlinear.push(simulate_nonlinear(plan, self.runner, cond, &assignments, &pts));
-        }
+        // The conditions side by side (a batch of one occupant runs on one core).
+        let nonlinear: Vec<Vec<Result<Simulated, String>>> = time_domain
+            .par_iter()
+            .map(|&c| {
+                let cond = &plan.conditions[c];
+                let assignments: Vec<Vec<(String, f64)>> = us.iter().map(|u| problem.assignment(plan, u, c)).collect();
+                let pts: Vec<&Point> = self.points[c].iter().collect();
+                simulate_nonlinear(plan, self.runner, cond, &assignments, &pts)
+            })
+            .collect();
         // One linearised occupant per candidate and distinct occupant (conditions that differ only in
         // their excitation share it), then each condition's values from it.
         let linear_conditions: Vec<usize> =

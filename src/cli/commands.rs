@@ -254,6 +254,7 @@ pub fn diagnose(file: &Path, out: &Path, backend: Backend, seeds: usize, power: 
         d.cost.wall_s,
         out.display()
     );
+    print!("{}", crate::diagnose::report::phases_line(&d.cost));
     Ok(())
 }
 

@@ -191,9 +191,10 @@ fn run_replicates(
     let n = plan.calibration.conditions.len();
     let time_domain = vec![Evaluation::TimeDomain; n];
     // The replicates' centres: the base fit of each fold on the time-domain solver, every condition.
+    use rayon::prelude::*;
     let centres: Vec<Vec<Vec<f64>>> = plan
         .folds
-        .iter()
+        .par_iter()
         .zip(&fits.base)
         .map(|(fold, b)| model_at(&b.plan, &time_domain, runner, fold, b.u.clone()).values)
         .collect();
@@ -202,19 +203,27 @@ fn run_replicates(
     let tested = if top.is_some() { 3 } else { 2 };
     let mut stats: Vec<[f64; 3]> = Vec::with_capacity(r);
     let mut evaluations = n * plan.folds.len();
-    for k in 0..r {
-        let (s, e) = replicate_statistics(plan, runner, fits, top, &centres, seed.wrapping_add(k as u64));
-        stats.push(s);
-        evaluations += e;
-        if (0..tested).all(|i| stats.iter().filter(|x| x[i] >= observed[i]).count() >= EXCEEDANCES) {
-            log(&format!(
-                "bootstrap calibration: every statistic reached by {EXCEEDANCES} of {} replicates; stopped",
-                k + 1
-            ));
-            break;
-        }
-        if (k + 1) % 50 == 0 {
-            log(&format!("bootstrap calibration: {} of {r} replicates", k + 1));
+    // Batches of replicates side by side, read in order: the stop falls where a run one by one would
+    // stop (each replicate has its own seed); the rest of its batch is counted in the cost, not used.
+    let batch = rayon::current_num_threads().max(1);
+    for first in (0..r).step_by(batch) {
+        let made: Vec<([f64; 3], usize)> = (first..(first + batch).min(r))
+            .into_par_iter()
+            .map(|k| replicate_statistics(plan, runner, fits, top, &centres, seed.wrapping_add(k as u64)))
+            .collect();
+        evaluations += made.iter().map(|m| m.1).sum::<usize>();
+        for (k, (s, _)) in (first..).zip(made) {
+            stats.push(s);
+            if (0..tested).all(|i| stats.iter().filter(|x| x[i] >= observed[i]).count() >= EXCEEDANCES) {
+                log(&format!(
+                    "bootstrap calibration: every statistic reached by {EXCEEDANCES} of {} replicates; stopped",
+                    k + 1
+                ));
+                return (stats, evaluations);
+            }
+            if (k + 1) % 50 == 0 {
+                log(&format!("bootstrap calibration: {} of {r} replicates", k + 1));
+            }
         }
     }
     (stats, evaluations)

@@ -90,59 +90,41 @@ pub fn run(
 ) -> anyhow::Result<(Diagnosis, Fits)> {
     let base_plan = &plan.calibration;
     let seed = base_plan.optimiser.seed;
+    let mut clock = PhaseClock::new();
     let (modes, conditions) = evaluation_modes(plan, runner, log);
-    let mut fits = 0;
-    let mut base: Vec<ModelFit> = plan
-        .folds
-        .iter()
-        .enumerate()
-        .map(|(f, fold)| {
-            fits += 1 + fit::BASE_RESTARTS;
-            fit::fit_base(base_plan, runner, fold, &modes, seed.wrapping_add(f as u64))
-        })
-        .collect();
-    let chi2: Vec<String> = base.iter().map(|b| format!("{:.1}", b.train_chi2)).collect();
-    log(&format!("base model fitted on {} fold(s): training χ² {}", plan.folds.len(), chi2.join(", ")));
-    let mut scored: Vec<(Vec<Candidate>, Vec<ModelFit>)> = Vec::new();
-    for (i, c) in plan.candidates.iter().enumerate() {
-        let fitted = fit_candidates(plan, runner, &[c], &base, &modes, seed.wrapping_add(100 * (i as u64 + 1)));
-        fits += fitted.len();
-        scored.push((vec![c.clone()], fitted));
-        log(&format!("candidate {} fitted", c.name));
-    }
+    clock.mark("evaluation modes", 0);
+    let mut base = fit_bases(plan, runner, &modes, log);
+    let mut fits = base.len() * (1 + fit::BASE_RESTARTS);
+    clock.mark("base fits", total_evaluations(&base, &[]));
+    let (mut scored, screened, added) = fit_singles(plan, runner, &base, &modes, &mut clock, log);
+    fits += added;
+    clock.mark("candidate fits", total_evaluations(&base, &scored));
     fits += keep_nested(plan, runner, &mut base, &mut scored, seed, log);
+    clock.mark("nesting checks and refits", total_evaluations(&base, &scored));
     let mut scores: Vec<CandidateScore> = scored.iter().map(|(cs, fs)| score(plan, &base, cs, fs)).collect();
+    for (score, s) in scores.iter_mut().zip(screened.iter().flatten()).filter(|(_, s)| !s.kept) {
+        score.notes.push(format!(
+            "screened out: its short fit ({SHORT_FIT_STEPS} steps) lowered the training χ² by {:.1}, less than the {} fitted in full",
+            s.delta_chi2,
+            plan.settings.screen.unwrap_or(0)
+        ));
+    }
     adjust_for_selection(plan, &base, &scored, &mut scores);
     rank(&mut scores);
-    let best = scores.first().filter(|s| s.accepted).map(|s| s.name.clone());
-    if let Some(best) = &best
-        && !explains(&plan.settings.thresholds, scores.first().expect("a best"))
-    {
-        for partner in pair_partners(&scores, best) {
-            let a = plan.candidates.iter().find(|c| &c.name == best).expect("a candidate");
-            let b = plan.candidates.iter().find(|c| c.name == partner).expect("a candidate");
-            let fitted = fit_candidates(plan, runner, &[a, b], &base, &modes, seed.wrapping_add(7_777));
-            fits += fitted.len();
-            let s = score(plan, &base, &[a.clone(), b.clone()], &fitted);
-            log(&format!("pair {} fitted: held-out gain {:.1}", s.name, s.heldout_gain_nats));
-            scored.push((vec![a.clone(), b.clone()], fitted));
-            scores.push(s);
-        }
-        adjust_for_selection(plan, &base, &scored, &mut scores);
-        rank(&mut scores);
-    }
+    fits += fit_pairs(plan, runner, &base, &modes, &mut scored, &mut scores, log);
+    clock.mark("pairs", total_evaluations(&base, &scored));
     let fits_all = Fits { base, candidates: scored };
     // The tests are calibrated before the uncertainty and the ties, which read the final ranking.
     let mut base_fit = base_summary(plan, &fits_all.base);
     let test_calibration = (plan.settings.calibration == "bootstrap")
         .then(|| calibration::calibrate_tests(plan, runner, &fits_all, &mut base_fit, &mut scores, log));
-    let uncertainty_evaluations = add_uncertainty(plan, runner, &fits_all, &mut scores);
+    let mut evaluations = total_evaluations(&fits_all.base, &fits_all.candidates)
+        + test_calibration.as_ref().map_or(0, |t| t.evaluations);
+    clock.mark("test calibration", evaluations);
+    evaluations += add_uncertainty(plan, runner, &fits_all, &mut scores);
+    clock.mark("intervals", evaluations);
     let ties = ties(plan, &fits_all, &mut scores);
     let (verdict, effect) = verdict(plan, &base_fit, &scores);
-    let evaluations =
-        fits_all.base.iter().chain(fits_all.candidates.iter().flat_map(|c| &c.1)).map(|f| f.evaluations).sum::<usize>()
-            + test_calibration.as_ref().map_or(0, |t| t.evaluations)
-            + uncertainty_evaluations;
     let largest_misses = gapmap::largest_misses(plan, &fits_all, 5);
     let mut diagnosis = Diagnosis {
         name: base_plan.name.clone(),
@@ -157,10 +139,122 @@ pub fn run(
         largest_misses,
         thresholds: plan.settings.thresholds.clone(),
         test_calibration,
-        cost: Cost { model_evaluations: evaluations, fits, wall_s: started.elapsed().as_secs_f64() },
+        cost: Cost { model_evaluations: evaluations, fits, wall_s: started.elapsed().as_secs_f64(), phases: vec![] },
     };
     diagnosis.summary = report::summary(&diagnosis);
+    clock.mark("ties, verdict and report", evaluations);
+    diagnosis.cost.phases = clock.phases;
     Ok((diagnosis, fits_all))
+}
+
+/// The base model fitted on every fold.
+fn fit_bases(
+    plan: &DiagnosisPlan,
+    runner: &crate::solver::backend::Runner,
+    modes: &[Evaluation],
+    log: &mut dyn FnMut(&str),
+) -> Vec<ModelFit> {
+    let seed = plan.calibration.optimiser.seed;
+    use rayon::prelude::*;
+    let base: Vec<ModelFit> = (plan.folds.par_iter().enumerate())
+        .map(|(f, fold)| fit::fit_base(&plan.calibration, runner, fold, modes, seed.wrapping_add(f as u64)))
+        .collect();
+    let chi2: Vec<String> = base.iter().map(|b| format!("{:.1}", b.train_chi2)).collect();
+    log(&format!("base model fitted on {} fold(s): training χ² {}", plan.folds.len(), chi2.join(", ")));
+    base
+}
+
+/// Every single candidate fitted on every fold, after the screen where there is one (a candidate
+/// screened out keeps its short fit); with the screen and the fits made.
+fn fit_singles(
+    plan: &DiagnosisPlan,
+    runner: &crate::solver::backend::Runner,
+    base: &[ModelFit],
+    modes: &[Evaluation],
+    clock: &mut PhaseClock,
+    log: &mut dyn FnMut(&str),
+) -> (Vec<CandidateFits>, Option<Vec<Screened>>, usize) {
+    let seed = plan.calibration.optimiser.seed;
+    let mut fits = 0;
+    let screened = screen(plan, runner, base, modes, seed);
+    if let Some(s) = &screened {
+        fits += s.iter().filter_map(|s| s.short.as_ref()).map(Vec::len).sum::<usize>();
+        let short: usize = s.iter().filter_map(|s| s.short.as_ref()).flatten().map(|f| f.evaluations).sum();
+        clock.mark("screen", total_evaluations(base, &[]) + short);
+    }
+    // The candidates side by side, each with its own seed (the same fits in any order).
+    use rayon::prelude::*;
+    let fitted: Vec<(Vec<ModelFit>, bool, String)> = (plan.candidates.par_iter().enumerate())
+        .map(|(i, c)| {
+            let s = screened.as_ref().map(|s| &s[i]);
+            let short = s.and_then(|s| s.short.as_deref());
+            match s {
+                Some(s) if !s.kept => {
+                    let fitted = short.expect("a screened-out candidate has its short fit").to_vec();
+                    (
+                        fitted,
+                        false,
+                        format!("candidate {} screened out (short fit: training Δχ² {:.1})", c.name, s.delta_chi2),
+                    )
+                }
+                _ => {
+                    let seed = seed.wrapping_add(100 * (i as u64 + 1));
+                    (
+                        fit_candidates(plan, runner, &[c], base, modes, seed, short),
+                        true,
+                        format!("candidate {} fitted", c.name),
+                    )
+                }
+            }
+        })
+        .collect();
+    let mut scored: Vec<CandidateFits> = Vec::new();
+    for (c, (fitted, full, line)) in plan.candidates.iter().zip(fitted) {
+        log(&line);
+        fits += if full { fitted.len() } else { 0 };
+        scored.push((vec![c.clone()], fitted));
+    }
+    (scored, screened, fits)
+}
+
+/// Where the best accepted candidate does not explain the gap: it paired with each partner
+/// (`pair_partners`), fitted, scored and ranked with the rest; the fits made.
+fn fit_pairs(
+    plan: &DiagnosisPlan,
+    runner: &crate::solver::backend::Runner,
+    base: &[ModelFit],
+    modes: &[Evaluation],
+    scored: &mut Vec<CandidateFits>,
+    scores: &mut Vec<CandidateScore>,
+    log: &mut dyn FnMut(&str),
+) -> usize {
+    let best = scores.first().filter(|s| s.accepted).map(|s| s.name.clone());
+    let Some(best) = best.filter(|_| !explains(&plan.settings.thresholds, scores.first().expect("a best"))) else {
+        return 0;
+    };
+    let mut fits = 0;
+    let seed = plan.calibration.optimiser.seed.wrapping_add(7_777);
+    for partner in pair_partners(scores, &best) {
+        let a = plan.candidates.iter().find(|c| c.name == best).expect("a candidate");
+        let b = plan.candidates.iter().find(|c| c.name == partner).expect("a candidate");
+        let fitted = fit_candidates(plan, runner, &[a, b], base, modes, seed, None);
+        fits += fitted.len();
+        let s = score(plan, base, &[a.clone(), b.clone()], &fitted);
+        log(&format!("pair {} fitted: held-out gain {:.1}", s.name, s.heldout_gain_nats));
+        scored.push((vec![a.clone(), b.clone()], fitted));
+        scores.push(s);
+    }
+    adjust_for_selection(plan, base, scored, scores);
+    rank(scores);
+    fits
+}
+
+/// A candidate set and its fit on every fold.
+type CandidateFits = (Vec<Candidate>, Vec<ModelFit>);
+
+/// The model evaluations of every fit in `base` and `candidates`.
+fn total_evaluations(base: &[ModelFit], candidates: &[CandidateFits]) -> usize {
+    base.iter().chain(candidates.iter().flat_map(|c| &c.1)).map(|f| f.evaluations).sum()
 }
 
 /// The input axis of every condition.

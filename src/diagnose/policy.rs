@@ -36,32 +36,42 @@ pub(super) fn keep_nested(
             fits += 1;
             base[f] = refit;
         }
-        for (i, (cs, fitted)) in scored.iter_mut().enumerate() {
-            let mut candidate = fitted[f].clone();
-            let null = fit::vanishing_point(&candidate.plan, &base[f].u);
-            let mut at_null = fit::fit_at(&candidate, runner, fold, null);
-            // Nested: the candidate with its effect vanishing is the base model (not so for a feature
-            // turned off, or an effect with no vanishing value).
-            let nested = (at_null.train_chi2 - base[f].train_chi2).abs() <= 1e-6 * base[f].train_chi2.max(1.0);
-            if nested && behind(&candidate, &base[f]) {
-                let was = candidate.train_chi2;
-                candidate = fit::refit_from_base(&candidate, &base[f], runner, fold, seed ^ (0x5e7 + 31 * i as u64));
-                fits += 1;
-                let names: Vec<&str> = cs.iter().map(|c| c.name.as_str()).collect();
-                log(&format!(
-                    "fold {}: {} behind the base (training χ² {was:.1} against {:.1}), fitted again from it: {:.1}",
-                    fold.name,
-                    names.join(" + "),
-                    base[f].train_chi2,
-                    candidate.train_chi2
-                ));
-            }
-            fitted[f] = if at_null.train_chi2 < candidate.train_chi2 {
-                at_null.evaluations += candidate.evaluations;
-                at_null
-            } else {
-                candidate
-            };
+        // The candidates side by side, each with its own seed.
+        use rayon::prelude::*;
+        let base_f = &base[f];
+        let lines: Vec<Option<String>> = (scored.par_iter_mut().enumerate())
+            .map(|(i, (cs, fitted))| {
+                let mut line = None;
+                let mut candidate = fitted[f].clone();
+                let null = fit::vanishing_point(&candidate.plan, &base_f.u);
+                let mut at_null = fit::fit_at(&candidate, runner, fold, null);
+                // Nested: the candidate with its effect vanishing is the base model (not so for a
+                // feature turned off, or an effect with no vanishing value).
+                let nested = (at_null.train_chi2 - base_f.train_chi2).abs() <= 1e-6 * base_f.train_chi2.max(1.0);
+                if nested && behind(&candidate, base_f) {
+                    let was = candidate.train_chi2;
+                    candidate = fit::refit_from_base(&candidate, base_f, runner, fold, seed ^ (0x5e7 + 31 * i as u64));
+                    let names: Vec<&str> = cs.iter().map(|c| c.name.as_str()).collect();
+                    line = Some(format!(
+                        "fold {}: {} behind the base (training χ² {was:.1} against {:.1}), fitted again from it: {:.1}",
+                        fold.name,
+                        names.join(" + "),
+                        base_f.train_chi2,
+                        candidate.train_chi2
+                    ));
+                }
+                fitted[f] = if at_null.train_chi2 < candidate.train_chi2 {
+                    at_null.evaluations += candidate.evaluations;
+                    at_null
+                } else {
+                    candidate
+                };
+                line
+            })
+            .collect();
+        for line in lines.into_iter().flatten() {
+            fits += 1;
+            log(&line);
         }
     }
     fits
@@ -103,7 +113,73 @@ pub(super) fn evaluation_modes(
     (modes, out)
 }
 
-/// `candidates` together, fitted on every fold from the base fit of that fold.
+/// Gauss–Newton steps of a candidate's short fit, the screen of `[diagnosis] screen`.
+pub const SHORT_FIT_STEPS: usize = 3;
+
+/// The screen (`[diagnosis] screen = n`): every linear single candidate's short fit on each fold (one
+/// start, the effect at its default on the base fit, [`SHORT_FIT_STEPS`] Levenberg–Marquardt steps),
+/// and whether it is kept for the full fit: nonlinear candidates always are, and so are the `n`
+/// linear ones whose short fits lower the training χ² (summed over the folds) most. `None` where
+/// there is no screen.
+pub(super) fn screen(
+    plan: &DiagnosisPlan,
+    runner: &crate::solver::backend::Runner,
+    base: &[ModelFit],
+    modes: &[Evaluation],
+    seed: u64,
+) -> Option<Vec<Screened>> {
+    let keep = plan.settings.screen?;
+    use rayon::prelude::*;
+    let mut screened: Vec<Screened> = plan
+        .candidates
+        .par_iter()
+        .enumerate()
+        .map(|(i, c)| {
+            if c.nonlinear {
+                return Screened { short: None, delta_chi2: f64::INFINITY, kept: true };
+            }
+            let mut cplan = candidate_plan(&plan.calibration, &[c]);
+            cplan.optimiser.starts = 1;
+            cplan.optimiser.max_generations = SHORT_FIT_STEPS;
+            let short: Vec<ModelFit> = plan
+                .folds
+                .iter()
+                .zip(base)
+                .enumerate()
+                .map(|(f, (fold, b))| {
+                    let [_, default] = starts_of(&cplan, &b.u);
+                    let s = seed.wrapping_add(100 * (i as u64 + 1) + f as u64);
+                    let mut fit = fit_model(cplan.clone(), runner, fold, modes, &[default], s);
+                    fit.plan.optimiser = plan.calibration.optimiser.clone();
+                    fit
+                })
+                .collect();
+            let delta_chi2 = base.iter().zip(&short).map(|(b, s)| b.train_chi2 - s.train_chi2).sum();
+            Screened { short: Some(short), delta_chi2, kept: false }
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..screened.len()).collect();
+    order.sort_by(|&a, &b| screened[b].delta_chi2.total_cmp(&screened[a].delta_chi2));
+    let linear: Vec<usize> = order.into_iter().filter(|&i| screened[i].short.is_some()).take(keep).collect();
+    for i in linear {
+        screened[i].kept = true;
+    }
+    for s in &mut screened {
+        s.kept |= s.short.is_none();
+    }
+    Some(screened)
+}
+
+/// A candidate after the screen: its short fit per fold (none for a nonlinear candidate), the
+/// training χ² it gained over the base (summed over the folds), and whether it is fitted in full.
+pub(super) struct Screened {
+    pub(super) short: Option<Vec<ModelFit>>,
+    pub(super) delta_chi2: f64,
+    pub(super) kept: bool,
+}
+
+/// `candidates` together, fitted on every fold from the base fit of that fold; `from` adds a start
+/// per fold (a short fit's optimum, whose evaluations the fit then counts).
 pub(super) fn fit_candidates(
     plan: &DiagnosisPlan,
     runner: &crate::solver::backend::Runner,
@@ -111,6 +187,7 @@ pub(super) fn fit_candidates(
     base: &[ModelFit],
     modes: &[Evaluation],
     seed: u64,
+    from: Option<&[ModelFit]>,
 ) -> Vec<ModelFit> {
     let cplan = candidate_plan(&plan.calibration, candidates);
     let nonlinear = candidates.iter().any(|c| c.nonlinear);
@@ -118,8 +195,9 @@ pub(super) fn fit_candidates(
     // time-domain design, then every parameter on the corrected linearisation, refreshed to the
     // time-domain solver at each optimum.
     let cmodes: Vec<Evaluation> = if nonlinear { vec![Evaluation::Corrected; modes.len()] } else { modes.to_vec() };
+    use rayon::prelude::*;
     plan.folds
-        .iter()
+        .par_iter()
         .zip(base)
         .enumerate()
         .map(|(f, (fold, b))| {
@@ -137,7 +215,11 @@ pub(super) fn fit_candidates(
                 let points = plan.settings.time_domain_points;
                 x0 = fit::time_domain_start(&cplan, runner, fold, &x0, b.u.len(), points, seed ^ f as u64);
             }
-            fit_model(cplan.clone(), runner, fold, &cmodes, &[x0, fresh], seed.wrapping_add(f as u64))
+            let mut starts = vec![x0, fresh];
+            starts.extend(from.map(|short| short[f].u.clone()));
+            let mut fit = fit_model(cplan.clone(), runner, fold, &cmodes, &starts, seed.wrapping_add(f as u64));
+            fit.evaluations += from.map_or(0, |short| short[f].evaluations);
+            fit
         })
         .collect()
 }

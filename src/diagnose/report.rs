@@ -253,6 +253,17 @@ fn interval_text(p: &super::FittedParameter) -> String {
     format!("{l}{lo:.4}, {hi:.4}{r}")
 }
 
+/// Where a diagnosis's cost went, one line: each phase's evaluations and seconds.
+pub fn phases_line(cost: &super::Cost) -> String {
+    let parts: Vec<String> = cost
+        .phases
+        .iter()
+        .filter(|p| p.model_evaluations > 0 || p.wall_s >= 0.05)
+        .map(|p| format!("{} {} evaluations, {:.1} s", p.name, p.model_evaluations, p.wall_s))
+        .collect();
+    format!("Where it went: {}.\n\n", parts.join("; "))
+}
+
 fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature]) -> String {
     let mut md = format!("# Gap diagnosis `{}`\n\n**Verdict: `{}`**", d.name, d.verdict);
     if let Some(e) = &d.effect {
@@ -271,6 +282,7 @@ fn markdown(plan: &DiagnosisPlan, d: &Diagnosis, signatures: &[gapmap::Signature
         d.cost.fits,
         d.cost.wall_s
     ));
+    md.push_str(&phases_line(&d.cost));
     md.push_str("## Where the base model misses\n\n");
     md.push_str(&format!(
         "Base fit: χ² {:.1} on {} training points (p = {:.3}), {:.1} on {} held-out points (p = {:.3}).\n\n",

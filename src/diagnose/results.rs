@@ -114,6 +114,41 @@ pub struct Cost {
     pub model_evaluations: usize,
     pub fits: usize,
     pub wall_s: f64,
+    /// Where the evaluations and the time went, in the order the diagnosis ran.
+    pub phases: Vec<Phase>,
+}
+
+/// One phase of a diagnosis's cost: its model evaluations and its wall-clock seconds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Phase {
+    pub name: String,
+    pub model_evaluations: usize,
+    pub wall_s: f64,
+}
+
+/// Splits a diagnosis's cost into phases: each [`PhaseClock::mark`] closes the phase since the last.
+pub(super) struct PhaseClock {
+    since: std::time::Instant,
+    evaluations: usize,
+    pub(super) phases: Vec<Phase>,
+}
+
+impl PhaseClock {
+    pub(super) fn new() -> PhaseClock {
+        PhaseClock { since: std::time::Instant::now(), evaluations: 0, phases: Vec::new() }
+    }
+
+    /// Closes phase `name`, the evaluations so far in all being `evaluations`.
+    pub(super) fn mark(&mut self, name: &str, evaluations: usize) {
+        let now = std::time::Instant::now();
+        self.phases.push(Phase {
+            name: name.to_string(),
+            model_evaluations: evaluations.saturating_sub(self.evaluations),
+            wall_s: (now - self.since).as_secs_f64(),
+        });
+        self.since = now;
+        self.evaluations = evaluations;
+    }
 }
 
 /// The diagnosis (`diagnosis.json`).

@@ -241,10 +241,12 @@ pub(super) fn add_uncertainty(
     fits: &Fits,
     scores: &mut [CandidateScore],
 ) -> usize {
-    let mut evaluations = 0;
-    for s in scores.iter_mut().take(3) {
+    use rayon::prelude::*;
+    let top = scores.len().min(3);
+    // The top three side by side.
+    let each = |s: &mut CandidateScore| -> usize {
         let Some(fitted) = report::fits_of(fits, &s.name) else {
-            continue;
+            return 0;
         };
         let last = fitted.last().expect("a fold");
         let fold = plan.folds.last().expect("a fold");
@@ -271,9 +273,9 @@ pub(super) fn add_uncertainty(
         if last.evaluation.iter().any(|e| *e != Evaluation::Linearised) {
             s.notes.push("parameter standard deviations and intervals from the linearised model".into());
         }
-        evaluations += fitter.evaluations;
-    }
-    evaluations
+        fitter.evaluations
+    };
+    scores[..top].par_iter_mut().map(each).sum()
 }
 
 /// Candidates whose held-out gains the data cannot tell from the best's.

@@ -48,6 +48,12 @@ pub struct DiagnosisSpec {
     /// `laplace` (the sds alone).
     #[serde(default = "default_intervals")]
     pub intervals: String,
+    /// Screening: the number of single candidates fitted in full (multistart least squares), those
+    /// with the largest training Δχ² after a short fit (`diagnose::policy::SHORT_FIT_STEPS` steps from
+    /// the effect at its default on the base fit); the others keep their short fit. Nonlinear
+    /// candidates are always fitted in full. Absent: every candidate is. Valid 1–1,000; needs
+    /// `optimiser.kind = "levenberg_marquardt"`.
+    pub screen: Option<usize>,
     #[serde(default)]
     pub thresholds: Thresholds,
 }
@@ -153,6 +159,12 @@ pub fn parse_diagnosis(file: &str, text: &str) -> anyhow::Result<DiagnosisPlan> 
     let folds = folds(&settings, &calibration, &mut problems);
     let candidates = candidates(&settings, &calibration, &mut problems);
     check_settings(&settings, &mut problems);
+    if settings.screen.is_some() && calibration.optimiser.kind != "levenberg_marquardt" {
+        problems.push(format!(
+            "diagnosis.screen needs least squares (its short fits are Gauss–Newton steps), but optimiser.kind = \"{}\"; valid: optimiser.kind = \"levenberg_marquardt\", or no screen",
+            calibration.optimiser.kind
+        ));
+    }
     if !problems.is_empty() {
         return Err(crate::input::report(file, text, &problems).into());
     }
@@ -313,6 +325,9 @@ fn check_settings(s: &DiagnosisSpec, problems: &mut Vec<String>) {
     range("bootstrap", s.bootstrap as f64, 50.0, 100_000.0);
     range("time_domain_points", s.time_domain_points as f64, 1.0, 1_000.0);
     range("replicates", s.replicates as f64, 20.0, 10_000.0);
+    if let Some(n) = s.screen {
+        range("screen", n as f64, 1.0, 1_000.0);
+    }
     // A bootstrap p-value is at least 1/(R + 1): fewer replicates could never reject at lrt_alpha.
     let needed = (1.0 / t.lrt_alpha - 1.0).ceil();
     if s.calibration == "bootstrap" && t.lrt_alpha > 0.0 && (s.replicates as f64) < needed {
