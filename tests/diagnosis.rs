@@ -238,3 +238,29 @@ fn a_screen_keeps_the_verdict_with_fewer_evaluations_and_says_what_it_left_out()
     assert_eq!(out.len(), 5, "{out:?}");
     assert!(!out.contains(&"wobbling_viscera") && !out.contains(&"foam_nonlinearity"), "{out:?}");
 }
+
+/// The diagnosis runs its fits side by side, each with its own seed: on one thread and on every core
+/// it is the same, evaluation for evaluation (the reference diagnosis with three candidates, one of
+/// them nonlinear, and the profile intervals).
+#[test]
+fn the_diagnosis_is_the_same_on_one_thread_and_on_every_core() {
+    let path = root().join("sweeps/diagnose_reference.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace_once(
+        "discrepancy = 0.05",
+        "discrepancy = 0.05\ncandidates = [\"wobbling_viscera\", \"no_seat_shear\", \"sensor_mounting\"]",
+    );
+    let plan = parse_diagnosis(path.to_str().unwrap(), &text).unwrap();
+    let run = || {
+        let dir = tempfile::tempdir().unwrap();
+        let backend = ridesweep::solver::backend::Backend::Cpu;
+        let d = ridesweep::diagnose::diagnose(&plan, dir.path(), backend, &mut |_| {}).unwrap();
+        let mut json = serde_json::to_value(&d).unwrap();
+        let evaluations = d.cost.model_evaluations;
+        json.as_object_mut().unwrap().remove("cost");
+        (json, evaluations)
+    };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(run);
+    let every = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap().install(run);
+    assert_eq!(one.1, every.1);
+    assert!(one.0 == every.0, "{}\nagainst\n{}", one.0, every.0);
+}

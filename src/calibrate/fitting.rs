@@ -89,6 +89,7 @@ pub enum Evaluation {
 }
 
 /// Where a fit's simulations come from and how they are scored.
+#[derive(Clone)]
 pub struct Fitter<'a> {
     pub plan: &'a CalibrationPlan,
     pub inputs: Vec<ConditionInput>,

@@ -193,10 +193,15 @@ pub fn profile_of(
 ) -> Vec<ProfileInterval> {
     held.iter()
         .map(|&h| ProfileInterval {
-            lower_u: profile_side(minimum, h, u, (best, threshold), -1.0, seed ^ (h as u64 * 31 + 1)),
-            upper_u: profile_side(minimum, h, u, (best, threshold), 1.0, seed ^ (h as u64 * 31 + 2)),
+            lower_u: profile_side(minimum, h, u, (best, threshold), -1.0, side_seed(seed, h, -1.0)),
+            upper_u: profile_side(minimum, h, u, (best, threshold), 1.0, side_seed(seed, h, 1.0)),
         })
         .collect()
+}
+
+/// The seed of slot `held`'s profile on the side `direction` (−1 lower, +1 upper).
+fn side_seed(seed: u64, held: usize, direction: f64) -> u64 {
+    seed ^ (held as u64 * 31 + if direction < 0.0 { 1 } else { 2 })
 }
 
 /// The 95 % profile interval of every free slot of `problem` about its optimum `u` (re-minimised for
@@ -216,7 +221,8 @@ pub fn profile_intervals(ctx: &mut Fitter, problem: &Problem, u: &[f64], seed: u
 
 /// The profile interval at `threshold` of the slots `held` of `problem` about its optimum `u`, where
 /// χ² + priors is the sum of squares of `ctx`'s residuals (re-minimised by least squares first);
-/// also returns that minimum.
+/// also returns that minimum. Each side of each slot is profiled on its own core, with the seed
+/// [`profile_of`] gives it, so the intervals are those of one side after another.
 pub fn profile_least_squares(
     ctx: &mut Fitter,
     problem: &Problem,
@@ -225,12 +231,38 @@ pub fn profile_least_squares(
     held: &[usize],
     seed: u64,
 ) -> (f64, Vec<ProfileInterval>) {
-    let mut residuals = |us: &[Vec<f64>]| ctx.residuals(problem, us);
-    let settings = least_squares_settings(seed);
-    let r = optim::levenberg_marquardt(u.len(), u, &settings, &mut residuals);
-    let mut minimum =
-        |h: usize, value_u: f64, start: &[f64], seed: u64| least_squares_held(&mut residuals, h, value_u, start, seed);
-    (r.best_f, profile_of(&mut minimum, &r.best_u, r.best_f, threshold, held, seed))
+    use rayon::prelude::*;
+    let r = {
+        let mut residuals = |us: &[Vec<f64>]| ctx.residuals(problem, us);
+        optim::levenberg_marquardt(u.len(), u, &least_squares_settings(seed), &mut residuals)
+    };
+    let sides: Vec<(usize, f64)> = held.iter().flat_map(|&h| [(h, -1.0), (h, 1.0)]).collect();
+    let shared: &Fitter = ctx;
+    let ends: Vec<(Option<f64>, usize)> = sides
+        .par_iter()
+        .map(|&(h, direction)| {
+            let mut local = shared.clone();
+            local.evaluations = 0;
+            let end = {
+                let mut residuals = |us: &[Vec<f64>]| local.residuals(problem, us);
+                let mut minimum = |h: usize, value_u: f64, start: &[f64], seed: u64| {
+                    least_squares_held(&mut residuals, h, value_u, start, seed)
+                };
+                profile_side(
+                    &mut minimum,
+                    h,
+                    &r.best_u,
+                    (r.best_f, threshold),
+                    direction,
+                    side_seed(seed, h, direction),
+                )
+            };
+            (end, local.evaluations)
+        })
+        .collect();
+    ctx.evaluations += ends.iter().map(|e| e.1).sum::<usize>();
+    let intervals = ends.chunks(2).map(|pair| ProfileInterval { lower_u: pair[0].0, upper_u: pair[1].0 }).collect();
+    (r.best_f, intervals)
 }
 
 #[cfg(test)]
