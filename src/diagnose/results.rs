@@ -119,7 +119,7 @@ pub struct Cost {
 }
 
 /// One phase of a diagnosis's cost: its model evaluations and its wall-clock seconds.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Phase {
     pub name: String,
     pub model_evaluations: usize,

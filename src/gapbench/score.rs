@@ -46,6 +46,9 @@ pub struct CaseScore {
     #[serde(deserialize_with = "f64_or_nan")]
     pub wall_s: f64,
     pub evaluations: usize,
+    /// Where the diagnosis's cost went (`cost.phases`; absent in records scored before it was kept).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<crate::diagnose::Phase>,
     /// The statistics a case's ease is measured by: of the top candidate, and of the truth's candidate
     /// where the case has one (absent in records scored before they were kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -152,6 +155,7 @@ pub fn score_case(case: &Case, d: &Diagnosis) -> CaseScore {
         coverable,
         wall_s: d.cost.wall_s,
         evaluations: d.cost.model_evaluations,
+        phases: d.cost.phases.clone(),
         top_statistics: d.candidates.first().map(CandidateStatistics::of),
         truth_statistics: oracle.map(|o| CandidateStatistics::of(o)),
         ..undiagnosed(case)
@@ -186,6 +190,7 @@ fn undiagnosed(case: &Case) -> CaseScore {
         coverable: 0,
         wall_s: f64::NAN,
         evaluations: 0,
+        phases: Vec::new(),
         top_statistics: None,
         truth_statistics: None,
         not_measured: None,
@@ -273,6 +278,9 @@ pub struct Scores {
     pub power_noise: Vec<PowerPoint>,
     pub median_wall_s: f64,
     pub median_evaluations: f64,
+    /// Each phase's evaluations and seconds summed over the cases that record them, in the order the
+    /// diagnosis runs them.
+    pub phases: Vec<crate::diagnose::Phase>,
     /// The diagnoses' wall time summed over the scored cases, over every run that scored them (s).
     pub diagnosis_wall_s: f64,
     /// This run's wall time (s): less than `diagnosis_wall_s` where the run resumed scored cases.
@@ -385,9 +393,25 @@ pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64)
         power_noise,
         median_wall_s: median(cases.iter().map(|c| c.wall_s).collect()),
         median_evaluations: median(cases.iter().map(|c| c.evaluations as f64).collect()),
+        phases: summed_phases(&cases),
         diagnosis_wall_s: cases.iter().map(|c| c.wall_s).sum(),
         total_wall_s,
     }
+}
+
+/// The phases of `cases`, each summed over the cases (in the order they first appear).
+fn summed_phases(cases: &[CaseScore]) -> Vec<crate::diagnose::Phase> {
+    let mut out: Vec<crate::diagnose::Phase> = Vec::new();
+    for p in cases.iter().flat_map(|c| &c.phases) {
+        match out.iter_mut().find(|o| o.name == p.name) {
+            Some(o) => {
+                o.model_evaluations += p.model_evaluations;
+                o.wall_s += p.wall_s;
+            }
+            None => out.push(p.clone()),
+        }
+    }
+    out
 }
 
 /// One power point per distinct (strength, noise) that `key` gives the single-effect `cases`.
@@ -475,7 +499,26 @@ pub fn headline(s: &Scores) -> Vec<String> {
             "cost: median {:.0} s and {:.0} model evaluations per diagnosis; {:.0} s of diagnoses in all, this run {:.0} s",
             s.median_wall_s, s.median_evaluations, s.diagnosis_wall_s, s.total_wall_s
         ),
+        phase_shares(&s.phases),
     ]
+}
+
+/// Each phase's share of the diagnoses' evaluations and time, one line.
+fn phase_shares(phases: &[crate::diagnose::Phase]) -> String {
+    let evaluations: usize = phases.iter().map(|p| p.model_evaluations).sum();
+    let wall_s: f64 = phases.iter().map(|p| p.wall_s).sum();
+    if phases.is_empty() || wall_s <= 0.0 {
+        return "where the cost went: not recorded".into();
+    }
+    let parts: Vec<String> = phases
+        .iter()
+        .filter(|p| p.model_evaluations > 0 || p.wall_s >= 0.005 * wall_s)
+        .map(|p| {
+            let e = 100.0 * p.model_evaluations as f64 / evaluations.max(1) as f64;
+            format!("{} {e:.0} % of evaluations, {:.0} % of time", p.name, 100.0 * p.wall_s / wall_s)
+        })
+        .collect();
+    format!("where the cost went: {}", parts.join("; "))
 }
 
 #[cfg(test)]
@@ -498,6 +541,34 @@ mod tests {
             truth: Truth { withheld, outside: None, perturbed: vec![] },
             noise: 0.0,
         }
+    }
+
+    /// The benchmark's cost by phase is each phase summed over the cases (a phase one case lacks
+    /// counts what the others spent on it), and its line gives each phase's share.
+    #[test]
+    fn the_cost_by_phase_sums_the_cases_and_gives_each_share() {
+        let phase = |name: &str, e: usize, t: f64| crate::diagnose::Phase {
+            name: name.into(),
+            model_evaluations: e,
+            wall_s: t,
+        };
+        let with = |phases: Vec<crate::diagnose::Phase>| CaseScore {
+            verdict: "no_gap".into(),
+            not_measured: None,
+            phases,
+            ..not_measured(&case("case-000", "null", &[]), String::new(), 0.0)
+        };
+        let a = with(vec![phase("base fits", 100, 1.0), phase("candidate fits", 300, 5.0)]);
+        let b = with(vec![phase("base fits", 100, 1.0), phase("test calibration", 500, 3.0)]);
+        let summed = summed_phases(&[a, b]);
+        let got: Vec<(&str, usize, f64)> =
+            summed.iter().map(|p| (p.name.as_str(), p.model_evaluations, p.wall_s)).collect();
+        assert_eq!(got, [("base fits", 200, 2.0), ("candidate fits", 300, 5.0), ("test calibration", 500, 3.0)]);
+        assert_eq!(
+            phase_shares(&summed),
+            "where the cost went: base fits 20 % of evaluations, 20 % of time; candidate fits 30 % of evaluations, 50 % of time; test calibration 50 % of evaluations, 30 % of time"
+        );
+        assert_eq!(phase_shares(&[]), "where the cost went: not recorded");
     }
 
     /// A case whose truth could not be measured counts among the recorded cases, is listed with its
