@@ -393,7 +393,7 @@ pub fn scores(recorded: &[CaseScore], benchmark_cases: usize, total_wall_s: f64)
         power_noise,
         median_wall_s: median(cases.iter().map(|c| c.wall_s).collect()),
         median_evaluations: median(cases.iter().map(|c| c.evaluations as f64).collect()),
-        phases: summed_phases(&cases),
+        phases: summed_phases(cases),
         diagnosis_wall_s: cases.iter().map(|c| c.wall_s).sum(),
         total_wall_s,
     }
