@@ -204,8 +204,8 @@ fn the_power_of_the_design_rises_with_strength_and_replicates_detect_a_strong_ef
 }
 
 /// The screen (`[diagnosis] screen = 3`) on the reference diagnosis: the verdict and the effect named
-/// are those of every candidate fitted in full, the linear candidates' fits (screen included) cost
-/// fewer evaluations, the five linear candidates screened out say so in their notes (the two
+/// are those of every candidate fitted in full, the candidates' fits (the screen and the nesting
+/// checks included: a candidate screened out is not fitted again there) cost fewer evaluations, the five linear candidates screened out say so in their notes (the two
 /// nonlinear ones are always fitted in full), and each diagnosis's phases add up to its cost.
 #[test]
 fn a_screen_keeps_the_verdict_with_fewer_evaluations_and_says_what_it_left_out() {
@@ -229,7 +229,7 @@ fn a_screen_keeps_the_verdict_with_fewer_evaluations_and_says_what_it_left_out()
     }
     assert_eq!((screened.verdict.as_str(), screened.effect.as_deref()), ("explained", Some("wobbling_viscera")));
     assert_eq!((full.verdict.as_str(), full.effect.as_deref()), ("explained", Some("wobbling_viscera")));
-    let fitting = |d| phase(d, "screen") + phase(d, "candidate fits");
+    let fitting = |d| phase(d, "screen") + phase(d, "candidate fits") + phase(d, "nesting checks and refits");
     assert!(fitting(&screened) < fitting(&full), "{} against {}", fitting(&screened), fitting(&full));
     let out: Vec<&str> = (screened.candidates.iter())
         .filter(|c| c.notes.iter().any(|n| n.starts_with("screened out")))

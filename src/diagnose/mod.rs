@@ -99,7 +99,8 @@ pub fn run(
     let (mut scored, screened, added) = fit_singles(plan, runner, &base, &modes, &mut clock, log);
     fits += added;
     clock.mark("candidate fits", total_evaluations(&base, &scored));
-    fits += keep_nested(plan, runner, &mut base, &mut scored, seed, log);
+    let screened_out: Vec<bool> = screened.iter().flatten().map(|s| !s.kept).collect();
+    fits += keep_nested(plan, runner, &mut base, &mut scored, &screened_out, seed, log);
     clock.mark("nesting checks and refits", total_evaluations(&base, &scored));
     let mut scores: Vec<CandidateScore> = scored.iter().map(|(cs, fs)| score(plan, &base, cs, fs)).collect();
     for (score, s) in scores.iter_mut().zip(screened.iter().flatten()).filter(|(_, s)| !s.kept) {

@@ -11,12 +11,14 @@ use super::*;
 /// for one parameter (its search, started from a worse base or stuck, missed the base's optimum, so
 /// falling back to the base could hide a significant effect) is fitted again from the base, where it
 /// nests the base; and every candidate takes its effect's vanishing point on the base where its own
-/// fit is worse. Returns the fits added.
+/// fit is worse. A candidate `screened_out` keeps its short fit, or its vanishing point where that
+/// fits better. Returns the fits added.
 pub(super) fn keep_nested(
     plan: &DiagnosisPlan,
     runner: &crate::solver::backend::Runner,
     base: &mut [ModelFit],
     scored: &mut [(Vec<Candidate>, Vec<ModelFit>)],
+    screened_out: &[bool],
     seed: u64,
     log: &mut dyn FnMut(&str),
 ) -> usize {
@@ -48,7 +50,10 @@ pub(super) fn keep_nested(
                 // Nested: the candidate with its effect vanishing is the base model (not so for a
                 // feature turned off, or an effect with no vanishing value).
                 let nested = (at_null.train_chi2 - base_f.train_chi2).abs() <= 1e-6 * base_f.train_chi2.max(1.0);
-                if nested && behind(&candidate, base_f) {
+                // A candidate the screen left with its short fit is not fitted again: it falls back
+                // to its vanishing point where that fits better.
+                let refit = !screened_out.get(i).copied().unwrap_or(false);
+                if refit && nested && behind(&candidate, base_f) {
                     let was = candidate.train_chi2;
                     candidate = fit::refit_from_base(&candidate, base_f, runner, fold, seed ^ (0x5e7 + 31 * i as u64));
                     let names: Vec<&str> = cs.iter().map(|c| c.name.as_str()).collect();
