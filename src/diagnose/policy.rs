@@ -169,9 +169,6 @@ pub(super) fn screen(
     for i in linear {
         screened[i].kept = true;
     }
-    for s in &mut screened {
-        s.kept |= s.short.is_none();
-    }
     Some(screened)
 }
 
