@@ -184,7 +184,10 @@ def diagnosis_file(effect: str) -> str:
         f'schema_version = 1\nname = "mujoco_{effect}"\nobjective = "log_gain"\nevaluation = "linearised"\n'
         f"welch_segment_s = {SEGMENT_S}\n\n[measured]\nfile = \"measured.csv\"\nkind = \"transfer_function\"\n\n"
         "[optimiser]\nkind = \"cmaes\"\nmax_generations = 80\nstall_generations = 15\nstarts = 1\nseed = 7\n\n"
-        f'[diagnosis]\nholdout = ["{HOLDOUT}"]\nsubjects = {len(SUBJECTS)}.0\ndiscrepancy = 0.03\n\n'
+        f'[diagnosis]\nholdout = ["{HOLDOUT}"]\nsubjects = {len(SUBJECTS)}.0\ndiscrepancy = 0.03\n'
+        # The verdict and the ranking are the check: Laplace intervals (the profile intervals are
+        # tests/calibration.rs's).
+        'intervals = "laplace"\n\n'
         + "\n".join(conditions) + FIT_PARAMETERS
     )
 

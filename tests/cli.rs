@@ -979,12 +979,23 @@ fn completions_know_the_commands() {
 
 /// `diagnose --seeds 2` runs the diagnosis with the file's optimiser seed and the next, each into its
 /// own folder, and reports how often the verdict and the top three agree (`stability.json`); zero seeds
-/// are refused.
+/// are refused. (The reference diagnosis with three candidates and Laplace intervals.)
 #[test]
 fn a_diagnosis_rerun_over_seeds_reports_its_stability() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("d");
-    let o = ridesweep(&["diagnose", "sweeps/diagnose_reference.toml", "--seeds", "2", "-o", out.to_str().unwrap()]);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let measured = root.join("sweeps/data/iso5982_bands_measured.csv");
+    let text = std::fs::read_to_string(root.join("sweeps/diagnose_reference.toml"))
+        .unwrap()
+        .replace_once("file = \"data/iso5982_bands_measured.csv\"", &format!("file = {:?}", measured.to_str().unwrap()))
+        .replace_once(
+            "discrepancy = 0.05",
+            "discrepancy = 0.05\nintervals = \"laplace\"\ncandidates = [\"wobbling_viscera\", \"no_seat_shear\", \"sensor_mounting\"]",
+        );
+    let file = dir.path().join("diagnose.toml");
+    std::fs::write(&file, text).unwrap();
+    let o = ridesweep(&["diagnose", file.to_str().unwrap(), "--seeds", "2", "-o", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains(" of 2 seeds"), "{stdout}");

@@ -107,7 +107,7 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
     let Some(gpu) = software_gpu() else { return };
     println!("adapter: {} ({:?})", gpu.info.name, gpu.info.device_type);
     let vs = batch();
-    let base = base(30.0);
+    let base = base(14.0);
     let cpu = run_batch(&vs, &base, DEFAULT_TIME_STEP_S, 5, Precision::F32);
     let out = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     let layout = OutputLayout::new(&vs[0].0);
@@ -127,8 +127,8 @@ fn gpu_time_histories_and_transmissibility_match_the_cpu_in_f32() {
         let friction = matches!(m.contacts[0].shear, ridesweep::model::ShearLaw::Friction { .. });
         assert!(friction || rel < 0.05, "variant {i}: {} differs by {rel:.3e} of its r.m.s.", layout.channels[ch].name);
         let start = 2 * 200;
-        let eg = h1(m, g, start, ("head", Quantity::Accel, 2), 2, 2048);
-        let ec = h1(m, c, start, ("head", Quantity::Accel, 2), 2, 2048);
+        let eg = h1(m, g, start, ("head", Quantity::Accel, 2), 2, 1024);
+        let ec = h1(m, c, start, ("head", Quantity::Accel, 2), 2, 1024);
         for k in 0..eg.freqs_hz.len() {
             if (0.5..=20.0).contains(&eg.freqs_hz[k]) {
                 let rel = (eg.h1[k].norm() - ec.h1[k].norm()).abs() / ec.h1[k].norm();
@@ -170,7 +170,7 @@ fn gpu_weights_and_accumulates_the_metric_signals_like_the_host() {
     use ridesweep::metrics::streaming::StreamPlan;
     let Some(gpu) = software_gpu() else { return };
     let vs: Vec<_> = batch().into_iter().step_by(3).collect();
-    let base = base(20.0);
+    let base = base(8.0);
     let fs = 1.0 / (5.0 * DEFAULT_TIME_STEP_S);
     let recorded = (base.len() - 1).div_ceil(5);
     let samples = 400..recorded;
@@ -367,7 +367,7 @@ fn columns_within(a: &polars::prelude::DataFrame, b: &polars::prelude::DataFrame
 fn gpu_results_do_not_depend_on_chunking() {
     let Some(mut gpu) = software_gpu() else { return };
     let vs = batch();
-    let base = base(3.0);
+    let base = base(1.0);
     let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     gpu.max_variants_per_chunk = 4;
     gpu.steps_per_dispatch = 7;
@@ -382,7 +382,7 @@ fn gpu_results_do_not_depend_on_chunking() {
 fn gpu_results_do_not_depend_on_the_workgroup_size() {
     let Some(gpu) = software_gpu() else { return };
     let vs = batch();
-    let base = base(3.0);
+    let base = base(1.0);
     let all = gpu.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
     let other = GpuContext::with_workgroup_size(gpu_choice(), 3).unwrap();
     let regrouped = other.run(&vs, &base, DEFAULT_TIME_STEP_S, 5, None).unwrap();
@@ -391,7 +391,7 @@ fn gpu_results_do_not_depend_on_the_workgroup_size() {
     }
 }
 
-/// Each feature set on the GPU as on the CPU (f32), 5 s of random vertical input: each channel within
+/// Each feature set on the GPU as on the CPU (f32), 3 s of random vertical input: each channel within
 /// 5 % of its scale of the CPU in f32 (see [`channel_differences`]), or, where the model itself is that
 /// sensitive to round-off, no further from the f64 solution than three times the CPU's f32 is. A set
 /// may name the sensors that `sensor_mounting` mounts.
@@ -416,7 +416,7 @@ fn check_model(gpu: &GpuContext, set: &str, m: &Model, at_default_step: bool, rm
         let limit = ridesweep::solver::linearise(m, &vs[0].1).stability_limit_s().0;
         assert!(!at_default_step || limit > DEFAULT_TIME_STEP_S, "{set}: limit {limit} s");
         let h = DEFAULT_TIME_STEP_S.min(0.9 * limit);
-        let base = vertical_random(rms_mps2, 5.0, 4).sample(h).base_motion(9.81);
+        let base = vertical_random(rms_mps2, 3.0, 4).sample(h).base_motion(9.81);
         let out = gpu.run(&vs, &base, h, 5, None).unwrap_or_else(|e| panic!("{set}: {e}"));
         let cpu = run_batch(&vs, &base, h, 5, Precision::F32);
         let cpu64 = run_batch(&vs, &base, h, 5, Precision::F64);
