@@ -984,7 +984,7 @@ fn completions_know_the_commands() {
 fn a_diagnosis_rerun_over_seeds_reports_its_stability() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("d");
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = common::repo_root();
     let measured = root.join("sweeps/data/iso5982_bands_measured.csv");
     let text = std::fs::read_to_string(root.join("sweeps/diagnose_reference.toml"))
         .unwrap()
